@@ -1,0 +1,31 @@
+# One command each: `make demo` and `make test`. Both create .venv and install the project
+# into it when it is missing or pyproject.toml changed; a second run installs nothing.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+DATA_RES ?= 64
+DATASET ?= data/synthetic_$(DATA_RES).h5
+
+.PHONY: demo test test-fast install clean-venv
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -c "import torch, torchvision; assert torch.__version__.startswith('2.14.1'), torch.__version__; assert torchvision.__version__.startswith('0.29.1'), torchvision.__version__"
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+demo: $(STAMP)
+	$(PY) -m surrogates.data demo --resolution $(DATA_RES) --out $(DATASET)
+
+clean-venv:
+	rm -rf $(VENV)
