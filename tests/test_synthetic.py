@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+
+from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
+from surrogates.data.slices import axis_slices
+from surrogates.data.synthetic import condition_grid, synthesize, velocity_at, reynolds_factor, WakeParameters
+
+HULL = HullGeometry()
+
+
+def test_deterministic_and_shapes():
+    a = synthesize(2.0, 20.0, 32)
+    b = synthesize(2.0, 20.0, 32)
+    assert np.array_equal(a.velocity, b.velocity)
+    assert a.velocity.shape == (32, 32, 32) and a.velocity.dtype == np.float32
+    assert a.voxel_m == pytest.approx(155 / 32)
+
+
+@pytest.mark.parametrize("R", [32, 64, 128])
+def test_hull_mask_and_goal(R):
+    g = Grid(R)
+    solid = voxelise_hull(g, HULL)
+    assert solid.any()
+    assert np.array_equal(solid, solid[:, ::-1, :]), "hull mask must be port/starboard symmetric"
+    f = synthesize(1.0, 0.0, R)
+    i, j, k = f.goal_index
+    assert not f.solid[i, j, k]
+    # the goal sits at the bay, under the hull, about 7 m aft of the bow
+    x = g.centres(0)[i]
+    assert abs(x - (HULL.bow_x + 7.0)) <= g.voxel_m
+    assert f.solid[:, j - 1 : j + 1, k:].any()
+    assert np.all(f.velocity[f.solid] == 0)
+
+
+def test_freestream_far_from_hull():
+    v = velocity_at(np.array([[-70.0, 60.0, 60.0]]), 3.0, 0.0)
+    assert v[0] == pytest.approx(3.0, rel=1e-3)
+
+
+def test_bow_stagnation_and_side_speedup():
+    v = velocity_at(np.array([[HULL.bow_x - 0.3, 0, 0], [0.0, 2.2, 0.0]]), 2.0, 0.0)
+    assert v[0] < 0.7 * 2.0  # slowed ahead of the bow
+    assert v[1] > 2.0  # potential-flow speed-up beside the hull
+
+
+def test_wake_deficit_recovers_downstream():
+    pts = np.array([[HULL.stern_x + k * HULL.length, 0.0, 0.0] for k in (1, 3, 6)])
+    deficit = 1 - velocity_at(pts, 2.0, 0.0) / 2.0
+    assert deficit[0] > deficit[1] > deficit[2] > 0
+    # the wake spreads: the half-deficit radius grows from 3 to 6 hull lengths (nearer the stern
+    # the propeller race fills the centre and flattens the profile)
+    ys = np.linspace(0, 15, 301)
+    half = []
+    for k in (3, 6):
+        pts = np.stack([np.full_like(ys, HULL.stern_x + k * HULL.length), ys, 0 * ys], 1)
+        d = 1 - velocity_at(pts, 2.0, 0.0) / 2.0
+        half.append(ys[np.argmax(d < 0.5 * d[0])])
+    assert half[1] > half[0] > 1.0
+
+
+def test_wake_deflected_along_inflow():
+    th = np.deg2rad(40)
+    d = np.array([np.cos(th), np.sin(th), 0.0])
+    stern = np.array([HULL.stern_x, 0, 0])
+    on_axis = velocity_at((stern + 22 * d)[None], 2.0, 40.0)[0]
+    hull_axis = velocity_at(np.array([[HULL.stern_x + 22, 0, 0]]), 2.0, 40.0)[0]
+    assert on_axis < 0.9 * 2.0 and hull_axis > 0.99 * 2.0
+
+
+def test_crossflow_vortices_grow_with_angle():
+    # port/starboard asymmetry of the horizontal slice grows with heading angle
+    asym = []
+    for ang in (0.0, 20.0, 40.0):
+        h, _ = axis_slices(synthesize(2.0, ang, 64).velocity / 2.0)
+        asym.append(float(np.abs(h - h[:, ::-1]).mean()))
+    assert asym[0] < 1e-6 < asym[1] < asym[2]
+
+
+def test_weak_reynolds_dependence():
+    p = WakeParameters()
+    lo, hi = reynolds_factor(0.1, HULL, p), reynolds_factor(5.0, HULL, p)
+    assert 1.0 < lo < 1.6 and 0.8 < hi < 1.0
+    a = synthesize(0.5, 10.0, 32).velocity / 0.5
+    b = synthesize(4.5, 10.0, 32).velocity / 4.5
+    diff = np.abs(a - b).max()
+    assert 1e-4 < diff < 0.1
+
+
+@pytest.mark.parametrize("speed,angle,key", [(0.05, 0.0, "speed"), (6.0, 0.0, "speed"), (2.0, -5.0, "angle"), (2.0, 75.0, "angle"), (float("nan"), 0, "speed")])
+def test_out_of_range_condition(speed, angle, key):
+    with pytest.raises(ValueError, match=f"{key}: expected"):
+        synthesize(speed, angle, 32)
+
+
+def test_condition_grid_default_is_paper_550():
+    s, a = condition_grid()
+    assert len(s) == 550 and s.min() == pytest.approx(0.1) and s.max() == pytest.approx(5.0)
+    assert sorted(set(a.tolist())) == list(range(0, 55, 5))
+    with pytest.raises(ValueError, match="--speeds"):
+        condition_grid("1:x:1")

@@ -1,0 +1,108 @@
+import numpy as np
+import pytest
+
+from surrogates.data.dataset import load_dataset
+from surrogates.data.wakeset import WakesetError, find_cases, import_wakeset
+
+R = 12
+EDGE = 2.0  # m per voxel; the export covers a 24 m cube
+DASH = "cellnumber,x-coordinate,y-coordinate,z-coordinate,velocity-magnitude,x-velocity,y-velocity,z-velocity,total-pressure,static-pressure"
+UNDER = "CellNumber, X_Coordinate, Y_Coordinate, Z_Coordinate, Velocity_Magnitude, X_Velocity, Y_Velocity, Z_Velocity, Total_Pressure, Static_Pressure"
+
+
+def hull_hole(i, j, k):
+    """A 4 x 2 x 2 block of voxels with no cells: the 'hull' absent from the export."""
+    return 4 <= i < 8 and 5 <= j < 7 and 5 <= k < 7
+
+
+def field(speed, i, j, k):
+    return speed * (1.0 + 0.01 * i - 0.02 * j + 0.005 * k)
+
+
+def write_case(path, speed, header, jitter=0.0, rng=None, drop_col=None):
+    cols = header.split(",")
+    rows = []
+    n = 0
+    for i in range(R):
+        for j in range(R):
+            for k in range(R):
+                if hull_hole(i, j, k):
+                    continue
+                x, y, z = (np.array([i, j, k]) + 0.5) * EDGE - 12.0  # centred on the origin
+                if rng is not None:
+                    x, y, z = np.array([x, y, z]) + rng.uniform(-jitter, jitter, 3)
+                v = field(speed, i, j, k)
+                rows.append([n, x, y, z, v, v, 0.0, 0.0, 101325.0, 101000.0])
+                n += 1
+    if drop_col is not None:
+        idx = [c.strip().lower().replace("_", "-") for c in cols].index(drop_col)
+        cols = cols[:idx] + cols[idx + 1 :]
+        rows = [r[:idx] + r[idx + 1 :] for r in rows]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as fh:
+        fh.write(",".join(cols) + "\n")
+        for r in rows:
+            fh.write(",".join(f"{v:.6f}" for v in r) + "\n")
+
+
+@pytest.fixture
+def wakeset_root(tmp_path):
+    root = tmp_path / "WAKESET"
+    rng = np.random.default_rng(0)
+    # a plain file, dash headers
+    write_case(root / "Forward_0100_ms_Angle_00_CUBE_128.csv", 1.0, DASH, 0.2, rng)
+    # a folder holding the cell export and plane exports; underscore headers
+    case = root / "Forward_0250_ms_Angle_15_CUBE_128"
+    write_case(case / "cells.csv", 2.5, UNDER, 0.2, rng)
+    (case / "Planes" / "Vertical").mkdir(parents=True)
+    (case / "Planes" / "Vertical" / "vertical.csv").write_text(DASH + "\n0,0,0,0,1,1,0,0,0,0\n")
+    (case / "Planes" / "Horizontal").mkdir(parents=True)
+    return root
+
+
+def test_find_cases(wakeset_root):
+    cases = find_cases(wakeset_root)
+    assert [(c.speed, c.angle) for c in cases] == [(1.0, 0.0), (2.5, 15.0)]
+    assert all("Planes" not in str(c.path) for c in cases)
+
+
+def test_import_maps_cells_and_marks_hull_solid(wakeset_root, tmp_path):
+    out = import_wakeset(wakeset_root, tmp_path / "ws.h5", resolution=R, domain_m=R * EDGE, origin_m=(-12.0, -12.0, -12.0), dtype="float32")
+    ds = load_dataset(out)
+    assert ds.source == "wakeset-csv" and ds.resolution == R
+    assert ds.voxel_m == pytest.approx(EDGE)
+    expected_solid = np.array([[[hull_hole(i, j, k) for k in range(R)] for j in range(R)] for i in range(R)])
+    assert np.array_equal(ds.solid, expected_solid)
+    for n, speed in enumerate((1.0, 2.5)):
+        v = ds.velocity[n]
+        for i, j, k in [(0, 0, 0), (11, 3, 7), (3, 6, 6), (8, 5, 5)]:
+            assert v[i, j, k] == pytest.approx(field(speed, i, j, k), rel=1e-5)
+        assert np.all(v[ds.solid] == 0)
+    assert not ds.solid[ds.goal_index]
+    assert ds.goal_index[2] < 5  # below the hull block
+
+
+def test_default_domain_from_cells(wakeset_root, tmp_path):
+    out = import_wakeset(wakeset_root, tmp_path / "ws.h5", resolution=R)
+    ds = load_dataset(out)
+    assert ds.domain_m[0] == pytest.approx(24.0, abs=0.6)  # the cells' extent (centres jittered by 0.2 m)
+    assert ds.solid.sum() >= 8
+
+
+def test_speed_scale(wakeset_root, tmp_path):
+    out = import_wakeset(wakeset_root, tmp_path / "ws.h5", resolution=R, speed_scale=0.001)
+    assert load_dataset(out).speed.tolist() == pytest.approx([0.1, 0.25])
+
+
+def test_missing_column(tmp_path):
+    root = tmp_path / "W"
+    write_case(root / "Forward_0100_ms_Angle_00_CUBE_128.csv", 1.0, DASH, drop_col="velocity-magnitude")
+    with pytest.raises(WakesetError, match=r"Forward_0100_ms_Angle_00_CUBE_128\.csv: column 'velocity-magnitude' missing"):
+        import_wakeset(root, tmp_path / "x.h5", resolution=R)
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_no_cases(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(WakesetError, match="no CSV named like"):
+        find_cases(tmp_path / "empty")
