@@ -1,0 +1,118 @@
+"""Planner benchmark at 128^3 on a synthetic wake: python benchmarks/planner.py [--resolution R]
+
+Prints: exact all-starts search time; scipy.sparse.csgraph.dijkstra solve time on the same graph
+(graph build timed apart) and the ratio; numba compile time cold and from cache (fresh
+subprocesses); the paper's mean-drag A* per start, its suboptimal starts and gap; admissible A*.
+All times are wall seconds on this machine, measured in one process, median of --repeat runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from planning import DragModel, plan, sample_starts
+from surrogates.data.synthetic import synthesize
+
+
+def reversed_graph(velocity, solid, voxel_m, drag):
+    """CSR graph over reversed edges: dst -> src with weight F_D(dst) x length."""
+    shape = velocity.shape
+    N = int(np.prod(shape))
+    idx = np.arange(N).reshape(shape)
+    F = drag.force(velocity).ravel()
+    free = ~solid.ravel()
+    rows, cols, w = [], [], []
+    for a in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            for c in (-1, 0, 1):
+                if (a, b, c) == (0, 0, 0):
+                    continue
+                s_src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip((a, b, c), shape))
+                s_dst = tuple(slice(max(0, d), n - max(0, -d)) for d, n in zip((a, b, c), shape))
+                src, dst = idx[s_src].ravel(), idx[s_dst].ravel()
+                m = free[src] & free[dst]
+                rows.append(dst[m])
+                cols.append(src[m])
+                w.append(F[dst[m]] * np.sqrt(a * a + b * b + c * c) * voxel_m)
+    return sp.csr_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+
+
+COMPILE_SNIPPET = """
+import time, numpy as np
+t = time.perf_counter()
+from planning import plan
+v = np.ones((8, 8, 8)); s = np.zeros((8, 8, 8), bool)
+plan(v, s, (0, 0, 0), [(7, 7, 7)], 1.0)
+plan(v, s, (0, 0, 0), [(7, 7, 7)], 1.0, method="astar")
+print(time.perf_counter() - t)
+"""
+
+
+def compile_times() -> tuple[float, float]:
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        run = lambda: float(subprocess.run([sys.executable, "-c", COMPILE_SNIPPET], env=env, check=True, capture_output=True, text=True).stdout.split()[-1])  # noqa: E731
+        return run(), run()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--speed", type=float, default=2.0)
+    ap.add_argument("--angle", type=float, default=30.0)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--astar-starts", type=int, default=36)
+    a = ap.parse_args()
+    drag = DragModel()
+    f = synthesize(a.speed, a.angle, a.resolution)
+    starts = sample_starts(f.solid, 36, seed=0)
+    R = a.resolution
+    print(f"field: synthetic wake U={a.speed} m/s theta={a.angle} deg, {R}^3, {int((~f.solid).sum())} traversable voxels, 36 starts on x={R - 1}")
+
+    cold, cached = compile_times()
+    print(f"numba compile + first call: cold {cold:.2f} s, cached {cached:.2f} s (fresh processes, 8^3 call)")
+
+    plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)  # warm
+    exact_t, scipy_t = [], []
+    t0 = time.perf_counter()
+    G = reversed_graph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag)
+    build = time.perf_counter() - t0
+    g = int(np.ravel_multi_index(f.goal_index, f.velocity.shape))
+    for _ in range(a.repeat):  # interleaved so both see the same machine state
+        r = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)
+        exact_t.append(r.search_seconds)
+        t0 = time.perf_counter()
+        d = dijkstra(G, indices=g)
+        scipy_t.append(time.perf_counter() - t0)
+    ref = d[np.ravel_multi_index(starts.T, f.velocity.shape)]
+    err = float(np.max(np.abs(ref - r.costs) / ref))
+    te, ts = float(np.median(exact_t)), float(np.median(scipy_t))
+    print(f"exact (reverse Dijkstra, all 36 starts): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")
+
+    k = min(a.astar_starts, 36)
+    pm = plan(f.velocity, f.solid, f.goal_index, starts[:k], f.voxel_m, method="astar", heuristic="paper_mean")
+    gap = pm.costs / r.costs[:k] - 1.0
+    sub = int((gap > 1e-9).sum())
+    print(
+        f"paper mean-drag A*: {pm.search_seconds / k * 1e3:.1f} ms per start ({pm.expanded / k:.0f} expanded/start); "
+        f"suboptimal {sub}/{k} starts; gap mean {100 * gap.mean():.3f} % max {100 * gap.max():.3f} %"
+    )
+    ad = plan(f.velocity, f.solid, f.goal_index, starts[:k], f.voxel_m, method="astar", heuristic="admissible")
+    print(
+        f"admissible A* (min drag x distance): {ad.search_seconds / k:.3f} s per start; "
+        f"max rel diff to exact {float(np.max(np.abs(ad.costs / r.costs[:k] - 1))):.1e}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,193 @@
+"""Energy-optimal 3D path planning on a 26-connected voxel grid (SPEC section 6).
+
+>>> import numpy as np
+>>> v = np.ones((8, 8, 8)); solid = np.zeros((8, 8, 8), bool)
+>>> r = plan(v, solid, goal=(0, 0, 0), starts=[(7, 0, 0)], voxel_m=1.0)
+>>> r.paths[0][0].tolist(), r.paths[0][-1].tolist(), len(r.paths[0])
+([7, 0, 0], [0, 0, 0], 8)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from . import kernels
+from .drag import DragModel
+
+METHODS = ("exact", "astar")
+HEURISTICS = ("admissible", "paper_mean")
+
+
+class PlanningError(ValueError):
+    """Bad planner input or an unreachable start; the message says which."""
+
+
+@dataclass
+class PlanResult:
+    """Planner output for K starts of one field.
+
+    paths: K arrays (L_k, 3) int voxel indices, start first, goal last; costs: (K,) J on the
+    field planned on; search_seconds: wall time of the search alone (s); expanded: nodes taken
+    off the open set (summed over starts for A*); method, heuristic: what ran.
+    """
+
+    paths: list[np.ndarray]
+    costs: np.ndarray
+    search_seconds: float
+    expanded: int
+    method: str
+    heuristic: str | None = None
+    per_start_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class PaddedGrid:
+    """Flat, one-voxel-padded view of an (R0, R1, R2) grid for the numba kernels."""
+
+    def __init__(self, shape: tuple[int, int, int]):
+        self.shape = tuple(int(s) for s in shape)
+        self.padded = tuple(s + 2 for s in self.shape)
+        P0, P1, P2 = self.padded
+        self.strides = np.array([P1 * P2, P2, 1], np.int64)
+        d = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)])
+        self.offsets = (d @ self.strides).astype(np.int64)
+        self.unit_lengths = np.sqrt((d * d).sum(1)).astype(np.float64)
+
+    def pad(self, arr: np.ndarray, fill) -> np.ndarray:
+        out = np.full(self.padded, fill, dtype=arr.dtype)
+        out[1:-1, 1:-1, 1:-1] = arr
+        return out.ravel()
+
+    def flat(self, idx: np.ndarray) -> np.ndarray:
+        idx = np.atleast_2d(np.asarray(idx, np.int64))
+        return (idx + 1) @ self.strides
+
+    def unflat(self, flat: np.ndarray) -> np.ndarray:
+        flat = np.asarray(flat, np.int64)
+        i = flat // self.strides[0]
+        j = (flat % self.strides[0]) // self.strides[1]
+        k = flat % self.strides[1]
+        return np.stack([i, j, k], axis=-1) - 1
+
+
+def _check_inputs(velocity, solid, goal, starts, voxel_m):
+    v = np.asarray(velocity)
+    s = np.asarray(solid)
+    if v.ndim != 3:
+        raise PlanningError(f"velocity: expected a 3D array (R, R, R) m/s, got shape {v.shape}")
+    if s.shape != v.shape:
+        raise PlanningError(f"solid: expected shape {v.shape} (as velocity), got {s.shape}")
+    if s.dtype != np.bool_:
+        raise PlanningError(f"solid: expected dtype bool, got {s.dtype}")
+    if not (np.isfinite(voxel_m) and voxel_m > 0):
+        raise PlanningError(f"voxel_m: expected a positive length in metres, got {voxel_m!r}")
+    free = ~s
+    vf = v[free]
+    if not np.isfinite(vf).all():
+        raise PlanningError(f"velocity: expected finite values on traversable voxels, found {int((~np.isfinite(vf)).sum())} NaN/inf")
+    if (vf < 0).any():
+        raise PlanningError(f"velocity: expected magnitudes >= 0 m/s, found minimum {float(vf.min())}")
+    goal = tuple(int(g) for g in goal)
+    _check_voxel("goal", goal, s)
+    st = np.asarray(starts, dtype=np.int64).reshape(-1, 3)
+    if len(st) == 0:
+        raise PlanningError("starts: expected at least one start voxel")
+    for n, p in enumerate(st):
+        _check_voxel(f"starts[{n}]", tuple(int(c) for c in p), s)
+    return v, s, goal, st
+
+
+def _check_voxel(name, p, solid):
+    if len(p) != 3 or any(not 0 <= c < n for c, n in zip(p, solid.shape)):
+        raise PlanningError(f"{name}: {p} is outside the grid {solid.shape}")
+    if solid[p]:
+        raise PlanningError(f"{name}: {p} is a solid (hull) voxel; expected a traversable one")
+
+
+def plan(
+    velocity: np.ndarray,
+    solid: np.ndarray,
+    goal: Sequence[int],
+    starts: Sequence[Sequence[int]] | np.ndarray,
+    voxel_m: float,
+    *,
+    drag: DragModel = DragModel(),
+    method: str = "exact",
+    heuristic: str = "admissible",
+) -> PlanResult:
+    """Minimum-energy paths from each start to ``goal``.
+
+    velocity: (R0, R1, R2) m/s, the field planned on; solid: same shape, bool, non-traversable;
+    goal: voxel index; starts: (K, 3) voxel indices; voxel_m: voxel edge (m).
+    ``method="exact"`` solves every start with one Dijkstra search from the goal over reversed
+    edges. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"`` (minimum drag
+    over traversable voxels x Euclidean distance: exact) or ``"paper_mean"`` (the paper's mean drag
+    x distance, which can overestimate and return non-optimal paths).
+    """
+    if method not in METHODS:
+        raise PlanningError(f"method: expected one of {METHODS}, got {method!r}")
+    if method == "astar" and heuristic not in HEURISTICS:
+        raise PlanningError(f"heuristic: expected one of {HEURISTICS}, got {heuristic!r}")
+    v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
+    grid = PaddedGrid(v.shape)
+    force = grid.pad(drag.force(np.where(s, 0.0, v)), 0.0)
+    blocked = grid.pad(s.astype(np.uint8), np.uint8(1))
+    lengths = grid.unit_lengths * float(voxel_m)
+    g = int(grid.flat(goal)[0])
+    targets = grid.flat(st)
+    max_len = int(np.prod(v.shape)) + 1
+
+    if method == "exact":
+        t0 = time.perf_counter()
+        dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
+        secs = time.perf_counter() - t0
+        costs = dist[targets]
+        _check_reachable(costs, st)
+        paths = [grid.unflat(kernels.follow(parent, int(t), g, max_len)) for t in targets]
+        return PlanResult(paths, costs, secs, int(expanded), "exact", None)
+
+    free_force = drag.force(v[~s])
+    h_per_m = float(free_force.min() if heuristic == "admissible" else free_force.mean())
+    P = force.shape[0]
+    coords = grid.unflat(np.arange(P)).astype(np.int32)
+    goal_xyz = np.asarray(goal, np.int32)
+    dist = np.full(P, np.inf)
+    parent = np.full(P, -1, np.int32)
+    pos = np.full(P, -1, np.int32)
+    hnode = np.empty(P, np.int32)
+    hkey = np.empty(P, np.float64)
+    touched = np.empty(P, np.int64)
+    costs = np.empty(len(targets))
+    per = np.empty(len(targets))
+    paths, expanded = [], 0
+    for n, t in enumerate(targets):
+        t0 = time.perf_counter()
+        c, e, nt = kernels.astar(force, blocked, grid.offsets, lengths, int(t), g, coords, goal_xyz, h_per_m, float(voxel_m), dist, parent, pos, hnode, hkey, touched)
+        per[n] = time.perf_counter() - t0
+        costs[n] = c
+        expanded += int(e)
+        if np.isfinite(c):
+            paths.append(grid.unflat(kernels.follow(parent, g, int(t), max_len))[::-1])
+        kernels.reset_touched(touched, nt, dist, parent, pos)
+    _check_reachable(costs, st)
+    return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, per)
+
+
+def _check_reachable(costs, starts):
+    bad = np.flatnonzero(~np.isfinite(costs))
+    if bad.size:
+        which = ", ".join(f"starts[{i}]={tuple(int(c) for c in starts[i])}" for i in bad[:5])
+        raise PlanningError(f"{bad.size} start(s) cannot reach the goal: {which}")
+
+
+def path_cost(path: np.ndarray, velocity: np.ndarray, voxel_m: float, drag: DragModel = DragModel()) -> float:
+    """Energy (J) of ``path`` (L, 3) on ``velocity``: sum of F_D(n_{i+1}) x step length."""
+    p = np.asarray(path, np.int64)
+    if len(p) < 2:
+        return 0.0
+    steps = np.sqrt((np.diff(p, axis=0) ** 2).sum(1)) * voxel_m
+    f = drag.force(np.asarray(velocity)[p[1:, 0], p[1:, 1], p[1:, 2]])
+    return float((f * steps).sum())

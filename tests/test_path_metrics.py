@@ -1,0 +1,42 @@
+import numpy as np
+import pytest
+
+from planning import DragModel, FieldThresholds, path_metrics
+
+
+def test_metrics_by_hand():
+    R = 6
+    v = np.full((R, R, R), 2.0)
+    v[2, 2, 2] = 3.0
+    v[3, 3, 2] = 2.004  # within epsilon (0.005 U = 0.01 m/s) of the 2.0 that follows it
+    solid = np.zeros((R, R, R), bool)
+    path = np.array([[1, 1, 2], [2, 2, 2], [3, 3, 2], [4, 3, 2]])
+    drag = DragModel()
+    m = path_metrics(path, v, solid, voxel_m=1.5, freestream_speed=2.0, drag=drag)
+    steps = np.array([np.sqrt(2), np.sqrt(2), 1.0]) * 1.5
+    vs = np.array([3.0, 2.004, 2.0])
+    assert m.energy_j == pytest.approx(float((drag.force(vs) * steps).sum()), rel=1e-12)
+    assert m.length_m == pytest.approx(steps.sum(), rel=1e-12)
+    flat = v[~solid]
+    thr = np.median(flat) + flat.std()
+    assert m.high_velocity_cells == int((v[tuple(path.T)] >= thr).sum()) == 1
+    # steps: 2->3 (1.0), 3->2.004 (0.996), 2.004->2.0 (0.004 < 0.01): two turbulent steps
+    assert m.turbulent_cells == 2
+
+
+def test_thresholds_from_traversable_voxels_only():
+    v = np.ones((4, 4, 4))
+    solid = np.zeros((4, 4, 4), bool)
+    solid[0] = True
+    v[0] = 100.0  # solid voxels must not move the thresholds
+    t = FieldThresholds.of(v, solid, freestream_speed=1.0)
+    assert t.high_velocity == pytest.approx(1.0) and t.turbulence == pytest.approx(0.005)
+    path = np.array([[1, 1, 1], [2, 2, 2]])
+    a = path_metrics(path, v, solid, 1.0, 1.0, thresholds=t)
+    b = path_metrics(path, v, solid, 1.0, 1.0)
+    assert a == b
+
+
+def test_bad_path_shape():
+    with pytest.raises(ValueError, match=r"path: expected shape \(L, 3\)"):
+        path_metrics(np.zeros((3, 2), int), np.ones((4, 4, 4)), np.zeros((4, 4, 4), bool), 1.0, 1.0)

@@ -1,0 +1,167 @@
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from planning import DragModel, PlanningError, current_field, path_cost, plan, sample_starts
+
+DRAG = DragModel()
+
+
+def reference_costs(velocity, solid, goal, starts, voxel_m):
+    """Independent reference: scipy csgraph Dijkstra on the forward graph, one source per start."""
+    shape = velocity.shape
+    N = int(np.prod(shape))
+    idx = np.arange(N).reshape(shape)
+    F = DRAG.force(velocity).ravel()
+    free = ~solid.ravel()
+    rows, cols, w = [], [], []
+    for a in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            for c in (-1, 0, 1):
+                if (a, b, c) == (0, 0, 0):
+                    continue
+                sl_src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip((a, b, c), shape))
+                sl_dst = tuple(slice(max(0, d), n - max(0, -d)) for d, n in zip((a, b, c), shape))
+                src, dst = idx[sl_src].ravel(), idx[sl_dst].ravel()
+                m = free[src] & free[dst]
+                rows.append(src[m])
+                cols.append(dst[m])
+                w.append(F[dst[m]] * np.sqrt(a * a + b * b + c * c) * voxel_m)
+    G = sp.csr_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+    src = np.ravel_multi_index(np.asarray(starts).T, shape)
+    d = dijkstra(G, indices=src)
+    return d[np.arange(len(src)), np.ravel_multi_index(goal, shape)]
+
+
+def random_case(rng, R):
+    v = rng.uniform(0.2, 3.0, (R, R, R))
+    solid = np.zeros((R, R, R), bool)
+    for _ in range(rng.integers(1, 4)):
+        lo = rng.integers(1, R - 3, 3)
+        hi = lo + rng.integers(1, max(2, R // 3), 3)
+        solid[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]] = True
+    free = np.argwhere(~solid)
+    goal = tuple(free[rng.integers(len(free))])
+    starts = free[rng.choice(len(free), size=6, replace=False)]
+    return v, solid, goal, starts
+
+
+def check_paths(result, v, solid, goal, starts, voxel_m):
+    for p, s, c in zip(result.paths, starts, result.costs):
+        assert tuple(p[0]) == tuple(s) and tuple(p[-1]) == tuple(goal)
+        step = np.abs(np.diff(p, axis=0))
+        assert step.max() <= 1 and (step.sum(1) > 0).all(), "not 26-connected"
+        assert not solid[p[:, 0], p[:, 1], p[:, 2]].any(), "path through a solid voxel"
+        assert path_cost(p, v, voxel_m) == pytest.approx(c, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_exact_matches_scipy_reference(seed):
+    rng = np.random.default_rng(seed)
+    R = int(rng.integers(8, 25))
+    v, solid, goal, starts = random_case(rng, R)
+    ref = reference_costs(v, solid, goal, starts, 1.7)
+    assert np.isfinite(ref).all()  # solid boxes never enclose a cavity under 26-connectivity here
+    r = plan(v, solid, goal, starts, 1.7)
+    np.testing.assert_allclose(r.costs, ref, rtol=1e-9)
+    check_paths(r, v, solid, goal, starts, 1.7)
+    ra = plan(v, solid, goal, starts, 1.7, method="astar", heuristic="admissible")
+    np.testing.assert_allclose(ra.costs, ref, rtol=1e-9)
+    check_paths(ra, v, solid, goal, starts, 1.7)
+
+
+def test_paper_heuristic_never_beats_exact_and_can_lose():
+    rng = np.random.default_rng(7)
+    gaps = []
+    for _ in range(4):
+        v, solid, goal, starts = random_case(rng, 20)
+        v = np.where(rng.random(v.shape) < 0.2, 0.05, v)  # cheap corridors make mean >> min
+        exact = plan(v, solid, goal, starts, 1.0)
+        paper = plan(v, solid, goal, starts, 1.0, method="astar", heuristic="paper_mean")
+        assert (paper.costs >= exact.costs * (1 - 1e-12)).all()
+        gaps.append(paper.costs / exact.costs - 1)
+    assert np.max(gaps) > 1e-6, "the inadmissible heuristic should lose somewhere on these fields"
+
+
+def test_deterministic():
+    rng = np.random.default_rng(3)
+    v, solid, goal, starts = random_case(rng, 16)
+    a = plan(v, solid, goal, starts, 1.0)
+    b = plan(v, solid, goal, starts, 1.0)
+    assert all(np.array_equal(p, q) for p, q in zip(a.paths, b.paths))
+
+
+def test_uniform_field_gives_shortest_path():
+    R = 16
+    v = np.full((R, R, R), 1.5)
+    solid = np.zeros((R, R, R), bool)
+    goal, start = (2, 3, 4), (15, 9, 6)
+    r = plan(v, solid, goal, [start], 2.0)
+    d = np.sort(np.abs(np.subtract(start, goal)))
+    # shortest 26-connected length: diagonal moves first, then face-diagonal, then straight
+    shortest = (d[0] * np.sqrt(3) + (d[1] - d[0]) * np.sqrt(2) + (d[2] - d[1])) * 2.0
+    length = np.sqrt((np.diff(r.paths[0], axis=0) ** 2).sum(1)).sum() * 2.0
+    assert length == pytest.approx(shortest, rel=1e-12)
+    assert r.costs[0] == pytest.approx(DRAG.force(1.5) * shortest, rel=1e-12)
+
+
+def test_detour_around_fast_band():
+    # a fast slab between start and goal with a slow gap: the optimum goes through the gap
+    R = 20
+    v = np.ones((R, R, R))
+    v[10, :, :] = 5.0
+    v[10, 0:3, 0:3] = 0.5
+    solid = np.zeros((R, R, R), bool)
+    r = plan(v, solid, (2, 10, 10), [(18, 10, 10)], 1.0)
+    crossing = r.paths[0][r.paths[0][:, 0] == 10]
+    assert (crossing[:, 1] < 3).all() and (crossing[:, 2] < 3).all()
+
+
+def test_unreachable_start():
+    R = 10
+    v = np.ones((R, R, R))
+    solid = np.zeros((R, R, R), bool)
+    solid[4, :, :] = True
+    with pytest.raises(PlanningError, match=r"1 start\(s\) cannot reach the goal: starts\[1\]=\(8, 1, 1\)"):
+        plan(v, solid, (1, 1, 1), [(2, 2, 2), (8, 1, 1)], 1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(goal=(10, 0, 0)), r"goal: \(10, 0, 0\) is outside"),
+        (dict(goal=(5, 5, 5)), r"goal: \(5, 5, 5\) is a solid"),
+        (dict(starts=[(5, 5, 5)]), r"starts\[0\]: \(5, 5, 5\) is a solid"),
+        (dict(starts=[(0, -1, 0)]), r"starts\[0\].*outside"),
+        (dict(solid=np.zeros((10, 10, 9), bool)), r"solid: expected shape"),
+        (dict(velocity=-np.ones((10, 10, 10))), r"velocity: expected magnitudes >= 0"),
+        (dict(velocity=np.full((10, 10, 10), np.nan)), r"velocity: expected finite"),
+        (dict(velocity=np.full((10, 10, 10), np.inf)), r"velocity: expected finite"),
+        (dict(method="bfs"), r"method"),
+        (dict(voxel_m=0.0), r"voxel_m"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    R = 10
+    solid = np.zeros((R, R, R), bool)
+    solid[5, 5, 5] = True
+    args = dict(velocity=np.ones((R, R, R)), solid=solid, goal=(0, 0, 0), starts=[(9, 9, 9)], voxel_m=1.0)
+    args.update(kwargs)
+    with pytest.raises(PlanningError, match=match):
+        plan(**args)
+
+
+def test_current_field_and_starts():
+    rng = np.random.default_rng(0)
+    v = rng.uniform(1, 2, (12, 12, 12)).astype(np.float32)
+    solid = np.zeros_like(v, bool)
+    solid[11, 0:6, :] = True
+    c = current_field(v, solid)
+    assert np.allclose(c[~solid], v[~solid].mean()) and (c[solid] == 0).all()
+    a, b = sample_starts(solid, 36, seed=5), sample_starts(solid, 36, seed=5)
+    assert np.array_equal(a, b) and len({tuple(p) for p in a}) == 36
+    assert (a[:, 0] == 11).all() and not solid[a[:, 0], a[:, 1], a[:, 2]].any()
+    assert not np.array_equal(a, sample_starts(solid, 36, seed=6))
+    with pytest.raises(ValueError, match="fewer than"):
+        sample_starts(solid, 200)
