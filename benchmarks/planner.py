@@ -1,6 +1,6 @@
 """Planner benchmark at 128^3 on a synthetic wake: python benchmarks/planner.py [--resolution R]
 
-Prints: exact all-starts search time; scipy.sparse.csgraph.dijkstra solve time on the same graph
+Prints: exact all-starts search time (auto queue, and the 8-ary heap); scipy.sparse.csgraph.dijkstra solve time on the same graph
 (graph build timed apart) and the ratio; numba compile time cold and from cache (fresh
 subprocesses); the paper's mean-drag A* per start, its suboptimal starts and gap; admissible A*.
 All times are wall seconds on this machine, measured in one process, median of --repeat runs.
@@ -82,7 +82,8 @@ def main() -> None:
     print(f"numba compile + first call: cold {cold:.2f} s, cached {cached:.2f} s (fresh processes, 8^3 call)")
 
     plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)  # warm
-    exact_t, scipy_t = [], []
+    plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m, queue="heap")
+    exact_t, heap_t, scipy_t = [], [], []
     t0 = time.perf_counter()
     G = reversed_graph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag)
     build = time.perf_counter() - t0
@@ -90,13 +91,17 @@ def main() -> None:
     for _ in range(a.repeat):  # interleaved so both see the same machine state
         r = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)
         exact_t.append(r.search_seconds)
+        rh = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m, queue="heap")
+        heap_t.append(rh.search_seconds)
         t0 = time.perf_counter()
         d = dijkstra(G, indices=g)
         scipy_t.append(time.perf_counter() - t0)
     ref = d[np.ravel_multi_index(starts.T, f.velocity.shape)]
     err = float(np.max(np.abs(ref - r.costs) / ref))
-    te, ts = float(np.median(exact_t)), float(np.median(scipy_t))
-    print(f"exact (reverse Dijkstra, all 36 starts): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    te, ts, th = float(np.median(exact_t)), float(np.median(scipy_t)), float(np.median(heap_t))
+    assert np.array_equal(rh.costs, r.costs), "heap and bucket queues disagree"
+    print(f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    print(f"exact with the 8-ary indexed heap: {th:.3f} s median; heap/{r.queue} = {th / te:.2f}x; same costs")
     print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")
 
     k = min(a.astar_starts, 36)

@@ -148,6 +148,101 @@ def reverse_dijkstra(force, blocked, offsets, lengths, goal, targets):
 
 
 @njit(cache=True)
+def reverse_buckets(force, blocked, offsets, lengths, goal, targets, delta, n_buckets):
+    """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
+
+    Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
+    every node in the lowest non-empty bucket already has its final cost (any cheaper route would
+    pass through a queued node at least ``delta`` cheaper, in an earlier bucket, and those are
+    empty), so a bucket is settled in any fixed order and the result is exact. Buckets are doubly
+    linked lists indexed per node, giving O(1) push, pop and decrease-key; ``n_buckets`` >
+    max edge cost / delta + 1 slots are reused cyclically. The caller picks this queue only when
+    the drag range is narrow enough that few buckets are scanned empty. Same returns as
+    :func:`reverse_dijkstra`.
+    """
+    P = force.shape[0]
+    dist = np.full(P, INF)
+    parent = np.full(P, -1, np.int32)
+    state = np.zeros(P, np.int8)  # 0 unseen, 1 queued, 2 settled or blocked
+    for n in range(P):
+        if blocked[n]:
+            state[n] = 2
+    nxt = np.empty(P, np.int32)
+    prv = np.empty(P, np.int32)
+    slot_of = np.empty(P, np.int32)
+    head = np.full(n_buckets, -1, np.int32)
+    inv = 1.0 / delta
+    is_target = np.zeros(P, np.uint8)
+    uniq = np.unique(targets)
+    for t in uniq:
+        is_target[t] = 1
+    remaining = uniq.shape[0]
+    dist[goal] = 0.0
+    head[0] = goal
+    nxt[goal] = -1
+    prv[goal] = -1
+    slot_of[goal] = 0
+    state[goal] = 1
+    queued = 1
+    current = 0
+    expanded = 0
+    nnb = offsets.shape[0]
+    offs = offsets.astype(np.int32)
+    while queued > 0:
+        slot = current % n_buckets
+        u = head[slot]
+        if u == -1:
+            current += 1
+            continue
+        q = nxt[u]
+        head[slot] = q
+        if q != -1:
+            prv[q] = -1
+        queued -= 1
+        state[u] = 2
+        du = dist[u]
+        expanded += 1
+        if is_target[u]:
+            remaining -= 1
+            if remaining == 0:
+                break
+        fu = force[u]
+        for k in range(nnb):
+            w = u + offs[k]
+            sw = state[w]
+            if sw == 2:
+                continue
+            nd = du + fu * lengths[k]
+            if nd < dist[w]:
+                if sw == 1:  # decrease-key: unlink from its bucket
+                    a = prv[w]
+                    b = nxt[w]
+                    if a != -1:
+                        nxt[a] = b
+                    else:
+                        head[slot_of[w]] = b
+                    if b != -1:
+                        prv[b] = a
+                else:
+                    state[w] = 1
+                    queued += 1
+                s2 = np.int64(nd * inv) % n_buckets
+                dist[w] = nd
+                parent[w] = u
+                slot_of[w] = s2
+                h = head[s2]
+                nxt[w] = h
+                prv[w] = -1
+                if h != -1:
+                    prv[h] = w
+                head[s2] = w
+    for n in range(P):  # report only settled costs, as the heap search does
+        if state[n] != 2 or blocked[n]:
+            dist[n] = INF
+    return dist, parent, expanded
+
+
+@njit(cache=True)
 def astar(force, blocked, offsets, lengths, start, goal, coords, goal_xyz, h_per_m, voxel_m, dist, parent, pos, hnode, hkey, touched):
     """Forward A* from ``start`` to ``goal`` with h(n) = h_per_m x Euclidean distance (m).
 

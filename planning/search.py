@@ -20,6 +20,7 @@ from .drag import DragModel
 
 METHODS = ("exact", "astar")
 HEURISTICS = ("admissible", "paper_mean")
+QUEUES = ("auto", "heap", "buckets")
 
 
 class PlanningError(ValueError):
@@ -32,7 +33,7 @@ class PlanResult:
 
     paths: K arrays (L_k, 3) int voxel indices, start first, goal last; costs: (K,) J on the
     field planned on; search_seconds: wall time of the search alone (s); expanded: nodes taken
-    off the open set (summed over starts for A*); method, heuristic: what ran.
+    off the open set (summed over starts for A*); method, heuristic, queue: what ran.
     """
 
     paths: list[np.ndarray]
@@ -41,6 +42,7 @@ class PlanResult:
     expanded: int
     method: str
     heuristic: str | None = None
+    queue: str = "heap"
     per_start_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
@@ -117,18 +119,22 @@ def plan(
     drag: DragModel = DragModel(),
     method: str = "exact",
     heuristic: str = "admissible",
+    queue: str = "auto",
 ) -> PlanResult:
     """Minimum-energy paths from each start to ``goal``.
 
     velocity: (R0, R1, R2) m/s, the field planned on; solid: same shape, bool, non-traversable;
     goal: voxel index; starts: (K, 3) voxel indices; voxel_m: voxel edge (m).
     ``method="exact"`` solves every start with one Dijkstra search from the goal over reversed
-    edges. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"`` (minimum drag
+    edges, on a bucket queue when the drag range allows and an indexed 8-ary heap otherwise
+    (:func:`choose_queue`); both are exact. ``queue="heap"`` or ``"buckets"`` forces one. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"`` (minimum drag
     over traversable voxels x Euclidean distance: exact) or ``"paper_mean"`` (the paper's mean drag
     x distance, which can overestimate and return non-optimal paths).
     """
     if method not in METHODS:
         raise PlanningError(f"method: expected one of {METHODS}, got {method!r}")
+    if queue not in QUEUES:
+        raise PlanningError(f"queue: expected one of {QUEUES}, got {queue!r}")
     if method == "astar" and heuristic not in HEURISTICS:
         raise PlanningError(f"heuristic: expected one of {HEURISTICS}, got {heuristic!r}")
     v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
@@ -142,12 +148,16 @@ def plan(
 
     if method == "exact":
         t0 = time.perf_counter()
-        dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
+        buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, v.shape, force=queue == "buckets")
+        if buckets is None:
+            dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
+        else:
+            dist, parent, expanded = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, *buckets)
         secs = time.perf_counter() - t0
         costs = dist[targets]
         _check_reachable(costs, st)
         paths = [grid.unflat(kernels.follow(parent, int(t), g, max_len)) for t in targets]
-        return PlanResult(paths, costs, secs, int(expanded), "exact", None)
+        return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue="heap" if buckets is None else "buckets")
 
     free_force = drag.force(v[~s])
     h_per_m = float(free_force.min() if heuristic == "admissible" else free_force.mean())
@@ -174,6 +184,28 @@ def plan(
         kernels.reset_touched(touched, nt, dist, parent, pos)
     _check_reachable(costs, st)
     return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, per)
+
+
+def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:
+    """Bucket width and count for the exact search's bucket queue, or None for the heap.
+
+    Buckets are exact for any field with positive drag (see ``kernels.reverse_buckets``) but scan
+    up to (largest path cost / bucket width) slots; that is bounded by about
+    3 R x max(F_D) / min(F_D), so buckets are used while that stays under the node count and the
+    8-ary heap otherwise (near-zero velocities, e.g. stagnation cells of a predicted field).
+    ``force=True`` skips that budget; zero drag anywhere always needs the heap.
+    """
+    fmin = float(free_force.min())
+    fmax = float(free_force.max())
+    if not fmin > 0:
+        if force:
+            raise PlanningError("queue: 'buckets' needs positive velocity on every traversable voxel; use 'heap'")
+        return None
+    if not force and 3 * max(shape) * fmax / fmin > np.prod(shape):
+        return None
+    delta = fmin * float(lengths.min()) * (1.0 - 1e-9)  # margin keeps rounding out of bucket edges
+    n_buckets = int(np.ceil(fmax * float(lengths.max()) / delta)) + 2
+    return delta, n_buckets
 
 
 def _check_reachable(costs, starts):

@@ -56,14 +56,16 @@ def check_paths(result, v, solid, goal, starts, voxel_m):
         assert path_cost(p, v, voxel_m) == pytest.approx(c, rel=1e-12)
 
 
+@pytest.mark.parametrize("queue", ["heap", "buckets"])
 @pytest.mark.parametrize("seed", range(6))
-def test_exact_matches_scipy_reference(seed):
+def test_exact_matches_scipy_reference(seed, queue):
     rng = np.random.default_rng(seed)
     R = int(rng.integers(8, 25))
     v, solid, goal, starts = random_case(rng, R)
     ref = reference_costs(v, solid, goal, starts, 1.7)
     assert np.isfinite(ref).all()  # solid boxes never enclose a cavity under 26-connectivity here
-    r = plan(v, solid, goal, starts, 1.7)
+    r = plan(v, solid, goal, starts, 1.7, queue=queue)
+    assert r.queue == queue
     np.testing.assert_allclose(r.costs, ref, rtol=1e-9)
     check_paths(r, v, solid, goal, starts, 1.7)
     ra = plan(v, solid, goal, starts, 1.7, method="astar", heuristic="admissible")
@@ -84,20 +86,34 @@ def test_paper_heuristic_never_beats_exact_and_can_lose():
     assert np.max(gaps) > 1e-6, "the inadmissible heuristic should lose somewhere on these fields"
 
 
-def test_deterministic():
+@pytest.mark.parametrize("queue", ["heap", "buckets"])
+def test_deterministic(queue):
     rng = np.random.default_rng(3)
     v, solid, goal, starts = random_case(rng, 16)
-    a = plan(v, solid, goal, starts, 1.0)
-    b = plan(v, solid, goal, starts, 1.0)
+    a = plan(v, solid, goal, starts, 1.0, queue=queue)
+    b = plan(v, solid, goal, starts, 1.0, queue=queue)
     assert all(np.array_equal(p, q) for p, q in zip(a.paths, b.paths))
 
 
-def test_uniform_field_gives_shortest_path():
+def test_auto_queue_choice():
+    R = 16
+    solid = np.zeros((R, R, R), bool)
+    narrow = plan(np.full((R, R, R), 2.0), solid, (0, 0, 0), [(15, 15, 15)], 1.0)
+    assert narrow.queue == "buckets"
+    v = np.full((R, R, R), 2.0)
+    v[8, 8, 8] = 0.0  # zero drag: buckets would have zero width
+    assert plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0).queue == "heap"
+    with pytest.raises(PlanningError, match="buckets"):
+        plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="buckets")
+
+
+@pytest.mark.parametrize("queue", ["heap", "buckets"])
+def test_uniform_field_gives_shortest_path(queue):
     R = 16
     v = np.full((R, R, R), 1.5)
     solid = np.zeros((R, R, R), bool)
     goal, start = (2, 3, 4), (15, 9, 6)
-    r = plan(v, solid, goal, [start], 2.0)
+    r = plan(v, solid, goal, [start], 2.0, queue=queue)
     d = np.sort(np.abs(np.subtract(start, goal)))
     # shortest 26-connected length: diagonal moves first, then face-diagonal, then straight
     shortest = (d[0] * np.sqrt(3) + (d[1] - d[0]) * np.sqrt(2) + (d[2] - d[1])) * 2.0
