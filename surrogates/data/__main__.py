@@ -1,0 +1,81 @@
+"""Command line: ``python -m surrogates.data {synth,import-wakeset,summary,demo,figure}``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, summarise
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m surrogates.data", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    s = sub.add_parser("synth", help="build a synthetic-wake dataset file")
+    s.add_argument("--resolution", type=int, default=64)
+    s.add_argument("--out", required=True)
+    s.add_argument("--speeds", default=DEFAULT_SPEEDS, help="LO:HI:STEP m/s, inclusive")
+    s.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
+    s.add_argument("--dtype", choices=("float16", "float32"), default="float16")
+
+    w = sub.add_parser("import-wakeset", help="import WAKESET Fluent CSV exports")
+    w.add_argument("root")
+    w.add_argument("--out", required=True)
+    w.add_argument("--resolution", type=int, default=128)
+    w.add_argument("--speed-scale", type=float, default=0.01, help="m/s per unit of the name's speed digits")
+    w.add_argument("--domain", type=float, default=None, help="cube edge (m); default: extent of the cells")
+    w.add_argument("--origin", type=str, default=None, help="grid corner x,y,z (m); default: centred on the cells")
+    w.add_argument("--max-distance", type=float, default=0.9, help="voxel edges; voxels further from any cell are solid")
+    w.add_argument("--vectors", action="store_true", help="also store velocity_vector")
+    w.add_argument("--dtype", choices=("float16", "float32"), default="float16")
+
+    m = sub.add_parser("summary", help="print a dataset's summary")
+    m.add_argument("path")
+
+    d = sub.add_parser("demo", help="build the default synthetic dataset if missing, then summarise it")
+    d.add_argument("--resolution", type=int, default=64)
+    d.add_argument("--out", required=True)
+
+    g = sub.add_parser("figure", help="write the synthetic slice figure")
+    g.add_argument("--out", default="docs/figures/synthetic_slices.png")
+    g.add_argument("--resolution", type=int, default=128)
+
+    a = ap.parse_args(argv)
+    try:
+        if a.cmd == "synth":
+            path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True)
+            print(f"wrote {path} in {secs:.1f} s")
+            print(summarise(path).text())
+        elif a.cmd == "import-wakeset":
+            from .wakeset import import_wakeset
+
+            origin = tuple(float(v) for v in a.origin.split(",")) if a.origin else None
+            if origin is not None and len(origin) != 3:
+                raise ValueError(f"--origin: expected x,y,z, got {a.origin!r}")
+            path = import_wakeset(
+                a.root, a.out, resolution=a.resolution, speed_scale=a.speed_scale, domain_m=a.domain,
+                origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype,
+            )
+            print(summarise(path).text())
+        elif a.cmd == "summary":
+            print(summarise(a.path).text())
+        elif a.cmd == "demo":
+            from pathlib import Path
+
+            if not Path(a.out).exists():
+                path, secs = build_synthetic(a.out, a.resolution, progress=True)
+                print(f"built {path} in {secs:.1f} s")
+            print(summarise(a.out).text())
+        elif a.cmd == "figure":
+            from .figures import slice_figure
+
+            print(f"wrote {slice_figure(a.out, a.resolution)}")
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,180 @@
+"""Torch dataset and LightningDataModule over a wakeplan dataset file.
+
+Batches are dicts:
+    volume      (B, 1, R, R, R) float32, v / U (the freestream is about 1)
+    horizontal  (B, 1, R, R)    plane z = 0 of ``volume`` (x, y)
+    vertical    (B, 1, R, R)    plane y = 0 of ``volume`` (x, z)
+    speed       (B,) m/s;  angle (B,) deg (negative for a mirrored, port-side case);  index (B,)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from .build import ensure_synthetic
+from .dataset import load_dataset
+from .slices import axis_slices
+
+
+@dataclass(frozen=True)
+class Split:
+    train: np.ndarray
+    val: np.ndarray
+    test: np.ndarray
+
+
+def split_conditions(
+    speed: np.ndarray,
+    angle: np.ndarray,
+    fractions: Sequence[float] = (0.8, 0.1, 0.1),
+    seed: int = 0,
+    holdout_speed: Sequence[float] | None = None,
+    holdout_angle: Sequence[float] | None = None,
+) -> Split:
+    """Seeded split of condition indices into train/val/test.
+
+    With ``holdout_speed=(lo, hi)`` or ``holdout_angle=(lo, hi)`` (inclusive, m/s or deg), every
+    condition in that range goes to test, for generalisation tests; val is then drawn at random
+    from the rest with the val fraction of the whole.
+    """
+    n = len(speed)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n)
+    if holdout_speed is None and holdout_angle is None:
+        fr = np.asarray(fractions, float)
+        if fr.shape != (3,) or (fr < 0).any() or abs(fr.sum() - 1) > 1e-6:
+            raise ValueError(f"split fractions: expected 3 non-negative values summing to 1, got {list(fractions)}")
+        n_val = int(round(fr[1] * n))
+        n_test = int(round(fr[2] * n))
+        if n >= 3 and fr[1] > 0:
+            n_val = max(n_val, 1)
+        if n >= 3 and fr[2] > 0:
+            n_test = max(n_test, 1)
+        val, test, train = order[:n_val], order[n_val : n_val + n_test], order[n_val + n_test :]
+    else:
+        held = np.zeros(n, bool)
+        if holdout_speed is not None:
+            lo, hi = holdout_speed
+            held |= (speed >= lo - 1e-6) & (speed <= hi + 1e-6)
+        if holdout_angle is not None:
+            lo, hi = holdout_angle
+            held |= (angle >= lo - 1e-6) & (angle <= hi + 1e-6)
+        if held.all() or not held.any():
+            raise ValueError(f"holdout: range must hold out some but not all of the {n} conditions")
+        test = order[held[order]]
+        rest = order[~held[order]]
+        n_val = max(1, int(round(fractions[1] * n))) if len(rest) > 1 else 0
+        val, train = rest[:n_val], rest[n_val:]
+    return Split(np.sort(train), np.sort(val), np.sort(test))
+
+
+class WakeVolumes(Dataset):
+    """Samples of a dataset file, normalised by U, with optional port/starboard mirroring.
+
+    Mirroring flips the y axis and negates the heading angle (a port-side case), as WAKESET's own
+    augmentation does; it needs a port/starboard-symmetric hull mask, which is checked.
+    """
+
+    def __init__(self, path: str | Path, indices: Sequence[int], mirror: bool = False):
+        self.path = str(path)
+        self.data = load_dataset(path)
+        self.indices = np.asarray(indices, int)
+        self.mirror = bool(mirror)
+        if self.mirror and not np.array_equal(self.data.solid, self.data.solid[:, ::-1, :]):
+            raise ValueError(f"{path}: key 'solid': mirror augmentation needs a port/starboard-symmetric hull mask")
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, k: int) -> dict:
+        i = int(self.indices[k])
+        u = float(self.data.speed[i])
+        vol = self.data.velocity[i] / u
+        angle = float(self.data.angle[i])
+        # torch's RNG, so Lightning's seed_everything and per-worker seeding make it reproducible.
+        if self.mirror and bool(torch.rand(()) < 0.5):
+            vol = vol[:, ::-1, :]
+            angle = -angle
+        vol = torch.from_numpy(np.ascontiguousarray(vol, dtype=np.float32))[None]
+        h, v = axis_slices(vol)
+        return {
+            "volume": vol,
+            "horizontal": h.contiguous(),
+            "vertical": v.contiguous(),
+            "speed": torch.tensor(u, dtype=torch.float32),
+            "angle": torch.tensor(angle, dtype=torch.float32),
+            "index": torch.tensor(i),
+        }
+
+
+class WakeDataModule(L.LightningDataModule):
+    """Condition-split data for the surrogates; builds the default synthetic file when missing."""
+
+    def __init__(
+        self,
+        path: str = "data/synthetic_64.h5",
+        resolution: int = 64,
+        batch_size: int = 4,
+        num_workers: int = 0,
+        fractions: Sequence[float] = (0.8, 0.1, 0.1),
+        seed: int = 0,
+        holdout_speed: Sequence[float] | None = None,
+        holdout_angle: Sequence[float] | None = None,
+        mirror: bool = False,
+        build_if_missing: bool = True,
+        max_conditions: int | None = None,
+    ):
+        super().__init__()
+        self.save_hyperparameters()
+        self.split: Split | None = None
+
+    def prepare_data(self) -> None:
+        if self.hparams.build_if_missing:
+            ensure_synthetic(self.hparams.path, self.hparams.resolution)
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.split is not None:
+            return
+        p = self.hparams
+        if not Path(p.path).exists():
+            raise FileNotFoundError(f"{p.path}: dataset file not found (set data.build_if_missing=true to build it)")
+        ds = load_dataset(p.path)
+        if ds.resolution != p.resolution:
+            raise ValueError(f"{p.path}: attrs/resolution is {ds.resolution}, expected data.resolution={p.resolution}")
+        speed, angle = ds.speed, ds.angle
+        self.solid = ds.solid
+        ds.close()
+        split = split_conditions(speed, angle, p.fractions, p.seed, p.holdout_speed, p.holdout_angle)
+        if p.max_conditions:
+            # Subsample every split evenly, for quick CPU runs on a big file.
+            frac = min(1.0, p.max_conditions / len(speed))
+            pick = lambda a: a[:: max(1, int(round(1 / frac)))] if len(a) else a  # noqa: E731
+            split = Split(pick(split.train), pick(split.val), pick(split.test))
+        self.split = split
+
+    def _loader(self, idx, shuffle: bool, mirror: bool = False) -> DataLoader:
+        p = self.hparams
+        return DataLoader(
+            WakeVolumes(p.path, idx, mirror=mirror),
+            batch_size=p.batch_size,
+            shuffle=shuffle,
+            num_workers=p.num_workers,
+            persistent_workers=p.num_workers > 0,
+            generator=torch.Generator().manual_seed(p.seed) if shuffle else None,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader(self.split.train, True, mirror=self.hparams.mirror)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader(self.split.val, False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader(self.split.test, False)

@@ -1,0 +1,176 @@
+"""Import WAKESET (ANSYS Fluent ASCII cell exports, CC-BY-4.0) into a dataset file.
+
+One CSV per condition, in a file or a folder named like ``Forward_0100_ms_Angle_00_CUBE_128``
+(speed digits times ``speed_scale`` m/s; angle in degrees). Columns (case, ``-`` or ``_`` free):
+cellnumber, x-coordinate, y-coordinate, z-coordinate, velocity-magnitude, x-velocity, y-velocity,
+z-velocity, total-pressure, static-pressure. Cells inside the hull are absent from the export, so
+voxels with no cell within ``max_distance`` are marked solid (the union over all conditions).
+Plane exports under ``Planes/{Vertical,Horizontal}/`` are not volume data and are skipped.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .dataset import DatasetHeader, write_dataset
+from .geometry import HullGeometry
+
+NAME_RE = re.compile(r"forward_(\d+)_ms_angle_(\d+)(?:_cube_(\d+))?", re.IGNORECASE)
+REQUIRED_COLUMNS = ("x-coordinate", "y-coordinate", "z-coordinate", "velocity-magnitude")
+VECTOR_COLUMNS = ("x-velocity", "y-velocity", "z-velocity")
+
+
+class WakesetError(ValueError):
+    """A WAKESET export that cannot be imported; the message names the file and column."""
+
+
+@dataclass(frozen=True)
+class WakesetCase:
+    path: Path  # the CSV
+    speed: float  # m/s
+    angle: float  # deg
+
+
+def normalise_header(name: str) -> str:
+    return name.strip().strip('"').lower().replace("_", "-").replace(" ", "-")
+
+
+def find_cases(root: str | Path, speed_scale: float = 0.01) -> list[WakesetCase]:
+    """All condition CSVs under ``root``, sorted by (speed, angle)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise WakesetError(f"{root}: expected a folder of WAKESET exports")
+    cases: dict[Path, WakesetCase] = {}
+    for csv in sorted(root.rglob("*.csv")):
+        if "planes" in (p.lower() for p in csv.relative_to(root).parts[:-1]):
+            continue
+        # The condition is named by the file itself or by the nearest folder above it.
+        for part in [csv.stem] + [p.name for p in csv.relative_to(root).parents if p.name]:
+            m = NAME_RE.search(part)
+            if m:
+                break
+        else:
+            continue
+        cases[csv] = WakesetCase(csv, float(m.group(1)) * speed_scale, float(m.group(2)))
+    if not cases:
+        raise WakesetError(f"{root}: no CSV named like Forward_0100_ms_Angle_00_CUBE_128 found")
+    found = sorted(cases.values(), key=lambda c: (c.speed, c.angle, str(c.path)))
+    keys = [(c.speed, c.angle) for c in found]
+    dup = {k for k in keys if keys.count(k) > 1}
+    if dup:
+        raise WakesetError(f"{root}: several CSVs for the same condition(s) {sorted(dup)}")
+    return found
+
+
+def read_cells(path: Path, want_vectors: bool = False) -> dict[str, np.ndarray]:
+    """Columns of one Fluent cell export as float64 arrays, keyed by normalised header."""
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        header = fh.readline()
+    cols = [normalise_header(h) for h in header.split(",")]
+    need = list(REQUIRED_COLUMNS) + (list(VECTOR_COLUMNS) if want_vectors else [])
+    for c in need:
+        if c not in cols:
+            raise WakesetError(f"{path}: column '{c}' missing; expected columns {list(need)}, found {cols}")
+    idx = [cols.index(c) for c in need]
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=idx, ndmin=2, dtype=np.float64)
+    except ValueError as exc:
+        raise WakesetError(f"{path}: unreadable numeric data in columns {need}: {exc}") from exc
+    if data.shape[0] == 0:
+        raise WakesetError(f"{path}: no cell rows")
+    if not np.isfinite(data).all():
+        bad = [need[j] for j in range(len(need)) if not np.isfinite(data[:, j]).all()]
+        raise WakesetError(f"{path}: column(s) {bad}: expected finite values, found NaN or inf")
+    return {c: data[:, j] for j, c in enumerate(need)}
+
+
+def import_wakeset(
+    root: str | Path,
+    out: str | Path,
+    *,
+    resolution: int = 128,
+    speed_scale: float = 0.01,
+    domain_m: float | None = None,
+    origin_m: tuple[float, float, float] | None = None,
+    max_distance_voxels: float = 0.9,
+    vectors: bool = False,
+    dtype: str = "float16",
+    hull: HullGeometry = HullGeometry(),
+) -> Path:
+    """Map every condition's cells onto an R^3 grid by nearest neighbour and write a dataset.
+
+    The grid is a cube of ``domain_m`` (default: the largest extent of the first export's cell
+    centres plus one median cell spacing, the cells' own extent) with corner ``origin_m``
+    (default: centred on the cells' bounding box). A voxel whose nearest
+    cell centre is further than ``max_distance_voxels`` voxel edges has no data and is solid.
+    """
+    cases = find_cases(root, speed_scale)
+    first = read_cells(cases[0].path)
+    pts0 = np.stack([first[c] for c in REQUIRED_COLUMNS[:3]], axis=1)
+    lo, hi = pts0.min(0), pts0.max(0)
+    if domain_m is None:
+        sample = pts0[:: max(1, len(pts0) // 4000)]
+        spacing = float(np.median(cKDTree(pts0).query(sample, k=2)[0][:, 1]))
+        domain_m = float((hi - lo).max()) + spacing
+    if origin_m is None:
+        origin_m = tuple(0.5 * (lo + hi) - 0.5 * domain_m)
+    R = int(resolution)
+    h = domain_m / R
+    axes = [origin_m[a] + (np.arange(R) + 0.5) * h for a in range(3)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+    # Stream: each condition is mapped and written before the next is read (1,091 x 128^3 would
+    # not fit in memory); the solid mask, the union of no-data voxels, is final after the last.
+    nodata = np.zeros(R**3, bool)
+
+    def samples():
+        for i, case in enumerate(cases):
+            cells = first if i == 0 and not vectors else read_cells(case.path, vectors)
+            pts = np.stack([cells[c] for c in REQUIRED_COLUMNS[:3]], axis=1)
+            dist, nn = cKDTree(pts).query(centres, k=1, workers=-1)
+            missing = dist > max_distance_voxels * h
+            nodata[:] |= missing
+            v = cells["velocity-magnitude"][nn].astype(np.float32)
+            v[missing] = 0.0
+            if vectors:
+                vec = np.stack([cells[c][nn] for c in VECTOR_COLUMNS]).astype(np.float32)
+                vec[:, missing] = 0.0
+                yield i, case.speed, case.angle, (v.reshape(R, R, R), vec.reshape(3, R, R, R))
+            else:
+                yield i, case.speed, case.angle, v.reshape(R, R, R)
+
+    def header() -> DatasetHeader:
+        solid = nodata.reshape(R, R, R)
+        if solid.all():
+            raise WakesetError(f"{root}: no voxel has data within {max_distance_voxels} voxels; check domain/origin")
+        return DatasetHeader(
+            resolution=R,
+            solid=solid,
+            goal_index=_goal_from_solid(solid, np.asarray(origin_m), h, hull),
+            domain_m=(domain_m,) * 3,
+            origin_m=tuple(float(v) for v in origin_m),
+            source="wakeset-csv",
+            metadata={"root": str(root), "speed_scale": speed_scale, "files": [str(c.path) for c in cases]},
+        )
+
+    return write_dataset(out, header, samples(), len(cases), dtype=dtype, vectors=vectors, resolution=R)
+
+
+def _goal_from_solid(solid: np.ndarray, origin: np.ndarray, h: float, hull: HullGeometry) -> tuple[int, int, int]:
+    """Bay-opening voxel located from the hull's voxels: bay centre 7 m aft of the bow, hull bottom."""
+    idx = np.argwhere(solid)
+    lo = origin + idx.min(0) * h
+    hi = origin + (idx.max(0) + 1) * h
+    point = np.array([lo[0] + hull.bay_centre_from_bow, 0.5 * (lo[1] + hi[1]), lo[2]])
+    R = solid.shape[0]
+    i, j, k = np.clip(np.floor((point - origin) / h).astype(int), 0, R - 1)
+    while k >= 0 and solid[i, j, k]:
+        k -= 1
+    if k < 0:
+        raise WakesetError("goal_index: no traversable voxel below the bay opening")
+    return int(i), int(j), int(k)
