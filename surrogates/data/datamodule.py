@@ -115,7 +115,11 @@ class WakeVolumes(Dataset):
 
 
 class WakeDataModule(L.LightningDataModule):
-    """Condition-split data for the surrogates; builds the default synthetic file when missing."""
+    """Condition-split data for the surrogates; builds the synthetic file when missing.
+
+    ``build_speeds`` / ``build_angles`` (inclusive LO:HI:STEP) say which conditions a missing file
+    is built with; the default is the paper's 550. ``max_conditions`` thins every split evenly.
+    """
 
     def __init__(
         self,
@@ -129,15 +133,22 @@ class WakeDataModule(L.LightningDataModule):
         holdout_angle: Sequence[float] | None = None,
         mirror: bool = False,
         build_if_missing: bool = True,
+        build_speeds: str = "0.1:5.0:0.1",
+        build_angles: str = "0:50:5",
         max_conditions: int | None = None,
     ):
         super().__init__()
+        # plain lists, not Hydra's ListConfig, so checkpoints load with weights_only=True
+        fractions = [float(f) for f in fractions]
+        holdout_speed = None if holdout_speed is None else [float(v) for v in holdout_speed]
+        holdout_angle = None if holdout_angle is None else [float(v) for v in holdout_angle]
         self.save_hyperparameters()
         self.split: Split | None = None
 
     def prepare_data(self) -> None:
         if self.hparams.build_if_missing:
-            ensure_synthetic(self.hparams.path, self.hparams.resolution)
+            p = self.hparams
+            ensure_synthetic(p.path, p.resolution, speeds=p.build_speeds, angles=p.build_angles)
 
     def setup(self, stage: str | None = None) -> None:
         if self.split is not None:

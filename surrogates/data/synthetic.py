@@ -310,6 +310,8 @@ def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple
 
 def parse_range(text: str, name: str) -> np.ndarray:
     """Parse an inclusive ``LO:HI:STEP`` range (or a single value) into a rounded array."""
+    if isinstance(text, int) and not isinstance(text, bool) and text > 60:
+        raise ValueError(f"--{name}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
     parts = str(text).split(":")
     try:
         vals = [float(v) for v in parts]

@@ -63,32 +63,30 @@ class FiLM(nn.Module):
 
 
 class SelfAttention(nn.Module):
-    """Global self-attention over every position of a 2D or 3D feature map (SAGAN style).
+    """Global multi-head self-attention over every position of a 2D or 3D feature map.
 
-    x: (B, C, *spatial) -> same shape; output = x + gamma * attention(x), gamma starting at 0 so
-    a freshly initialised network is purely convolutional.
+    x: (B, C, *spatial) -> same shape; output = x + gamma * attention(x), gamma starting at 0
+    (SAGAN) so a freshly initialised network is purely convolutional. Queries, keys and values
+    share the head width C / heads: SAGAN's narrower C/8 queries would make
+    scaled_dot_product_attention fall back to the kernel that materialises the N x N matrix
+    (9.2 GB at 32^3 tokens on CPU, measured), while equal widths use the fused flash kernel.
     """
 
-    def __init__(self, channels: int, heads: int = 1, qk_ratio: int = 8, sn: bool = False):
+    def __init__(self, channels: int, heads: int = 1, sn: bool = False):
         super().__init__()
+        while channels % heads:
+            heads -= 1
         self.heads = heads
-        qk = max(heads, channels // qk_ratio)
-        qk = heads * max(1, qk // heads)
-        self.qk_dim = qk
-        self.q = maybe_sn(nn.Linear(channels, qk, bias=False), sn)
-        self.k = maybe_sn(nn.Linear(channels, qk, bias=False), sn)
-        self.v = maybe_sn(nn.Linear(channels, channels, bias=False), sn)
+        self.qkv = maybe_sn(nn.Linear(channels, 3 * channels, bias=False), sn)
         self.gamma = nn.Parameter(torch.zeros(()))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         B, C = x.shape[:2]
-        t = x.flatten(2).transpose(1, 2)  # (B, N, C)
         h = self.heads
-        q = self.q(t).view(B, -1, h, self.qk_dim // h).transpose(1, 2)
-        k = self.k(t).view(B, -1, h, self.qk_dim // h).transpose(1, 2)
-        v = self.v(t).view(B, -1, h, C // h).transpose(1, 2)
+        t = x.flatten(2).transpose(1, 2)  # (B, N, C)
+        q, k, v = (u.reshape(B, -1, h, C // h).transpose(1, 2) for u in self.qkv(t).chunk(3, dim=-1))
         out = F.scaled_dot_product_attention(q, k, v)
-        out = out.transpose(1, 2).reshape(B, -1, C).transpose(1, 2).view_as(x)
+        out = out.transpose(1, 2).reshape(B, -1, C).transpose(1, 2).reshape(x.shape)
         return x + self.gamma * out
 
 

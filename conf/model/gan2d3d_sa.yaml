@@ -1,0 +1,40 @@
+# 2D3DGAN with self-attention (3D), SPEC section 4.3
+_target_: surrogates.modules.VolumeGAN
+_recursive_: false
+name: gan2d3d_sa
+resolution: ${data.resolution}
+paper_batch_size: 2
+generator:
+  _target_: surrogates.networks.gan2d3d.Gan2D3DGenerator
+  resolution: ${data.resolution}
+  latent_dim: 128
+  embed_dim: 64
+  encoder_width: 16
+  encoder_max_width: 64
+  lift_channels: 64
+  min_channels: 8
+  attention_heads: 1
+discriminator:
+  _target_: surrogates.networks.gan2d3d.Gan2D3DDiscriminator
+  resolution: ${data.resolution}
+  base_channels: 16
+  max_channels: 128
+  spectral: true
+optimizer_g: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+optimizer_d: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+loss:
+  adversarial: 1.0
+  mse: 200.0
+  gmse: 200.0
+  ssim: 1.0
+  perceptual: 0.0
+  gmse_sigma: 1.0
+  gmse_gamma: 0.5
+  wake_weight: 0.0
+  wake_radius_m: 10.0
+  vgg_weights: null
+r1_gamma: 1.0
+r1_every: 4
+gradient_clip_val: 1.0
+ema_decay: null
+data_range: 1.0

@@ -1,0 +1,47 @@
+# Regularised PatchGAN GradNorm (3D), SPEC section 4.2
+_target_: surrogates.modules.VolumeGAN
+_recursive_: false
+name: patchgan
+resolution: ${data.resolution}
+paper_batch_size: 4
+generator:
+  _target_: surrogates.networks.patchgan.PatchGANGenerator
+  resolution: ${data.resolution}
+  latent_dim: 128
+  embed_dim: 64
+  slice_vector_dim: 512
+  encoder_width: 16
+  encoder_max_width: 128
+  token_map_size: 16
+  bottleneck_dim: 256
+  start_channels: 16
+  base_channels: 64
+  min_channels: 8
+  film_blocks: 3
+  cross_attention: true
+  attention_heads: 4
+discriminator:
+  _target_: surrogates.networks.patchgan.PatchDiscriminator3D
+  resolution: ${data.resolution}
+  base_channels: 16
+  max_channels: 128
+  attention_resolution: 8
+  spectral: true
+optimizer_g: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+optimizer_d: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+loss:
+  adversarial: 1.0
+  mse: 200.0
+  gmse: 200.0
+  ssim: 1.0
+  perceptual: 0.0      # VGG-19 slice loss; needs local weights (vgg_weights or the torch hub cache)
+  gmse_sigma: 1.0      # voxels
+  gmse_gamma: 0.5
+  wake_weight: 0.0     # extra GMSE weight inside the wake region (planning-relevant objective)
+  wake_radius_m: 10.0
+  vgg_weights: null
+r1_gamma: 1.0
+r1_every: 4
+gradient_clip_val: 1.0
+ema_decay: null
+data_range: 1.0        # PSNR/SSIM range, in units of U

@@ -1,0 +1,39 @@
+# Slice model ("Model 4"): SAGAN generator + PatchGAN discriminator, SPEC section 4.1
+_target_: surrogates.modules.SliceGAN
+_recursive_: false
+name: slice2d
+resolution: ${data.resolution}
+paper_batch_size: 16
+generator:
+  _target_: surrogates.networks.slice2d.SliceGenerator
+  resolution: ${data.resolution}
+  latent_dim: 64
+  embed_dim: 64
+  base_channels: 128
+  min_channels: 16
+  attention_resolution: null   # default R/4
+discriminator:
+  _target_: surrogates.networks.slice2d.SliceDiscriminator
+  resolution: ${data.resolution}
+  base_channels: 32
+  max_channels: 256
+  n_layers: 3
+  spectral: true
+optimizer_g: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+optimizer_d: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
+loss:
+  adversarial: 1.0
+  mse: 200.0
+  gmse: 200.0
+  ssim: 1.0
+  perceptual: 0.0
+  gmse_sigma: 1.0
+  gmse_gamma: 0.5
+  wake_weight: 0.0
+  wake_radius_m: 10.0
+  vgg_weights: null
+r1_gamma: 1.0
+r1_every: 4
+gradient_clip_val: 1.0
+ema_decay: null
+data_range: 1.0

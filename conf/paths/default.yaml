@@ -1,0 +1,5 @@
+# Every directory in one place.
+root_dir: .
+data_dir: ${paths.root_dir}/data
+checkpoint_dir: ${paths.root_dir}/checkpoints
+output_dir: ${paths.root_dir}/outputs/${task_name}/${model.name}/${now:%Y-%m-%d_%H-%M-%S}

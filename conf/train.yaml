@@ -1,0 +1,26 @@
+# Training entry point: python train.py model=patchgan [experiment=cpu_small] [debug=fdr]
+defaults:
+  - _self_
+  - data: synthetic
+  - model: patchgan
+  - trainer: cpu
+  - callbacks: default
+  - logger: default
+  - paths: default
+  - experiment: null
+  - debug: null
+
+task_name: train
+seed: 0
+ckpt_path: null   # resume from this checkpoint
+train: true
+test: false
+
+hydra:
+  run:
+    dir: ${paths.output_dir}
+  sweep:
+    dir: ${paths.root_dir}/multirun/${task_name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

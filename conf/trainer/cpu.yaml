@@ -1,0 +1,12 @@
+_target_: lightning.Trainer
+default_root_dir: ${paths.output_dir}
+accelerator: cpu
+devices: 1
+precision: 32-true      # bf16-mixed also works on CPU
+max_epochs: 10
+min_epochs: 1
+check_val_every_n_epoch: 1
+log_every_n_steps: 5
+num_sanity_val_steps: 0
+deterministic: false
+enable_progress_bar: true

@@ -1,0 +1,204 @@
+"""Losses of SPEC section 5 as pure functions on (B, C, *spatial) tensors of v / U.
+
+Every function works for 2D slices (B, C, H, W) and volumes (B, C, D, H, W).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+# --- adversarial -------------------------------------------------------------------------------
+def hinge_d(real_logits: torch.Tensor, fake_logits: torch.Tensor) -> torch.Tensor:
+    """Discriminator hinge loss: mean relu(1 - D(real)) + mean relu(1 + D(fake))."""
+    return F.relu(1.0 - real_logits).mean() + F.relu(1.0 + fake_logits).mean()
+
+
+def hinge_g(fake_logits: torch.Tensor) -> torch.Tensor:
+    """Generator hinge loss: -mean D(fake)."""
+    return -fake_logits.mean()
+
+
+def r1_penalty(real: torch.Tensor, real_logits: torch.Tensor) -> torch.Tensor:
+    """R1 (Mescheder et al. 2018): mean over the batch of ||d sum D(real) / d real||^2.
+
+    ``real`` must have ``requires_grad`` set before the discriminator saw it.
+    """
+    (grad,) = torch.autograd.grad(real_logits.sum(), real, create_graph=True)
+    return grad.pow(2).flatten(1).sum(1).mean()
+
+
+# --- pixel losses --------------------------------------------------------------------------------
+def mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    return F.mse_loss(pred, target)
+
+
+def gaussian_kernel1d(sigma: float, radius: int | None = None, device=None, dtype=torch.float32) -> torch.Tensor:
+    radius = int(math.ceil(3 * sigma)) if radius is None else radius
+    x = torch.arange(-radius, radius + 1, device=device, dtype=dtype)
+    k = torch.exp(-0.5 * (x / sigma) ** 2)
+    return k / k.sum()
+
+
+def separable_filter(x: torch.Tensor, kernel: torch.Tensor, padding: str = "reflect") -> torch.Tensor:
+    """Convolve every channel of x (B, C, *spatial) with ``kernel`` (K,) along each spatial axis.
+
+    ``padding="reflect"`` keeps the shape; ``"valid"`` shrinks each axis by K - 1.
+    """
+    dims = x.dim() - 2
+    B, C = x.shape[:2]
+    K = kernel.numel()
+    r = K // 2
+    conv = F.conv2d if dims == 2 else F.conv3d
+    y = x.reshape(B * C, 1, *x.shape[2:])
+    if padding == "reflect":
+        y = F.pad(y, [r, r] * dims, mode="reflect")
+    for axis in range(dims):
+        shape = [1, 1] + [1] * dims
+        shape[2 + axis] = K
+        y = conv(y, kernel.view(shape).to(y.dtype))
+    return y.reshape(B, C, *y.shape[2:])
+
+
+def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, extra: torch.Tensor | None = None, extra_weight: float = 0.0) -> torch.Tensor:
+    """Per-voxel GMSE weight map from the ground truth (no gradient flows through it).
+
+    |grad target| by central finite differences along each spatial axis, Gaussian blurred
+    (``sigma`` voxels), raised to ``gamma``, optionally multiplied by (1 + extra_weight x extra)
+    for a region mask ``extra`` (same spatial shape, broadcastable), then normalised to mean 1
+    per sample.
+    """
+    with torch.no_grad():
+        t = target.float()
+        dims = t.dim() - 2
+        grads = torch.gradient(t, dim=tuple(range(2, 2 + dims)))
+        g = torch.sqrt(sum(gi * gi for gi in grads))
+        if sigma > 0:
+            g = separable_filter(g, gaussian_kernel1d(sigma, device=g.device))
+        w = (g + 1e-12) ** gamma
+        if extra is not None and extra_weight > 0:
+            w = w * (1.0 + extra_weight * extra.to(w.dtype))
+        w = w / w.flatten(1).mean(1).view(-1, *([1] * (w.dim() - 1)))
+    return w.to(target.dtype)
+
+
+def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """Gradient-weighted MSE: mean of weights x (pred - target)^2."""
+    return (weights * (pred - target) ** 2).mean()
+
+
+# --- SSIM ------------------------------------------------------------------------------------------
+def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
+    """Mean SSIM with a separable Gaussian window (2D or 3D), as torchmetrics computes it.
+
+    Same constants and border handling as ``torchmetrics.functional.structural_similarity_index_measure``
+    (reflect padding by K // 2, the SSIM map averaged over every voxel, variances clamped at 0),
+    but separable 1D convolutions per moment instead of one dense K^3 kernel, which makes the 3D
+    backward pass cheap.
+    """
+    c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
+    dtype = torch.float32 if pred.dtype in (torch.float16, torch.bfloat16) else pred.dtype
+    x, y = pred.to(dtype), target.to(dtype)
+    kern = gaussian_kernel1d(sigma, kernel_size // 2, device=x.device, dtype=dtype)
+    B, C = x.shape[:2]
+    stack = torch.cat([x, y, x * x, y * y, x * y], dim=1)
+    m = separable_filter(stack, kern, padding="reflect")
+    mx, my, exx, eyy, exy = m.split(C, dim=1)
+    vx, vy = (exx - mx * mx).clamp_min(0.0), (eyy - my * my).clamp_min(0.0)
+    cxy = exy - mx * my
+    s = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
+    return s.mean()
+
+
+def ssim_loss(pred, target, data_range: float = 1.0, **kw) -> torch.Tensor:
+    return 1.0 - ssim(pred, target, data_range, **kw)
+
+
+# --- perceptual ------------------------------------------------------------------------------------
+VGG19_FILE = "vgg19-dcbb9e9d.pth"
+
+
+def find_vgg19_weights(path: str | None = None) -> Path | None:
+    """A local VGG-19 weights file: ``path`` if given, else the torch hub cache; never downloads."""
+    if path:
+        p = Path(os.path.expanduser(path))
+        return p if p.is_file() else None
+    p = Path(torch.hub.get_dir()) / "checkpoints" / VGG19_FILE
+    return p if p.is_file() else None
+
+
+class PerceptualSliceLoss(nn.Module):
+    """VGG-19 feature distance on cross-sectional slices of a volume (or on 2D slices).
+
+    Weights come only from a local file (``weights_path``) or the torch hub cache. Without them
+    the loss is off: ``active`` is False, one warning says why, and ``forward`` returns 0.
+    """
+
+    def __init__(self, weights_path: str | None = None, layers: tuple[int, ...] = (3, 8, 17, 26), n_slices: int = 3):
+        super().__init__()
+        self.n_slices = n_slices
+        self.layers = tuple(layers)
+        found = find_vgg19_weights(weights_path)
+        self.active = found is not None
+        self.reason = None if self.active else f"VGG-19 weights not found ({weights_path or Path(torch.hub.get_dir()) / 'checkpoints' / VGG19_FILE}); perceptual loss off"
+        if not self.active:
+            warnings.warn(self.reason, stacklevel=2)
+            self.features = None
+            return
+        from torchvision.models import vgg19
+
+        net = vgg19()
+        net.load_state_dict(torch.load(found, map_location="cpu", weights_only=True))
+        self.features = net.features[: max(self.layers) + 1].eval()
+        for p in self.features.parameters():
+            p.requires_grad_(False)
+        self.register_buffer("mean", torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1))
+        self.register_buffer("std", torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1))
+
+    def _slices(self, v: torch.Tensor) -> torch.Tensor:
+        if v.dim() == 4:
+            return v.flatten(0, 1).unsqueeze(1)
+        D, H, W = v.shape[2:]
+        out = [v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]]
+        return torch.cat(out, 0)
+
+    def forward(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        if not self.active:
+            return pred.new_zeros(())
+        a = (self._slices(pred).float().repeat(1, 3, 1, 1) - self.mean) / self.std
+        b = (self._slices(target).float().repeat(1, 3, 1, 1) - self.mean) / self.std
+        loss = a.new_zeros(())
+        for i, layer in enumerate(self.features):
+            a, b = layer(a), layer(b)
+            if i in self.layers:
+                loss = loss + F.l1_loss(a, b)
+        return loss
+
+
+# --- wake region -----------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=256)
+def _wake_mask_np(resolution: int, angle: float, radius_m: float, domain_m: float) -> np.ndarray:
+    from surrogates.data.regions import wake_region_mask
+
+    return wake_region_mask(resolution, angle, radius_m, domain_m)
+
+
+def wake_masks(angles: torch.Tensor, resolution: int, radius_m: float, domain_m: float = 155.0, dims: int = 3) -> torch.Tensor:
+    """(B, 1, R, R, R) float masks of the wake region for each angle (deg); 2D: the two planes."""
+    ms = [_wake_mask_np(resolution, round(float(a), 3), float(radius_m), float(domain_m)) for a in angles]
+    t = torch.from_numpy(np.stack(ms)).unsqueeze(1).to(angles.device, torch.float32)
+    if dims == 2:
+        from surrogates.data.slices import axis_slices
+
+        h, v = axis_slices(t)
+        t = torch.cat([h, v], 1)
+    return t

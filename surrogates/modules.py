@@ -1,0 +1,264 @@
+"""Lightning modules: GAN training orchestration only; the maths lives in networks and losses.
+
+Manual optimisation per batch: generator step (adversarial + reconstruction terms), then
+discriminator step on ``fake.detach()`` with the lazy R1 penalty every ``r1_every`` batches,
+gradients clipped through ``self.clip_gradients``. Hyperparameters are plain dicts (networks and
+optimisers as ``_target_`` configs), so a checkpoint alone rebuilds its model and loads with
+``torch.load(weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+from torch import nn
+from torch.nn.attention import SDPBackend, sdpa_kernel
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+from torchmetrics import MeanSquaredError, MetricCollection
+from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
+
+from . import losses as Lf
+from .config import instantiate_safe, plain
+
+DEFAULT_LOSS = {
+    "adversarial": 1.0,
+    "mse": 200.0,
+    "gmse": 200.0,
+    "ssim": 1.0,
+    "perceptual": 0.0,
+    "gmse_sigma": 1.0,
+    "gmse_gamma": 0.5,
+    "wake_weight": 0.0,
+    "wake_radius_m": 10.0,
+    "vgg_weights": None,
+}
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A loss term became NaN or inf; training stops with the step and the term named."""
+
+
+class GANModule(L.LightningModule):
+    """Shared GAN loop; subclasses say how to generate, what the target is and the data dims."""
+
+    dims = 3
+
+    def __init__(
+        self,
+        generator: dict,
+        discriminator: dict,
+        optimizer_g: dict | None = None,
+        optimizer_d: dict | None = None,
+        loss: dict | None = None,
+        r1_gamma: float = 1.0,
+        r1_every: int = 4,
+        gradient_clip_val: float | None = 1.0,
+        ema_decay: float | None = None,
+        data_range: float = 1.0,
+        name: str = "model",
+        resolution: int | None = None,
+        domain_m: float = 155.0,
+        paper_batch_size: int | None = None,
+    ):
+        super().__init__()
+        self.automatic_optimization = False
+        loss = {**DEFAULT_LOSS, **plain(loss or {})}
+        unknown = set(loss) - set(DEFAULT_LOSS)
+        if unknown:
+            raise ValueError(f"model.loss: unknown term(s) {sorted(unknown)}; expected some of {sorted(DEFAULT_LOSS)}")
+        self.save_hyperparameters(
+            {
+                "generator": plain(generator),
+                "discriminator": plain(discriminator),
+                "optimizer_g": plain(optimizer_g or {"_target_": "torch.optim.Adam", "lr": 2e-4, "betas": [0.0, 0.99]}),
+                "optimizer_d": plain(optimizer_d or {"_target_": "torch.optim.Adam", "lr": 2e-4, "betas": [0.0, 0.99]}),
+                "loss": loss,
+                "r1_gamma": r1_gamma,
+                "r1_every": r1_every,
+                "gradient_clip_val": gradient_clip_val,
+                "ema_decay": ema_decay,
+                "data_range": data_range,
+                "name": name,
+                "resolution": resolution,
+                "domain_m": domain_m,
+                "paper_batch_size": paper_batch_size,  # read by experiment=paper
+            }
+        )
+        self.generator = instantiate_safe(self.hparams.generator)
+        self.discriminator = instantiate_safe(self.hparams.discriminator)
+        self.ema = AveragedModel(self.generator, multi_avg_fn=get_ema_multi_avg_fn(ema_decay)) if ema_decay else None
+        self.perceptual = Lf.PerceptualSliceLoss(loss["vgg_weights"]) if loss["perceptual"] > 0 else None
+        self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
+        metrics = MetricCollection(
+            {
+                "mse": MeanSquaredError(),
+                "psnr": PeakSignalNoiseRatio(data_range=data_range),
+                "ssim": StructuralSimilarityIndexMeasure(data_range=data_range),
+            }
+        )
+        self.val_metrics = metrics.clone(prefix="val/")
+        self.batches_seen = 0
+        self._val_example: tuple[torch.Tensor, torch.Tensor, float, float] | None = None
+
+    # --- what subclasses define ---------------------------------------------------------------
+    def generate(self, batch: dict, z: torch.Tensor | None = None, net: nn.Module | None = None) -> torch.Tensor:
+        raise NotImplementedError
+
+    def target(self, batch: dict) -> torch.Tensor:
+        raise NotImplementedError
+
+    # --- losses ---------------------------------------------------------------------------------
+    def _check(self, name: str, value: torch.Tensor) -> torch.Tensor:
+        if not torch.isfinite(value.detach()).all():
+            raise NonFiniteLossError(
+                f"{self.hparams.name}: loss term '{name}' is {value.detach().float().item()} at batch {self.batches_seen} "
+                f"(epoch {self.current_epoch}, global step {self.global_step}); stopping. Lower the learning rate "
+                f"or loss weight, raise r1_gamma, or check the data for NaN."
+            )
+        return value
+
+    def generator_terms(self, fake: torch.Tensor, real: torch.Tensor, batch: dict) -> dict[str, torch.Tensor]:
+        w = self.hparams.loss
+        terms: dict[str, torch.Tensor] = {}
+        if w["adversarial"] > 0:
+            terms["adversarial"] = Lf.hinge_g(self.discriminator(fake, batch["speed"], batch["angle"]))
+        if w["mse"] > 0:
+            terms["mse"] = Lf.mse(fake, real)
+        if w["gmse"] > 0:
+            extra = None
+            if w["wake_weight"] > 0:
+                extra = Lf.wake_masks(batch["angle"], real.shape[-1], w["wake_radius_m"], self.hparams.domain_m, dims=self.dims)
+            weights = Lf.gmse_weights(real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"])
+            terms["gmse"] = Lf.gmse(fake, real, weights)
+        if w["ssim"] > 0:
+            terms["ssim"] = Lf.ssim_loss(fake, real, self.hparams.data_range)
+        if w["perceptual"] > 0 and self.perceptual_active:
+            terms["perceptual"] = self.perceptual(fake, real)
+        return terms
+
+    # --- the loop -------------------------------------------------------------------------------
+    def training_step(self, batch: dict, batch_idx: int) -> None:
+        opt_g, opt_d = self.optimizers()
+        hp = self.hparams
+        real = self.target(batch)
+
+        self.toggle_optimizer(opt_g)
+        fake = self.generate(batch)
+        terms = self.generator_terms(fake, real, batch)
+        loss_g = sum(hp.loss[k] * self._check(k, v) for k, v in terms.items())
+        self._check("generator_total", loss_g)
+        opt_g.zero_grad(set_to_none=True)
+        self.manual_backward(loss_g)
+        if hp.gradient_clip_val:
+            self.clip_gradients(opt_g, gradient_clip_val=hp.gradient_clip_val, gradient_clip_algorithm="norm")
+        opt_g.step()
+        self.untoggle_optimizer(opt_g)
+        if self.ema is not None:
+            self.ema.update_parameters(self.generator)
+
+        log = {f"train/g_{k}": v.detach() for k, v in terms.items()}
+        log["train/g_total"] = loss_g.detach()
+        if hp.loss["adversarial"] > 0:
+            self.toggle_optimizer(opt_d)
+            do_r1 = hp.r1_gamma > 0 and self.batches_seen % max(1, hp.r1_every) == 0
+            real_in = real.detach().requires_grad_(do_r1)
+            # R1 differentiates D's input gradient again; the fused attention kernels have no
+            # double backward, so that forward takes the math kernel (memory ~ tokens^2).
+            with sdpa_kernel(SDPBackend.MATH) if do_r1 else contextlib.nullcontext():
+                real_logits = self.discriminator(real_in, batch["speed"], batch["angle"])
+            fake_logits = self.discriminator(fake.detach(), batch["speed"], batch["angle"])
+            loss_d = self._check("discriminator_hinge", Lf.hinge_d(real_logits, fake_logits))
+            log["train/d_hinge"] = loss_d.detach()
+            if do_r1:
+                # lazy regularisation: scale by the interval so the average strength is r1_gamma / 2
+                r1 = self._check("r1", Lf.r1_penalty(real_in, real_logits))
+                loss_d = loss_d + 0.5 * hp.r1_gamma * hp.r1_every * r1
+                log["train/d_r1"] = r1.detach()
+            opt_d.zero_grad(set_to_none=True)
+            self.manual_backward(loss_d)
+            if hp.gradient_clip_val:
+                self.clip_gradients(opt_d, gradient_clip_val=hp.gradient_clip_val, gradient_clip_algorithm="norm")
+            opt_d.step()
+            self.untoggle_optimizer(opt_d)
+        self.batches_seen += 1
+        self.log_dict(log, prog_bar=False, on_step=True, on_epoch=True, batch_size=real.shape[0])
+        self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=real.shape[0])
+
+    def inference_generator(self) -> nn.Module:
+        return self.ema.module if self.ema is not None else self.generator
+
+    def validation_step(self, batch: dict, batch_idx: int) -> None:
+        real = self.target(batch)
+        z = torch.zeros(real.shape[0], self.generator.latent_dim, device=real.device, dtype=real.dtype)
+        fake = self.generate(batch, z=z, net=self.inference_generator()).float()
+        self.val_metrics.update(fake, real.float())
+        if batch_idx == 0:
+            self._val_example = (fake[0].detach().cpu(), real[0].detach().cpu(), float(batch["speed"][0]), float(batch["angle"][0]))
+
+    def on_validation_epoch_end(self) -> None:
+        out = self.val_metrics.compute()
+        self.log_dict(out, prog_bar=True, sync_dist=True)
+        self.val_metrics.reset()
+        if self._val_example is not None and not self.trainer.sanity_checking:
+            self._write_slice_png(*self._val_example)
+        self._val_example = None
+
+    def _write_slice_png(self, fake: torch.Tensor, real: torch.Tensor, speed: float, angle: float) -> None:
+        from .plots import slice_comparison_figure
+
+        root = Path(self.trainer.log_dir or self.trainer.default_root_dir)
+        path = root / "val_slices" / f"epoch_{self.current_epoch:04d}.png"
+        fig = slice_comparison_figure(fake.numpy(), real.numpy(), f"{self.hparams.name}, U = {speed:.2f} m/s, theta = {angle:.0f} deg, epoch {self.current_epoch}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=80)
+        for logger in self.loggers:
+            exp = getattr(logger, "experiment", None)
+            if hasattr(exp, "add_figure"):
+                exp.add_figure("val/slices", fig, global_step=self.global_step)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+
+    def configure_optimizers(self):
+        hp = self.hparams
+        opt_g = instantiate_safe(hp.optimizer_g, partial=True)(self.generator.parameters())
+        opt_d = instantiate_safe(hp.optimizer_d, partial=True)(self.discriminator.parameters())
+        return [opt_g, opt_d]
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["module_class"] = type(self).__name__
+        checkpoint["batches_seen"] = self.batches_seen
+        checkpoint["perceptual_active"] = self.perceptual_active
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        self.batches_seen = int(checkpoint.get("batches_seen", 0))
+
+
+class SliceGAN(GANModule):
+    """Slice model: (U, theta) -> the two axis planes, (B, 2, R, R)."""
+
+    dims = 2
+
+    def generate(self, batch, z=None, net=None):
+        net = net or self.generator
+        return net(batch["speed"], batch["angle"], z)
+
+    def target(self, batch):
+        return torch.cat([batch["horizontal"], batch["vertical"]], 1)
+
+
+class VolumeGAN(GANModule):
+    """3D model: (slices, U, theta) -> volume (B, 1, R, R, R); trained on the true slices."""
+
+    dims = 3
+
+    def generate(self, batch, z=None, net=None):
+        net = net or self.generator
+        return net(batch["horizontal"], batch["vertical"], batch["speed"], batch["angle"], z)
+
+    def target(self, batch):
+        return batch["volume"]

@@ -1,0 +1,54 @@
+from pathlib import Path
+
+import pytest
+from hydra.utils import instantiate
+
+from tests.hydra_utils import CONF, compose_cfg
+
+GROUPS = {g: sorted(p.stem for p in (Path(CONF) / g).glob("*.yaml")) for g in ("model", "trainer", "experiment", "debug", "data", "callbacks", "logger", "paths")}
+
+
+@pytest.mark.parametrize("model", GROUPS["model"])
+def test_model_configs_compose_and_build(model, tmp_path):
+    cfg = compose_cfg(overrides=[f"model={model}", "data.resolution=32", f"paths.root_dir={tmp_path}"])
+    m = instantiate(cfg.model)
+    assert m.hparams.name == cfg.model.name
+
+
+@pytest.mark.parametrize("trainer", GROUPS["trainer"])
+def test_trainer_configs_compose(trainer):
+    cfg = compose_cfg(overrides=[f"trainer={trainer}"])
+    assert cfg.trainer._target_ == "lightning.Trainer"
+    if trainer == "cpu":
+        instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+
+
+@pytest.mark.parametrize("experiment", GROUPS["experiment"])
+def test_experiment_configs_compose(experiment):
+    for model in ("patchgan", "gan2d3d_sa"):
+        cfg = compose_cfg(overrides=[f"experiment={experiment}", f"model={model}"])
+        assert cfg.model.generator.resolution == cfg.data.resolution
+    if experiment == "paper":
+        assert cfg.data.resolution == 128 and cfg.model.optimizer_g.lr == pytest.approx(4e-5)
+        assert cfg.trainer.max_epochs == 550 and cfg.model.loss.mse == 200 and cfg.model.loss.gmse == 200
+        assert compose_cfg(overrides=["experiment=paper", "model=patchgan"]).data.batch_size == 4
+        assert compose_cfg(overrides=["experiment=paper", "model=gan2d3d_sa"]).data.batch_size == 2
+
+
+@pytest.mark.parametrize("debug", GROUPS["debug"])
+def test_debug_configs_compose(debug):
+    compose_cfg(overrides=[f"debug={debug}"])
+
+
+def test_callbacks_and_loggers_instantiate(tmp_path):
+    cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}"])
+    for group in ("callbacks", "logger"):
+        for c in cfg[group].values():
+            instantiate(c)
+    assert cfg.callbacks.model_checkpoint.dirpath.endswith("checkpoints/patchgan")
+
+
+def test_data_config_builds_datamodule(tmp_path):
+    cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}"])
+    dm = instantiate(cfg.data)
+    assert dm.hparams.resolution == 64 and dm.hparams.build_speeds == "0.1:5.0:0.1"

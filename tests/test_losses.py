@@ -1,0 +1,85 @@
+import numpy as np
+import pytest
+import torch
+from torchmetrics.functional.image import structural_similarity_index_measure as tm_ssim
+
+from surrogates import losses as L
+
+
+def test_hinge_signs():
+    good_real, good_fake = torch.full((4,), 2.0), torch.full((4,), -2.0)
+    assert L.hinge_d(good_real, good_fake) == 0  # confident, correct D: no loss
+    assert L.hinge_d(-good_real, -good_fake) == pytest.approx(6.0)
+    assert L.hinge_g(torch.tensor([3.0, 1.0])) == pytest.approx(-2.0)  # G gains when D calls fakes real
+
+
+def test_r1_on_known_gradient():
+    # D(x) = sum(a * x^2) per sample -> grad = 2 a x, ||grad||^2 = sum 4 a^2 x^2
+    a = torch.tensor([0.5, -1.5, 2.0])
+    x = torch.tensor([[1.0, 2.0, 3.0], [0.0, -1.0, 1.0]], requires_grad=True)
+    logits = (a * x * x).sum(1)
+    expected = ((2 * a * x.detach()) ** 2).sum(1).mean()
+    assert float(L.r1_penalty(x, logits)) == pytest.approx(float(expected))
+
+
+def test_gmse_weight_map():
+    t = torch.ones(2, 1, 16, 16, 16)
+    t[:, :, 8:, :, :] = 0.5  # a step along x
+    w = L.gmse_weights(t, sigma=1.0, gamma=0.5)
+    assert w.shape == t.shape
+    assert torch.allclose(w.flatten(1).mean(1), torch.ones(2), atol=1e-5)
+    step = w[0, 0, 7:9].mean()
+    flat = w[0, 0, 0:3].mean()
+    assert step > 10 * flat  # weight concentrates on the high-gradient region
+    # an extra region multiplies the weight there
+    extra = torch.zeros_like(t)
+    extra[..., :, :8, :] = 1
+    w2 = L.gmse_weights(t, 1.0, 0.5, extra, 3.0)
+    assert w2[0, 0, 7:9, :8].mean() / w2[0, 0, 7:9, 8:].mean() == pytest.approx(4.0, rel=1e-4)
+    p = t + 0.1
+    assert L.gmse(p, t, w) == pytest.approx(0.01, rel=1e-5)  # uniform error: weights average to 1
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_ssim_matches_torchmetrics(dims, rng):
+    shape = (2, 1) + (24,) * dims
+    base = torch.from_numpy(rng.random(shape).astype(np.float32))
+    x = torch.nn.functional.avg_pool3d(base, 3, 1, 1) if dims == 3 else torch.nn.functional.avg_pool2d(base, 3, 1, 1)
+    y = (x + 0.05 * torch.from_numpy(rng.standard_normal(shape).astype(np.float32))).clamp(0, 1)
+    ours = L.ssim(x, y, data_range=1.0)
+    ref = tm_ssim(x, y, data_range=1.0)
+    assert float(ours) == pytest.approx(float(ref), abs=1e-3)
+    assert float(L.ssim(x, x)) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_ssim_loss_backward():
+    x = torch.rand(1, 1, 16, 16, 16, requires_grad=True)
+    L.ssim_loss(x, torch.rand(1, 1, 16, 16, 16)).backward()
+    assert torch.isfinite(x.grad).all() and x.grad.abs().sum() > 0
+
+
+def test_perceptual_off_without_weights(tmp_path):
+    with pytest.warns(UserWarning, match="VGG-19 weights not found"):
+        p = L.PerceptualSliceLoss(weights_path=str(tmp_path / "none.pth"))
+    assert not p.active
+    assert p(torch.rand(1, 1, 8, 8, 8), torch.rand(1, 1, 8, 8, 8)) == 0
+
+
+def test_perceptual_with_local_weights(tmp_path):
+    from torchvision.models import vgg19
+
+    path = tmp_path / "vgg19.pth"
+    torch.save(vgg19().state_dict(), path)  # random weights stand in for the real file
+    p = L.PerceptualSliceLoss(weights_path=str(path), layers=(3,))
+    assert p.active
+    x = torch.rand(1, 1, 16, 16, 16)
+    assert p(x, x) == 0 and p(x, torch.rand_like(x)) > 0
+
+
+def test_wake_masks():
+    m = L.wake_masks(torch.tensor([0.0, 40.0]), 32, 10.0)
+    assert m.shape == (2, 1, 32, 32, 32)
+    assert 0 < m.mean() < 0.2
+    assert not torch.equal(m[0], m[1])
+    m2 = L.wake_masks(torch.tensor([0.0]), 32, 10.0, dims=2)
+    assert m2.shape == (1, 2, 32, 32)

@@ -1,0 +1,72 @@
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from surrogates.config import instantiate_safe
+from tests.hydra_utils import compose_cfg
+
+MODELS = ["slice2d", "patchgan", "gan2d3d_sa"]
+
+
+@pytest.mark.parametrize("R", [32, 64])
+@pytest.mark.parametrize("model", MODELS)
+def test_every_model_config_has_the_right_shapes(model, R):
+    cfg = compose_cfg(overrides=[f"model={model}", f"data.resolution={R}"])
+    G = instantiate_safe(cfg.model.generator)
+    D = instantiate_safe(cfg.model.discriminator)
+    B = 2
+    speed, angle = torch.tensor([0.5, 4.5]), torch.tensor([0.0, 45.0])
+    with torch.no_grad():
+        if model == "slice2d":
+            out = G(speed, angle)
+            assert out.shape == (B, 2, R, R)
+            assert D(out, speed, angle).shape == (B, 1, R // 8, R // 8)
+        else:
+            s = torch.ones(B, 1, R, R)
+            out = G(s, s, speed, angle)
+            assert out.shape == (B, 1, R, R, R)
+            assert D(out, speed, angle).shape == (B, 1, 4, 4, 4)
+    assert torch.isfinite(out).all()
+
+
+def test_patchgan_first_projection_is_small():
+    cfg = compose_cfg(overrides=["model=patchgan", "data.resolution=64"])
+    G = instantiate_safe(cfg.model.generator)
+    total = sum(p.numel() for p in G.parameters())
+    proj = sum(p.numel() for p in G.project.parameters())
+    assert proj < 0.5 * total, f"projection {proj} of {total} parameters"
+
+
+def test_latent_changes_output_and_condition_matters():
+    cfg = compose_cfg(overrides=["model=patchgan", "data.resolution=32"])
+    G = instantiate_safe(cfg.model.generator).eval()
+    s = torch.ones(1, 1, 32, 32)
+    with torch.no_grad():
+        a = G(s, s, torch.tensor([2.0]), torch.tensor([10.0]), torch.zeros(1, 128))
+        b = G(s, s, torch.tensor([2.0]), torch.tensor([10.0]), torch.ones(1, 128))
+        c = G(s, s, torch.tensor([2.0]), torch.tensor([40.0]), torch.zeros(1, 128))
+    assert not torch.allclose(a, b) and not torch.allclose(a, c)
+
+
+def test_instantiate_refuses_foreign_targets():
+    with pytest.raises(ValueError, match="_target_"):
+        instantiate_safe({"_target_": "os.system", "command": "true"})
+
+
+@pytest.mark.slow
+def test_gan2d3d_forward_at_128_under_3gb():
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, torch\n"
+        "from surrogates.networks.gan2d3d import Gan2D3DGenerator\n"
+        "G = Gan2D3DGenerator(128).eval(); s = torch.ones(1, 1, 128, 128)\n"
+        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "with torch.no_grad(): out = G(s, s, torch.tensor([2.0]), torch.tensor([20.0]))\n"
+        "assert out.shape == (1, 1, 128, 128, 128)\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    extra_mb = float(res.stdout.split()[-1])
+    assert extra_mb < 3 * 1024, f"2D3DGAN-SA forward at 128^3 took {extra_mb:.0f} MB over the model"

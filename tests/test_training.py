@@ -1,0 +1,77 @@
+import pytest
+import torch
+from torch.utils.data import DataLoader
+
+from surrogates.checkpoints import load_module, read_checkpoint
+from surrogates.modules import NonFiniteLossError
+from surrogates.training import train
+from tests.hydra_utils import compose_cfg
+
+
+def overrides(small_dataset, tmp_path, model, *extra):
+    return [
+        f"model={model}",
+        "data.resolution=32",
+        f"data.path={small_dataset}",
+        "data.build_if_missing=false",
+        "data.batch_size=2",
+        f"paths.root_dir={tmp_path}",
+        *extra,
+    ]
+
+
+@pytest.mark.parametrize("model", ["slice2d", "patchgan", "gan2d3d_sa"])
+def test_fast_dev_run(small_dataset, tmp_path, model):
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, model, "debug=fdr"))
+    metrics, objs = train(cfg)
+    assert objs["trainer"].global_step == 2  # one batch: a G step and a D step
+    assert {"val/mse", "val/psnr", "val/ssim"} <= set(metrics)
+    assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
+
+
+def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path):
+    ov = overrides(small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "+trainer.limit_train_batches=2", "+trainer.limit_val_batches=1")
+    _, objs = train(compose_cfg(overrides=ov))
+    ckpt = tmp_path / "checkpoints" / "patchgan" / "last.ckpt"
+    assert ckpt.exists()
+    first = read_checkpoint(ckpt)  # weights_only=True
+    assert first["global_step"] == 4 and first["batches_seen"] == 2
+    module = load_module(ckpt)  # the checkpoint alone rebuilds the model
+    sd = objs["model"].state_dict()
+    assert all(torch.equal(module.state_dict()[k], sd[k]) for k in sd)
+    png = list(tmp_path.rglob("val_slices/epoch_0000.png"))
+    assert png, "validation slice PNG missing"
+
+    _, objs2 = train(compose_cfg(overrides=ov[:-3] + ["trainer.max_epochs=2", "+trainer.limit_train_batches=2", "+trainer.limit_val_batches=1", f"ckpt_path={ckpt}"]))
+    assert objs2["trainer"].global_step == 8
+    assert objs2["model"].batches_seen == 4
+
+
+def test_bf16_mixed_on_cpu(small_dataset, tmp_path):
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.precision=bf16-mixed"))
+    metrics, _ = train(cfg)
+    assert torch.isfinite(torch.tensor(metrics["val/mse"]))
+
+
+def test_nan_loss_stops_with_message(small_dataset, tmp_path):
+    import lightning as L
+    from hydra.utils import instantiate
+
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan"))
+    model = instantiate(cfg.model)
+    R = 32
+    vol = torch.ones(2, 1, R, R, R)
+    vol[0, 0, 3, 3, 3] = float("nan")
+    batch = {"volume": vol, "horizontal": torch.ones(2, 1, R, R), "vertical": torch.ones(2, 1, R, R), "speed": torch.tensor([1.0, 2.0]), "angle": torch.tensor([0.0, 20.0])}
+    loader = DataLoader([batch], batch_size=None)
+    trainer = L.Trainer(max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, accelerator="cpu")
+    with pytest.raises(NonFiniteLossError, match=r"loss term 'mse' is nan at batch 0"):
+        trainer.fit(model, train_dataloaders=loader)
+
+
+def test_ema_generator_used_for_validation(small_dataset, tmp_path):
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "model.ema_decay=0.9"))
+    _, objs = train(cfg)
+    m = objs["model"]
+    assert m.ema is not None and m.inference_generator() is m.ema.module
+    assert int(m.ema.n_averaged) == 1
