@@ -23,3 +23,31 @@ def small_dataset(tmp_path_factory):
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoints(small_dataset, tmp_path_factory):
+    """slice2d, patchgan and gan2d3d_sa trained for 2 batches at 32^3; {name: last.ckpt path}."""
+    from surrogates.training import train
+    from tests.hydra_utils import compose_cfg
+
+    root = tmp_path_factory.mktemp("ckpts")
+    out = {}
+    for model in ("slice2d", "patchgan", "gan2d3d_sa"):
+        cfg = compose_cfg(
+            overrides=[
+                f"model={model}",
+                "data.resolution=32",
+                f"data.path={small_dataset}",
+                "data.build_if_missing=false",
+                "data.batch_size=2",
+                f"paths.root_dir={root}",
+                "trainer.max_epochs=1",
+                "+trainer.limit_train_batches=2",
+                "+trainer.limit_val_batches=1",
+                "~logger",
+            ]
+        )
+        train(cfg)
+        out[model] = root / "checkpoints" / model / "last.ckpt"
+    return out

@@ -62,7 +62,7 @@ def test_gan2d3d_forward_at_128_under_3gb():
         "import resource, torch\n"
         "from surrogates.networks.gan2d3d import Gan2D3DGenerator\n"
         "G = Gan2D3DGenerator(128).eval(); s = torch.ones(1, 1, 128, 128)\n"
-        "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "base = int(open('/proc/self/status').read().split('VmRSS:')[1].split()[0])\n"
         "with torch.no_grad(): out = G(s, s, torch.tensor([2.0]), torch.tensor([20.0]))\n"
         "assert out.shape == (1, 1, 128, 128, 128)\n"
         "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024)\n"

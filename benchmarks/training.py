@@ -1,0 +1,111 @@
+"""Training and inference benchmark: python benchmarks/training.py [--steps 20]
+
+Prints steps/min at 32^3, batch 4, fp32 and bf16-mixed, for each 3D model (real Lightning fit
+loop: G step, D step, lazy R1 every 4 batches, clipping), and forward time and peak memory at
+128^3 for both 3D generators (fresh subprocess each, so peak RSS belongs to that forward alone).
+Times are wall seconds on this machine (CPU unless --gpu).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from torch.utils.data import DataLoader
+
+from surrogates.data.slices import axis_slices
+from surrogates.data.synthetic import synthesize_many
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+class BatchTimer(L.Callback):
+    def __init__(self, warmup: int):
+        self.warmup, self.times, self._t = warmup, [], 0.0
+
+    def on_train_batch_start(self, *a):
+        self._t = time.perf_counter()
+
+    def on_train_batch_end(self, *a):
+        self.times.append(time.perf_counter() - self._t)
+
+
+def batches(R: int, B: int, n: int) -> list[dict]:
+    speeds = np.linspace(0.5, 4.5, B * 2)
+    angles = np.tile([0.0, 20.0, 40.0, 50.0], B)[: B * 2]
+    vols = {i: torch.from_numpy(f.velocity / f.speed) for i, f in synthesize_many(speeds, angles, R)}
+    vol = torch.stack([vols[i] for i in range(B * 2)])[:, None]
+    h, v = axis_slices(vol)
+    out = []
+    for k in range(n):
+        sel = slice((k % 2) * B, (k % 2) * B + B)
+        out.append({"volume": vol[sel], "horizontal": h[sel].contiguous(), "vertical": v[sel].contiguous(), "speed": torch.tensor(speeds[sel], dtype=torch.float32), "angle": torch.tensor(angles[sel], dtype=torch.float32)})
+    return out
+
+
+def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str) -> float:
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("train", overrides=[f"model={model_name}", f"data.resolution={R}"])
+    torch.manual_seed(0)
+    model = instantiate(cfg.model)
+    timer = BatchTimer(warmup)
+    trainer = L.Trainer(accelerator=accelerator, devices=1, precision=precision, max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0, callbacks=[timer])
+    trainer.fit(model, train_dataloaders=DataLoader(batches(R, B, steps + warmup), batch_size=None))
+    t = np.asarray(timer.times[warmup:])
+    return 60.0 / float(np.median(t))
+
+
+FORWARD = """
+import resource, time, torch, sys
+from hydra import compose, initialize_config_dir
+from surrogates.config import instantiate_safe
+with initialize_config_dir(config_dir=sys.argv[1], version_base="1.3"):
+    cfg = compose("train", overrides=["model=" + sys.argv[2], "data.resolution=128"])
+dev = torch.device(sys.argv[3])
+G = instantiate_safe(cfg.model.generator).to(dev).eval()
+s = torch.ones(1, 1, 128, 128, device=dev); U = torch.tensor([2.0], device=dev); a = torch.tensor([20.0], device=dev)
+# current RSS, not the peak so far: a transient peak during start-up would hide the forward's
+base = int(open("/proc/self/status").read().split("VmRSS:")[1].split()[0])
+ts = []
+with torch.no_grad():
+    for _ in range(3):
+        if dev.type == "cuda": torch.cuda.synchronize()
+        t = time.perf_counter(); G(s, s, U, a)
+        if dev.type == "cuda": torch.cuda.synchronize()
+        ts.append(time.perf_counter() - t)
+peak = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024
+gpu = torch.cuda.max_memory_allocated() / 2**20 if dev.type == "cuda" else float("nan")
+print(sorted(ts)[1], peak, gpu, sum(p.numel() for p in G.parameters()))
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--gpu", action="store_true")
+    a = ap.parse_args()
+    acc = "gpu" if a.gpu else "cpu"
+    dev = "cuda" if a.gpu else "cpu"
+    print(f"device: {torch.cuda.get_device_name() if a.gpu else 'CPU'}, torch {torch.__version__}, {torch.get_num_threads()} threads")
+    for m in ("patchgan", "gan2d3d_sa"):
+        for prec in ("32-true", "bf16-mixed"):
+            spm = steps_per_minute(m, 32, 4, prec, a.steps, a.warmup, acc)
+            print(f"train {m:10s} 32^3 batch 4 {prec:10s}: {spm:6.1f} steps/min (median of {a.steps} batches)")
+    for m in ("patchgan", "gan2d3d_sa"):
+        res = subprocess.run([sys.executable, "-c", FORWARD, CONF, m, dev], capture_output=True, text=True, check=True)
+        t, peak, gpu, n = res.stdout.split()
+        extra = f", GPU peak {float(gpu):.0f} MiB" if a.gpu else ""
+        print(f"forward {m:10s} 128^3 batch 1 fp32: {float(t):.2f} s (median of 3), peak RSS increase {float(peak):.0f} MiB{extra}, {int(n) / 1e6:.2f} M parameters")
+
+
+if __name__ == "__main__":
+    main()
