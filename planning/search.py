@@ -183,7 +183,7 @@ def plan(
             paths.append(grid.unflat(kernels.follow(parent, g, int(t), max_len))[::-1])
         kernels.reset_touched(touched, nt, dist, parent, pos)
     _check_reachable(costs, st)
-    return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, per)
+    return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, queue="heap", per_start_seconds=per)
 
 
 def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:

@@ -1,0 +1,43 @@
+# Evaluation: python evaluate.py ckpt='checkpoints/*/model.ckpt' [eval.speeds=0.5:5.0:0.5]
+defaults:
+  - _self_
+  - paths: default
+
+task_name: evaluate
+resolution: 64
+dataset: ${paths.data_dir}/synthetic_${resolution}.h5
+build_if_missing: true
+slice_ckpt: ${paths.checkpoint_dir}/slice2d/model.ckpt
+ckpt: []                       # 3D-model checkpoints: paths or globs (a list, or comma separated)
+fid_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # Frechet distance features; skipped if missing
+
+eval:
+  run_name: default
+  run_dir: ${paths.root_dir}/outputs/evaluate/${eval.run_name}
+  speeds: null                 # "LO:HI:STEP" (quoted) subset of the dataset's speeds (m/s), null = all
+  angles: null
+  n_starts: 36
+  seed: 0
+  split_seed: 0                # reconstruction uses the test split of the training split rule
+  split_fractions: [0.8, 0.1, 0.1]
+  wake_radius_m: 10.0
+  data_range: 1.0
+  lpips_net: alex
+  paper_heuristic: true        # also run the paper's mean-drag A* on the cfd field and report its gap
+  n_jobs: 2
+  shard: null                  # "i/n": compute only every n-th condition from i (cluster sharding)
+  progress: true
+  device: cpu
+  timing_repeats: 5
+  speed_edges: [0.3, 1.0, 2.0, 3.0, 4.0, 5.0]
+  angle_edges: [0, 15, 30, 45, 50]
+  examples: [[2.0, 5.0], [4.0, 45.0]]   # (speed m/s, angle deg) of the trajectory figures
+
+hydra:
+  run:
+    dir: ${eval.run_dir}
+  sweep:
+    dir: ${paths.root_dir}/multirun/evaluate/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,8 @@
+# 3D autoencoder whose encoder is the Frechet distance's feature space (SPEC section 8).
+_target_: surrogates.fid_encoder.FIDEncoderModule
+name: fid_encoder
+resolution: ${data.resolution}
+width: 8
+max_width: 64
+num_features: 32
+lr: 1.0e-3

@@ -1,0 +1,264 @@
+"""The planning benchmark per condition (SPEC section 8), cached per (condition, planner).
+
+For each condition: 36 seeded starts on the face x = R-1, the same for every planner; planners
+``current``, ``cfd`` and one per field source; every path scored on the ground truth. Each
+(condition, planner) result is a small JSON file named by a key over everything it depends on
+(dataset, condition, starts, source fingerprint, settings), written atomically, so an
+interrupted run resumes where it stopped and gives identical tables.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts
+from planning.variants import condition_seed
+
+BUILTIN = ("current", "cfd")
+PAPER_ASTAR = "cfd_paper_astar"
+
+
+@dataclass(frozen=True)
+class BenchmarkSettings:
+    dataset: str
+    n_starts: int = 36
+    seed: int = 0
+    wake_radius_m: float = 10.0
+    data_range: float = 1.0
+    paper_heuristic: bool = False  # also run the paper's mean-drag A* on the cfd field
+    fid_encoder: str | None = None
+    lpips_net: str = "alex"
+    torch_threads: int = 1
+
+
+def _dataset_id(path: str) -> str:
+    st = os.stat(path)
+    return f"{Path(path).name}:{st.st_size}:{int(st.st_mtime)}"
+
+
+def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:
+    key = {
+        "dataset": _dataset_id(settings.dataset),
+        "index": index,
+        "speed": round(float(speed), 4),
+        "angle": round(float(angle), 4),
+        "planner": planner,
+        "fingerprint": fingerprint,
+        "n_starts": settings.n_starts,
+        "seed": settings.seed,
+        "reconstruction": reconstruction,
+        "wake_radius_m": settings.wake_radius_m,
+        "fid_encoder": settings.fid_encoder and Path(settings.fid_encoder).name,
+    }
+    h = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    return cache_dir / planner / f"c{index:05d}_{h}.json"
+
+
+def _jsonable(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _write_json(path: Path, obj: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(obj, fh, default=_jsonable)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+# --- per-process state (workers load the dataset and models once) ------------------------------
+_STATE: dict = {}
+
+
+def _state(settings: BenchmarkSettings) -> dict:
+    if _STATE.get("settings") != settings:
+        from surrogates.data import load_dataset
+
+        try:
+            import torch
+
+            torch.set_num_threads(settings.torch_threads)
+        except ImportError:  # pragma: no cover
+            pass
+        _STATE.clear()
+        _STATE["settings"] = settings
+        _STATE["data"] = load_dataset(settings.dataset)
+        _STATE["fid"] = None
+        _STATE["lpips"] = None
+        _STATE["lpips_reason"] = None
+    return _STATE
+
+
+def _fid_features(settings):
+    st = _state(settings)
+    if st["fid"] is None and settings.fid_encoder:
+        from surrogates.checkpoints import load_module
+        from surrogates.fid_encoder import FIDFeatures
+
+        st["fid"] = FIDFeatures(load_module(settings.fid_encoder).encoder)
+    return st["fid"]
+
+
+def _lpips(settings):
+    st = _state(settings)
+    if st["lpips"] is None and st["lpips_reason"] is None:
+        from .reconstruction import load_lpips
+
+        st["lpips"], st["lpips_reason"] = load_lpips(settings.lpips_net)
+    return st["lpips"]
+
+
+def _score_paths(paths, truth, solid, voxel_m, speed, thresholds):
+    ms = [path_metrics(p, truth, solid, voxel_m, speed, thresholds=thresholds) for p in paths]
+    return {
+        "energy_j": [m.energy_j for m in ms],
+        "length_m": [m.length_m for m in ms],
+        "high_velocity_cells": [m.high_velocity_cells for m in ms],
+        "turbulent_cells": [m.turbulent_cells for m in ms],
+    }
+
+
+def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str, index: int, reconstruction: bool) -> list[str]:
+    """Compute every planner of condition ``index`` missing from the cache; returns their names."""
+    st = _state(settings)
+    ds = st["data"]
+    speed, angle = float(ds.speed[index]), float(ds.angle[index])
+    cache_dir = Path(cache_dir)
+    todo = []
+    for name, fp in [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]:
+        rec = reconstruction and name not in BUILTIN and name != PAPER_ASTAR
+        path = cache_path(cache_dir, settings, index, speed, angle, name, fp, rec)
+        if not path.exists():
+            todo.append((name, path, rec))
+    if not todo:
+        return []
+    truth = ds.velocity[index]
+    solid, goal, h = ds.solid, ds.goal_index, ds.voxel_m
+    starts = sample_starts(solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
+    thresholds = FieldThresholds.of(truth, solid, speed)
+    by_name = {s.name: s for s in sources}
+    done = []
+    for name, path, rec in todo:
+        field_s = 0.0
+        method, heuristic = "exact", "admissible"
+        if name == "current":
+            field = current_field(truth, solid)
+        elif name in ("cfd", PAPER_ASTAR):
+            field = truth
+            if name == PAPER_ASTAR:
+                method, heuristic = "astar", "paper_mean"
+        else:
+            field, field_s = by_name[name].predict(speed, angle, ds.resolution, truth, solid)
+        res = plan(field, solid, goal, starts, h, method=method, heuristic=heuristic)
+        out = {
+            "planner": name,
+            "index": index,
+            "speed": speed,
+            "angle": angle,
+            "starts": starts.tolist(),
+            "planned_cost_j": res.costs.tolist(),
+            "search_seconds": res.search_seconds,
+            "field_seconds": field_s,
+            "queue": res.queue,
+            **_score_paths(res.paths, truth, solid, h, speed, thresholds),
+        }
+        if rec:
+            out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
+        _write_json(path, out)
+        done.append(name)
+    return done
+
+
+def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
+    from surrogates.data.regions import wake_region_mask
+
+    from .reconstruction import field_scores, fid_feature_vectors, lpips_values, masked_pair
+
+    wake = wake_region_mask(R, angle, settings.wake_radius_m, domain_m)
+    scores = field_scores(pred, truth, solid, wake, settings.data_range)
+    out: dict = {"recon": asdict(scores)}
+    pairs = masked_pair(pred, truth, solid, wake)
+    feats = _fid_features(settings)
+    out["fid_features"] = fid_feature_vectors(feats, pairs) if feats is not None else None
+    lp = _lpips(settings)
+    out["lpips"] = lpips_values(lp, pairs) if lp is not None else None
+    out["lpips_reason"] = _state(settings)["lpips_reason"]
+    return out
+
+
+def run_benchmark(
+    settings: BenchmarkSettings,
+    sources: Sequence,
+    cache_dir: str | Path,
+    indices: Sequence[int],
+    reconstruction_indices: Sequence[int] = (),
+    n_jobs: int = 1,
+    progress: bool = True,
+) -> dict:
+    """Fill the cache for ``indices`` (parallel over conditions); returns counts and wall time."""
+    t0 = time.perf_counter()
+    recon = set(int(i) for i in reconstruction_indices)
+    jobs = [(int(i), int(i) in recon) for i in indices]
+    computed = 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="conditions", unit="cond")
+    if n_jobs <= 1:
+        for i, r in jobs:
+            computed += len(run_condition(settings, sources, str(cache_dir), i, r))
+            if bar:
+                bar.update()
+    else:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn")) as ex:
+            futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r) for i, r in jobs]
+            for f in futs:
+                computed += len(f.result())
+                if bar:
+                    bar.update()
+    if bar:
+        bar.close()
+    return {"conditions": len(jobs), "computed": computed, "seconds": time.perf_counter() - t0}
+
+
+def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = ()) -> list[dict]:
+    """Every cached record for ``indices``; raises if one is missing (run the benchmark first)."""
+    from surrogates.data import load_dataset
+
+    ds = load_dataset(settings.dataset)
+    recon = set(int(i) for i in reconstruction_indices)
+    names = [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]
+    out = []
+    for i in indices:
+        i = int(i)
+        for name, fp in names:
+            rec = i in recon and name not in BUILTIN and name != PAPER_ASTAR
+            p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
+            if not p.exists():
+                raise FileNotFoundError(f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it")
+            with open(p) as fh:
+                out.append(json.load(fh))
+    ds.close()
+    return out

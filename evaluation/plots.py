@@ -1,0 +1,95 @@
+"""Evaluation figures (PNG): metric maps over speed x angle (paper Figures 3-5), example
+trajectories over field slices, reconstruction-vs-utility scatter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .tables import Aggregate
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def condition_grid(agg: Aggregate, planner: str, metric: str):
+    """Mean over starts per condition on the (speed, angle) lattice: (speeds, angles, Z)."""
+    speeds = np.unique(agg.speed)
+    angles = np.unique(agg.angle)
+    Z = np.full((len(speeds), len(angles)), np.nan)
+    vals = agg.values(planner, metric).mean(axis=1)
+    for v, s, a in zip(vals, agg.speed, agg.angle):
+        Z[np.searchsorted(speeds, s), np.searchsorted(angles, a)] = v
+    return speeds, angles, Z
+
+
+def metric_maps(agg: Aggregate, metric: str, label: str, out: Path) -> Path:
+    """Rows: value, difference and % against current; columns: planners."""
+    plt = _plt()
+    planners = agg.planners
+    fig, axes = plt.subplots(3, len(planners), figsize=(3.2 * len(planners), 8.4), constrained_layout=True, squeeze=False)
+    _, _, base = condition_grid(agg, "current", metric)
+    for c, p in enumerate(planners):
+        s, a, Z = condition_grid(agg, p, metric)
+        ext = [a.min() - 2.5, a.max() + 2.5, s.min(), s.max()]
+        for r, (img, name, cmap) in enumerate(((Z, label, "viridis"), (Z - base, "minus current", "RdBu_r"), (100 * (Z - base) / base, "% vs current", "RdBu_r"))):
+            ax = axes[r, c]
+            if r == 0:
+                im = ax.imshow(img, origin="lower", aspect="auto", extent=ext, cmap=cmap)
+            else:
+                m = np.nanmax(np.abs(img)) or 1.0
+                im = ax.imshow(img, origin="lower", aspect="auto", extent=ext, cmap=cmap, vmin=-m, vmax=m)
+            ax.set_title(f"{p}: {name}", fontsize=9)
+            ax.set_xlabel("angle (deg)")
+            ax.set_ylabel("speed (m/s)")
+            fig.colorbar(im, ax=ax, shrink=0.8)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
+
+
+def trajectory_figure(truth: np.ndarray, solid: np.ndarray, paths: dict[str, list[np.ndarray]], title: str, out: Path) -> Path:
+    """Paths of every planner over the horizontal (x, y) and vertical (x, z) axis planes."""
+    from surrogates.data.slices import axis_slices
+
+    plt = _plt()
+    h, v = axis_slices(np.where(solid, np.nan, truth))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), constrained_layout=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, img, (a, b), name in ((axes[0], h, (0, 1), "horizontal plane z = 0 (x, y)"), (axes[1], v, (0, 2), "vertical plane y = 0 (x, z)")):
+        im = ax.imshow(img.T, origin="lower", cmap="Greys_r")
+        for n, (planner, ps) in enumerate(paths.items()):
+            for k, p in enumerate(ps):
+                ax.plot(p[:, a], p[:, b], color=colors[n % len(colors)], lw=1, alpha=0.8, label=planner if k == 0 else None)
+        ax.set_title(name)
+        fig.colorbar(im, ax=ax, shrink=0.7, label="v (m/s)")
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.suptitle(title)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
+
+
+def utility_scatter(summaries: list[dict], out: Path) -> Path:
+    plt = _plt()
+    keys = [("psnr", "PSNR (dB)"), ("ssim", "SSIM"), ("wake_mse", "wake-region MSE"), ("fd", "Frechet distance")]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.6), constrained_layout=True)
+    for ax, (k, lab) in zip(axes, keys):
+        for r in summaries:
+            ax.scatter(r[k], r["energy_benefit"], s=40)
+            ax.annotate(r["checkpoint"], (r[k], r["energy_benefit"]), fontsize=8)
+        ax.set_xlabel(lab)
+        ax.set_ylabel("energy benefit recovered (%)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out

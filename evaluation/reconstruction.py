@@ -1,0 +1,138 @@
+"""Reconstruction scores of a predicted field against the truth (SPEC section 8).
+
+Pure functions on (R, R, R) arrays of v / U. MSE, PSNR and SSIM come from torchmetrics; each is
+reported over the whole traversable volume and over the wake region (``surrogates.data.regions``),
+because global scores hide wake-core errors. The Frechet distance needs many conditions: features
+are computed per condition (:func:`fid_feature_vectors`) and combined by :func:`frechet_distance`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchmetrics.functional.image import peak_signal_noise_ratio, structural_similarity_index_measure
+
+LPIPS_BACKBONE_FILES = {"alex": "alexnet-owt-7be5be79.pth", "vgg": "vgg16-397923af.pth", "squeeze": "squeezenet1_1-b8a52dc0.pth"}
+
+
+@dataclass(frozen=True)
+class FieldScores:
+    """Per-condition scores (v / U units): whole traversable volume and wake region."""
+
+    mse: float
+    psnr: float
+    ssim: float
+    wake_mse: float
+    wake_psnr: float
+    wake_ssim: float
+
+
+def _psnr(mse: float, data_range: float) -> float:
+    return float(10 * np.log10(data_range**2 / mse)) if mse > 0 else float("inf")
+
+
+def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0) -> FieldScores:
+    """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks."""
+    p = torch.from_numpy(np.asarray(pred, np.float32))[None, None]
+    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None]
+    free = torch.from_numpy(~np.asarray(solid, bool))
+    wk = torch.from_numpy(np.asarray(wake, bool)) & free
+    # Hull voxels carry no prediction target; give both fields the truth there.
+    p = torch.where(free, p, t)
+    err = (p - t) ** 2
+    mse = float(err[0, 0][free].mean())
+    wmse = float(err[0, 0][wk].mean()) if wk.any() else float("nan")
+    ssim_all, ssim_map = structural_similarity_index_measure(p, t, data_range=data_range, return_full_image=True)
+    wssim = float(ssim_map[0, 0][wk].mean()) if wk.any() else float("nan")
+    psnr = float(peak_signal_noise_ratio(p[0, 0][free], t[0, 0][free], data_range=data_range))
+    return FieldScores(mse, psnr, float(ssim_all), wmse, _psnr(wmse, data_range), wssim)
+
+
+def lpips_availability(net: str = "alex") -> tuple[bool, str]:
+    """Whether LPIPS can run offline: its backbone weights must be in the local torch hub cache."""
+    try:
+        import lpips  # noqa: F401
+    except ImportError as exc:  # pragma: no cover
+        return False, f"lpips not importable: {exc}"
+    f = Path(torch.hub.get_dir()) / "checkpoints" / LPIPS_BACKBONE_FILES[net]
+    if not f.is_file():
+        return False, f"LPIPS {net} backbone weights not in the local torch hub cache ({f}); not downloaded"
+    return True, str(f)
+
+
+def mid_slices(v: torch.Tensor) -> torch.Tensor:
+    """(N, 1, R, R, R) -> (3N, 1, R, R): the three orthogonal mid-planes."""
+    D, H, W = v.shape[2:]
+    return torch.cat([v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]], 0)
+
+
+def masked_pair(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
+    """(pred, truth) as (1, 1, R, R, R) tensors over the whole volume and over the wake region
+    (outside it both set to the freestream, 1); hull voxels take the truth in both."""
+    p = torch.from_numpy(np.where(solid, truth, pred).astype(np.float32))[None, None]
+    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None]
+    w = torch.from_numpy(np.asarray(wake, bool))[None, None]
+    return {"all": (p, t), "wake": (torch.where(w, p, 1.0), torch.where(w, t, 1.0))}
+
+
+@torch.no_grad()
+def fid_feature_vectors(features: torch.nn.Module, pairs: dict) -> dict[str, list[float]]:
+    """FID-encoder features of one condition: {'real', 'fake', 'real_wake', 'fake_wake'}."""
+    out = {}
+    for key, (a, b) in pairs.items():
+        suffix = "" if key == "all" else "_wake"
+        out["fake" + suffix] = features(a)[0].double().tolist()
+        out["real" + suffix] = features(b)[0].double().tolist()
+    return out
+
+
+@torch.no_grad()
+def lpips_values(model: torch.nn.Module, pairs: dict) -> dict[str, float]:
+    """Mean LPIPS over the three orthogonal mid-slices, whole volume and wake region."""
+    out = {}
+    for key, (a, b) in pairs.items():
+        # LPIPS expects [-1, 1]: v / U in [0, 2] maps there (clipped)
+        sa = (mid_slices(a).clamp(0, 2) - 1.0).repeat(1, 3, 1, 1)
+        sb = (mid_slices(b).clamp(0, 2) - 1.0).repeat(1, 3, 1, 1)
+        out[key] = float(model(sa, sb).mean())
+    return out
+
+
+def load_lpips(net: str = "alex"):
+    """An LPIPS model built from local weights only, or (None, reason)."""
+    ok, info = lpips_availability(net)
+    if not ok:
+        return None, info
+    import lpips
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return lpips.LPIPS(net=net, verbose=False).eval(), None
+
+
+class _Precomputed(torch.nn.Module):
+    """Identity 'feature extractor' so torchmetrics' FID accumulates features computed earlier."""
+
+    def __init__(self, num_features: int):
+        super().__init__()
+        self.num_features = num_features
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x
+
+
+def frechet_distance(real: np.ndarray, fake: np.ndarray) -> float:
+    """Frechet distance between two feature sets (N, F), through torchmetrics' FID."""
+    from torchmetrics.image.fid import FrechetInceptionDistance
+
+    real, fake = np.asarray(real, np.float64), np.asarray(fake, np.float64)
+    if len(real) < 2 or len(fake) < 2:
+        return float("nan")
+    fid = FrechetInceptionDistance(feature=_Precomputed(real.shape[1]), normalize=True)
+    fid.update(torch.from_numpy(real), real=True)
+    fid.update(torch.from_numpy(fake), real=False)
+    return float(fid.compute())

@@ -1,0 +1,237 @@
+"""``evaluate(cfg)``: the plain function behind ``evaluate.py``.
+
+Scores every checkpoint twice (reconstruction on held-out conditions; planning benefit over the
+benchmark conditions) and writes the tables, plots and a summary into the run directory.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, ListConfig
+
+from .benchmark import BenchmarkSettings, load_records, run_benchmark
+from .bins import Bins
+from .sources import CheckpointSource
+
+log = logging.getLogger(__name__)
+
+
+def _as_list(x) -> list[str]:
+    if x is None:
+        return []
+    if isinstance(x, (list, tuple, ListConfig)):
+        return [str(v) for v in x]
+    return [s for s in str(x).split(",") if s]
+
+
+def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[CheckpointSource]:
+    """3D checkpoints from paths or globs, each paired with the slice model; names from the
+    checkpoint's model name, made unique with the file stem when needed."""
+    from surrogates.checkpoints import read_checkpoint
+
+    paths: list[str] = []
+    for pat in _as_list(ckpt):
+        hits = sorted(glob.glob(pat))
+        if not hits:
+            raise FileNotFoundError(f"ckpt: {pat!r} matches no checkpoint file")
+        paths += [h for h in hits if h not in paths]
+    if paths and not Path(slice_ckpt).is_file():
+        raise FileNotFoundError(f"slice_ckpt: {slice_ckpt} not found; train it with python train.py model=slice2d")
+    names = []
+    for p in paths:
+        hp = read_checkpoint(p).get("hyper_parameters", {})
+        names.append(str(hp.get("name", Path(p).parent.name)))
+    out = []
+    for p, n in zip(paths, names):
+        if names.count(n) > 1:
+            n = f"{n}_{Path(p).stem}"
+        out.append(CheckpointSource(n, slice_ckpt, p, device))
+    return out
+
+
+def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
+    """Indices whose speed and angle lie on the given LO:HI:STEP lattices (None: all)."""
+    from surrogates.data.synthetic import parse_range
+
+    keep = np.ones(len(speed), bool)
+    if speeds:
+        keep &= np.isclose(speed[:, None], parse_range(speeds, "eval.speeds")[None, :], atol=1e-4).any(1)
+    if angles:
+        keep &= np.isclose(angle[:, None], parse_range(angles, "eval.angles")[None, :], atol=1e-4).any(1)
+    if not keep.any():
+        raise ValueError(f"eval.speeds={speeds!r}, eval.angles={angles!r}: no condition of the dataset matches")
+    return np.flatnonzero(keep)
+
+
+def parse_shard(shard: str | None, n: int) -> slice | None:
+    if not shard:
+        return None
+    try:
+        i, k = (int(v) for v in str(shard).split("/"))
+        assert 0 <= i < k
+    except Exception:
+        raise ValueError(f"eval.shard: expected 'i/n' with 0 <= i < n, got {shard!r}") from None
+    return slice(i, None, k)
+
+
+def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    from surrogates.data import load_dataset
+    from surrogates.data.build import ensure_synthetic
+    from surrogates.data.datamodule import split_conditions
+
+    t_start = time.perf_counter()
+    ev = cfg.eval
+    if cfg.get("build_if_missing", True):
+        ensure_synthetic(cfg.dataset, int(cfg.resolution))
+    ds = load_dataset(cfg.dataset)
+    sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device)
+    fid = cfg.get("fid_encoder")
+    fid = fid if fid and Path(fid).is_file() else None
+    settings = BenchmarkSettings(
+        dataset=str(cfg.dataset),
+        n_starts=int(ev.n_starts),
+        seed=int(ev.seed),
+        wake_radius_m=float(ev.wake_radius_m),
+        data_range=float(ev.data_range),
+        paper_heuristic=bool(ev.paper_heuristic),
+        fid_encoder=fid,
+        lpips_net=str(ev.lpips_net),
+    )
+    plan_idx = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
+    split = split_conditions(ds.speed, ds.angle, list(ev.split_fractions), int(ev.split_seed))
+    recon_idx = np.sort(split.test) if sources else np.array([], int)
+    all_idx = np.union1d(plan_idx, recon_idx)
+    run_dir = Path(ev.run_dir)
+    cache = run_dir / "cache"
+    shard = parse_shard(ev.get("shard"), len(all_idx))
+    todo = all_idx[shard] if shard else all_idx
+    log.info("evaluating %d conditions (%d planning, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
+    stats = run_benchmark(settings, sources, cache, todo, recon_idx, n_jobs=int(ev.n_jobs), progress=bool(ev.progress))
+    result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources]}
+    if shard:
+        print(f"shard {ev.shard}: {len(todo)} conditions cached under {cache}; run again without eval.shard to write the tables")
+        return result
+    report = run_dir / "report" / ("+".join(s.name for s in sources) or "baselines")
+    records = load_records(settings, sources, cache, all_idx, recon_idx)
+    result.update(write_report(cfg, ds, settings, sources, records, plan_idx, report))
+    result["wall_seconds"] = time.perf_counter() - t_start
+    (report / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
+    print(f"report: {report}")
+    return result
+
+
+def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) -> dict[str, Any]:
+    from . import plots
+    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, headline_table, metric_table, optimality_gap_table, trajectory_rows, write_rows_csv
+    from .utility import utility_table
+
+    ev = cfg.eval
+    bins = Bins(tuple(ev.speed_edges), tuple(ev.angle_edges))
+    plan_set = set(int(i) for i in plan_idx)
+    plan_records = [r for r in records if r["index"] in plan_set]
+    agg = Aggregate(plan_records, bins)
+    tables = {}
+    for m in METRICS + ("search_seconds",):
+        tables[f"table_{m}"] = metric_table(agg, m)
+    tables["table_benefit_recovered"] = benefit_table(agg)
+    tables["headline"] = headline_table(agg)
+    gap = optimality_gap_table(agg)
+    if gap is not None:
+        tables["table_paper_astar_gap"] = gap
+    summaries = []
+    if sources:
+        ut, corr, summaries = utility_table(records, agg)
+        tables["table_reconstruction_vs_utility"] = ut
+        tables["table_spearman"] = corr
+    for stem, t in tables.items():
+        t.write(report / "tables", stem)
+    write_rows_csv(trajectory_rows(plan_records), report / "trajectories.csv")
+
+    figs = report / "figures"
+    for m in ("energy_j", "length_m", "high_velocity_cells"):
+        plots.metric_maps(agg, m, METRIC_LABELS[m], figs / f"map_{m}.png")
+    if summaries:
+        plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png")
+    _example_trajectories(ds, settings, sources, ev, figs)
+    timing = _timing(ds, sources, ev, settings)
+    timing.write(report / "tables", "table_timing")
+    tables["table_timing"] = timing
+    _summary_md(report, tables, summaries, len(plan_idx), ds)
+    return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries, "report": str(report)}
+
+
+def _nearest(ds, speed, angle) -> int:
+    return int(np.argmin((ds.speed - speed) ** 2 / 25 + (ds.angle - angle) ** 2 / 2500))
+
+
+def _example_trajectories(ds, settings, sources, ev, figs: Path) -> None:
+    from planning import current_field, plan, sample_starts
+    from planning.variants import condition_seed
+
+    from . import plots
+
+    for sp, an in ev.examples:
+        i = _nearest(ds, sp, an)
+        truth = ds.velocity[i]
+        speed, angle = float(ds.speed[i]), float(ds.angle[i])
+        starts = sample_starts(ds.solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))[:6]
+        fields = {"current": current_field(truth, ds.solid), "cfd": truth}
+        for s in sources:
+            fields[s.name] = s.predict(speed, angle, ds.resolution, truth, ds.solid)[0]
+        paths = {n: plan(f, ds.solid, ds.goal_index, starts, ds.voxel_m).paths for n, f in fields.items()}
+        plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, 6 of the 36 starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
+
+
+def _timing(ds, sources, ev, settings):
+    from planning import sample_starts
+    from planning.variants import condition_seed
+
+    from .timing import timing_table
+
+    i = _nearest(ds, 2.5, 20.0)
+    speed, angle = float(ds.speed[i]), float(ds.angle[i])
+    starts = sample_starts(ds.solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
+    pipes = {}
+    for s in sources:
+        if isinstance(s, CheckpointSource):
+            s.predict(speed, angle, ds.resolution, None, None)
+            pipes[s.name] = s._pipe
+    return timing_table(pipes, ds.velocity[i], ds.solid, ds.goal_index, starts, ds.voxel_m, speed, angle, int(ev.timing_repeats), ev.device)
+
+
+def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds) -> None:
+    lines = [
+        "# wakeplan evaluation report",
+        "",
+        f"Dataset: `{ds.path}` (source `{ds.source}`, {ds.resolution}^3, {ds.n_conditions} conditions); "
+        f"planning benchmark over {n_plan} conditions x 36 seeded starts on the face x = R-1, the same starts for every planner.",
+        "",
+        "Planners differ only in the field they plan on: `current` (every traversable voxel at the volume-mean speed), "
+        "`cfd` (the ground-truth field) and one per surrogate checkpoint (the hierarchical pipeline's predicted field). "
+        "Every path is scored on the ground truth: energy = sum of drag x step length (J), length (m), high-velocity cells "
+        "(path nodes at or above median + std of the true field), turbulent cells (steps changing v by at least 0.5 % of U).",
+        "",
+        "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd): 100 % means the surrogate planned as well as "
+        "knowing the true field, 0 % no better than the uniform current.",
+        "",
+    ]
+    if ds.source.startswith("synthetic"):
+        lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
+    for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+        if stem in tables:
+            lines += [tables[stem].to_markdown(), ""]
+    lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")
+    if lpips_reason:
+        lines += [f"LPIPS: unavailable ({lpips_reason}).", ""]
+    if summaries and all(np.isnan(s["fd"]) for s in summaries):
+        lines += ["Frechet distance: unavailable (no FID-encoder checkpoint; train one with `python train.py model=fid_encoder`).", ""]
+    lines += ["Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
+              "One row per trajectory: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
+    (report / "summary.md").write_text("\n".join(lines))

@@ -1,0 +1,84 @@
+"""Field sources: what supplies v to a surrogate planner (SPEC section 6, planner variants).
+
+A source maps one condition to a velocity field (R, R, R) m/s on the planning grid and the
+seconds its generation took. ``current`` and ``cfd`` are built in; each checkpoint pair is a
+:class:`CheckpointSource`. ``TruthSource`` and ``CurrentSource`` exist to check the scoring maths
+(a surrogate that is the truth must recover exactly 100 % of the benefit, one that is the current
+field exactly 0 %).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planning import current_field
+
+
+def file_fingerprint(*paths: str | Path) -> str:
+    h = hashlib.sha1()
+    for p in paths:
+        with open(p, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    return h.hexdigest()[:12]
+
+
+@dataclass
+class CheckpointSource:
+    """The hierarchical pipeline of a slice-model and a 3D-model checkpoint."""
+
+    name: str
+    slice_ckpt: str
+    volume_ckpt: str
+    device: str = "cpu"
+    fingerprint: str = ""
+    _pipe: object = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        for p in (self.slice_ckpt, self.volume_ckpt):
+            if not Path(p).is_file():
+                raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
+        if not self.fingerprint:
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt)
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_pipe"] = None
+        return d
+
+    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+        if self._pipe is None:
+            from surrogates.pipeline import SurrogatePipeline
+
+            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device)
+        p = self._pipe.predict(speed, angle, resolution)
+        return p.velocity, p.total_seconds
+
+
+@dataclass
+class TruthSource:
+    """Returns the ground truth: recovers 100 % of the benefit by construction."""
+
+    name: str = "oracle_truth"
+    fingerprint: str = "truth"
+
+    def predict(self, speed, angle, resolution, truth, solid):
+        t0 = time.perf_counter()
+        return np.array(truth, copy=True), time.perf_counter() - t0
+
+
+@dataclass
+class CurrentSource:
+    """Returns the ``current`` field: recovers 0 % of the benefit by construction."""
+
+    name: str = "oracle_current"
+    fingerprint: str = "current"
+
+    def predict(self, speed, angle, resolution, truth, solid):
+        t0 = time.perf_counter()
+        return current_field(truth, solid), time.perf_counter() - t0

@@ -1,0 +1,77 @@
+"""Timing table like the paper's Table 4, measured honestly: warm-up calls first, CUDA
+synchronised around each timed call, median of N, the hardware named."""
+
+from __future__ import annotations
+
+import platform
+import time
+from typing import Callable
+
+import numpy as np
+
+from .tables import Table
+
+
+def hardware_name(device: str = "cpu") -> str:
+    if device.startswith("cuda"):
+        import torch
+
+        return torch.cuda.get_device_name(torch.device(device))
+    name = platform.processor() or platform.machine()
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:  # pragma: no cover
+        pass
+    import os
+
+    return f"{name} ({os.cpu_count()} logical CPUs)"
+
+
+def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 2, sync: Callable[[], None] | None = None) -> tuple[float, float]:
+    """(median, min) seconds of ``fn`` after ``warmup`` untimed calls."""
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(repeats):
+        if sync:
+            sync()
+        t = time.perf_counter()
+        fn()
+        if sync:
+            sync()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts)), float(np.min(ts))
+
+
+def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, starts, voxel_m: float, speed: float, angle: float, repeats: int = 5, device: str = "cpu") -> Table:
+    """pipelines: {name: SurrogatePipeline}. Rows: slice model, each 3D generator, full pipeline,
+    exact planner search (36 starts, cfd field), and the paper's A* per start."""
+    import torch
+
+    from planning import plan
+
+    sync = (lambda: torch.cuda.synchronize()) if device.startswith("cuda") else None
+    t = Table(f"Timing, median of {repeats} after warm-up, on {hardware_name(device)}", ["component", "path", "median (s)", "min (s)"])
+    R = truth.shape[0]
+    for name, pipe in pipelines.items():
+        s = torch.tensor([float(speed)], device=pipe.device)
+        a = torch.tensor([float(angle)], device=pipe.device)
+        with torch.no_grad():
+            zs = torch.zeros(1, pipe.slice_net.latent_dim, device=pipe.device)
+            med, mn = median_time(lambda: pipe.slice_net(s, a, zs), repeats, sync=sync)
+            t.rows.append(["slice model", name, med, mn])
+            planes = pipe.slice_net(s, a, zs)
+            zv = torch.zeros(1, pipe.volume_net.latent_dim, device=pipe.device)
+            med, mn = median_time(lambda: pipe.volume_net(planes[:, :1], planes[:, 1:], s, a, zv), repeats, sync=sync)
+            t.rows.append(["3D generator", name, med, mn])
+        med, mn = median_time(lambda: pipe.predict(speed, angle, R), repeats, sync=sync)
+        t.rows.append(["full pipeline (field only)", name, med, mn])
+    res = []
+    med, mn = median_time(lambda: res.append(plan(truth, solid, goal, starts, voxel_m)), repeats)
+    t.rows.append([f"exact search, {len(starts)} starts ({res[-1].queue} queue)", "cfd field", med, mn])
+    pm = plan(truth, solid, goal, starts[:4], voxel_m, method="astar", heuristic="paper_mean")
+    t.rows.append(["paper mean-drag A*, per start", "cfd field", float(np.median(pm.per_start_seconds)), float(pm.per_start_seconds.min())])
+    return t

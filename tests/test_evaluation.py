@@ -1,0 +1,117 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.bins import Bins
+from evaluation.run import evaluate
+from evaluation.sources import CurrentSource, TruthSource
+from evaluation.tables import Aggregate, benefit_recovered, benefit_table
+from tests.hydra_utils import compose_cfg
+
+
+def eval_cfg(dataset, run_dir, *extra):
+    return compose_cfg(
+        "evaluate",
+        overrides=[
+            "resolution=32",
+            f"dataset={dataset}",
+            f"eval.run_dir={run_dir}",
+            "eval.n_jobs=1",
+            "eval.progress=false",
+            "eval.timing_repeats=2",
+            "eval.split_fractions=[0.5,0.25,0.25]",
+            *extra,
+        ],
+    )
+
+
+def test_oracle_sources_recover_exactly_100_and_0_percent(small_dataset, tmp_path):
+    settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=12)
+    sources = [TruthSource(), CurrentSource()]
+    idx = list(range(12))
+    run_benchmark(settings, sources, tmp_path, idx, progress=False)
+    agg = Aggregate(load_records(settings, sources, tmp_path, idx), Bins())
+    t = benefit_table(agg)
+    cols = t.columns
+    defined = 0
+    for row in t.rows:
+        for metric in ("energy_j", "high_velocity_cells"):
+            truth = row[cols.index(f"oracle_truth {metric}")]
+            cur = row[cols.index(f"oracle_current {metric}")]
+            if not math.isnan(truth):
+                defined += 1
+                assert truth == 100.0 and cur == 0.0
+    assert defined > 0
+
+
+def test_benefit_undefined_within_noise():
+    rng = np.random.default_rng(0)
+    cur = rng.normal(100, 5, 200)
+    cfd = cur + rng.normal(0, 5, 200)  # no real benefit, only noise
+    assert not benefit_recovered(cur, cfd, cur).defined
+    b = benefit_recovered(cur, cur - 10.0, cur - 5.0)
+    assert b.defined and b.value == pytest.approx(0.5)
+
+
+def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_checkpoints, tmp_path):
+    run = tmp_path / "run"
+    extra = [f"slice_ckpt={tiny_checkpoints['slice2d']}", f"ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]", "fid_encoder=null"]
+    r1 = evaluate(eval_cfg(small_dataset, run, *extra))
+    assert r1["benchmark"]["computed"] > 0
+    report = run / "report" / "patchgan+gan2d3d_sa"
+    for stem in ("headline", "table_energy_j", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_timing"):
+        for ext in ("csv", "md", "tex"):
+            assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
+    assert (report / "summary.md").read_text().count("Benefit recovered") >= 1
+    assert len(list((report / "figures").glob("*.png"))) >= 5
+    rows = (report / "trajectories.csv").read_text().splitlines()
+    assert len(rows) == 1 + 12 * 36 * 5  # current, cfd, paper A*, two surrogates
+    ut = {r[0]: r for r in r1["tables"]["table_reconstruction_vs_utility"]}
+    assert set(ut) == {"patchgan", "gan2d3d_sa"}
+    assert all(np.isfinite(ut[n][1]) and ut[n][2] > 0 for n in ut)  # MSE, PSNR present
+
+    # wall-clock tables are re-measured for recomputed conditions; every metric table must match
+    timed = ("table_timing", "table_search_seconds")
+    before = {p.name: p.read_text() for p in (report / "tables").glob("*.csv") if p.stem not in timed}
+    # an interrupted run: some cached results lost
+    lost = sorted((run / "cache" / "patchgan").glob("*.json"))[:3]
+    for p in lost:
+        p.unlink()
+    r2 = evaluate(eval_cfg(small_dataset, run, *extra))
+    assert r2["benchmark"]["computed"] == 3
+    after = {p.name: p.read_text() for p in (report / "tables").glob("*.csv") if p.stem not in timed}
+    assert len(after) >= 8
+    assert before == after
+
+
+def test_shards_then_aggregate(small_dataset, tmp_path):
+    run = tmp_path / "run"
+    for s in ("0/2", "1/2"):
+        r = evaluate(eval_cfg(small_dataset, run, f"eval.shard={s}", "eval.paper_heuristic=false"))
+        assert "tables" not in r
+    final = evaluate(eval_cfg(small_dataset, run, "eval.paper_heuristic=false"))
+    assert final["benchmark"]["computed"] == 0
+    assert (run / "report" / "baselines" / "tables" / "headline.md").exists()
+
+
+def test_bad_inputs(small_dataset, tmp_path):
+    with pytest.raises(FileNotFoundError, match="matches no checkpoint"):
+        evaluate(eval_cfg(small_dataset, tmp_path, "ckpt=[/nonexistent/*.ckpt]"))
+    with pytest.raises(ValueError, match="eval.shard"):
+        evaluate(eval_cfg(small_dataset, tmp_path, "eval.shard=3/2"))
+    with pytest.raises(ValueError, match="no condition"):
+        evaluate(eval_cfg(small_dataset, tmp_path, "eval.speeds='9:9:1'"))
+
+
+def test_parallel_jobs_match_serial(small_dataset, tmp_path):
+    settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=6)
+    idx = [0, 5, 11]
+    run_benchmark(settings, [], tmp_path / "a", idx, n_jobs=1, progress=False)
+    run_benchmark(settings, [], tmp_path / "b", idx, n_jobs=2, progress=False)
+    a = load_records(settings, [], tmp_path / "a", idx)
+    b = load_records(settings, [], tmp_path / "b", idx)
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("search_seconds", "field_seconds")}  # noqa: E731
+    assert [strip(r) for r in a] == [strip(r) for r in b]
