@@ -10,6 +10,9 @@ build_if_missing: true
 slice_ckpt: ${paths.checkpoint_dir}/slice2d/model.ckpt
 ckpt: []                       # 3D-model checkpoints: paths or globs (a list, or comma separated)
 fid_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # Frechet distance features; skipped if missing
+path_nn:                       # reference rows (python train.py experiment=path_nn); null to leave out
+  current_nn: null
+  cfd_nn: null
 
 eval:
   run_name: default

@@ -143,9 +143,10 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     ds = st["data"]
     speed, angle = float(ds.speed[index]), float(ds.angle[index])
     cache_dir = Path(cache_dir)
+    by_name = {s.name: s for s in sources}
     todo = []
     for name, fp in [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]:
-        rec = reconstruction and name not in BUILTIN and name != PAPER_ASTAR
+        rec = reconstruction and name not in BUILTIN and name != PAPER_ASTAR and getattr(by_name.get(name), "kind", "field") == "field"
         path = cache_path(cache_dir, settings, index, speed, angle, name, fp, rec)
         if not path.exists():
             todo.append((name, path, rec))
@@ -155,11 +156,15 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     solid, goal, h = ds.solid, ds.goal_index, ds.voxel_m
     starts = sample_starts(solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
     thresholds = FieldThresholds.of(truth, solid, speed)
-    by_name = {s.name: s for s in sources}
     done = []
     for name, path, rec in todo:
         field_s = 0.0
         method, heuristic = "exact", "admissible"
+        src = by_name.get(name)
+        if getattr(src, "kind", "field") == "trajectory":
+            _write_json(path, _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds))
+            done.append(name)
+            continue
         if name == "current":
             field = current_field(truth, solid)
         elif name in ("cfd", PAPER_ASTAR):
@@ -186,6 +191,19 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
         _write_json(path, out)
         done.append(name)
     return done
+
+
+def _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds) -> dict:
+    from surrogates.path_nn import voxel_to_metres, waypoint_metrics
+
+    starts_m = voxel_to_metres(starts, ds.origin_m, ds.voxel_m)
+    goal_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
+    ways, per = src.trajectories(speed, angle, starts_m, goal_m)
+    ms = [waypoint_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, thresholds) for w in ways]
+    out = {"planner": src.name, "index": index, "speed": speed, "angle": angle, "starts": starts.tolist(), "planned_cost_j": [float("nan")] * len(ms), "search_seconds": per * len(ms), "field_seconds": 0.0, "queue": "none", "seconds_per_trajectory": per}
+    for k in ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells", "solid_waypoints"):
+        out[k] = [m[k] for m in ms]
+    return out
 
 
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
@@ -251,10 +269,11 @@ def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str 
     recon = set(int(i) for i in reconstruction_indices)
     names = [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]
     out = []
+    kinds = {s.name: getattr(s, "kind", "field") for s in sources}
     for i in indices:
         i = int(i)
         for name, fp in names:
-            rec = i in recon and name not in BUILTIN and name != PAPER_ASTAR
+            rec = i in recon and name not in BUILTIN and name != PAPER_ASTAR and kinds.get(name, "field") == "field"
             p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
             if not p.exists():
                 raise FileNotFoundError(f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it")

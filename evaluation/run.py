@@ -18,7 +18,7 @@ from omegaconf import DictConfig, ListConfig
 
 from .benchmark import BenchmarkSettings, load_records, run_benchmark
 from .bins import Bins
-from .sources import CheckpointSource
+from .sources import CheckpointSource, PathNNSource
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +92,10 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
     sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device)
+    field_sources = list(sources)
+    for name, path in (cfg.get("path_nn") or {}).items():
+        if path:
+            sources.append(PathNNSource(str(name), str(path)))
     fid = cfg.get("fid_encoder")
     fid = fid if fid and Path(fid).is_file() else None
     settings = BenchmarkSettings(
@@ -106,7 +110,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     )
     plan_idx = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
     split = split_conditions(ds.speed, ds.angle, list(ev.split_fractions), int(ev.split_seed))
-    recon_idx = np.sort(split.test) if sources else np.array([], int)
+    recon_idx = np.sort(split.test) if field_sources else np.array([], int)
     all_idx = np.union1d(plan_idx, recon_idx)
     run_dir = Path(ev.run_dir)
     cache = run_dir / "cache"
@@ -129,7 +133,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
 def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) -> dict[str, Any]:
     from . import plots
-    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, headline_table, metric_table, optimality_gap_table, trajectory_rows, write_rows_csv
+    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, headline_table, metric_table, optimality_gap_table, solid_waypoints_table, trajectory_rows, write_rows_csv
     from .utility import utility_table
 
     ev = cfg.eval
@@ -145,9 +149,12 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) ->
     gap = optimality_gap_table(agg)
     if gap is not None:
         tables["table_paper_astar_gap"] = gap
+    solid_t = solid_waypoints_table(agg)
+    if solid_t is not None:
+        tables["table_solid_waypoints"] = solid_t
     summaries = []
-    if sources:
-        ut, corr, summaries = utility_table(records, agg)
+    if any(isinstance(s, CheckpointSource) for s in sources):
+        ut, corr, summaries = utility_table(records, agg, [s.name for s in sources if isinstance(s, CheckpointSource)])
         tables["table_reconstruction_vs_utility"] = ut
         tables["table_spearman"] = corr
     for stem, t in tables.items():
@@ -184,8 +191,15 @@ def _example_trajectories(ds, settings, sources, ev, figs: Path) -> None:
         starts = sample_starts(ds.solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))[:6]
         fields = {"current": current_field(truth, ds.solid), "cfd": truth}
         for s in sources:
-            fields[s.name] = s.predict(speed, angle, ds.resolution, truth, ds.solid)[0]
+            if isinstance(s, CheckpointSource):
+                fields[s.name] = s.predict(speed, angle, ds.resolution, truth, ds.solid)[0]
         paths = {n: plan(f, ds.solid, ds.goal_index, starts, ds.voxel_m).paths for n, f in fields.items()}
+        for s in sources:
+            if isinstance(s, PathNNSource):
+                from surrogates.path_nn import voxel_to_metres
+
+                ways, _ = s.trajectories(speed, angle, voxel_to_metres(starts, ds.origin_m, ds.voxel_m), voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m))
+                paths[s.name] = [(w - np.asarray(ds.origin_m)) / ds.voxel_m - 0.5 for w in ways]
         plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, 6 of the 36 starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
 
 
@@ -203,7 +217,18 @@ def _timing(ds, sources, ev, settings):
         if isinstance(s, CheckpointSource):
             s.predict(speed, angle, ds.resolution, None, None)
             pipes[s.name] = s._pipe
-    return timing_table(pipes, ds.velocity[i], ds.solid, ds.goal_index, starts, ds.voxel_m, speed, angle, int(ev.timing_repeats), ev.device)
+    t = timing_table(pipes, ds.velocity[i], ds.solid, ds.goal_index, starts, ds.voxel_m, speed, angle, int(ev.timing_repeats), ev.device)
+    from surrogates.path_nn import voxel_to_metres
+
+    from .timing import median_time
+
+    for s in sources:
+        if isinstance(s, PathNNSource):
+            st_m = voxel_to_metres(starts[:1], ds.origin_m, ds.voxel_m)
+            g_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
+            med, mn = median_time(lambda: s.trajectories(speed, angle, st_m, g_m), int(ev.timing_repeats) * 20)
+            t.rows.append(["path approximator, one trajectory (130 waypoints)", s.name, med, mn])
+    return t
 
 
 def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds) -> None:
@@ -224,7 +249,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
     ]
     if ds.source.startswith("synthetic"):
         lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
-    for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_solid_waypoints", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

@@ -82,3 +82,47 @@ class CurrentSource:
     def predict(self, speed, angle, resolution, truth, solid):
         t0 = time.perf_counter()
         return current_field(truth, solid), time.perf_counter() - t0
+
+
+@dataclass
+class PathNNSource:
+    """A path approximator (Current_NN or CFD_NN): trajectories straight from (U, theta, start,
+    goal), no field. Scored by waypoints on the ground truth."""
+
+    name: str
+    ckpt: str
+    fingerprint: str = ""
+    kind: str = "trajectory"
+    _net: object = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        if not Path(self.ckpt).is_file():
+            raise FileNotFoundError(f"{self.ckpt}: checkpoint not found (path approximator '{self.name}')")
+        if not self.fingerprint:
+            self.fingerprint = file_fingerprint(self.ckpt)
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_net"] = None
+        return d
+
+    def trajectories(self, speed: float, angle: float, starts_m: np.ndarray, goal_m: np.ndarray) -> tuple[np.ndarray, float]:
+        """(K, 3) starts in metres -> (K, n, 3) waypoints (m) and seconds per trajectory."""
+        import torch
+
+        if self._net is None:
+            from surrogates.checkpoints import load_module
+
+            self._net = load_module(self.ckpt).net.eval()
+        K = len(starts_m)
+        with torch.no_grad():
+            args = (
+                torch.full((K,), float(speed)),
+                torch.full((K,), float(angle)),
+                torch.as_tensor(starts_m, dtype=torch.float32),
+                torch.as_tensor(np.repeat(np.asarray(goal_m, np.float32)[None], K, 0)),
+            )
+            t0 = time.perf_counter()
+            out = self._net(*args)
+            secs = (time.perf_counter() - t0) / K
+        return out.numpy().astype(np.float64), secs

@@ -231,3 +231,15 @@ def optimality_gap_table(agg: Aggregate) -> Table | None:
         gap = 100 * (pa / ex - 1)
         t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), f"{int((gap > 1e-7).sum())} / {len(gap)}", float(gap.mean()), float(gap.max())])
     return t
+
+
+def solid_waypoints_table(agg: Aggregate) -> Table | None:
+    """Path approximators' waypoints inside hull voxels, per bin: reported, never hidden."""
+    names = [p for p in agg.planners if "solid_waypoints" in next(iter(agg.by[p].values()))]
+    if not names:
+        return None
+    t = Table("Waypoints inside solid (hull) voxels, path approximators", ["speed", "angle"] + [f"{n} mean per trajectory" for n in names] + [f"{n} trajectories with any" for n in names])
+    for si, ai, m in agg.cells():
+        vals = {n: agg.values(n, "solid_waypoints", m).ravel() for n in names}
+        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai)] + [float(vals[n].mean()) for n in names] + [f"{int((vals[n] > 0).sum())} / {len(vals[n])}" for n in names])
+    return t

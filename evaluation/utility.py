@@ -47,10 +47,10 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
     return out
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate) -> tuple[Table, Table, list[dict]]:
-    """(checkpoint table, Spearman table, per-checkpoint dicts)."""
+def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None) -> tuple[Table, Table, list[dict]]:
+    """(checkpoint table, Spearman table, per-checkpoint dicts) for field surrogates ``names``."""
     summaries = []
-    for s in surrogate_names(agg):
+    for s in names if names is not None else surrogate_names(agg):
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
     cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]

@@ -16,12 +16,11 @@ def module_classes() -> dict:
     from .modules import SliceGAN, VolumeGAN
 
     table = {"SliceGAN": SliceGAN, "VolumeGAN": VolumeGAN}
-    try:
-        from .fid_encoder import FIDEncoderModule
+    from .fid_encoder import FIDEncoderModule
+    from .path_nn import PathNNModule
 
-        table["FIDEncoderModule"] = FIDEncoderModule
-    except ImportError:  # pragma: no cover
-        pass
+    table["FIDEncoderModule"] = FIDEncoderModule
+    table["PathNNModule"] = PathNNModule
     return table
 
 

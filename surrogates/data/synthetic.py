@@ -1,6 +1,6 @@
 """Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (SPEC section 3).
 
-A stand-in for RANS, labelled ``synthetic-wake-v1`` in every file it writes. The model is a sum of
+A stand-in for RANS, labelled ``synthetic-wake-v2`` in every file it writes. The model is a sum of
 classical analytic flows, each documented with formulas and sources in ``docs/synthetic_wakes.md``:
 
 1. Free stream ``d = (cos theta, sin theta, 0)`` in the hull frame (water flows bow to stern, the
@@ -30,7 +30,7 @@ import numpy as np
 
 from .geometry import DOMAIN_M, Grid, HullGeometry, goal_voxel, voxelise_hull
 
-SOURCE_TAG = "synthetic-wake-v1"
+SOURCE_TAG = "synthetic-wake-v2"  # v2: calibrated wake width, virtual origin and race (docs)
 SPEED_RANGE = (0.1, 5.0)  # m/s, the paper's operating range
 ANGLE_RANGE = (0.0, 60.0)  # deg, WAKESET's range (the paper benchmarks 0-50)
 KINEMATIC_VISCOSITY = 0.0010314 / 1025.1627  # m^2/s, paper Table 2
@@ -46,13 +46,17 @@ class WakeParameters:
     doublet_window_m: float = 1.5  # axial smoothing of the crossflow doublet at bow and stern
     # Axisymmetric viscous wake (s: distance behind the stern along d, m).
     wake_deficit: float = 0.40  # centreline deficit at the virtual origin, fraction of U
-    wake_width_m: float = 2.2  # Gaussian 1/e half-width at the virtual origin
-    wake_origin_m: float = 11.0  # virtual-origin offset s0
+    wake_width_m: float = 4.0  # Gaussian 1/e half-width at the virtual origin (v1: 2.2)
+    wake_origin_m: float = 22.0  # virtual-origin offset s0 (v1: 11.0)
     wake_onset_m: float = 3.0  # smooth onset of the wake around the stern
     # Propeller race (actuator disk, diameter from the hull geometry).
-    race_excess: float = 0.30  # jet velocity excess at the disk, fraction of U
+    race_excess: float = 0.15  # jet velocity excess at the disk, fraction of U (v1: 0.30)
     race_spread: float = 0.08  # jet half-width growth per metre downstream
     swirl: float = 0.15  # peak swirl velocity at the disk, fraction of U
+    # Hull boundary layer, as the voxel grid sees it (displacement of the near-wall slow water).
+    boundary_layer_deficit: float = 0.0  # deficit at the hull surface, fraction of U
+    boundary_layer_thickness_m: float = 0.5  # 1/e thickness at the bow
+    boundary_layer_growth: float = 0.05  # thickness growth per metre of hull length
     # Crossflow (theta > 0).
     crossflow_deficit: float = 0.55  # 2D wake deficit at its origin, fraction of U sin(theta)
     crossflow_width_m: float = 2.0  # vertical 1/e half-width at origin
@@ -169,6 +173,16 @@ def flow_components(
     ratio = se / p.wake_origin_m
     width = p.wake_width_m * ratio ** (1.0 / 3.0)
     deficit = p.wake_deficit * ratio ** (-2.0 / 3.0) * np.exp(-((r / width) ** 2)) * onset
+
+    # Hull boundary layer: deficit decaying away from the (equivalent circular) hull surface,
+    # thickening from bow to stern, where it hands over to the wake.
+    if p.boundary_layer_deficit > 0:
+        sec = hull.section_scale(np.clip(x, hull.bow_x, hull.stern_x))
+        rr = np.sqrt(y * y + z * z)
+        dist = np.maximum(rr - a * sec, 0.0) + np.maximum(x - hull.stern_x, 0.0) + np.maximum(hull.bow_x - x, 0.0)
+        delta = p.boundary_layer_thickness_m + p.boundary_layer_growth * np.clip(x - hull.bow_x, 0.0, hull.length)
+        bl = p.boundary_layer_deficit * np.exp(-dist / delta)
+        deficit = deficit + bl - deficit * bl
 
     # Crossflow wake: trace back along d to the hull's vertical plane y = 0.
     if np.sin(th) > 1e-3:

@@ -1,0 +1,168 @@
+"""Calibrate the synthetic wakes against the paper's CFD-vs-current planning benefit.
+
+    python -m evaluation.calibrate --resolution 64 [--speeds 0.5:5.0:0.5] [--angles 0:50:5]
+        [--param wake_width_m=6 --param crossflow_deficit=0.8 ...] [--n-jobs 2]
+
+Builds a synthetic dataset with the given generator parameters (in a temporary folder unless
+--dataset names one), runs the ``cfd`` against ``current`` benchmark (36 seeded starts per
+condition, the paper's 20 bins) and prints, for the paper's eight representative bins (its table
+of the benefit of CFD knowledge), the paper's value beside ours and their ratio, then our 20-bin
+table and the pass/fail of the calibration criteria.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .benchmark import BenchmarkSettings, load_records, run_benchmark
+from .bins import Bins
+from .tables import Aggregate, pct
+
+# Paper, table "Performance benefit of full RANS CFD wake knowledge" (positive = CFD better for
+# energy and high-velocity cells; increase for length and turbulent cells), in %.
+PAPER = {
+    ("0.3-1.0", "0-15"): (7.3, 4.3, 19.2, 52.2),
+    ("0.3-1.0", "45-50"): (12.5, 8.5, 68.1, 37.3),
+    ("1.0-2.0", "0-15"): (7.1, 2.5, 7.7, 58.8),
+    ("1.0-2.0", "45-50"): (11.8, 8.2, 77.8, 28.6),
+    ("2.0-4.0", "0-15"): (7.1, 2.6, 29.0, 50.0),
+    ("2.0-4.0", "45-50"): (11.7, 8.4, 73.4, 25.6),
+    ("4.0-5.0", "0-15"): (7.1, 2.7, 25.2, 41.0),
+    ("4.0-5.0", "45-50"): (12.1, 8.0, 69.8, 19.2),
+}
+COLUMNS = ("energy saving", "length increase", "high-velocity cells saved", "turbulent cells increase")
+PAPER_SPEED_GROUPS = {"0.3-1.0": (0,), "1.0-2.0": (1,), "2.0-4.0": (2, 3), "4.0-5.0": (4,)}
+PAPER_ANGLE_BIN = {"0-15": 0, "45-50": 3}
+
+
+def bin_changes(agg: Aggregate, si: int, ai: int) -> tuple[float, float, float, float] | None:
+    """Our four columns for one bin, signed like the paper's table (positive = paper's sense)."""
+    m = agg.bin_mask(si, ai)
+    if not m.any():
+        return None
+    c = {k: agg.values("current", k, m).mean() for k in ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")}
+    d = {k: agg.values("cfd", k, m).mean() for k in c}
+    return (-pct(d["energy_j"], c["energy_j"]), pct(d["length_m"], c["length_m"]), -pct(d["high_velocity_cells"], c["high_velocity_cells"]), pct(d["turbulent_cells"], c["turbulent_cells"]))
+
+
+def representative(agg: Aggregate) -> dict:
+    out = {}
+    for (sg, ag), _ in PAPER.items():
+        vals = [bin_changes(agg, si, PAPER_ANGLE_BIN[ag]) for si in PAPER_SPEED_GROUPS[sg]]
+        vals = [v for v in vals if v is not None]
+        out[(sg, ag)] = tuple(float(np.mean([v[k] for v in vals])) for k in range(4)) if vals else None
+    return out
+
+
+def report(agg: Aggregate) -> tuple[str, dict]:
+    lines = []
+    rep = representative(agg)
+    lines.append("Representative bins: paper | ours | ratio ours/paper")
+    lines.append(f"{'speed':>8} {'angle':>6} | " + " | ".join(f"{c:>28}" for c in COLUMNS))
+    energy_ok = 0
+    for key, paper in PAPER.items():
+        ours = rep[key]
+        if ours is None:
+            lines.append(f"{key[0]:>8} {key[1]:>6} | (no conditions)")
+            continue
+        cells = []
+        for p, o in zip(paper, ours):
+            cells.append(f"{p:6.1f} | {o:6.1f} | {o / p:5.2f}".rjust(28))
+        within = abs(ours[0] / paper[0] - 1) <= 0.30
+        energy_ok += within
+        lines.append(f"{key[0]:>8} {key[1]:>6} | " + " | ".join(cells) + ("" if within else "   <- energy outside +-30 %"))
+    lines.append("")
+    lines.append("All bins (ours): energy saving %, length increase %, high-velocity saved %, turbulent increase %")
+    signs_ok = True
+    rises = []
+    S, A = agg.bins.shape
+    for si in range(S):
+        row = []
+        for ai in range(A):
+            v = bin_changes(agg, si, ai)
+            if v is None:
+                row.append("      (none)      ")
+                continue
+            ok = v[0] > 0 and v[1] > 0 and v[2] > 0 and v[3] > 0
+            signs_ok &= ok
+            row.append(f"{v[0]:5.1f} {v[1]:5.1f} {v[2]:5.1f} {v[3]:6.1f}{'' if ok else '!'}")
+        lo, hi = bin_changes(agg, si, 0), bin_changes(agg, si, A - 1)
+        if lo is not None and hi is not None:
+            rises.append(hi[0] > lo[0])
+        lines.append(f"{agg.bins.speed_label(si):>12}: " + " | ".join(row))
+    lines.append("  (columns: " + ", ".join(agg.bins.angle_label(a) for a in range(A)) + "; '!' = a sign differs from the paper)")
+    verdict = {
+        "signs_match_everywhere": bool(signs_ok),
+        "energy_within_30pct_bins": int(energy_ok),
+        "energy_within_30pct_ok": energy_ok >= 6,
+        "energy_rises_with_angle_every_speed": bool(rises) and all(rises),
+    }
+    lines.append("")
+    lines.append(
+        f"criteria: signs match in all bins: {verdict['signs_match_everywhere']}; energy within +-30 % in "
+        f"{energy_ok}/8 representative bins (need 6): {verdict['energy_within_30pct_ok']}; energy saving rises "
+        f"from 0-15 to 45-50 deg at every speed: {verdict['energy_rises_with_angle_every_speed']}"
+    )
+    return "\n".join(lines), verdict
+
+
+def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: str | None = None, n_jobs: int = 2, run_dir: str | None = None) -> tuple[str, dict, float]:
+    from surrogates.data.build import build_synthetic
+    from surrogates.data.synthetic import WakeParameters
+
+    t0 = time.perf_counter()
+    wp = dataclasses.replace(WakeParameters(), **params)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(dataset) if dataset else Path(tmp) / f"calib_{resolution}.h5"
+        if not path.exists():
+            build_synthetic(path, resolution, speeds, angles, params=wp)
+        settings = BenchmarkSettings(dataset=str(path))
+        from surrogates.data import load_dataset
+
+        ds = load_dataset(path)
+        idx = list(range(ds.n_conditions))
+        ds.close()
+        cache = Path(run_dir) if run_dir else Path(tmp) / "cache"
+        run_benchmark(settings, [], cache, idx, n_jobs=n_jobs, progress=False)
+        agg = Aggregate(load_records(settings, [], cache, idx), Bins())
+        text, verdict = report(agg)
+    return text, verdict, time.perf_counter() - t0
+
+
+def _parse_params(items: list[str]) -> dict:
+    from surrogates.data.synthetic import WakeParameters
+
+    fields = {f.name: f.type for f in dataclasses.fields(WakeParameters)}
+    out = {}
+    for it in items:
+        k, _, v = it.partition("=")
+        if k not in fields:
+            raise SystemExit(f"--param {it!r}: unknown parameter; expected one of {sorted(fields)}")
+        out[k] = float(v)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m evaluation.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--resolution", type=int, default=64)
+    ap.add_argument("--speeds", default="0.5:5.0:0.5")
+    ap.add_argument("--angles", default="0:50:5")
+    ap.add_argument("--param", action="append", default=[], help="WakeParameters override, name=value")
+    ap.add_argument("--dataset", default=None, help="use (or build) this file instead of a temporary one")
+    ap.add_argument("--n-jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    text, verdict, secs = calibrate(a.resolution, a.speeds, a.angles, _parse_params(a.param), a.dataset, a.n_jobs)
+    print(text)
+    print(f"wall time {secs:.1f} s ({a.resolution}^3, speeds {a.speeds}, angles {a.angles})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
