@@ -6,6 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DATA_RES ?= 64
 DATASET ?= data/synthetic_$(DATA_RES).h5
+DEMO_ARGS ?=
 
 .PHONY: demo test test-fast install clean-venv
 
@@ -24,8 +25,11 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
+# Builds the default dataset when missing, summarises it, evaluates the shipped checkpoints
+# against current and cfd on the default benchmark and prints the report folder.
 demo: $(STAMP)
 	$(PY) -m surrogates.data demo --resolution $(DATA_RES) --out $(DATASET)
+	$(PY) evaluate.py dataset=$(DATASET) resolution=$(DATA_RES) eval.run_name=demo $(DEMO_ARGS)
 
 clean-venv:
 	rm -rf $(VENV)

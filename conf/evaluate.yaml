@@ -8,11 +8,13 @@ resolution: 64
 dataset: ${paths.data_dir}/synthetic_${resolution}.h5
 build_if_missing: true
 slice_ckpt: ${paths.checkpoint_dir}/slice2d/model.ckpt
-ckpt: []                       # 3D-model checkpoints: paths or globs (a list, or comma separated)
+ckpt:                          # 3D-model checkpoints: paths or globs (a list, or comma separated)
+  - ${paths.checkpoint_dir}/patchgan/model.ckpt
+  - ${paths.checkpoint_dir}/gan2d3d_sa/model.ckpt
 fid_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # Frechet distance features; skipped if missing
-path_nn:                       # reference rows (python train.py experiment=path_nn); null to leave out
-  current_nn: null
-  cfd_nn: null
+path_nn:                       # reference rows (python train.py experiment=path_nn); null leaves one out
+  current_nn: ${paths.checkpoint_dir}/current_nn/model.ckpt
+  cfd_nn: ${paths.checkpoint_dir}/cfd_nn/model.ckpt
 
 eval:
   run_name: default

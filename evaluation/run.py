@@ -170,7 +170,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) ->
     timing = _timing(ds, sources, ev, settings)
     timing.write(report / "tables", "table_timing")
     tables["table_timing"] = timing
-    _summary_md(report, tables, summaries, len(plan_idx), ds)
+    _summary_md(report, tables, summaries, len(plan_idx), ds, paper_comparison(agg))
     return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries, "report": str(report)}
 
 
@@ -231,7 +231,37 @@ def _timing(ds, sources, ev, settings):
     return t
 
 
-def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds) -> None:
+def paper_comparison(agg) -> str:
+    """Our headline beside the paper's (SPEC section 8), as Markdown."""
+    from .tables import benefit_recovered, pct, surrogate_names
+
+    lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]
+    per_angle = []
+    for ai in range(agg.bins.shape[1]):
+        m = agg.bin_mask(None, ai)
+        if m.any():
+            per_angle.append((agg.bins.angle_label(ai), -pct(agg.values("cfd", "energy_j", m).mean(), agg.values("current", "energy_j", m).mean())))
+    lines.append("| cfd vs current energy saving per angle bin | 7.1-7.3 % at 0-15 deg rising to 11.7-12.5 % at 45-50 deg (5.7-12.5 % over all bins) | " + ", ".join(f"{a}: {v:.1f} %" for a, v in per_angle) + " |")
+    cells = list(agg.cells())
+    def per_bin(metric):
+        return [pct(agg.values("cfd", metric, m).mean(), agg.values("current", metric, m).mean()) for _, _, m in cells]
+    hv, ln, tu = per_bin("high_velocity_cells"), per_bin("length_m"), per_bin("turbulent_cells")
+    finite = lambda xs: [x for x in xs if np.isfinite(x)] or [float("nan")]  # noqa: E731
+    lines.append(f"| high-velocity cells, cfd vs current | down by up to 77.8 % | {min(finite(hv)):+.1f} % to {max(finite(hv)):+.1f} % over bins |")
+    lines.append(f"| path length, cfd vs current | +2 to +8.5 % | {min(finite(ln)):+.1f} % to {max(finite(ln)):+.1f} % |")
+    lines.append(f"| turbulent cells, cfd vs current | +14 to +59 % | {min(finite(tu)):+.1f} % to {max(finite(tu)):+.1f} % |")
+    hi = agg.bin_mask(agg.bins.shape[0] - 1, agg.bins.shape[1] - 1)
+    for s in surrogate_names(agg):
+        if not hi.any():
+            break
+        e = benefit_recovered(agg.values("current", "energy_j", hi), agg.values("cfd", "energy_j", hi), agg.values(s, "energy_j", hi))
+        h = benefit_recovered(agg.values("current", "high_velocity_cells", hi), agg.values("cfd", "high_velocity_cells", hi), agg.values(s, "high_velocity_cells", hi))
+        fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else "undefined (CFD benefit within noise)"  # noqa: E731
+        lines.append(f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, {agg.bins.angle_label(agg.bins.shape[1] - 1)} | 45-60 % (PatchGAN 44.9 %, 2D3DGAN-SA 47.1 % energy) | energy {fmt(e)}, high-velocity {fmt(h)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "") -> None:
     lines = [
         "# wakeplan evaluation report",
         "",
@@ -249,6 +279,8 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
     ]
     if ds.source.startswith("synthetic"):
         lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
+    if comparison:
+        lines += [comparison, ""]
     for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_solid_waypoints", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]

@@ -61,7 +61,8 @@ def export_weights(src: str | Path, dst: str | Path) -> Path:
     Keeps the module class, hyperparameters, state_dict and the counters a model card quotes.
     """
     ckpt = read_checkpoint(src)
-    keep = {k: ckpt[k] for k in ("module_class", "hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active") if k in ckpt}
+    keys = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active")
+    keep = {k: ckpt[k] for k in keys if k in ckpt}
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.with_suffix(dst.suffix + ".tmp")

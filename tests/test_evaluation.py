@@ -13,19 +13,24 @@ from tests.hydra_utils import compose_cfg
 
 
 def eval_cfg(dataset, run_dir, *extra):
-    return compose_cfg(
-        "evaluate",
-        overrides=[
-            "resolution=32",
-            f"dataset={dataset}",
-            f"eval.run_dir={run_dir}",
-            "eval.n_jobs=1",
-            "eval.progress=false",
-            "eval.timing_repeats=2",
-            "eval.split_fractions=[0.5,0.25,0.25]",
-            *extra,
-        ],
-    )
+    """Baselines only unless ``extra`` names checkpoints (the shipped defaults are left out)."""
+    base = {
+        "resolution": "32",
+        "dataset": str(dataset),
+        "eval.run_dir": str(run_dir),
+        "eval.n_jobs": "1",
+        "eval.progress": "false",
+        "eval.timing_repeats": "2",
+        "eval.split_fractions": "[0.5,0.25,0.25]",
+        "ckpt": "[]",
+        "fid_encoder": "null",
+        "path_nn.current_nn": "null",
+        "path_nn.cfd_nn": "null",
+    }
+    for e in extra:
+        k, _, v = e.partition("=")
+        base[k] = v
+    return compose_cfg("evaluate", overrides=[f"{k}={v}" for k, v in base.items()])
 
 
 def test_oracle_sources_recover_exactly_100_and_0_percent(small_dataset, tmp_path):
