@@ -16,34 +16,11 @@ import tempfile
 import time
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, plan, sample_starts
+from planning.reference import csgraph
 from surrogates.data.synthetic import synthesize
-
-
-def reversed_graph(velocity, solid, voxel_m, drag):
-    """CSR graph over reversed edges: dst -> src with weight F_D(dst) x length."""
-    shape = velocity.shape
-    N = int(np.prod(shape))
-    idx = np.arange(N).reshape(shape)
-    F = drag.force(velocity).ravel()
-    free = ~solid.ravel()
-    rows, cols, w = [], [], []
-    for a in (-1, 0, 1):
-        for b in (-1, 0, 1):
-            for c in (-1, 0, 1):
-                if (a, b, c) == (0, 0, 0):
-                    continue
-                s_src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip((a, b, c), shape))
-                s_dst = tuple(slice(max(0, d), n - max(0, -d)) for d, n in zip((a, b, c), shape))
-                src, dst = idx[s_src].ravel(), idx[s_dst].ravel()
-                m = free[src] & free[dst]
-                rows.append(dst[m])
-                cols.append(src[m])
-                w.append(F[dst[m]] * np.sqrt(a * a + b * b + c * c) * voxel_m)
-    return sp.csr_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
 
 
 COMPILE_SNIPPET = """
@@ -85,7 +62,7 @@ def main() -> None:
     plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m, queue="heap")
     exact_t, heap_t, scipy_t = [], [], []
     t0 = time.perf_counter()
-    G = reversed_graph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag)
+    G = csgraph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag, reverse=True)
     build = time.perf_counter() - t0
     g = int(np.ravel_multi_index(f.goal_index, f.velocity.shape))
     for _ in range(a.repeat):  # interleaved so both see the same machine state

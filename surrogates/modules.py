@@ -141,6 +141,15 @@ class GANModule(L.LightningModule):
         return terms
 
     # --- the loop -------------------------------------------------------------------------------
+    def _optimise(self, opt, loss: torch.Tensor) -> None:
+        """Backward, clip, step and untoggle one (already toggled) optimiser."""
+        opt.zero_grad(set_to_none=True)
+        self.manual_backward(loss)
+        if self.hparams.gradient_clip_val:
+            self.clip_gradients(opt, gradient_clip_val=self.hparams.gradient_clip_val, gradient_clip_algorithm="norm")
+        opt.step()
+        self.untoggle_optimizer(opt)
+
     def training_step(self, batch: dict, batch_idx: int) -> None:
         opt_g, opt_d = self.optimizers()
         hp = self.hparams
@@ -150,13 +159,7 @@ class GANModule(L.LightningModule):
         fake = self.generate(batch)
         terms = self.generator_terms(fake, real, batch)
         loss_g = sum(hp.loss[k] * self._check(k, v) for k, v in terms.items())
-        self._check("generator_total", loss_g)
-        opt_g.zero_grad(set_to_none=True)
-        self.manual_backward(loss_g)
-        if hp.gradient_clip_val:
-            self.clip_gradients(opt_g, gradient_clip_val=hp.gradient_clip_val, gradient_clip_algorithm="norm")
-        opt_g.step()
-        self.untoggle_optimizer(opt_g)
+        self._optimise(opt_g, self._check("generator_total", loss_g))
         if self.ema is not None:
             self.ema.update_parameters(self.generator)
 
@@ -178,12 +181,7 @@ class GANModule(L.LightningModule):
                 r1 = self._check("r1", Lf.r1_penalty(real_in, real_logits))
                 loss_d = loss_d + 0.5 * hp.r1_gamma * hp.r1_every * r1
                 log["train/d_r1"] = r1.detach()
-            opt_d.zero_grad(set_to_none=True)
-            self.manual_backward(loss_d)
-            if hp.gradient_clip_val:
-                self.clip_gradients(opt_d, gradient_clip_val=hp.gradient_clip_val, gradient_clip_algorithm="norm")
-            opt_d.step()
-            self.untoggle_optimizer(opt_d)
+            self._optimise(opt_d, loss_d)
         self.batches_seen += 1
         self.log_dict(log, prog_bar=False, on_step=True, on_epoch=True, batch_size=real.shape[0])
         self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=real.shape[0])

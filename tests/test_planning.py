@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, PlanningError, current_field, path_cost, plan, sample_starts
+from planning.reference import csgraph
 
 DRAG = DragModel()
 
@@ -11,24 +11,7 @@ DRAG = DragModel()
 def reference_costs(velocity, solid, goal, starts, voxel_m):
     """Independent reference: scipy csgraph Dijkstra on the forward graph, one source per start."""
     shape = velocity.shape
-    N = int(np.prod(shape))
-    idx = np.arange(N).reshape(shape)
-    F = DRAG.force(velocity).ravel()
-    free = ~solid.ravel()
-    rows, cols, w = [], [], []
-    for a in (-1, 0, 1):
-        for b in (-1, 0, 1):
-            for c in (-1, 0, 1):
-                if (a, b, c) == (0, 0, 0):
-                    continue
-                sl_src = tuple(slice(max(0, -d), n - max(0, d)) for d, n in zip((a, b, c), shape))
-                sl_dst = tuple(slice(max(0, d), n - max(0, -d)) for d, n in zip((a, b, c), shape))
-                src, dst = idx[sl_src].ravel(), idx[sl_dst].ravel()
-                m = free[src] & free[dst]
-                rows.append(src[m])
-                cols.append(dst[m])
-                w.append(F[dst[m]] * np.sqrt(a * a + b * b + c * c) * voxel_m)
-    G = sp.csr_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+    G = csgraph(velocity, solid, voxel_m, DRAG)
     src = np.ravel_multi_index(np.asarray(starts).T, shape)
     d = dijkstra(G, indices=src)
     return d[np.arange(len(src)), np.ravel_multi_index(goal, shape)]
