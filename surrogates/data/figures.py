@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .slices import axis_slices
-from .synthetic import synthesize
+from .synthetic import SOURCE_TAG, synthesize
 
 
 def slice_figure(out: str | Path, resolution: int = 128, speed: float = 2.0, angles=(0.0, 20.0, 40.0)) -> Path:
@@ -29,7 +29,7 @@ def slice_figure(out: str | Path, resolution: int = 128, speed: float = 2.0, ang
             ax.set_xlabel("x (m), bow -> stern")
             ax.set_ylabel(ylab)
     fig.colorbar(im, ax=axes, shrink=0.6, label="v / U")
-    fig.suptitle(f"synthetic-wake-v1, U = {speed} m/s, {resolution}^3 (synthetic stand-in, not CFD)")
+    fig.suptitle(f"{SOURCE_TAG}, U = {speed} m/s, {resolution}^3 (synthetic stand-in, not CFD)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=90)
