@@ -54,7 +54,7 @@ def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds:
         lines += ["| " + " | ".join(vals) + " |", "|" + "---|" * len(vals), "| " + " | ".join(f"{v:.4g}" for v in vals.values()) + " |"]
         if val_rows:
             keys = [k for k in val_rows[0] if k.startswith("val/")]
-            lines += ["", "Curve (per validation epoch):", "", "| epoch | step | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
+            lines += ["", "Curve (per validation epoch):", "", "| epoch | logged step (batches) | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
             for r in val_rows:
                 lines.append(f"| {r['epoch']} | {r['step']} | " + " | ".join(f"{float(r[k]):.4g}" if r.get(k) else "" for k in keys) + " |")
     lines += ["", "## Configuration", "", "```json", json.dumps(hp, indent=1, default=str), "```", ""]
