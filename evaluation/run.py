@@ -281,6 +281,15 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
     if comparison:
         lines += [comparison, ""]
+    if "table_solid_waypoints" in tables:
+        lines += [
+            "Path-approximator rows (`current_nn`, `cfd_nn`) are scored at their 130 waypoints: lengths are Euclidean "
+            "between continuous points, so they can be shorter than any 26-connected lattice path (a lattice path is up "
+            "to ~8 % longer than the straight line), and cell counts are taken at 130 samples instead of one per voxel "
+            "step, so their high-velocity and turbulent counts are not on the same footing as the planners'. Waypoints "
+            "inside hull voxels are counted in the solid-waypoints table.",
+            "",
+        ]
     for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_solid_waypoints", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]

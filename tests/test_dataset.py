@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from surrogates.data.dataset import DatasetError, DatasetHeader, load_dataset, write_dataset
+from surrogates.data.synthetic import SOURCE_TAG
 
 
 def _copy(src, tmp_path, name="bad.h5"):
@@ -20,7 +21,7 @@ def test_roundtrip_fields(tiny_dataset):
     assert sorted(set(ds.angle.tolist())) == [0.0, 40.0]
     v = ds.velocity[2]
     assert v.shape == (32, 32, 32) and v.dtype == np.float32
-    assert ds.source == "synthetic-wake-v1"
+    assert ds.source == SOURCE_TAG == "synthetic-wake-v2"
     assert ds.voxel_m == pytest.approx(155.0 / 32)
     assert not ds.solid[ds.goal_index]
     # velocity scales with the condition's speed: freestream far upstream equals U
