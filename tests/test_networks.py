@@ -1,6 +1,5 @@
 import pytest
 import torch
-from hydra.utils import instantiate
 
 from surrogates.config import instantiate_safe
 from tests.hydra_utils import compose_cfg

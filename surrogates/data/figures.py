@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from .slices import axis_slices
 from .synthetic import SOURCE_TAG, synthesize

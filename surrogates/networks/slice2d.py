@@ -8,7 +8,6 @@ spectral norm and self-attention -> (B, 1, R/8, R/8) logits.
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from .blocks import ConditionEmbedding, SelfAttention, UpBlock, groups_for, maybe_sn, n_upsamplings, normalise_condition
