@@ -41,6 +41,16 @@ class BenchmarkSettings:
     torch_threads: int = 1
 
 
+def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[str, str, bool]]:
+    """(name, cache fingerprint, scored on reconstruction too) for every planner of a run:
+    only field surrogates have a predicted field to score."""
+    out = [(p, p, False) for p in BUILTIN]
+    if settings.paper_heuristic:
+        out.append((PAPER_ASTAR, PAPER_ASTAR, False))
+    out += [(s.name, s.fingerprint, getattr(s, "kind", "field") == "field") for s in sources]
+    return out
+
+
 def _dataset_id(path: str) -> str:
     st = os.stat(path)
     return f"{Path(path).name}:{st.st_size}:{int(st.st_mtime)}"
@@ -145,8 +155,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     cache_dir = Path(cache_dir)
     by_name = {s.name: s for s in sources}
     todo = []
-    for name, fp in [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]:
-        rec = reconstruction and name not in BUILTIN and name != PAPER_ASTAR and getattr(by_name.get(name), "kind", "field") == "field"
+    for name, fp, field_source in planner_keys(settings, sources):
+        rec = reconstruction and field_source
         path = cache_path(cache_dir, settings, index, speed, angle, name, fp, rec)
         if not path.exists():
             todo.append((name, path, rec))
@@ -267,13 +277,11 @@ def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str 
 
     ds = load_dataset(settings.dataset)
     recon = set(int(i) for i in reconstruction_indices)
-    names = [(p, p) for p in BUILTIN] + ([(PAPER_ASTAR, PAPER_ASTAR)] if settings.paper_heuristic else []) + [(s.name, s.fingerprint) for s in sources]
     out = []
-    kinds = {s.name: getattr(s, "kind", "field") for s in sources}
     for i in indices:
         i = int(i)
-        for name, fp in names:
-            rec = i in recon and name not in BUILTIN and name != PAPER_ASTAR and kinds.get(name, "field") == "field"
+        for name, fp, field_source in planner_keys(settings, sources):
+            rec = i in recon and field_source
             p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
             if not p.exists():
                 raise FileNotFoundError(f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it")
