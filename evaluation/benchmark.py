@@ -23,6 +23,7 @@ import numpy as np
 
 from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts
 from planning.variants import condition_seed
+from surrogates.data.dataset import dataset_fingerprint
 
 BUILTIN = ("current", "cfd")
 PAPER_ASTAR = "cfd_paper_astar"
@@ -51,14 +52,9 @@ def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[s
     return out
 
 
-def _dataset_id(path: str) -> str:
-    st = os.stat(path)
-    return f"{Path(path).name}:{st.st_size}:{int(st.st_mtime)}"
-
-
 def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:
     key = {
-        "dataset": _dataset_id(settings.dataset),
+        "dataset": dataset_fingerprint(settings.dataset),
         "index": index,
         "speed": round(float(speed), 4),
         "angle": round(float(angle), 4),

@@ -42,6 +42,12 @@ PAPER_SPEED_GROUPS = {"0.3-1.0": (0,), "1.0-2.0": (1,), "2.0-4.0": (2, 3), "4.0-
 PAPER_ANGLE_BIN = {"0-15": 0, "45-50": 3}
 
 
+def required_within(available: int) -> int:
+    """Representative bins that must fall within +-30 %: 6 of the paper's 8, and the same
+    share (rounded up) of those a subset of speeds fills (3 of 4 for two speeds)."""
+    return int(np.ceil(0.75 * available - 1e-9))
+
+
 def bin_changes(agg: Aggregate, si: int, ai: int) -> tuple[float, float, float, float] | None:
     """Our four columns for one bin, signed like the paper's table (positive = paper's sense)."""
     m = agg.bin_mask(si, ai)
@@ -67,11 +73,13 @@ def report(agg: Aggregate) -> tuple[str, dict]:
     lines.append("Representative bins: paper | ours | ratio ours/paper")
     lines.append(f"{'speed':>8} {'angle':>6} | " + " | ".join(f"{c:>28}" for c in COLUMNS))
     energy_ok = 0
+    available = 0
     for key, paper in PAPER.items():
         ours = rep[key]
         if ours is None:
             lines.append(f"{key[0]:>8} {key[1]:>6} | (no conditions)")
             continue
+        available += 1
         cells = []
         for p, o in zip(paper, ours):
             cells.append(f"{p:6.1f} | {o:6.1f} | {o / p:5.2f}".rjust(28))
@@ -98,17 +106,19 @@ def report(agg: Aggregate) -> tuple[str, dict]:
             rises.append(hi[0] > lo[0])
         lines.append(f"{agg.bins.speed_label(si):>12}: " + " | ".join(row))
     lines.append("  (columns: " + ", ".join(agg.bins.angle_label(a) for a in range(A)) + "; '!' = a sign differs from the paper)")
+    need = required_within(available)
     verdict = {
         "signs_match_everywhere": bool(signs_ok),
         "energy_within_30pct_bins": int(energy_ok),
-        "energy_within_30pct_ok": energy_ok >= 6,
+        "representative_bins_with_data": int(available),
+        "energy_within_30pct_ok": available > 0 and energy_ok >= need,
         "energy_rises_with_angle_every_speed": bool(rises) and all(rises),
     }
     lines.append("")
     lines.append(
         f"criteria: signs match in all bins: {verdict['signs_match_everywhere']}; energy within +-30 % in "
-        f"{energy_ok}/8 representative bins (need 6): {verdict['energy_within_30pct_ok']}; energy saving rises "
-        f"from 0-15 to 45-50 deg at every speed: {verdict['energy_rises_with_angle_every_speed']}"
+        f"{energy_ok}/{available} representative bins with data (need {need}): {verdict['energy_within_30pct_ok']}; "
+        f"energy saving rises from 0-15 to 45-50 deg at every speed: {verdict['energy_rises_with_angle_every_speed']}"
     )
     return "\n".join(lines), verdict
 

@@ -32,6 +32,20 @@ def last_metrics(metrics_csv: Path) -> tuple[dict[str, float], list[dict[str, st
     return last, val_rows
 
 
+def _source_of(path) -> str:
+    """The dataset's ``source`` attr, read when the card is written (the data sit beside the run)."""
+    try:
+        from .data import load_dataset
+
+        ds = load_dataset(path)
+        try:
+            return ds.source
+        finally:
+            ds.close()
+    except Exception as err:  # the card still gets written; it says why the source is missing
+        return f"source not read: {type(err).__name__}"
+
+
 def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str]) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     dst = export_weights(src, out_dir / "model.ckpt")
@@ -44,7 +58,7 @@ def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds:
     lines += [f"* Training: {ck.get('epoch', 0) + 1} epochs, {ck.get('global_step', 0)} optimiser steps" + (f" ({ck['batches_seen']} batches)" if "batches_seen" in ck else "") + (f", {wall_seconds / 60:.1f} min wall time on a 2-core CPU (no GPU)" if wall_seconds else "") + "."]
     data = ck.get("datamodule_hyper_parameters") or read_checkpoint(src).get("datamodule_hyper_parameters", {})
     if data:
-        lines += [f"* Data: `{data.get('path')}` (synthetic-wake-v2, {data.get('resolution')}^3), condition split fractions {data.get('fractions')}, seed {data.get('seed')}" + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + "."]
+        lines += [f"* Data: `{data.get('path')}` ({_source_of(data.get('path'))}, {data.get('resolution')}^3), condition split fractions {data.get('fractions')}, seed {data.get('seed')}" + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + "."]
     if "perceptual_active" in ck:
         lines += [f"* Perceptual (VGG-19) loss active: {ck['perceptual_active']} (no local VGG-19 weights on the training machine)." if not ck["perceptual_active"] else "* Perceptual (VGG-19) loss active: True."]
     if metrics_csv and metrics_csv.exists():

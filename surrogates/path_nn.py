@@ -8,6 +8,7 @@ x = R-1, planned exactly and resampled to 130 points equally spaced in arc lengt
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -21,6 +22,7 @@ from torch import nn
 from torch.utils.data import DataLoader, TensorDataset
 
 from .config import plain
+from .data.dataset import dataset_fingerprint
 from .networks.blocks import normalise_condition
 
 N_WAYPOINTS = 130
@@ -91,7 +93,8 @@ class PathDataModule(L.LightningDataModule):
     def _cache(self, split: str) -> Path:
         p = self.hparams
         root = Path(p.cache_dir) if p.cache_dir else Path(p.path).parent
-        return root / f"{Path(p.path).stem}_paths_{p.planner}_{split}_x{p.extra_starts}_s{p.seed}_m{p.max_conditions}.npz"
+        data_key = hashlib.sha1(dataset_fingerprint(p.path).encode()).hexdigest()[:8]
+        return root / f"{Path(p.path).stem}_paths_{p.planner}_{split}_x{p.extra_starts}_s{p.seed}_m{p.max_conditions}_{data_key}.npz"
 
     def prepare_data(self) -> None:
         from .data.build import ensure_synthetic

@@ -21,7 +21,7 @@ def test_roundtrip_fields(tiny_dataset):
     assert sorted(set(ds.angle.tolist())) == [0.0, 40.0]
     v = ds.velocity[2]
     assert v.shape == (32, 32, 32) and v.dtype == np.float32
-    assert ds.source == SOURCE_TAG == "synthetic-wake-v2"
+    assert ds.source == SOURCE_TAG == "synthetic-wake-v3"
     assert ds.voxel_m == pytest.approx(155.0 / 32)
     assert not ds.solid[ds.goal_index]
     # velocity scales with the condition's speed: freestream far upstream equals U
@@ -124,3 +124,24 @@ def test_truncated_file(tiny_dataset, tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="nothing.h5"):
         load_dataset(tmp_path / "nothing.h5")
+
+
+def test_ensure_synthetic_rebuilds_files_of_an_older_generator(tiny_dataset, tmp_path):
+    from surrogates.data.build import ensure_synthetic
+
+    old = _copy(tiny_dataset, tmp_path, "synthetic_32.h5")
+    with h5py.File(old, "r+") as f:
+        f.attrs["source"] = "synthetic-wake-v1"
+    before = load_dataset(old).velocity[0].copy()
+    ensure_synthetic(old, 32, speeds="2.0", angles="0")
+    aside = tmp_path / "synthetic_32.synthetic-wake-v1.h5"
+    assert aside.exists(), "the old file is kept, not overwritten"
+    assert np.array_equal(load_dataset(aside).velocity[0], before)
+    new = load_dataset(old)
+    assert new.source == SOURCE_TAG and new.n_conditions == 1
+    # a file from another source is used as it is
+    other = _copy(tiny_dataset, tmp_path, "mine.h5")
+    with h5py.File(other, "r+") as f:
+        f.attrs["source"] = "wakeset-csv"
+    ensure_synthetic(other, 32, speeds="2.0", angles="0")
+    assert load_dataset(other).n_conditions == 6 and not (tmp_path / "mine.wakeset-csv.h5").exists()

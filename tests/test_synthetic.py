@@ -98,3 +98,37 @@ def test_condition_grid_default_is_paper_550():
     assert sorted(set(a.tolist())) == list(range(0, 55, 5))
     with pytest.raises(ValueError, match="--speeds"):
         condition_grid("1:x:1")
+    s, a = condition_grid("1.5,4.5", "0,45")
+    assert sorted(zip(s.tolist(), a.tolist())) == [(1.5, 0.0), (1.5, 45.0), (4.5, 0.0), (4.5, 45.0)]
+    with pytest.raises(ValueError, match="--angles: expected a comma list"):
+        condition_grid("1.5", "0,x")
+
+
+def test_voxels_hold_cell_averages_of_the_velocity_vector():
+    from surrogates.data.synthetic import flow_components, reynolds_factor
+
+    p = WakeParameters()
+    g = Grid(64)
+    f = synthesize(2.0, 30.0, 64)
+    # two per axis at 64^3 (2.42 m voxels, 1.25 m spacing): the sub-points are the 128^3 centres
+    h = g.voxel_m
+    for idx in [(40, 34, 31), (38, 32, 32), (50, 45, 30)]:  # behind the stern, race, deflected wake
+        c = np.array([g.centres(a)[i] for a, i in enumerate(idx)])
+        offs = np.array([[a, b, e] for a in (-0.25, 0.25) for b in (-0.25, 0.25) for e in (-0.25, 0.25)]) * h
+        assert not HULL.inside_hull(c + offs).any()
+        base, deficit = flow_components(c + offs, 30.0, HULL, p)
+        d = np.array([np.cos(np.deg2rad(30)), np.sin(np.deg2rad(30)), 0])
+        u = (base - reynolds_factor(2.0, HULL, p) * deficit[:, None] * d).mean(0)
+        assert f.velocity[idx] == pytest.approx(2.0 * np.linalg.norm(u), rel=1e-5)
+    # centre sampling is still available and differs where the race is narrower than a voxel
+    pc = synthesize(2.0, 30.0, 64, params=WakeParameters(cell_sample_m=0.0))
+    assert np.abs(pc.velocity - f.velocity).max() > 1e-3
+
+
+def test_cell_average_keeps_coarse_and_fine_grids_consistent():
+    # the mean speed over a block of the wake is nearly the same at 64^3 and 128^3
+    a = synthesize(2.0, 20.0, 64).velocity
+    b = synthesize(2.0, 20.0, 128).velocity
+    b2 = b.reshape(64, 2, 64, 2, 64, 2).mean(axis=(1, 3, 5))
+    sl = np.s_[38:60, 28:44, 26:38]  # behind the stern, around the deflected wake
+    assert np.abs(a[sl] - b2[sl]).mean() < 2e-3 * 2.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,8 +120,22 @@ def summarise(path: str | Path) -> DatasetSummary:
 
 
 def ensure_synthetic(path: str | Path, resolution: int = 64, **kw) -> Path:
-    """The dataset at ``path``, built with the default conditions when the file is missing."""
+    """The dataset at ``path``, built with the default conditions when the file is missing.
+
+    A file an older version of the generator wrote (``source`` ``synthetic-wake-vN`` other than
+    the current tag) is moved aside to ``<stem>.<old source>.h5``, never overwritten, and the
+    dataset is rebuilt, so caches and checkpoints never silently mix generator versions.
+    Files from any other source (WAKESET imports, user files) are used as they are.
+    """
     path = Path(path)
-    if not path.exists():
-        build_synthetic(path, resolution, progress=True, **kw)
+    if path.exists():
+        ds = load_dataset(path)
+        old = ds.source
+        ds.close()
+        if not (old.startswith("synthetic-wake-") and old != SOURCE_TAG):
+            return path
+        aside = path.with_name(f"{path.stem}.{old}{path.suffix}")
+        print(f"{path}: made by {old}, the generator is now {SOURCE_TAG}; moved to {aside} and rebuilding", flush=True)
+        os.replace(path, aside)
+    build_synthetic(path, resolution, progress=True, **kw)
     return path

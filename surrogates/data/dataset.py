@@ -296,3 +296,10 @@ def write_dataset(
             os.unlink(tmp)
         raise
     return path
+
+
+def dataset_fingerprint(path: str | Path) -> str:
+    """``name:size:mtime`` of a dataset file: the key caches derived from it are filed under,
+    so a rebuilt or replaced file never meets results computed from its predecessor."""
+    st = os.stat(path)
+    return f"{Path(path).name}:{st.st_size}:{int(st.st_mtime)}"

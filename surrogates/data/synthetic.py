@@ -1,6 +1,6 @@
 """Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (SPEC section 3).
 
-A stand-in for RANS, labelled ``synthetic-wake-v2`` in every file it writes. The model is a sum of
+A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes. The model is a sum of
 classical analytic flows, each documented with formulas and sources in ``docs/synthetic_wakes.md``:
 
 1. Free stream ``d = (cos theta, sin theta, 0)`` in the hull frame (water flows bow to stern, the
@@ -30,7 +30,7 @@ import numpy as np
 
 from .geometry import DOMAIN_M, Grid, HullGeometry, goal_voxel, voxelise_hull
 
-SOURCE_TAG = "synthetic-wake-v2"  # v2: calibrated wake width, virtual origin and race (docs)
+SOURCE_TAG = "synthetic-wake-v3"  # v3: cell averages; calibrated at 64^3 and 128^3 (docs)
 SPEED_RANGE = (0.1, 5.0)  # m/s, the paper's operating range
 ANGLE_RANGE = (0.0, 60.0)  # deg, WAKESET's range (the paper benchmarks 0-50)
 KINEMATIC_VISCOSITY = 0.0010314 / 1025.1627  # m^2/s, paper Table 2
@@ -41,14 +41,14 @@ class WakeParameters:
     """Physical parameters of the synthetic wake (dimensionless unless a unit is given)."""
 
     # Potential flow.
-    rankine_strength: float = 1.0  # source strength in units of pi a^2 U cos(theta)
+    rankine_strength: float = 1.6  # hull blockage: source strength in units of pi a^2 U cos(theta) (v2: 1.0)
     core_regularisation_m: float = 0.3  # keeps singularities finite on coarse grids
     doublet_window_m: float = 1.5  # axial smoothing of the crossflow doublet at bow and stern
     # Axisymmetric viscous wake (s: distance behind the stern along d, m).
-    wake_deficit: float = 0.40  # centreline deficit at the virtual origin, fraction of U
-    wake_width_m: float = 4.0  # Gaussian 1/e half-width at the virtual origin (v1: 2.2)
+    wake_deficit: float = 0.28  # centreline deficit at the virtual origin, fraction of U (v2: 0.40)
+    wake_width_m: float = 6.0  # Gaussian 1/e half-width at the virtual origin (v2: 4.0, v1: 2.2)
     wake_origin_m: float = 22.0  # virtual-origin offset s0 (v1: 11.0)
-    wake_onset_m: float = 3.0  # smooth onset of the wake around the stern
+    wake_onset_m: float = 12.0  # the viscous region grows over this length ahead of the stern (v2: 3.0)
     # Propeller race (actuator disk, diameter from the hull geometry).
     race_excess: float = 0.15  # jet velocity excess at the disk, fraction of U (v1: 0.30)
     race_spread: float = 0.08  # jet half-width growth per metre downstream
@@ -58,8 +58,8 @@ class WakeParameters:
     boundary_layer_thickness_m: float = 0.5  # 1/e thickness at the bow
     boundary_layer_growth: float = 0.05  # thickness growth per metre of hull length
     # Crossflow (theta > 0).
-    crossflow_deficit: float = 0.55  # 2D wake deficit at its origin, fraction of U sin(theta)
-    crossflow_width_m: float = 2.0  # vertical 1/e half-width at origin
+    crossflow_deficit: float = 0.50  # 2D wake deficit at its origin, fraction of U sin(theta) (v2: 0.55)
+    crossflow_width_m: float = 5.0  # vertical 1/e half-width at origin (v2: 2.0)
     crossflow_origin_m: float = 4.0  # virtual-origin offset t0
     vortex_circulation: float = 2.5  # Gamma / (2 pi a U sin^2 theta)
     vortex_core_m: float = 1.5  # Lamb-Oseen core radius at separation
@@ -68,7 +68,9 @@ class WakeParameters:
     vortex_height_m: float = 1.0  # vertical offset of each vortex from the hull axis
     vortex_separation_from_stern_m: float = 8.0  # where the pair leaves the leeward side
     # Payload bay: a recessed cavity under the hull holds slow recirculating water.
-    bay_cavity_speed: float = 0.2  # fraction of the local potential-flow speed inside the bay
+    bay_cavity_speed: float = 0.6  # fraction of the local flow speed inside the bay (v2: 0.2)
+    # Sampling onto the grid: sub-point spacing of the cell average (m); 0 = voxel centres only.
+    cell_sample_m: float = 1.25  # (v2: 0, centres only)
     # Reynolds dependence.
     reynolds_exponent: float = 0.5
     reference_speed: float = 2.5  # m/s
@@ -242,7 +244,15 @@ def velocity_at(
 
 
 class _AngleCache:
-    """Per-angle flow components on one grid: the normalised field depends on U only via Re."""
+    """Per-angle flow components on one grid: the normalised field depends on U only via Re.
+
+    With ``params.cell_sample_m > 0`` each voxel holds the average of the velocity vector over
+    ``n^3`` sub-points (``n = ceil(voxel / cell_sample_m)``), as a finite-volume solution is a
+    cell average, so fine features (the propeller race, the hull's shoulders) reach coarse grids
+    in proportion to the volume they fill instead of vanishing between voxel centres.
+    Sub-points inside hull material are left out of the average; in the bay cavity the vector is
+    scaled by ``bay_cavity_speed``.
+    """
 
     def __init__(self, grid: Grid, hull: HullGeometry, params: WakeParameters):
         self.grid, self.hull, self.params = grid, hull, params
@@ -252,15 +262,47 @@ class _AngleCache:
         self.in_bay = hull.inside_bay(self.points).reshape((grid.resolution,) * 3) & ~self.solid
         self._angle = None
 
+    def samples_per_axis(self) -> int:
+        h = self.params.cell_sample_m
+        return 1 if h <= 0 else max(1, int(np.ceil(self.grid.voxel_m / h - 1e-9)))
+
+    def _components(self, angle: float):
+        n = self.samples_per_axis()
+        if n == 1:
+            base, deficit = flow_components(self.points, angle, self.hull, self.params)
+            bay = self.in_bay.reshape(-1)
+            f = self.params.bay_cavity_speed
+            base[bay] *= f
+            deficit[bay] *= f
+            return base, deficit
+        g, R = self.grid, self.grid.resolution
+        offs = (np.arange(n) + 0.5) / n - 0.5
+        sub = np.stack(np.meshgrid(offs, offs, offs, indexing="ij"), -1).reshape(-1, 3) * g.voxel_m
+        base = np.zeros((R**3, 3))
+        deficit = np.zeros(R**3)
+        per_chunk = max(1, 2_000_000 // (n**3 * R * R))
+        f = self.params.bay_cavity_speed
+        for i0 in range(0, R, per_chunk):
+            sl = slice(i0 * R * R, min(R, i0 + per_chunk) * R * R)
+            centres = self.points[sl]
+            pts = (centres[:, None, :] + sub[None]).reshape(-1, 3)
+            b, dfc = flow_components(pts, angle, self.hull, self.params)
+            fluid = ~self.hull.inside_hull(pts)
+            scale = np.where(self.hull.inside_bay(pts), f, 1.0) * fluid
+            w = fluid.reshape(-1, n**3).sum(1).astype(float)
+            w[w == 0] = 1.0
+            base[sl] = (b * scale[:, None]).reshape(-1, n**3, 3).sum(1) / w[:, None]
+            deficit[sl] = (dfc * scale).reshape(-1, n**3).sum(1) / w
+        return base, deficit
+
     def field(self, speed: float, angle: float) -> np.ndarray:
         if self._angle != angle:
-            self._base, self._deficit = flow_components(self.points, angle, self.hull, self.params)
+            self._base, self._deficit = self._components(angle)
             self._angle = angle
         d = np.array([np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle)), 0.0])
         u = self._base - (reynolds_factor(speed, self.hull, self.params) * self._deficit)[:, None] * d
         R = self.grid.resolution
         v = (speed * np.sqrt(np.einsum("ij,ij->i", u, u))).reshape(R, R, R).astype(np.float32)
-        v[self.in_bay] *= np.float32(self.params.bay_cavity_speed)
         v[self.solid] = 0.0
         return v
 
@@ -323,9 +365,17 @@ def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple
 
 
 def parse_range(text: str, name: str) -> np.ndarray:
-    """Parse an inclusive ``LO:HI:STEP`` range (or a single value) into a rounded array."""
+    """Parse an inclusive ``LO:HI:STEP`` range, a comma list ``A,B,C`` or a single value into a
+    rounded array."""
     if isinstance(text, int) and not isinstance(text, bool) and text > 60:
         raise ValueError(f"--{name}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
+    seq = not isinstance(text, (str, bytes, int, float)) and hasattr(text, "__iter__")
+    if seq or "," in str(text):
+        items = list(text) if seq else str(text).split(",")
+        try:
+            return np.round(np.array([float(v) for v in items]), 6)
+        except ValueError:
+            raise ValueError(f"--{name}: expected a comma list of numbers, got {text!r}") from None
     parts = str(text).split(":")
     try:
         vals = [float(v) for v in parts]
