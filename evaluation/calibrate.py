@@ -1,6 +1,6 @@
 """Calibrate the synthetic wakes against the paper's CFD-vs-current planning benefit.
 
-    python -m evaluation.calibrate --resolution 64 [--speeds 0.5:5.0:0.5] [--angles 0:50:5]
+    python -m evaluation.calibrate --resolution 64 [--speeds 0.1:5.0:0.1] [--angles 0:50:5]
         [--param wake_width_m=6 --param crossflow_deficit=0.8 ...] [--n-jobs 2]
 
 Builds a synthetic dataset with the given generator parameters (in a temporary folder unless
@@ -155,20 +155,26 @@ def _parse_params(items: list[str]) -> dict:
         k, _, v = it.partition("=")
         if k not in fields:
             raise SystemExit(f"--param {it!r}: unknown parameter; expected one of {sorted(fields)}")
-        out[k] = float(v)
+        try:
+            out[k] = float(v)
+        except ValueError:
+            raise SystemExit(f"--param {it!r}: expected name=number") from None
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m evaluation.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--resolution", type=int, default=64)
-    ap.add_argument("--speeds", default="0.5:5.0:0.5")
-    ap.add_argument("--angles", default="0:50:5")
+    ap.add_argument("--speeds", default="0.1:5.0:0.1", help="LO:HI:STEP or a comma list (m/s)")
+    ap.add_argument("--angles", default="0:50:5", help="LO:HI:STEP or a comma list (deg)")
     ap.add_argument("--param", action="append", default=[], help="WakeParameters override, name=value")
     ap.add_argument("--dataset", default=None, help="use (or build) this file instead of a temporary one")
     ap.add_argument("--n-jobs", type=int, default=2)
     a = ap.parse_args(argv)
-    text, verdict, secs = calibrate(a.resolution, a.speeds, a.angles, _parse_params(a.param), a.dataset, a.n_jobs)
+    params = _parse_params(a.param)
+    if a.dataset and Path(a.dataset).exists() and params:
+        raise SystemExit(f"--dataset {a.dataset} exists, so --param would not change it; name a new file or drop --param")
+    text, verdict, secs = calibrate(a.resolution, a.speeds, a.angles, params, a.dataset, a.n_jobs)
     print(text)
     print(f"wall time {secs:.1f} s ({a.resolution}^3, speeds {a.speeds}, angles {a.angles})")
     return 0

@@ -44,3 +44,16 @@ def test_calibrated_defaults_meet_the_criteria_at_64():
     assert v["signs_match_everywhere"], text
     assert v["representative_bins_with_data"] == 4 and v["energy_within_30pct_bins"] >= 3, text
     assert v["energy_rises_with_angle_every_speed"], text
+
+
+def test_command_line_refuses_bad_parameters(tmp_path):
+    from evaluation.calibrate import main
+
+    with pytest.raises(SystemExit, match="unknown parameter"):
+        main(["--param", "wake_widht_m=5"])
+    with pytest.raises(SystemExit, match="expected name=number"):
+        main(["--param", "wake_width_m=wide"])
+    existing = tmp_path / "d.h5"
+    existing.write_bytes(b"")
+    with pytest.raises(SystemExit, match="would not change it"):
+        main(["--dataset", str(existing), "--param", "wake_width_m=5"])

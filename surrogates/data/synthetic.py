@@ -34,6 +34,7 @@ SOURCE_TAG = "synthetic-wake-v3"  # v3: cell averages; calibrated at 64^3 and 12
 SPEED_RANGE = (0.1, 5.0)  # m/s, the paper's operating range
 ANGLE_RANGE = (0.0, 60.0)  # deg, WAKESET's range (the paper benchmarks 0-50)
 KINEMATIC_VISCOSITY = 0.0010314 / 1025.1627  # m^2/s, paper Table 2
+REFINE_TOLERANCE = 1e-3  # |u - free stream| / U below which a voxel's centre stands for its average
 
 
 @dataclass(frozen=True)
@@ -267,32 +268,37 @@ class _AngleCache:
         return 1 if h <= 0 else max(1, int(np.ceil(self.grid.voxel_m / h - 1e-9)))
 
     def _components(self, angle: float):
+        base, deficit = flow_components(self.points, angle, self.hull, self.params)
         n = self.samples_per_axis()
+        f = self.params.bay_cavity_speed
         if n == 1:
-            base, deficit = flow_components(self.points, angle, self.hull, self.params)
             bay = self.in_bay.reshape(-1)
-            f = self.params.bay_cavity_speed
             base[bay] *= f
             deficit[bay] *= f
             return base, deficit
+        # Average where the flow differs from the free stream (or might, next to the hull); in
+        # the far field a voxel's average equals its centre value to within REFINE_TOLERANCE.
+        from scipy.ndimage import binary_dilation
+
         g, R = self.grid, self.grid.resolution
+        d = np.array([np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle)), 0.0])
+        busy = (np.abs(base - d).max(1) + np.abs(deficit) > REFINE_TOLERANCE).reshape(R, R, R)
+        cube = np.ones((3, 3, 3), bool)
+        busy = binary_dilation(busy, cube) | binary_dilation(self.solid | self.in_bay, cube, iterations=2)
+        todo = np.flatnonzero(busy)
         offs = (np.arange(n) + 0.5) / n - 0.5
         sub = np.stack(np.meshgrid(offs, offs, offs, indexing="ij"), -1).reshape(-1, 3) * g.voxel_m
-        base = np.zeros((R**3, 3))
-        deficit = np.zeros(R**3)
-        per_chunk = max(1, 2_000_000 // (n**3 * R * R))
-        f = self.params.bay_cavity_speed
-        for i0 in range(0, R, per_chunk):
-            sl = slice(i0 * R * R, min(R, i0 + per_chunk) * R * R)
-            centres = self.points[sl]
-            pts = (centres[:, None, :] + sub[None]).reshape(-1, 3)
+        step = max(1, 2_000_000 // n**3)
+        for c0 in range(0, len(todo), step):
+            idx = todo[c0 : c0 + step]
+            pts = (self.points[idx][:, None, :] + sub[None]).reshape(-1, 3)
             b, dfc = flow_components(pts, angle, self.hull, self.params)
             fluid = ~self.hull.inside_hull(pts)
             scale = np.where(self.hull.inside_bay(pts), f, 1.0) * fluid
             w = fluid.reshape(-1, n**3).sum(1).astype(float)
             w[w == 0] = 1.0
-            base[sl] = (b * scale[:, None]).reshape(-1, n**3, 3).sum(1) / w[:, None]
-            deficit[sl] = (dfc * scale).reshape(-1, n**3).sum(1) / w
+            base[idx] = (b * scale[:, None]).reshape(-1, n**3, 3).sum(1) / w[:, None]
+            deficit[idx] = (dfc * scale).reshape(-1, n**3).sum(1) / w
         return base, deficit
 
     def field(self, speed: float, angle: float) -> np.ndarray:
