@@ -29,12 +29,26 @@ def hinge_g(fake_logits: torch.Tensor) -> torch.Tensor:
 
 
 def r1_penalty(real: torch.Tensor, real_logits: torch.Tensor) -> torch.Tensor:
-    """R1 (Mescheder et al. 2018): mean over the batch of ||d sum D(real) / d real||^2.
+    """R1 (Mescheder et al. 2018): mean over the batch of ||d mean D(real) / d real||^2.
 
+    ``real_logits`` may be a map of patch logits (B, ...); R1 differentiates each sample's *mean*
+    logit, the reduction :func:`hinge_d` uses, so ``r1_gamma`` means the same for a PatchGAN as
+    for a single-logit critic. Differentiating the sum instead makes R1 (number of patches)^2
+    times stronger relative to the hinge (4096x for 4^3 patches) and holds D flat.
     ``real`` must have ``requires_grad`` set before the discriminator saw it.
     """
-    (grad,) = torch.autograd.grad(real_logits.sum(), real, create_graph=True)
+    per_sample = real_logits.flatten(1).mean(1) if real_logits.dim() > 1 else real_logits
+    (grad,) = torch.autograd.grad(per_sample.sum(), real, create_graph=True)
     return grad.pow(2).flatten(1).sum(1).mean()
+
+
+def discriminator_stats(real_logits: torch.Tensor, fake_logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gap, accuracy): mean D(real) - mean D(fake), and the fraction of patch logits on the
+    right side of zero (real > 0, fake < 0); 0.5 is chance."""
+    r, f = real_logits.detach().float(), fake_logits.detach().float()
+    gap = r.mean() - f.mean()
+    acc = 0.5 * ((r > 0).float().mean() + (f < 0).float().mean())
+    return gap, acc
 
 
 # --- pixel losses --------------------------------------------------------------------------------

@@ -46,9 +46,16 @@ def _source_of(path) -> str:
         return f"source not read: {type(err).__name__}"
 
 
-def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str]) -> Path:
+def find_metrics(ckpt: Path) -> Path | None:
+    """The CSV log of the run a checkpoint belongs to (``<run>/checkpoints/x.ckpt`` ->
+    ``<run>/csv/version_*/metrics.csv``, newest), or None."""
+    hits = sorted(ckpt.resolve().parent.parent.glob("csv/version_*/metrics.csv"), key=lambda p: p.stat().st_mtime)
+    return hits[-1] if hits else None
+
+
+def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str], filename: str = "model.ckpt") -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
-    dst = export_weights(src, out_dir / "model.ckpt")
+    dst = export_weights(src, out_dir / filename)
     ck = read_checkpoint(dst)
     module = load_module(dst)  # proves the shipped file rebuilds its model
     hp = ck["hyper_parameters"]
@@ -59,6 +66,9 @@ def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds:
     data = ck.get("datamodule_hyper_parameters") or read_checkpoint(src).get("datamodule_hyper_parameters", {})
     if data:
         lines += [f"* Data: `{data.get('path')}` ({_source_of(data.get('path'))}, {data.get('resolution')}^3), condition split fractions {data.get('fractions')}, seed {data.get('seed')}" + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + "."]
+    cond = ck.get("conditions")
+    if cond:
+        lines += [f"* Conditions (source `{cond['source']}`): {len(cond['train'])} trained on, {len(cond['val'])} validated on, {len(cond.get('test', []))} held out as test (recorded in the checkpoint; `evaluate.py` plans on held-out conditions by default)."]
     if "perceptual_active" in ck:
         lines += [f"* Perceptual (VGG-19) loss active: {ck['perceptual_active']} (no local VGG-19 weights on the training machine)." if not ck["perceptual_active"] else "* Perceptual (VGG-19) loss active: True."]
     if metrics_csv and metrics_csv.exists():

@@ -176,6 +176,7 @@ class GANModule(L.LightningModule):
             fake_logits = self.discriminator(fake.detach(), batch["speed"], batch["angle"])
             loss_d = self._check("discriminator_hinge", Lf.hinge_d(real_logits, fake_logits))
             log["train/d_hinge"] = loss_d.detach()
+            log["train/d_gap"], log["train/d_acc"] = Lf.discriminator_stats(real_logits, fake_logits)
             if do_r1:
                 # lazy regularisation: scale by the interval so the average strength is r1_gamma / 2
                 r1 = self._check("r1", Lf.r1_penalty(real_in, real_logits))
@@ -231,6 +232,9 @@ class GANModule(L.LightningModule):
         checkpoint["module_class"] = type(self).__name__
         checkpoint["batches_seen"] = self.batches_seen
         checkpoint["perceptual_active"] = self.perceptual_active
+        from .checkpoints import attach_provenance
+
+        attach_provenance(self, checkpoint)
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         self.batches_seen = int(checkpoint.get("batches_seen", 0))

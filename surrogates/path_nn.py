@@ -98,18 +98,16 @@ class PathDataModule(L.LightningDataModule):
 
     def prepare_data(self) -> None:
         from .data.build import ensure_synthetic
-        from .data.datamodule import split_conditions
         from .data.dataset import load_dataset
 
         p = self.hparams
         if p.build_if_missing:
             ensure_synthetic(p.path, p.resolution)
         ds = load_dataset(p.path)
-        split = split_conditions(ds.speed, ds.angle, p.fractions, p.seed)
+        split = self.split_indices(ds.speed, ds.angle)
         ds.close()
-        for name, idx in (("train", split.train), ("val", split.val)):
-            if p.max_conditions:
-                idx = idx[:: max(1, len(idx) * (1 if name == "train" else 4) // p.max_conditions)]
+        for name in ("train", "val"):
+            idx = split[name]
             out = self._cache(name)
             if out.exists():
                 continue
@@ -119,6 +117,30 @@ class PathDataModule(L.LightningDataModule):
             os.close(fd)
             np.savez(tmp, **data)
             os.replace(tmp, out)
+
+    def conditions_record(self) -> dict:
+        """Conditions whose trajectories this run imitates (see ``datamodule.conditions_record``)."""
+        from .data.datamodule import Split, conditions_record
+        from .data.dataset import load_dataset
+
+        ds = load_dataset(self.hparams.path)
+        try:
+            idx = self.split_indices(ds.speed, ds.angle)
+            return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, Split(idx["train"], idx["val"], idx["test"]))
+        finally:
+            ds.close()
+
+    def split_indices(self, speed, angle) -> dict:
+        from .data.datamodule import split_conditions
+
+        p = self.hparams
+        split = split_conditions(speed, angle, p.fractions, p.seed)
+        out = {"test": split.test}
+        for name, idx in (("train", split.train), ("val", split.val)):
+            if p.max_conditions:
+                idx = idx[:: max(1, len(idx) * (1 if name == "train" else 4) // p.max_conditions)]
+            out[name] = idx
+        return out
 
     def setup(self, stage: str | None = None) -> None:
         for name in ("train", "val"):
@@ -183,7 +205,10 @@ class PathNNModule(L.LightningModule):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
+        from .checkpoints import attach_provenance
+
         checkpoint["module_class"] = type(self).__name__
+        attach_provenance(self, checkpoint)
 
 
 def waypoint_metrics(waypoints_m: np.ndarray, truth: np.ndarray, solid: np.ndarray, origin_m, voxel_m: float, thresholds, drag=None) -> dict:

@@ -7,7 +7,7 @@ from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
@@ -24,6 +24,8 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     L.seed_everything(cfg.seed, workers=True)
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     model: L.LightningModule = instantiate(cfg.model)
+    # every checkpoint records the resolved run config (plain containers: weights_only loads it)
+    model.run_config = OmegaConf.to_container(cfg, resolve=True)
     fast = bool(cfg.trainer.get("fast_dev_run", False))
     callbacks = instantiate_group(cfg.get("callbacks"))
     loggers = [] if fast else instantiate_group(cfg.get("logger"))

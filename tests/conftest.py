@@ -20,6 +20,13 @@ def small_dataset(tmp_path_factory):
     return path
 
 
+def run_checkpoint(root, model: str, name: str = "last.ckpt"):
+    """The newest ``name`` a training run of ``model`` wrote under ``root``/outputs/train/."""
+    hits = sorted((root / "outputs" / "train" / model).glob(f"*/checkpoints/{name}"))
+    assert hits, f"no {name} under {root}/outputs/train/{model}/*/checkpoints/"
+    return hits[-1]
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
@@ -43,11 +50,11 @@ def tiny_checkpoints(small_dataset, tmp_path_factory):
                 "data.batch_size=2",
                 f"paths.root_dir={root}",
                 "trainer.max_epochs=1",
-                "+trainer.limit_train_batches=2",
-                "+trainer.limit_val_batches=1",
+                "trainer.limit_train_batches=2",
+                "trainer.limit_val_batches=1",
                 "~logger",
             ]
         )
         train(cfg)
-        out[model] = root / "checkpoints" / model / "last.ckpt"
+        out[model] = run_checkpoint(root, model)
     return out

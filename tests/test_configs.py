@@ -45,7 +45,7 @@ def test_callbacks_and_loggers_instantiate(tmp_path):
     for group in ("callbacks", "logger"):
         for c in cfg[group].values():
             instantiate(c)
-    assert cfg.callbacks.model_checkpoint.dirpath.endswith("checkpoints/patchgan")
+    assert "outputs/train/patchgan/" in cfg.callbacks.model_checkpoint.dirpath and cfg.callbacks.model_checkpoint.dirpath.endswith("/checkpoints")
 
 
 def test_data_config_builds_datamodule(tmp_path):

@@ -83,3 +83,17 @@ def test_wake_masks():
     assert not torch.equal(m[0], m[1])
     m2 = L.wake_masks(torch.tensor([0.0]), 32, 10.0, dims=2)
     assert m2.shape == (1, 2, 32, 32)
+
+
+def test_r1_uses_the_hinge_reduction_of_a_patch_map():
+    # a map of 4^3 patch logits, each = sum(x) / 64 of a sample: the mean logit's input gradient
+    # is 1/64 per element, so R1 = n_elements / 64^2 per sample (the sum would give 1 per element)
+    x = torch.randn(2, 1, 4, 4, 4, requires_grad=True)
+    logits = x.sum(dim=(1, 2, 3, 4), keepdim=True).expand(2, 1, 4, 4, 4) / 64
+    assert float(L.r1_penalty(x, logits)) == pytest.approx(64 / 64**2, rel=1e-6)
+
+
+def test_discriminator_stats():
+    gap, acc = L.discriminator_stats(torch.tensor([1.0, 3.0, -1.0, 2.0]), torch.tensor([-1.0, -1.0, 1.0, -3.0]))
+    assert float(gap) == pytest.approx(1.25 - (-1.0))
+    assert float(acc) == pytest.approx(0.75)

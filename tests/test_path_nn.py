@@ -1,3 +1,4 @@
+from tests.conftest import run_checkpoint
 import numpy as np
 import pytest
 import torch
@@ -62,4 +63,4 @@ def test_training_reduces_imitation_loss(small_dataset, tmp_path):
     with torch.no_grad():
         after = float(trained._loss(batch))
     assert after < 0.7 * before
-    assert (tmp_path / "checkpoints" / "cfd_nn" / "last.ckpt").exists()
+    assert run_checkpoint(tmp_path, "cfd_nn").exists()

@@ -5,6 +5,7 @@ from torch.utils.data import DataLoader
 from surrogates.checkpoints import load_module, read_checkpoint
 from surrogates.modules import NonFiniteLossError
 from surrogates.training import train
+from tests.conftest import run_checkpoint
 from tests.hydra_utils import compose_cfg
 
 
@@ -30,9 +31,10 @@ def test_fast_dev_run(small_dataset, tmp_path, model):
 
 
 def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path):
-    ov = overrides(small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "+trainer.limit_train_batches=2", "+trainer.limit_val_batches=1")
+    ov = overrides(small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1")
     _, objs = train(compose_cfg(overrides=ov))
-    ckpt = tmp_path / "checkpoints" / "patchgan" / "last.ckpt"
+    ckpt = run_checkpoint(tmp_path, "patchgan")
+    assert "outputs/train/patchgan" in str(ckpt) and not (tmp_path / "checkpoints").exists()
     assert ckpt.exists()
     first = read_checkpoint(ckpt)  # weights_only=True
     assert first["global_step"] == 4 and first["batches_seen"] == 2
@@ -42,7 +44,7 @@ def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path)
     png = list(tmp_path.rglob("val_slices/epoch_0000.png"))
     assert png, "validation slice PNG missing"
 
-    _, objs2 = train(compose_cfg(overrides=ov[:-3] + ["trainer.max_epochs=2", "+trainer.limit_train_batches=2", "+trainer.limit_val_batches=1", f"ckpt_path={ckpt}"]))
+    _, objs2 = train(compose_cfg(overrides=ov[:-3] + ["trainer.max_epochs=2", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", f"ckpt_path={ckpt}"]))
     assert objs2["trainer"].global_step == 8
     assert objs2["model"].batches_seen == 4
 

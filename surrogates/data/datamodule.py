@@ -75,6 +75,26 @@ def split_conditions(
     return Split(np.sort(train), np.sort(val), np.sort(test))
 
 
+def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
+    """The split a :class:`WakeDataModule` with these hyperparameters uses (``max_conditions``
+    thins every split evenly, for quick CPU runs on a big file)."""
+    get = hparams.get if hasattr(hparams, "get") else lambda k, d=None: getattr(hparams, k, d)
+    split = split_conditions(speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle"))
+    mc = get("max_conditions")
+    if mc:
+        frac = min(1.0, mc / len(speed))
+        pick = lambda a: a[:: max(1, int(round(1 / frac)))] if len(a) else a  # noqa: E731
+        split = Split(pick(split.train), pick(split.val), pick(split.test))
+    return split
+
+
+def conditions_record(source: str, resolution: int, speed: np.ndarray, angle: np.ndarray, split: Split) -> dict:
+    """Plain-container record of a run's conditions: ``{"source", "resolution", "train": [[U m/s,
+    theta deg], ...], "val": [...], "test": [...]}`` (loads with ``weights_only=True``)."""
+    pairs = lambda idx: [[round(float(speed[i]), 4), round(float(angle[i]), 4)] for i in idx]  # noqa: E731
+    return {"source": str(source), "resolution": int(resolution), "train": pairs(split.train), "val": pairs(split.val), "test": pairs(split.test)}
+
+
 class WakeVolumes(Dataset):
     """Samples of a dataset file, normalised by U, with optional port/starboard mirroring.
 
@@ -161,14 +181,16 @@ class WakeDataModule(L.LightningDataModule):
             raise ValueError(f"{p.path}: attrs/resolution is {ds.resolution}, expected data.resolution={p.resolution}")
         speed, angle = ds.speed, ds.angle
         self.solid = ds.solid
+        self.source = ds.source
         ds.close()
-        split = split_conditions(speed, angle, p.fractions, p.seed, p.holdout_speed, p.holdout_angle)
-        if p.max_conditions:
-            # Subsample every split evenly, for quick CPU runs on a big file.
-            frac = min(1.0, p.max_conditions / len(speed))
-            pick = lambda a: a[:: max(1, int(round(1 / frac)))] if len(a) else a  # noqa: E731
-            split = Split(pick(split.train), pick(split.val), pick(split.test))
-        self.split = split
+        self.speed, self.angle = speed, angle
+        self.split = datamodule_split(speed, angle, p)
+
+    def conditions_record(self) -> dict:
+        """The (source, speed, angle) conditions this run trains and validates on (saved in
+        every checkpoint, so evaluation knows which conditions a checkpoint has seen)."""
+        self.setup()
+        return conditions_record(self.source, self.hparams.resolution, self.speed, self.angle, self.split)
 
     def _loader(self, idx, shuffle: bool, mirror: bool = False) -> DataLoader:
         p = self.hparams
