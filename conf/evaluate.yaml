@@ -23,8 +23,10 @@ eval:
   angles: null
   n_starts: 36
   seed: 0
-  split_seed: 0                # reconstruction uses the test split of the training split rule
-  split_fractions: [0.8, 0.1, 0.1]
+  conditions: test             # test | train | val | all: test = conditions none of the evaluated checkpoints
+                               # trained or validated on (their records say which), other sources' too
+  compare_train: true          # also score training conditions, for the side-by-side headline only
+  tie_break_samples: 5         # random tie-breaks of `current`: the noise floor of benefit recovered
   wake_radius_m: 10.0
   data_range: 1.0
   lpips_net: alex

@@ -21,11 +21,12 @@ from typing import Sequence
 
 import numpy as np
 
-from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts
+from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts, tie_break_spread, waypoint_path_metrics
 from planning.variants import condition_seed
 from surrogates.data.dataset import dataset_fingerprint
 
 BUILTIN = ("current", "cfd")
+SCORING_VERSION = 2  # 2: geometric tie-break, rasterised waypoint rows, collisions
 PAPER_ASTAR = "cfd_paper_astar"
 
 
@@ -40,6 +41,7 @@ class BenchmarkSettings:
     fid_encoder: str | None = None
     lpips_net: str = "alex"
     torch_threads: int = 1
+    tie_break_samples: int = 5  # random tie-breaks of `current`: the noise floor of every benefit
 
 
 def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[str, str, bool]]:
@@ -65,6 +67,8 @@ def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: 
         "reconstruction": reconstruction,
         "wake_radius_m": settings.wake_radius_m,
         "fid_encoder": settings.fid_encoder and Path(settings.fid_encoder).name,
+        "scoring": SCORING_VERSION,
+        "tie_break_samples": settings.tie_break_samples if planner == "current" else 0,
     }
     h = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     return cache_dir / planner / f"c{index:05d}_{h}.json"
@@ -135,11 +139,17 @@ def _lpips(settings):
 
 def _score_paths(paths, truth, solid, voxel_m, speed, thresholds):
     ms = [path_metrics(p, truth, solid, voxel_m, speed, thresholds=thresholds) for p in paths]
+    return metrics_columns(ms)
+
+
+def metrics_columns(ms) -> dict:
+    """PathMetrics of K trajectories -> the record's per-trajectory columns."""
     return {
         "energy_j": [m.energy_j for m in ms],
         "length_m": [m.length_m for m in ms],
         "high_velocity_cells": [m.high_velocity_cells for m in ms],
         "turbulent_cells": [m.turbulent_cells for m in ms],
+        "collision": [bool(m.collision) for m in ms],
     }
 
 
@@ -192,6 +202,10 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             "queue": res.queue,
             **_score_paths(res.paths, truth, solid, h, speed, thresholds),
         }
+        if name == "current" and settings.tie_break_samples > 0:
+            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in tie_break_spread(field, solid, goal, starts, h, range(settings.tie_break_samples))]
+            out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
+            out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
             out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
         _write_json(path, out)
@@ -200,15 +214,15 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
 
 
 def _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds) -> dict:
-    from surrogates.path_nn import voxel_to_metres, waypoint_metrics
+    """A path approximator's trajectories, rasterised and scored like the planners' paths."""
+    from surrogates.path_nn import voxel_to_metres
 
     starts_m = voxel_to_metres(starts, ds.origin_m, ds.voxel_m)
     goal_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
     ways, per = src.trajectories(speed, angle, starts_m, goal_m)
-    ms = [waypoint_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, thresholds) for w in ways]
+    ms = [waypoint_path_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, speed, s, ds.goal_index, thresholds=thresholds) for w, s in zip(ways, starts)]
     out = {"planner": src.name, "index": index, "speed": speed, "angle": angle, "starts": starts.tolist(), "planned_cost_j": [float("nan")] * len(ms), "search_seconds": per * len(ms), "field_seconds": 0.0, "queue": "none", "seconds_per_trajectory": per}
-    for k in ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells", "solid_waypoints"):
-        out[k] = [m[k] for m in ms]
+    out.update(metrics_columns(ms))
     return out
 
 

@@ -6,9 +6,13 @@ benchmark conditions) and writes the tables, plots and a summary into the run di
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import json
 import logging
+import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -81,10 +85,34 @@ def parse_shard(shard: str | None, n: int) -> slice | None:
     return slice(i, None, k)
 
 
+CONDITION_LABELS = {
+    "test": "held-out (test and unseen) conditions",
+    "train": "TRAINING conditions (seen by the checkpoints in training: not a generalisation score)",
+    "val": "validation conditions (used for checkpoint selection in training)",
+    "all": "ALL conditions, training ones included (per-trajectory rows carry their split)",
+}
+
+
+def provenances(sources, slice_ckpt: str | None) -> dict[str, list]:
+    """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
+    from .conditions import Provenance
+
+    cache: dict[str, Provenance] = {}
+    get = lambda p: cache.setdefault(str(p), Provenance.of(p))  # noqa: E731
+    out = {}
+    for s in sources:
+        if isinstance(s, CheckpointSource):
+            out[s.name] = [get(s.slice_ckpt), get(s.volume_ckpt)]
+        elif isinstance(s, PathNNSource):
+            out[s.name] = [get(s.ckpt)]
+    return out
+
+
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
-    from surrogates.data.datamodule import split_conditions
+
+    from .conditions import HELD_OUT, condition_splits, describe, select_split
 
     t_start = time.perf_counter()
     ev = cfg.eval
@@ -97,6 +125,11 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         if path:
             sources.append(PathNNSource(str(name), str(path)))
     fid = cfg.get("fid_encoder")
+    fid_status = "off (fid_encoder=null)" if not fid else f"missing ({fid} not found; train one with python train.py model=fid_encoder)" if not Path(fid).is_file() else "loaded"
+    if fid and Path(fid).is_file():
+        from surrogates.checkpoints import load_module
+
+        load_module(fid, expect="FIDEncoderModule", role="fid_encoder")  # the wrong kind fails here, named
     fid = fid if fid and Path(fid).is_file() else None
     settings = BenchmarkSettings(
         dataset=str(cfg.dataset),
@@ -107,35 +140,84 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         paper_heuristic=bool(ev.paper_heuristic),
         fid_encoder=fid,
         lpips_net=str(ev.lpips_net),
+        tie_break_samples=int(ev.tie_break_samples),
     )
-    plan_idx = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
-    split = split_conditions(ds.speed, ds.angle, list(ev.split_fractions), int(ev.split_seed))
-    recon_idx = np.sort(split.test) if field_sources else np.array([], int)
-    all_idx = np.union1d(plan_idx, recon_idx)
+    # which conditions each checkpoint has seen: the headline is on those none of them saw
+    provs = provenances(sources, cfg.slice_ckpt)
+    every = list({p.path: p for ps in provs.values() for p in ps}.values())
+    splits = condition_splits(every, ds.source, ds.speed, ds.angle)
+    planner_splits = {name: condition_splits(ps, ds.source, ds.speed, ds.angle) for name, ps in provs.items()}
+    chosen = str(ev.get("conditions", "test"))
+    sel = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
+    plan_idx = sel[select_split(splits[sel], chosen)]
+    if not len(plan_idx):
+        raise ValueError(
+            f"eval.conditions={chosen}: none of the {len(sel)} selected conditions of {cfg.dataset} qualifies "
+            f"(for the evaluated checkpoints together they are {describe(splits[sel])}); "
+            "pick other eval.speeds/eval.angles, checkpoints trained with a held-out split, or eval.conditions=all to score training conditions, labelled as such"
+        )
+    compare_idx = np.array([], int)
+    if bool(ev.get("compare_train", True)) and chosen != "train" and every:
+        compare_idx = sel[splits[sel] == "train"]
+        compare_idx = np.setdiff1d(compare_idx, plan_idx)
+    recon_idx = sel[np.isin(splits[sel], HELD_OUT)] if field_sources else np.array([], int)
+    all_idx = np.union1d(np.union1d(plan_idx, recon_idx), compare_idx).astype(int)
     run_dir = Path(ev.run_dir)
     cache = run_dir / "cache"
     shard = parse_shard(ev.get("shard"), len(all_idx))
     todo = all_idx[shard] if shard else all_idx
-    log.info("evaluating %d conditions (%d planning, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
+    log.info("evaluating %d conditions (%d %s, %d training for comparison, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), chosen, len(compare_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
     stats = run_benchmark(settings, sources, cache, todo, recon_idx, n_jobs=int(ev.n_jobs), progress=bool(ev.progress))
-    result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources]}
+    result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources], "conditions": chosen, "n_conditions": {"planned": len(plan_idx), "training_comparison": len(compare_idx), "reconstruction": len(recon_idx)}}
     if shard:
         print(f"shard {ev.shard}: {len(todo)} conditions cached under {cache}; run again without eval.shard to write the tables")
         return result
     report = run_dir / "report" / ("+".join(s.name for s in sources) or "baselines")
     records = load_records(settings, sources, cache, all_idx, recon_idx)
-    result.update(write_report(cfg, ds, settings, sources, records, plan_idx, report))
-    result["wall_seconds"] = time.perf_counter() - t_start
-    (report / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
+    for r in records:
+        r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
+    context = {"conditions": chosen, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": _hardware(ev.device)}
+    with staged_folder(report) as stage:
+        result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
+        result["report"] = str(report)
+        result["wall_seconds"] = time.perf_counter() - t_start
+        (stage / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
     print(f"report: {report}")
     return result
 
 
-def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) -> dict[str, Any]:
+def _hardware(device: str) -> str:
+    from .timing import hardware_name
+
+    return hardware_name(device)
+
+
+@contextlib.contextmanager
+def staged_folder(final: Path):
+    """Write a folder under a temporary name unique to this process and swap it in whole on
+    success, so an interrupted report never leaves new tables beside an old summary."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    old = None
+    if final.exists():
+        old = final.with_name(f".{final.name}.old-{os.getpid()}")
+        os.replace(final, old)
+    os.replace(stage, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:
     from . import plots
-    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, headline_table, metric_table, optimality_gap_table, solid_waypoints_table, trajectory_rows, write_rows_csv
+    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows, write_rows_csv
     from .utility import utility_table
 
+    context = context or {}
     ev = cfg.eval
     bins = Bins(tuple(ev.speed_edges), tuple(ev.angle_edges))
     plan_set = set(int(i) for i in plan_idx)
@@ -146,12 +228,21 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) ->
         tables[f"table_{m}"] = metric_table(agg, m)
     tables["table_benefit_recovered"] = benefit_table(agg)
     tables["headline"] = headline_table(agg)
+    groups = {"held-out" if context.get("conditions", "test") == "test" else context.get("conditions", "selected"): agg}
+    if len(compare_idx):
+        comp_set = set(int(i) for i in compare_idx)
+        groups["training"] = Aggregate([r for r in records if r["index"] in comp_set], bins)
+    if surrogate_names_of(agg):
+        tables["headline_benefit"] = split_benefit_table(groups)
+    tb = tie_break_table(agg)
+    if tb is not None:
+        tables["table_tie_break_spread"] = tb
     gap = optimality_gap_table(agg)
     if gap is not None:
         tables["table_paper_astar_gap"] = gap
-    solid_t = solid_waypoints_table(agg)
-    if solid_t is not None:
-        tables["table_solid_waypoints"] = solid_t
+    coll = collision_table(agg)
+    if coll is not None:
+        tables["table_collisions"] = coll
     summaries = []
     if any(isinstance(s, CheckpointSource) for s in sources):
         ut, corr, summaries = utility_table(records, agg, [s.name for s in sources if isinstance(s, CheckpointSource)])
@@ -159,33 +250,41 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, report: Path) ->
         tables["table_spearman"] = corr
     for stem, t in tables.items():
         t.write(report / "tables", stem)
-    write_rows_csv(trajectory_rows(plan_records), report / "trajectories.csv")
+    write_rows_csv(trajectory_rows(records if len(compare_idx) else plan_records), report / "trajectories.csv")
 
     figs = report / "figures"
     for m in ("energy_j", "length_m", "high_velocity_cells"):
         plots.metric_maps(agg, m, METRIC_LABELS[m], figs / f"map_{m}.png")
     if summaries:
         plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png")
-    _example_trajectories(ds, settings, sources, ev, figs)
+    _example_trajectories(ds, settings, sources, ev, figs, plan_idx)
     timing = _timing(ds, sources, ev, settings)
     timing.write(report / "tables", "table_timing")
     tables["table_timing"] = timing
-    _summary_md(report, tables, summaries, len(plan_idx), ds, paper_comparison(agg))
-    return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries, "report": str(report)}
+    _summary_md(report, tables, summaries, len(plan_idx), ds, paper_comparison(agg), context, len(compare_idx))
+    return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries}
 
 
-def _nearest(ds, speed, angle) -> int:
-    return int(np.argmin((ds.speed - speed) ** 2 / 25 + (ds.angle - angle) ** 2 / 2500))
+def surrogate_names_of(agg) -> list[str]:
+    from .tables import surrogate_names
+
+    return surrogate_names(agg)
 
 
-def _example_trajectories(ds, settings, sources, ev, figs: Path) -> None:
+def _nearest(ds, speed, angle, among=None) -> int:
+    """The condition nearest (speed, angle), among the indices ``among`` when given."""
+    idx = np.arange(len(ds.speed)) if among is None or not len(among) else np.asarray(among, int)
+    return int(idx[np.argmin((ds.speed[idx] - speed) ** 2 / 25 + (ds.angle[idx] - angle) ** 2 / 2500)])
+
+
+def _example_trajectories(ds, settings, sources, ev, figs: Path, among=None) -> None:
     from planning import current_field, plan, sample_starts
     from planning.variants import condition_seed
 
     from . import plots
 
     for sp, an in ev.examples:
-        i = _nearest(ds, sp, an)
+        i = _nearest(ds, sp, an, among)
         truth = ds.velocity[i]
         speed, angle = float(ds.speed[i]), float(ds.angle[i])
         starts = sample_starts(ds.solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))[:6]
@@ -198,8 +297,10 @@ def _example_trajectories(ds, settings, sources, ev, figs: Path) -> None:
             if isinstance(s, PathNNSource):
                 from surrogates.path_nn import voxel_to_metres
 
+                from planning import rasterize_waypoints
+
                 ways, _ = s.trajectories(speed, angle, voxel_to_metres(starts, ds.origin_m, ds.voxel_m), voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m))
-                paths[s.name] = [(w - np.asarray(ds.origin_m)) / ds.voxel_m - 0.5 for w in ways]
+                paths[s.name] = [rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, st, ds.goal_index).path for w, st in zip(ways, starts)]
         plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, 6 of the 36 starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
 
 
@@ -227,13 +328,13 @@ def _timing(ds, sources, ev, settings):
             st_m = voxel_to_metres(starts[:1], ds.origin_m, ds.voxel_m)
             g_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
             med, mn = median_time(lambda: s.trajectories(speed, angle, st_m, g_m), int(ev.timing_repeats) * 20)
-            t.rows.append(["path approximator, one trajectory (130 waypoints)", s.name, med, mn])
+            t.rows.append(["path approximator, one trajectory (130 waypoints)", s.name, "metres (no grid)", med, mn])
     return t
 
 
 def paper_comparison(agg) -> str:
     """Our headline beside the paper's (SPEC section 8), as Markdown."""
-    from .tables import benefit_recovered, pct, surrogate_names
+    from .tables import bin_benefit, pct, surrogate_names
 
     lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]
     per_angle = []
@@ -254,50 +355,61 @@ def paper_comparison(agg) -> str:
     for s in surrogate_names(agg):
         if not hi.any():
             break
-        e = benefit_recovered(agg.values("current", "energy_j", hi), agg.values("cfd", "energy_j", hi), agg.values(s, "energy_j", hi))
-        h = benefit_recovered(agg.values("current", "high_velocity_cells", hi), agg.values("cfd", "high_velocity_cells", hi), agg.values(s, "high_velocity_cells", hi))
-        fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else "undefined (CFD benefit within noise)"  # noqa: E731
+        e = bin_benefit(agg, s, "energy_j", hi)
+        h = bin_benefit(agg, s, "high_velocity_cells", hi)
+        fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else f"undefined ({b.reason})"  # noqa: E731
         lines.append(f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, {agg.bins.angle_label(agg.bins.shape[1] - 1)} | 45-60 % (PatchGAN 44.9 %, 2D3DGAN-SA 47.1 % energy) | energy {fmt(e)}, high-velocity {fmt(h)} |")
     return "\n".join(lines) + "\n"
 
 
-def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "") -> None:
+def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "", context: dict | None = None, n_compare: int = 0) -> None:
+    context = context or {}
+    chosen = context.get("conditions", "test")
     lines = [
         "# wakeplan evaluation report",
         "",
-        f"Dataset: `{ds.path}` (source `{ds.source}`, {ds.resolution}^3, {ds.n_conditions} conditions); "
-        f"planning benchmark over {n_plan} conditions x 36 seeded starts on the face x = R-1, the same starts for every planner.",
+        f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
+        f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x 36 seeded starts on the face x = R-1, the same starts for every planner"
+        + (f"; the side-by-side headline adds {n_compare} training conditions." if n_compare else ".")
+        + f" Measured on {context.get('hardware', 'this machine')}.",
         "",
-        "Planners differ only in the field they plan on: `current` (every traversable voxel at the volume-mean speed), "
-        "`cfd` (the ground-truth field) and one per surrogate checkpoint (the hierarchical pipeline's predicted field). "
-        "Every path is scored on the ground truth: energy = sum of drag x step length (J), length (m), high-velocity cells "
-        "(path nodes at or above median + std of the true field), turbulent cells (steps changing v by at least 0.5 % of U).",
+        "Definitions (docs/evaluation.md in the repository has them in full): planners differ only in the field they plan on: "
+        "`current` (every traversable voxel at the volume-mean speed; equal-cost paths broken by the geometric tie-break, "
+        "closest to the straight start-goal segment), `cfd` (the ground truth: the exact optimum, no collision-free path "
+        "from the same start costs less) and one per surrogate checkpoint. Every path is scored on the ground truth: energy "
+        "= sum of drag x step length (J), length (m), high-velocity cells (path nodes at or above median + std of the true "
+        "field), turbulent cells (steps changing v by at least 0.5 % of U). Path-approximator trajectories are rasterised "
+        "into 26-connected voxel paths and scored the same way; one entering a hull voxel or leaving the domain is a "
+        "collision, counted and left out of every mean.",
         "",
-        "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd): 100 % means the surrogate planned as well as "
-        "knowing the true field, 0 % no better than the uniform current.",
+        "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd), for energy and high-velocity cells only: 100 % "
+        "means the surrogate planned as well as knowing the true field, 0 % no better than the uniform current. It is n/a "
+        "where CFD does not improve on current, or its benefit is within 2 standard errors of the paired start-to-start "
+        "differences or within the spread of current over random tie-breaks.",
         "",
     ]
     if ds.source.startswith("synthetic"):
         lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
+    if chosen != "test":
+        lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    if "table_solid_waypoints" in tables:
-        lines += [
-            "Path-approximator rows (`current_nn`, `cfd_nn`) are scored at their 130 waypoints: lengths are Euclidean "
-            "between continuous points, so they can be shorter than any 26-connected lattice path (a lattice path is up "
-            "to ~8 % longer than the straight line), and cell counts are taken at 130 samples instead of one per voxel "
-            "step, so their high-velocity and turbulent counts are not on the same footing as the planners'. Waypoints "
-            "inside hull voxels are counted in the solid-waypoints table.",
-            "",
-        ]
-    for stem in ("headline", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_solid_waypoints", "table_timing"):
+    for stem in ("headline_benefit", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")
     if lpips_reason:
         lines += [f"LPIPS: unavailable ({lpips_reason}).", ""]
     if summaries and all(np.isnan(s["fd"]) for s in summaries):
-        lines += ["Frechet distance: unavailable (no FID-encoder checkpoint; train one with `python train.py model=fid_encoder`).", ""]
+        n_rec = max((int(s.get("n_conditions", 0)) for s in summaries), default=0)
+        status = context.get("fid_status", "")
+        if status == "loaded" and n_rec < 2:
+            why = f"the Frechet distance needs at least 2 held-out reconstruction conditions, this run has {n_rec}"
+        elif status == "loaded":
+            why = "the encoder's features were not computed for every reconstruction condition"
+        else:
+            why = f"FID encoder {status}"
+        lines += [f"Frechet distance: unavailable ({why}).", ""]
     lines += ["Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
-              "One row per trajectory: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
+              "One row per trajectory, with its condition's split and collision flag: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
     (report / "summary.md").write_text("\n".join(lines))

@@ -54,24 +54,26 @@ def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, st
     from planning import plan
 
     sync = (lambda: torch.cuda.synchronize()) if device.startswith("cuda") else None
-    t = Table(f"Timing, median of {repeats} after warm-up, on {hardware_name(device)}", ["component", "path", "median (s)", "min (s)"])
     R = truth.shape[0]
+    t = Table(f"Timing, median of {repeats} after warm-up, on {hardware_name(device)}; planning grid {R}^3", ["component", "path", "grid", "median (s)", "min (s)"])
     for name, pipe in pipelines.items():
         s = torch.tensor([float(speed)], device=pipe.device)
         a = torch.tensor([float(angle)], device=pipe.device)
         with torch.no_grad():
             zs = torch.zeros(1, pipe.slice_net.latent_dim, device=pipe.device)
             med, mn = median_time(lambda: pipe.slice_net(s, a, zs), repeats, sync=sync)
-            t.rows.append(["slice model", name, med, mn])
+            rs = int(pipe.slice_net.resolution)
+            t.rows.append(["slice model", name, f"{rs}^2 planes", med, mn])
             planes = pipe.slice_net(s, a, zs)
             zv = torch.zeros(1, pipe.volume_net.latent_dim, device=pipe.device)
             med, mn = median_time(lambda: pipe.volume_net(planes[:, :1], planes[:, 1:], s, a, zv), repeats, sync=sync)
-            t.rows.append(["3D generator", name, med, mn])
+            g = pipe.resolution
+            t.rows.append(["3D generator", name, f"{g}^3 (native)", med, mn])
         med, mn = median_time(lambda: pipe.predict(speed, angle, R), repeats, sync=sync)
-        t.rows.append(["full pipeline (field only)", name, med, mn])
+        t.rows.append(["full pipeline (field only)", name, f"{g}^3" + (f", resized to {R}^3" if g != R else ""), med, mn])
     res = []
     med, mn = median_time(lambda: res.append(plan(truth, solid, goal, starts, voxel_m)), repeats)
-    t.rows.append([f"exact search, {len(starts)} starts ({res[-1].queue} queue)", "cfd field", med, mn])
+    t.rows.append([f"exact search with geometric tie-break, {len(starts)} starts ({res[-1].queue} queue)", "cfd field", f"{R}^3", med, mn])
     pm = plan(truth, solid, goal, starts[:4], voxel_m, method="astar", heuristic="paper_mean")
-    t.rows.append(["paper mean-drag A*, per start", "cfd field", float(np.median(pm.per_start_seconds)), float(pm.per_start_seconds.min())])
+    t.rows.append(["paper mean-drag A*, per start", "cfd field", f"{R}^3", float(np.median(pm.per_start_seconds)), float(pm.per_start_seconds.min())])
     return t

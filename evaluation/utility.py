@@ -8,7 +8,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from .reconstruction import frechet_distance
-from .tables import Aggregate, Table, benefit_recovered, surrogate_names
+from .tables import Aggregate, Table, bin_benefit, surrogate_names
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
 UTILITY_KEYS = ("energy_benefit", "high_velocity_benefit")
@@ -41,7 +41,7 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
     m = agg.bin_mask(None, None)
     out = {}
     for key, met in (("energy_benefit", "energy_j"), ("high_velocity_benefit", "high_velocity_cells")):
-        b = benefit_recovered(agg.values("current", met, m), agg.values("cfd", met, m), agg.values(planner, met, m))
+        b = bin_benefit(agg, planner, met, m)
         out[key] = 100 * b.value if b.defined else float("nan")
     return out
 

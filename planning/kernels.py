@@ -323,3 +323,101 @@ def follow(parent, start, goal, max_len):
         if n < 0:
             break
     return out[:L]
+
+
+@njit(cache=True)
+def tie_break_path(dist, force, blocked, offsets, lengths, target, goal, strides, rand_w, rel_tol, stamp, st, stack, nodes, score, choice):
+    """Among the equal-cost optimal paths from ``target``, the one of least summed node weight.
+
+    ``dist`` is the exact cost-to-goal of :func:`reverse_dijkstra` (inf where not settled). An
+    edge n -> m is *tight* when dist[m] < dist[n] and dist[m] + force[m] * length <= dist[n] x
+    (1 + rel_tol): every optimal path uses tight edges only, and they form a DAG (dist falls
+    strictly), so the least-weight path through it is a dynamic programme over its nodes in
+    increasing dist. The weight of a node is its squared distance (voxels^2) from the straight
+    segment target -> goal (the geometric tie-break) or, when ``rand_w`` is non-empty,
+    ``rand_w[node]`` (a random tie-break). Equal weights fall to the first neighbour in offset
+    order, so the result is deterministic. The path costs at most (steps x rel_tol) relative
+    more than the optimum.
+
+    ``stamp`` (P,) int32, ``stack``, ``nodes``, ``choice`` (P,) int64 and ``score`` (P,) float64
+    are scratch buffers reused across calls; ``st`` must differ from every earlier call's.
+    Returns the path as flat padded ids, target first; it ends short of ``goal`` only if the DAG
+    is broken by zero-drag voxels (the caller then falls back to the parent chain).
+    """
+    nnb = offsets.shape[0]
+    use_rand = rand_w.shape[0] > 0
+    s0, s1 = strides[0], strides[1]
+    g0, g1, g2 = goal // s0, (goal % s0) // s1, goal % s1
+    t = target
+    t0, t1, t2 = t // s0, (t % s0) // s1, t % s1
+    d0, d1, d2 = float(g0 - t0), float(g1 - t1), float(g2 - t2)
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    # 1. nodes of the tight DAG reachable from the target
+    cnt = 0
+    top = 0
+    stack[top] = t
+    top += 1
+    stamp[t] = st
+    while top > 0:
+        top -= 1
+        u = stack[top]
+        nodes[cnt] = u
+        cnt += 1
+        if u == goal:
+            continue
+        du = dist[u]
+        lim = du * (1.0 + rel_tol)
+        for k in range(nnb):
+            w = u + offsets[k]
+            if blocked[w]:
+                continue
+            dw = dist[w]
+            if dw < du and dw + force[w] * lengths[k] <= lim and stamp[w] != st:
+                stamp[w] = st
+                stack[top] = w
+                top += 1
+    # 2. least-weight path to the goal over nodes in increasing dist (successors come first)
+    keys = np.empty(cnt, np.float64)
+    for i in range(cnt):
+        keys[i] = dist[nodes[i]]
+    order = np.argsort(keys, kind="mergesort")
+    for oi in range(cnt):
+        u = nodes[order[oi]]
+        if use_rand:
+            wu = rand_w[u]
+        else:
+            u0, u1, u2 = u // s0, (u % s0) // s1, u % s1
+            p0, p1, p2 = float(u0 - t0), float(u1 - t1), float(u2 - t2)
+            s = 0.0
+            if dd > 0:
+                s = (p0 * d0 + p1 * d1 + p2 * d2) / dd
+                s = min(1.0, max(0.0, s))
+            q0, q1, q2 = p0 - s * d0, p1 - s * d1, p2 - s * d2
+            wu = q0 * q0 + q1 * q1 + q2 * q2
+        choice[u] = -1
+        if u == goal:
+            score[u] = wu
+            continue
+        du = dist[u]
+        lim = du * (1.0 + rel_tol)
+        best = np.inf
+        for k in range(nnb):
+            w = u + offsets[k]
+            if blocked[w] or stamp[w] != st:
+                continue
+            dw = dist[w]
+            if dw < du and dw + force[w] * lengths[k] <= lim and score[w] < best:
+                best = score[w]
+                choice[u] = w
+        score[u] = wu + best
+    # 3. follow the choices
+    out = np.empty(cnt, np.int64)
+    n = t
+    L = 0
+    while n >= 0 and L < cnt:
+        out[L] = n
+        L += 1
+        if n == goal:
+            break
+        n = choice[n]
+    return out[:L]

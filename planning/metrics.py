@@ -30,12 +30,26 @@ class FieldThresholds:
 @dataclass(frozen=True)
 class PathMetrics:
     """energy_j: J; length_m: m; high_velocity_cells: path nodes with v >= threshold;
-    turbulent_cells: steps with |v(n_i) - v(n_{i-1})| >= epsilon."""
+    turbulent_cells: steps with |v(n_i) - v(n_{i-1})| >= epsilon; collision: the path enters a
+    hull voxel, leaves the domain or takes a step that is not 26-connected (never averaged as a
+    valid path)."""
 
     energy_j: float
     length_m: float
     high_velocity_cells: int
     turbulent_cells: int
+    collision: bool = False
+
+
+def energy_cost(path: np.ndarray, velocity: np.ndarray, voxel_m: float, drag: DragModel = DragModel()) -> float:
+    """Energy (J) of ``path`` (L, 3) voxel indices on ``velocity`` (R, R, R) m/s: the sum over
+    steps of F_D(n_{i+1}) x step length (m), the planner's own edge cost."""
+    p = np.asarray(path, np.int64)
+    if len(p) < 2:
+        return 0.0
+    steps = np.sqrt((np.diff(p, axis=0) ** 2).sum(1)) * float(voxel_m)
+    f = drag.force(np.asarray(velocity)[p[1:, 0], p[1:, 1], p[1:, 2]])
+    return float((f * steps).sum())
 
 
 def path_metrics(
@@ -56,12 +70,16 @@ def path_metrics(
         raise ValueError(f"path: expected shape (L, 3) voxel indices, got {p.shape}")
     if thresholds is None:
         thresholds = FieldThresholds.of(truth_velocity, solid, freestream_speed)
-    v = np.asarray(truth_velocity, np.float64)[p[:, 0], p[:, 1], p[:, 2]]
-    steps = np.sqrt((np.diff(p, axis=0) ** 2).sum(1)) * float(voxel_m)
-    energy = float((drag.force(v[1:]) * steps).sum())
+    shape = np.asarray(np.shape(truth_velocity))
+    inside = bool(((p >= 0) & (p < shape)).all())
+    jumps = bool(len(p) > 1 and (np.abs(np.diff(p, axis=0)).max() > 1))
+    q = np.clip(p, 0, shape - 1)
+    v = np.asarray(truth_velocity, np.float64)[q[:, 0], q[:, 1], q[:, 2]]
+    steps = np.sqrt((np.diff(q, axis=0) ** 2).sum(1)) * float(voxel_m)
     return PathMetrics(
-        energy_j=energy,
+        energy_j=energy_cost(q, truth_velocity, voxel_m, drag),
         length_m=float(steps.sum()),
         high_velocity_cells=int((v >= thresholds.high_velocity).sum()),
         turbulent_cells=int((np.abs(np.diff(v)) >= thresholds.turbulence).sum()),
+        collision=bool(not inside or jumps or np.asarray(solid, bool)[q[:, 0], q[:, 1], q[:, 2]].any()),
     )

@@ -21,6 +21,8 @@ from .drag import DragModel
 METHODS = ("exact", "astar")
 HEURISTICS = ("admissible", "paper_mean")
 QUEUES = ("auto", "heap", "buckets")
+TIE_BREAKS = ("geometric", "random", "parent")
+TIE_REL_TOL = 1e-12  # relative cost slack within which two lattice paths count as equal
 
 
 class PlanningError(ValueError):
@@ -120,6 +122,8 @@ def plan(
     method: str = "exact",
     heuristic: str = "admissible",
     queue: str = "auto",
+    tie_break: str = "geometric",
+    tie_seed: int = 0,
 ) -> PlanResult:
     """Minimum-energy paths from each start to ``goal``.
 
@@ -130,11 +134,19 @@ def plan(
     (:func:`choose_queue`); both are exact. ``queue="heap"`` or ``"buckets"`` forces one. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"`` (minimum drag
     over traversable voxels x Euclidean distance: exact) or ``"paper_mean"`` (the paper's mean drag
     x distance, which can overestimate and return non-optimal paths).
+
+    Equal-cost paths (common: in a uniform field many lattice paths tie exactly) are told apart
+    by ``tie_break`` (exact method): ``"geometric"`` (default) takes the optimal path that stays
+    closest to the straight start-goal segment (least summed squared distance of its voxels
+    from it), ``"random"`` a random optimal path (seeded by ``tie_seed``), ``"parent"`` whatever
+    the search's queue order left. Only the field planned on and the geometry decide.
     """
     if method not in METHODS:
         raise PlanningError(f"method: expected one of {METHODS}, got {method!r}")
     if queue not in QUEUES:
         raise PlanningError(f"queue: expected one of {QUEUES}, got {queue!r}")
+    if tie_break not in TIE_BREAKS:
+        raise PlanningError(f"tie_break: expected one of {TIE_BREAKS}, got {tie_break!r}")
     if method == "astar" and heuristic not in HEURISTICS:
         raise PlanningError(f"heuristic: expected one of {HEURISTICS}, got {heuristic!r}")
     v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
@@ -148,16 +160,12 @@ def plan(
 
     if method == "exact":
         t0 = time.perf_counter()
-        buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, v.shape, force=queue == "buckets")
-        if buckets is None:
-            dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
-        else:
-            dist, parent, expanded = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, *buckets)
-        secs = time.perf_counter() - t0
+        dist, parent, expanded, used = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, queue)
         costs = dist[targets]
         _check_reachable(costs, st)
-        paths = [grid.unflat(kernels.follow(parent, int(t), g, max_len)) for t in targets]
-        return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue="heap" if buckets is None else "buckets")
+        paths = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len)
+        secs = time.perf_counter() - t0
+        return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used)
 
     free_force = drag.force(v[~s])
     h_per_m = float(free_force.min() if heuristic == "admissible" else free_force.mean())
@@ -184,6 +192,61 @@ def plan(
         kernels.reset_touched(touched, nt, dist, parent, pos)
     _check_reachable(costs, st)
     return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, queue="heap", per_start_seconds=per)
+
+
+def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue):
+    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, shape, force=queue == "buckets")
+    if buckets is None:
+        dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
+        return dist, parent, expanded, "heap"
+    dist, parent, expanded = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, *buckets)
+    return dist, parent, expanded, "buckets"
+
+
+def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len) -> list[np.ndarray]:
+    if tie_break == "parent":
+        return [grid.unflat(kernels.follow(parent, int(t), g, max_len)) for t in targets]
+    P = dist.shape[0]
+    rand_w = np.random.default_rng(tie_seed).random(P) if tie_break == "random" else np.empty(0)
+    stamp = np.zeros(P, np.int32)
+    stack, nodes, choice = (np.empty(P, np.int64) for _ in range(3))
+    score = np.empty(P, np.float64)
+    paths = []
+    for n, t in enumerate(targets):
+        nodes_k = kernels.tie_break_path(dist, force, blocked, grid.offsets, lengths, int(t), g, grid.strides, rand_w, TIE_REL_TOL, stamp, n + 1, stack, nodes, score, choice)
+        if nodes_k[-1] != g:  # zero-drag voxels broke the tight DAG: keep the search's own path
+            nodes_k = kernels.follow(parent, int(t), g, max_len)
+        paths.append(grid.unflat(nodes_k))
+    return paths
+
+
+def tie_break_spread(
+    velocity: np.ndarray,
+    solid: np.ndarray,
+    goal: Sequence[int],
+    starts: Sequence[Sequence[int]] | np.ndarray,
+    voxel_m: float,
+    seeds: Sequence[int],
+    *,
+    drag: DragModel = DragModel(),
+) -> list[list[np.ndarray]]:
+    """Random optimal paths for every start, one set per seed in ``seeds``, from one exact
+    search: the spread of a planner whose field leaves many paths tied (``current``).
+
+    Returns ``[paths for seed in seeds]``; each is a list of K (L, 3) voxel paths, all of the
+    optimal cost on ``velocity``.
+    """
+    v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
+    grid = PaddedGrid(v.shape)
+    force = grid.pad(drag.force(np.where(s, 0.0, v)), 0.0)
+    blocked = grid.pad(s.astype(np.uint8), np.uint8(1))
+    lengths = grid.unit_lengths * float(voxel_m)
+    g = int(grid.flat(goal)[0])
+    targets = grid.flat(st)
+    dist, parent, _, _ = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "auto")
+    _check_reachable(dist[targets], st)
+    max_len = int(np.prod(v.shape)) + 1
+    return [_extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, "random", int(seed), max_len) for seed in seeds]
 
 
 def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:
@@ -216,10 +279,8 @@ def _check_reachable(costs, starts):
 
 
 def path_cost(path: np.ndarray, velocity: np.ndarray, voxel_m: float, drag: DragModel = DragModel()) -> float:
-    """Energy (J) of ``path`` (L, 3) on ``velocity``: sum of F_D(n_{i+1}) x step length."""
-    p = np.asarray(path, np.int64)
-    if len(p) < 2:
-        return 0.0
-    steps = np.sqrt((np.diff(p, axis=0) ** 2).sum(1)) * voxel_m
-    f = drag.force(np.asarray(velocity)[p[1:, 0], p[1:, 1], p[1:, 2]])
-    return float((f * steps).sum())
+    """Energy (J) of ``path`` (L, 3) on ``velocity``: sum of F_D(n_{i+1}) x step length
+    (the one energy function of every path: :func:`planning.metrics.energy_cost`)."""
+    from .metrics import energy_cost
+
+    return energy_cost(path, velocity, voxel_m, drag)

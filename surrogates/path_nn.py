@@ -209,23 +209,3 @@ class PathNNModule(L.LightningModule):
 
         checkpoint["module_class"] = type(self).__name__
         attach_provenance(self, checkpoint)
-
-
-def waypoint_metrics(waypoints_m: np.ndarray, truth: np.ndarray, solid: np.ndarray, origin_m, voxel_m: float, thresholds, drag=None) -> dict:
-    """Score a waypoint trajectory (n, 3) m on the ground truth: nearest-voxel velocity at each
-    waypoint, drag x segment length for energy; waypoints inside solid voxels are counted."""
-    from planning import DragModel
-
-    drag = drag or DragModel()
-    w = np.asarray(waypoints_m, float)
-    R = np.asarray(truth.shape)
-    idx = np.clip(np.floor((w - np.asarray(origin_m)) / voxel_m).astype(int), 0, R - 1)
-    v = np.asarray(truth, float)[idx[:, 0], idx[:, 1], idx[:, 2]]
-    seg = np.sqrt((np.diff(w, axis=0) ** 2).sum(1))
-    return {
-        "energy_j": float((drag.force(v[1:]) * seg).sum()),
-        "length_m": float(seg.sum()),
-        "high_velocity_cells": int((v >= thresholds.high_velocity).sum()),
-        "turbulent_cells": int((np.abs(np.diff(v)) >= thresholds.turbulence).sum()),
-        "solid_waypoints": int(np.asarray(solid, bool)[idx[:, 0], idx[:, 1], idx[:, 2]].sum()),
-    }

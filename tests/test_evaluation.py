@@ -20,7 +20,6 @@ def eval_cfg(dataset, run_dir, *extra):
         "eval.n_jobs": "1",
         "eval.progress": "false",
         "eval.timing_repeats": "2",
-        "eval.split_fractions": "[0.5,0.25,0.25]",
         "ckpt": "[]",
         "fid_encoder": "null",
         "path_nn.current_nn": "null",
@@ -71,8 +70,17 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
             assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
     assert (report / "summary.md").read_text().count("Benefit recovered") >= 1
     assert len(list((report / "figures").glob("*.png"))) >= 5
-    rows = (report / "trajectories.csv").read_text().splitlines()
-    assert len(rows) == 1 + 12 * 36 * 5  # current, cfd, paper A*, two surrogates
+    import csv
+
+    rows = list(csv.DictReader(open(report / "trajectories.csv")))
+    # the tiny checkpoints train on 10 of the 12 conditions, validate on 1 and hold 1 out: the
+    # tables are on the held-out one, the side-by-side headline adds the 10 training ones
+    assert len(rows) == 11 * 36 * 5  # current, cfd, paper A*, two surrogates
+    assert {r["split"] for r in rows} == {"test", "train"}
+    assert sum(r["split"] == "test" for r in rows) == 36 * 5
+    assert r1["n_conditions"]["planned"] == 1 and r1["n_conditions"]["training_comparison"] == 10
+    head = (report / "tables" / "headline_benefit.md").read_text()
+    assert "held-out: conditions" in head and "training: conditions" in head
     ut = {r[0]: r for r in r1["tables"]["table_reconstruction_vs_utility"]}
     assert set(ut) == {"patchgan", "gan2d3d_sa"}
     assert all(np.isfinite(ut[n][1]) and ut[n][2] > 0 for n in ut)  # MSE, PSNR present

@@ -40,3 +40,41 @@ def test_thresholds_from_traversable_voxels_only():
 def test_bad_path_shape():
     with pytest.raises(ValueError, match=r"path: expected shape \(L, 3\)"):
         path_metrics(np.zeros((3, 2), int), np.ones((4, 4, 4)), np.zeros((4, 4, 4), bool), 1.0, 1.0)
+
+
+def test_line_walk_is_26_connected_and_hits_both_ends():
+    from planning.waypoints import line_walk
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a, b = rng.integers(-5, 20, 3), rng.integers(-5, 20, 3)
+        w = line_walk(a, b)
+        assert (w[0] == a).all() and (w[-1] == b).all()
+        assert np.abs(np.diff(w, axis=0)).max(initial=0) <= 1
+
+
+def test_waypoints_through_the_hull_collide_and_are_not_cheap():
+    from planning import rasterize_waypoints, waypoint_path_metrics
+
+    R = 12
+    v = np.full((R, R, R), 2.0)
+    solid = np.zeros((R, R, R), bool)
+    solid[4:8, 3:9, 3:9] = True
+    v[solid] = 0.0  # zero velocity inside the hull: scored at waypoints it looked free
+    start, goal = (11, 6, 6), (1, 6, 6)
+    # two waypoints either side of the hull, in metres (voxel 1 m, origin 0): the straight line
+    # between them crosses the block
+    ways = np.array([[11.5, 6.5, 6.5], [9.5, 6.5, 6.5], [2.5, 6.5, 6.5], [1.5, 6.5, 6.5]])
+    r = rasterize_waypoints(ways, (0, 0, 0), 1.0, v.shape, start, goal)
+    assert solid[tuple(r.path.T)].any() and not r.left_domain
+    m = waypoint_path_metrics(ways, v, solid, (0, 0, 0), 1.0, 2.0, start, goal)
+    assert m.collision
+    out = waypoint_path_metrics(ways + [0, 0, 20.0], v, solid, (0, 0, 0), 1.0, 2.0, start, goal)
+    assert out.collision  # leaves the domain
+    around = np.array([[11.5, 6.5, 6.5], [9.5, 6.5, 10.5], [2.5, 6.5, 10.5], [1.5, 6.5, 6.5]])
+    ok = waypoint_path_metrics(around, v, solid, (0, 0, 0), 1.0, 2.0, start, goal)
+    assert not ok.collision
+    from planning import plan
+
+    best = plan(v, solid, goal, [start], 1.0)
+    assert ok.energy_j >= best.costs[0] * (1 - 1e-12)

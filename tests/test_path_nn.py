@@ -1,12 +1,12 @@
-from tests.conftest import run_checkpoint
 import numpy as np
 import pytest
 import torch
 
-from planning import FieldThresholds, path_metrics, plan, sample_starts
+from planning import FieldThresholds, path_metrics, plan, sample_starts, waypoint_path_metrics
 from surrogates.data import load_dataset
-from surrogates.path_nn import PathDataModule, PathNNModule, resample_path, voxel_to_metres, waypoint_metrics
+from surrogates.path_nn import PathDataModule, PathNNModule, resample_path, voxel_to_metres
 from surrogates.training import train
+from tests.conftest import run_checkpoint
 from tests.hydra_utils import compose_cfg
 
 
@@ -28,12 +28,13 @@ def test_exact_paths_scored_as_waypoints_match_path_metrics(small_dataset):
     for p in res.paths:
         exact = path_metrics(p, truth, ds.solid, ds.voxel_m, float(ds.speed[i]), thresholds=thr)
         w = resample_path(voxel_to_metres(p, ds.origin_m, ds.voxel_m), 130)
-        m = waypoint_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, thr)
-        # resampling cuts corners by at most a fraction of a voxel per turn and samples the
-        # velocity at nearest voxels between the path's own: a few percent, no more
-        assert m["length_m"] == pytest.approx(exact.length_m, rel=0.03)
-        assert m["energy_j"] == pytest.approx(exact.energy_j, rel=0.05)
-        assert m["solid_waypoints"] == 0
+        m = waypoint_path_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, float(ds.speed[i]), p[0], p[-1], thresholds=thr)
+        # rasterised back onto the lattice, the resampled optimal path is a lattice path again:
+        # never cheaper than the optimum, and within a few percent of it
+        assert not m.collision
+        assert m.energy_j >= exact.energy_j * (1 - 1e-9)
+        assert m.energy_j == pytest.approx(exact.energy_j, rel=0.05)
+        assert m.length_m == pytest.approx(exact.length_m, rel=0.05)
 
 
 def test_training_reduces_imitation_loss(small_dataset, tmp_path):
