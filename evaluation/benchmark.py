@@ -1,4 +1,4 @@
-"""The planning benchmark per condition (SPEC section 8), cached per (condition, planner).
+"""The planning benchmark per condition (docs/evaluation.md), cached per (condition, planner).
 
 For each condition: 36 seeded starts on the face x = R-1, the same for every planner; planners
 ``current``, ``cfd`` and one per field source; every path scored on the ground truth. Each

@@ -1,4 +1,4 @@
-"""Speed x angle bins of the benchmark protocol (SPEC section 8)."""
+"""Speed x angle bins of the benchmark protocol (docs/evaluation.md)."""
 
 from __future__ import annotations
 

@@ -133,7 +133,7 @@ def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: 
         path = Path(dataset) if dataset else Path(tmp) / f"calib_{resolution}.h5"
         if not path.exists():
             build_synthetic(path, resolution, speeds, angles, params=wp)
-        settings = BenchmarkSettings(dataset=str(path))
+        settings = BenchmarkSettings(dataset=str(path), tie_break_samples=0)
         from surrogates.data import load_dataset
 
         ds = load_dataset(path)

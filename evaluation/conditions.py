@@ -1,4 +1,4 @@
-"""Which conditions each evaluated checkpoint has seen (SPEC section 8, conditions).
+"""Which conditions each evaluated checkpoint has seen (docs/evaluation.md).
 
 A condition is identified by (source, speed, angle): the synthetic generator at another
 resolution, or the same WAKESET runs re-imported, are the same conditions, so a 64^3-trained

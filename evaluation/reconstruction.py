@@ -1,4 +1,4 @@
-"""Reconstruction scores of a predicted field against the truth (SPEC section 8).
+"""Reconstruction scores of a predicted field against the truth (docs/evaluation.md).
 
 Pure functions on (R, R, R) arrays of v / U. MSE, PSNR and SSIM come from torchmetrics; each is
 reported over the whole traversable volume and over the wake region (``surrogates.data.regions``),

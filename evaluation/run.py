@@ -333,7 +333,7 @@ def _timing(ds, sources, ev, settings):
 
 
 def paper_comparison(agg) -> str:
-    """Our headline beside the paper's (SPEC section 8), as Markdown."""
+    """Our headline beside the paper's (docs/evaluation.md), as Markdown."""
     from .tables import bin_benefit, pct, surrogate_names
 
     lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]

@@ -1,4 +1,4 @@
-"""Field sources: what supplies v to a surrogate planner (SPEC section 6, planner variants).
+"""Field sources: what supplies v to a surrogate planner (docs/evaluation.md).
 
 A source maps one condition to a velocity field (R, R, R) m/s on the planning grid and the
 seconds its generation took. ``current`` and ``cfd`` are built in; each checkpoint pair is a

@@ -1,4 +1,4 @@
-"""Drag and edge cost of the AUV (SPEC section 6), SI units throughout."""
+"""Drag and edge cost of the AUV (docs/evaluation.md), SI units throughout."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Path metrics on the ground-truth field (SPEC section 7)."""
+"""Path metrics on the ground-truth field (docs/evaluation.md)."""
 
 from __future__ import annotations
 

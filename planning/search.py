@@ -1,4 +1,4 @@
-"""Energy-optimal 3D path planning on a 26-connected voxel grid (SPEC section 6).
+"""Energy-optimal 3D path planning on a 26-connected voxel grid (docs/evaluation.md).
 
 >>> import numpy as np
 >>> v = np.ones((8, 8, 8)); solid = np.zeros((8, 8, 8), bool)

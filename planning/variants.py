@@ -1,4 +1,4 @@
-"""Planner variants and the benchmark protocol's start sampling (SPEC sections 6 and 8)."""
+"""Planner variants and the benchmark protocol's start sampling (docs/evaluation.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Waypoint trajectories (path approximators) on the planners' footing (SPEC section 7).
+"""Waypoint trajectories (path approximators) on the planners' footing (docs/evaluation.md).
 
 A trajectory of continuous waypoints in metres is rasterised into a 26-connected voxel path: a
 3D line walk between the voxels of consecutive waypoints (each step moves to one of the 26

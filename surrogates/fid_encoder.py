@@ -1,6 +1,6 @@
 """A small 3D autoencoder whose encoder defines the Frechet distance's feature space.
 
-The paper's FID uses Inception weights that are not shipped; SPEC section 8 asks instead for an
+The paper's FID uses Inception weights that are not shipped; docs/evaluation.md asks instead for an
 encoder trained on the dataset's own fields: ``python train.py model=fid_encoder``. The
 encoder maps a volume (B, 1, R, R, R) of v / U to ``num_features`` features; ``FIDFeatures``
 wraps it for ``torchmetrics.image.FrechetInceptionDistance(feature=...)``.

@@ -1,4 +1,4 @@
-"""Losses of SPEC section 5 as pure functions on (B, C, *spatial) tensors of v / U.
+"""The training losses as pure functions on (B, C, *spatial) tensors of v / U.
 
 Every function works for 2D slices (B, C, H, W) and volumes (B, C, D, H, W).
 """

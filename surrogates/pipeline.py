@@ -1,4 +1,4 @@
-"""The hierarchical inference pipeline (SPEC section 4):
+"""The hierarchical inference pipeline (paper section 5):
 
 (U, theta) -> slice model -> horizontal and vertical planes -> 3D generator -> volume (v / U)
 -> times U -> m/s -> trilinear resize to the planning grid.

@@ -1,4 +1,4 @@
-# 3D autoencoder whose encoder is the Frechet distance's feature space (SPEC section 8).
+# 3D autoencoder whose encoder is the Frechet distance's feature space (docs/evaluation.md).
 _target_: surrogates.fid_encoder.FIDEncoderModule
 name: fid_encoder
 resolution: ${data.resolution}

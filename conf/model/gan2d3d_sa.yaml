@@ -1,4 +1,4 @@
-# 2D3DGAN with self-attention (3D), SPEC section 4.3
+# 2D3DGAN with self-attention (3D), paper section 5, model 3
 _target_: surrogates.modules.VolumeGAN
 _recursive_: false
 name: gan2d3d_sa

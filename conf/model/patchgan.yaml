@@ -1,4 +1,4 @@
-# Regularised PatchGAN GradNorm (3D), SPEC section 4.2
+# Regularised PatchGAN GradNorm (3D), paper section 5, model 2
 _target_: surrogates.modules.VolumeGAN
 _recursive_: false
 name: patchgan

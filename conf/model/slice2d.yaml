@@ -1,4 +1,4 @@
-# Slice model ("Model 4"): SAGAN generator + PatchGAN discriminator, SPEC section 4.1
+# Slice model ("Model 4"): SAGAN generator + PatchGAN discriminator, paper section 5, model 1
 _target_: surrogates.modules.SliceGAN
 _recursive_: false
 name: slice2d

@@ -1,4 +1,4 @@
-"""The wakeplan dataset file (HDF5, SPEC section 2): validated reader, atomic writer.
+"""The wakeplan dataset file (HDF5; the format table is in the README): validated reader, atomic writer.
 
 Layout::
 
@@ -28,7 +28,7 @@ REQUIRED_ATTRS = ("domain_m", "origin_m", "resolution", "goal_index", "source", 
 
 
 class DatasetError(ValueError):
-    """A dataset file that does not match SPEC section 2; the message names file and key."""
+    """A dataset file that does not match the dataset format; the message names file and key."""
 
 
 def _err(path, key, expected, got) -> DatasetError:

@@ -1,4 +1,4 @@
-"""XLUUV host geometry and the planning grid (SPEC section 1).
+"""XLUUV host geometry and the planning grid (docs/synthetic_wakes.md, frame and geometry).
 
 Frame: metres, origin at the hull's geometric centre, x along the hull axis from bow (-11 m) to
 stern (+11 m), y to starboard, z up. The grid is a cube of ``domain`` metres centred on the hull
@@ -175,7 +175,7 @@ def voxelise_hull(grid: Grid, hull: HullGeometry = HullGeometry(), samples: int 
 
 
 def goal_voxel(grid: Grid, solid: np.ndarray, hull: HullGeometry = HullGeometry()) -> tuple[int, int, int]:
-    """The traversable voxel at the centre of the bay opening (SPEC section 1).
+    """The traversable voxel at the centre of the bay opening (docs/synthetic_wakes.md, frame and geometry).
 
     The voxel containing the opening's centre point; if the hull voxelisation made it solid, the
     first traversable voxel below it (the bay is open from below).

@@ -1,4 +1,4 @@
-"""Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (SPEC section 3).
+"""Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (docs/synthetic_wakes.md).
 
 A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes. The model is a sum of
 classical analytic flows, each documented with formulas and sources in ``docs/synthetic_wakes.md``:

@@ -1,1 +1,1 @@
-"""Surrogate networks: the slice model, PatchGAN GradNorm and 2D3DGAN-SA (SPEC section 4)."""
+"""Surrogate networks: the slice model, PatchGAN GradNorm and 2D3DGAN-SA (paper section 5)."""
