@@ -124,7 +124,7 @@ def _fid_features(settings):
         from surrogates.checkpoints import load_module
         from surrogates.fid_encoder import FIDFeatures
 
-        st["fid"] = FIDFeatures(load_module(settings.fid_encoder).encoder)
+        st["fid"] = FIDFeatures(load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder)
     return st["fid"]
 
 

@@ -55,7 +55,8 @@ class CheckpointSource:
         if self._pipe is None:
             from surrogates.pipeline import SurrogatePipeline
 
-            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device)
+            # held-out ranges are the point of an evaluation: the split labels say where it extrapolates
+            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True)
         p = self._pipe.predict(speed, angle, resolution)
         return p.velocity, p.total_seconds
 
@@ -113,7 +114,7 @@ class PathNNSource:
         if self._net is None:
             from surrogates.checkpoints import load_module
 
-            self._net = load_module(self.ckpt).net.eval()
+            self._net = load_module(self.ckpt, expect="PathNNModule", role=f"path_nn.{self.name}").net.eval()
         K = len(starts_m)
         with torch.no_grad():
             args = (

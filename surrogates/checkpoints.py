@@ -46,6 +46,16 @@ KIND_LABELS = {
 }
 
 
+def check_kind(path, got: str, expect: str | tuple[str, ...], role: str = "") -> None:
+    """Raise a CheckpointError naming the file, its role and both kinds unless ``got`` is expected."""
+    want = (expect,) if isinstance(expect, str) else tuple(expect)
+    if got not in want:
+        raise CheckpointError(
+            f"{path}{f' (given as {role})' if role else ''}: a {KIND_LABELS.get(got, got)} checkpoint, "
+            f"expected a {' or '.join(KIND_LABELS.get(w, w) for w in want)}"
+        )
+
+
 def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[str, ...] | None = None, role: str = ""):
     """Rebuild a LightningModule from a checkpoint alone (hyperparameters + weights, strict).
 
@@ -58,12 +68,7 @@ def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[st
     if name not in table:
         raise CheckpointError(f"{path}: key 'module_class': expected one of {sorted(table)}, got {name!r}")
     if expect is not None:
-        want = (expect,) if isinstance(expect, str) else tuple(expect)
-        if name not in want:
-            raise CheckpointError(
-                f"{path}{f' (given as {role})' if role else ''}: a {KIND_LABELS.get(name, name)} checkpoint, "
-                f"expected a {' or '.join(KIND_LABELS.get(w, w) for w in want)}"
-            )
+        check_kind(path, name, expect, role)
     hp = ckpt.get("hyper_parameters")
     if not isinstance(hp, dict):
         raise CheckpointError(f"{path}: key 'hyper_parameters' missing")

@@ -40,24 +40,83 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
-class SurrogatePipeline:
-    """Slice model + 3D generator loaded once; call :meth:`predict` per condition."""
+class ExtrapolationError(ValueError):
+    """A condition outside the range the checkpoints were trained on (or not a number)."""
 
-    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu"):
+
+@dataclass(frozen=True)
+class TrainingRange:
+    """Speeds (m/s) and heading angles (deg) the pipeline's checkpoints were trained on."""
+
+    speed: tuple[float, float]
+    angle: tuple[float, float]
+
+    @classmethod
+    def of(cls, *ckpts: str | Path) -> "TrainingRange | None":
+        from .checkpoints import CheckpointError, checkpoint_conditions
+
+        lo_s, hi_s, lo_a, hi_a = [], [], [], []
+        for c in ckpts:
+            try:
+                rec = checkpoint_conditions(c)
+            except CheckpointError:
+                return None
+            pairs = np.asarray(rec["train"], float).reshape(-1, 2)
+            if not len(pairs):
+                return None
+            lo_s.append(pairs[:, 0].min())
+            hi_s.append(pairs[:, 0].max())
+            lo_a.append(pairs[:, 1].min())
+            hi_a.append(pairs[:, 1].max())
+        # the pipeline is trustworthy only where every stage was trained
+        return cls((max(lo_s), min(hi_s)), (max(lo_a), min(hi_a)))
+
+    def check(self, speed: float, angle: float, where: str = "") -> None:
+        (s0, s1), (a0, a1) = self.speed, self.angle
+        out = []
+        if not s0 - 1e-6 <= speed <= s1 + 1e-6:
+            out.append(f"speed {speed:g} m/s outside the trained {s0:g}-{s1:g} m/s")
+        if not a0 - 1e-6 <= angle <= a1 + 1e-6:
+            out.append(f"angle {angle:g} deg outside the trained {a0:g}-{a1:g} deg")
+        if out:
+            raise ExtrapolationError(f"{where}: " + " and ".join(out) + "; pass allow_extrapolation=True to predict there anyway")
+
+
+class SurrogatePipeline:
+    """Slice model + 3D generator loaded once; call :meth:`predict` per condition.
+
+    ``predict`` refuses NaN or infinite inputs always, negative speeds always, and conditions
+    outside the checkpoints' training range (from their conditions record) unless
+    ``allow_extrapolation=True``.
+    """
+
+    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False):
+        from .checkpoints import check_kind
+
         self.device = torch.device(device)
         self.slice_module = _cached_module(str(slice_ckpt))
         self.volume_module = _cached_module(str(volume_ckpt))
-        if type(self.slice_module).__name__ != "SliceGAN":
-            raise ValueError(f"{slice_ckpt}: expected a slice-model checkpoint, got {type(self.slice_module).__name__}")
-        if type(self.volume_module).__name__ != "VolumeGAN":
-            raise ValueError(f"{volume_ckpt}: expected a 3D-model checkpoint, got {type(self.volume_module).__name__}")
+        check_kind(slice_ckpt, type(self.slice_module).__name__, "SliceGAN", "slice_ckpt")
+        check_kind(volume_ckpt, type(self.volume_module).__name__, "VolumeGAN", "ckpt")
+        self.allow_extrapolation = bool(allow_extrapolation)
+        self.training_range = TrainingRange.of(slice_ckpt, volume_ckpt)
+        self._where = f"{Path(volume_ckpt).name} with {Path(slice_ckpt).name}"
         self.slice_net = self.slice_module.inference_generator().to(self.device).eval()
         self.volume_net = self.volume_module.inference_generator().to(self.device).eval()
         self.resolution = int(self.volume_net.resolution)
         self.name = self.volume_module.hparams.name
 
+    def check_condition(self, speed: float, angle: float) -> None:
+        if not (np.isfinite(speed) and np.isfinite(angle)):
+            raise ExtrapolationError(f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers")
+        if speed <= 0:
+            raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s: expected a positive operating speed")
+        if not self.allow_extrapolation and self.training_range is not None:
+            self.training_range.check(float(speed), float(angle), self._where)
+
     @torch.no_grad()
     def predict(self, speed: float, angle: float, resolution: int | None = None) -> Prediction:
+        self.check_condition(float(speed), float(angle))
         dev = self.device
         s = torch.tensor([float(speed)], device=dev)
         a = torch.tensor([float(angle)], device=dev)
@@ -84,6 +143,7 @@ def _cached_module(path: str):
     return load_module(path)
 
 
-def predict(speed: float, angle: float, slice_ckpt: str | Path, volume_ckpt: str | Path, resolution: int | None = None, device: str = "cpu") -> Prediction:
-    """One condition through the full pipeline: velocity (R, R, R) float32 m/s plus its timing."""
-    return SurrogatePipeline(slice_ckpt, volume_ckpt, device).predict(speed, angle, resolution)
+def predict(speed: float, angle: float, slice_ckpt: str | Path, volume_ckpt: str | Path, resolution: int | None = None, device: str = "cpu", allow_extrapolation: bool = False) -> Prediction:
+    """One condition through the full pipeline: velocity (R, R, R) float32 m/s plus its timing.
+    Raises :class:`ExtrapolationError` outside the training range unless ``allow_extrapolation``."""
+    return SurrogatePipeline(slice_ckpt, volume_ckpt, device, allow_extrapolation).predict(speed, angle, resolution)

@@ -21,8 +21,44 @@ def test_predict_resizes_and_scales_with_speed(tiny_checkpoints):
 
 
 def test_wrong_checkpoint_kind(tiny_checkpoints):
-    with pytest.raises(ValueError, match="expected a slice-model checkpoint"):
+    with pytest.raises(ValueError, match=r"patchgan.*given as slice_ckpt.*3D generator.*expected a slice model"):
         SurrogatePipeline(tiny_checkpoints["patchgan"], tiny_checkpoints["patchgan"])
+
+
+def test_wrong_kind_for_fid_encoder_and_path_nn_is_named(tiny_checkpoints):
+    from evaluation.sources import PathNNSource
+    from surrogates.checkpoints import CheckpointError, load_module
+
+    with pytest.raises(CheckpointError, match=r"given as fid_encoder\): a 3D generator.*expected a FID encoder"):
+        load_module(tiny_checkpoints["patchgan"], expect="FIDEncoderModule", role="fid_encoder")
+    src = PathNNSource("cfd_nn", str(tiny_checkpoints["slice2d"]))
+    with pytest.raises(CheckpointError, match=r"last.ckpt \(given as path_nn.cfd_nn\): a slice model .*expected a path approximator"):
+        src.trajectories(2.0, 10.0, np.zeros((1, 3)), np.ones(3))
+
+
+@pytest.mark.parametrize(
+    "speed, angle, match",
+    [
+        (50.0, 20.0, r"speed 50 m/s outside the trained 1-4 m/s"),
+        (2.0, 170.0, r"angle 170 deg outside the trained 0-40 deg"),
+        (-3.0, 20.0, r"speed -3 m/s: expected a positive operating speed"),
+        (float("nan"), 20.0, r"expected finite numbers"),
+    ],
+)
+def test_predict_refuses_conditions_outside_training(tiny_checkpoints, speed, angle, match):
+    from surrogates.pipeline import ExtrapolationError
+
+    with pytest.raises(ExtrapolationError, match=match):
+        predict(speed, angle, tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"])
+
+
+def test_extrapolation_when_asked_but_never_nan(tiny_checkpoints):
+    from surrogates.pipeline import ExtrapolationError
+
+    p = predict(4.5, 45.0, tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
+    assert np.isfinite(p.velocity).all()
+    with pytest.raises(ExtrapolationError, match="finite"):
+        predict(float("nan"), 45.0, tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
 
 
 def test_unsafe_checkpoint_refused(tmp_path):
