@@ -93,3 +93,29 @@ def utility_scatter(summaries: list[dict], out: Path) -> Path:
     fig.savefig(out, dpi=80)
     plt.close(fig)
     return out
+
+
+def correlation_scatters(summaries: list[dict], correlations: list, folder: Path) -> list[Path]:
+    """One scatter per (reconstruction metric, utility) pair across checkpoints, the Spearman
+    correlation and its bootstrap interval in the title."""
+    plt = _plt()
+    folder.mkdir(parents=True, exist_ok=True)
+    outs = []
+    for c in correlations:
+        x = [r.get(c.metric, float("nan")) for r in summaries]
+        y = [r.get(c.utility, float("nan")) for r in summaries]
+        if not any(np.isfinite(v) for v in x):
+            continue
+        fig, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
+        ax.scatter(x, y, s=30)
+        for r, xi, yi in zip(summaries, x, y):
+            ax.annotate(r["checkpoint"], (xi, yi), fontsize=6)
+        ax.set_xlabel(f"{c.metric} (held-out conditions)")
+        ax.set_ylabel(f"{c.utility.replace('_', ' ')} recovered (%)")
+        iv = f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"
+        ax.set_title(f"Spearman {c.value:+.2f}, 95 % interval {iv}\n{c.n_checkpoints} checkpoints, {c.n_conditions} conditions", fontsize=9)
+        out = folder / f"{c.metric}_vs_{c.utility}.png"
+        fig.savefig(out, dpi=80)
+        plt.close(fig)
+        outs.append(out)
+    return outs

@@ -245,9 +245,11 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         tables["table_collisions"] = coll
     summaries = []
     if any(isinstance(s, CheckpointSource) for s in sources):
-        ut, corr, summaries = utility_table(records, agg, [s.name for s in sources if isinstance(s, CheckpointSource)])
+        ut, corr, summaries, per, found = utility_table(records, agg, [s.name for s in sources if isinstance(s, CheckpointSource)], int(ev.get("bootstrap", 1000)))
         tables["table_reconstruction_vs_utility"] = ut
-        tables["table_spearman"] = corr
+        tables["table_correlation"] = corr
+        if per is not None:
+            tables["table_correlation_per_condition"] = per
     for stem, t in tables.items():
         t.write(report / "tables", stem)
     write_rows_csv(trajectory_rows(records if len(compare_idx) else plan_records), report / "trajectories.csv")
@@ -257,6 +259,8 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         plots.metric_maps(agg, m, METRIC_LABELS[m], figs / f"map_{m}.png")
     if summaries:
         plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png")
+        if len(summaries) >= 3:
+            plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation")
     _example_trajectories(ds, settings, sources, ev, figs, plan_idx)
     timing = _timing(ds, sources, ev, settings)
     timing.write(report / "tables", "table_timing")
@@ -394,7 +398,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_benefit", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_spearman", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_benefit", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

@@ -5,13 +5,11 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from scipy.stats import spearmanr
 
 from .reconstruction import frechet_distance
 from .tables import Aggregate, Table, bin_benefit, surrogate_names
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
-UTILITY_KEYS = ("energy_benefit", "high_velocity_benefit")
 
 
 def reconstruction_summary(records: Sequence[dict], planner: str) -> dict[str, float]:
@@ -46,26 +44,79 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
     return out
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None) -> tuple[Table, Table, list[dict]]:
-    """(checkpoint table, Spearman table, per-checkpoint dicts) for field surrogates ``names``."""
+UTILITY_METRICS = {"energy_benefit": "energy_j", "high_velocity_benefit": "high_velocity_cells"}
+
+
+def sweep_data(records: Sequence[dict], names: Sequence[str]) -> "SweepData | None":
+    """Per-condition arrays of the held-out conditions every checkpoint was reconstructed and
+    planned on; None when there is none."""
+    from .correlation import SweepData
+
+    by = {(r["planner"], r["index"]): r for r in records}
+    conds = sorted({r["index"] for r in records if r.get("recon")})
+    conds = [i for i in conds if ("current", i) in by and ("cfd", i) in by and all(by.get((n, i), {}).get("recon") for n in names)]
+    if not conds or not names:
+        return None
+    recon = {k: np.array([[by[(n, i)]["recon"][k] for i in conds] for n in names], float) for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim")}
+    if all(by[(n, i)].get("lpips") for n in names for i in conds):
+        recon["lpips"] = np.array([[by[(n, i)]["lpips"]["all"] for i in conds] for n in names])
+        recon["lpips_wake"] = np.array([[by[(n, i)]["lpips"]["wake"] for i in conds] for n in names])
+    features = {}
+    if all(by[(n, i)].get("fid_features") for n in names for i in conds):
+        for key, suffix in (("fd", ""), ("fd_wake", "_wake")):
+            features[key] = tuple(np.array([[by[(n, i)]["fid_features"][side + suffix] for i in conds] for n in names]) for side in ("real", "fake"))
+    gain, cfd_gain = {}, {}
+    for u, met in UTILITY_METRICS.items():
+        cur = np.array([by[("current", i)][met] for i in conds], float)  # (C, K)
+        cfd = np.array([by[("cfd", i)][met] for i in conds], float)
+        cfd_gain[u] = np.repeat((cur - cfd).sum(1)[None], len(names), 0)
+        gain[u] = np.array([(cur - np.array([by[(n, i)][met] for i in conds], float)).sum(1) for n in names])
+    e_cfd = np.array([np.mean(by[("cfd", i)]["energy_j"]) for i in conds])
+    regret = np.array([[100 * (np.mean(by[(n, i)]["energy_j"]) / e - 1) for i, e in zip(conds, e_cfd)] for n in names])
+    return SweepData(list(names), recon, features, gain, cfd_gain, regret)
+
+
+def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, Table, list]:
+    """(across-checkpoint table, per-condition table, correlations) of a sweep."""
+    from .correlation import across_checkpoints, within_checkpoints
+
+    metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
+    corr = Table(
+        f"Rank correlation across checkpoints between reconstruction (held-out conditions) and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
+        ["reconstruction metric", "utility", "Spearman", "Spearman 95 % interval", "Kendall", "Kendall 95 % interval", "checkpoints", "conditions"],
+    )
+    found = []
+    for k in metrics:
+        for u in UTILITY_METRICS:
+            sp = across_checkpoints(data, k, u, "spearman", n_boot, seed)
+            kd = across_checkpoints(data, k, u, "kendall", n_boot, seed)
+            found += [sp, kd]
+            iv = lambda c: f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"  # noqa: E731
+            corr.rows.append([k, u, sp.value, iv(sp), kd.value, iv(kd), sp.n_checkpoints, sp.n_conditions])
+    per = Table("Per-condition view: Spearman across conditions, within each checkpoint, between the condition's reconstruction metric and its energy regret against cfd (% above the optimum); median and range over checkpoints", ["reconstruction metric", "median", "min", "max", "checkpoints", "conditions"])
+    for k in metrics:
+        if k in data.features:
+            continue
+        r = within_checkpoints(data, k)
+        ok = r[np.isfinite(r)]
+        per.rows.append([k, float(np.median(ok)) if ok.size else float("nan"), float(ok.min()) if ok.size else float("nan"), float(ok.max()) if ok.size else float("nan"), int(ok.size), data.n_conditions])
+    return corr, per, found
+
+
+def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000) -> tuple[Table, Table, list[dict], Table | None, list]:
+    """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
+    correlations) for field surrogates ``names``."""
     summaries = []
     for s in names if names is not None else surrogate_names(agg):
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
     cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]
-    t = Table("Reconstruction (held-out conditions, v / U) against planning utility (benefit recovered, all bins)", cols)
+    t = Table("Reconstruction (held-out conditions, v / U) against planning utility (benefit recovered, all held-out bins)", cols)
     for r in summaries:
         t.rows.append([r["checkpoint"], r["mse"], r["psnr"], r["ssim"], r["fd"], r["lpips"], r["wake_mse"], r["energy_benefit"], r["high_velocity_benefit"]])
-    corr = Table("Spearman rank correlation across checkpoints (n/a below 3 checkpoints or constant columns)", ["reconstruction metric"] + list(UTILITY_KEYS))
-    for k in ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse"):
-        row = [k]
-        for u in UTILITY_KEYS:
-            x = np.array([r[k] for r in summaries], float)
-            y = np.array([r[u] for r in summaries], float)
-            ok = np.isfinite(x) & np.isfinite(y)
-            if ok.sum() >= 3 and np.ptp(x[ok]) > 0 and np.ptp(y[ok]) > 0:
-                row.append(float(spearmanr(x[ok], y[ok]).statistic))
-            else:
-                row.append(float("nan"))
-        corr.rows.append(row)
-    return t, corr, summaries
+    data = sweep_data(records, [r["checkpoint"] for r in summaries])
+    if data is None:
+        corr = Table("Rank correlation across checkpoints: no held-out condition with reconstruction scores", ["reconstruction metric", "utility", "Spearman"])
+        return t, corr, summaries, None, []
+    corr, per, found = correlation_tables(data, n_boot)
+    return t, corr, summaries, per, found

@@ -65,7 +65,7 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     r1 = evaluate(eval_cfg(small_dataset, run, *extra))
     assert r1["benchmark"]["computed"] > 0
     report = run / "report" / "patchgan+gan2d3d_sa"
-    for stem in ("headline", "table_energy_j", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_spearman", "table_timing"):
+    for stem in ("headline", "table_energy_j", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_correlation", "table_timing"):
         for ext in ("csv", "md", "tex"):
             assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
     assert (report / "summary.md").read_text().count("Benefit recovered") >= 1

@@ -1,0 +1,91 @@
+import numpy as np
+import pytest
+from scipy.stats import kendalltau, spearmanr
+
+from evaluation.correlation import SweepData, across_checkpoints, bootstrap_interval, rank_correlation, within_checkpoints
+
+
+def test_rank_correlation_matches_scipy_on_known_data(rng):
+    x = rng.normal(size=40)
+    y = 0.5 * x + rng.normal(size=40)
+    assert rank_correlation(x, y) == pytest.approx(spearmanr(x, y).statistic, abs=1e-12)
+    assert rank_correlation(x, y, "kendall") == pytest.approx(kendalltau(x, y).statistic, abs=1e-12)
+    assert rank_correlation([1, 2, 3, 4], [2, 4, 6, 8]) == pytest.approx(1.0)
+    assert rank_correlation([1, 2, 3, 4], [4, 3, 2, 1], "kendall") == pytest.approx(-1.0)
+    assert np.isnan(rank_correlation([1, 2], [1, 2]))  # too few
+    assert np.isnan(rank_correlation([1, 2, 3], [5, 5, 5]))  # constant
+    assert rank_correlation([1, np.nan, 2, 3, 4], [1, 9, 2, 3, 4]) == pytest.approx(1.0)  # nan pairs dropped
+    with pytest.raises(ValueError, match="method"):
+        rank_correlation([1, 2, 3], [1, 2, 3], "pearson")
+
+
+def _sweep(rng, n_ckpt=12, n_cond=30, noise=0.0, relation=True):
+    """Checkpoints of rising quality: MSE falls and (when ``relation``) benefit rises with it."""
+    quality = np.linspace(0, 1, n_ckpt)
+    mse = (1.0 - 0.8 * quality)[:, None] * rng.uniform(0.8, 1.2, (n_ckpt, n_cond))
+    cfd_gain = np.repeat(rng.uniform(5, 15, n_cond)[None], n_ckpt, 0)
+    frac = (0.2 + 0.7 * quality if relation else rng.uniform(0.2, 0.9, n_ckpt))[:, None]
+    gain = cfd_gain * (frac + noise * rng.normal(size=(n_ckpt, n_cond)))
+    recon = {"mse": mse, "psnr": -10 * np.log10(mse)}
+    util = {"energy_benefit": gain}
+    regret = 10 * mse + rng.normal(0, 0.5, mse.shape)
+    return SweepData([f"c{i}" for i in range(n_ckpt)], recon, {}, util, {"energy_benefit": cfd_gain}, regret), quality
+
+
+def test_bootstrap_interval_contains_true_value_on_a_monotone_relation(rng):
+    data, _ = _sweep(rng, noise=0.05)
+    c = across_checkpoints(data, "mse", "energy_benefit", n_boot=300)
+    assert c.value < -0.9  # lower error, more benefit
+    assert c.low <= -0.99 and c.high < -0.7  # the true rank correlation is -1 and the interval holds it
+    p = across_checkpoints(data, "psnr", "energy_benefit", "kendall", n_boot=300)
+    assert p.value > 0.8 and p.high >= 0.99
+    assert c.n_checkpoints == 12 and c.n_conditions == 30
+
+
+def test_bootstrap_interval_is_wide_on_noise(rng):
+    data, _ = _sweep(rng, noise=2.0, relation=False)
+    c = across_checkpoints(data, "mse", "energy_benefit", n_boot=300)
+    assert c.high - c.low > 0.6
+    assert c.low < 0 < c.high
+
+
+def test_bootstrap_interval_generic(rng):
+    x = rng.normal(3.0, 1.0, 400)
+    lo, hi = bootstrap_interval(lambda idx: x[idx].mean(), len(x), 500)
+    assert lo < 3.0 < hi and hi - lo < 0.3
+
+
+def test_within_checkpoint_view(rng):
+    data, _ = _sweep(rng)
+    r = within_checkpoints(data, "mse")
+    assert r.shape == (12,) and np.nanmedian(r) > 0.5  # worse-reconstructed conditions plan worse
+
+
+@pytest.mark.slow
+def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
+    """Per-epoch checkpoints of two tiny runs (save_top_k=-1), one evaluate over the glob."""
+    from evaluation.run import evaluate
+    from surrogates.training import train
+    from tests.conftest import run_checkpoint
+    from tests.hydra_utils import compose_cfg
+
+    common = [f"data.path={small_dataset}", "data.resolution=32", "data.build_if_missing=false", "data.batch_size=2", "data.fractions=[0.5,0.25,0.25]", f"paths.root_dir={tmp_path}", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "~logger"]
+    train(compose_cfg(overrides=["model=slice2d", "trainer.max_epochs=1", *common]))
+    for model in ("patchgan", "gan2d3d_sa"):
+        train(compose_cfg(overrides=[f"model={model}", "trainer.max_epochs=2", "callbacks.model_checkpoint.save_top_k=-1", *common]))
+    ckpts = sorted(tmp_path.glob("outputs/train/*/*/checkpoints/epoch*.ckpt"))
+    ckpts = [c for c in ckpts if "slice2d" not in str(c)]
+    assert len(ckpts) == 4
+    cfg = compose_cfg("evaluate", overrides=[
+        "resolution=32", f"dataset={small_dataset}", f"eval.run_dir={tmp_path / 'sweep'}", "eval.n_jobs=1", "eval.progress=false",
+        "eval.timing_repeats=1", "eval.bootstrap=50", "eval.paper_heuristic=false", "eval.compare_train=false", "eval.tie_break_samples=2",
+        f"slice_ckpt={run_checkpoint(tmp_path, 'slice2d')}", f"ckpt='{tmp_path}/outputs/train/[pg]*/*/checkpoints/epoch*-step*.ckpt'",
+        "fid_encoder=null", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
+    ])
+    out = evaluate(cfg)
+    rows = {(r[0], r[1]): r for r in out["tables"]["table_correlation"]}
+    assert len(out["summaries"]) == 4
+    sp = rows[("mse", "energy_benefit")]
+    assert sp[6] == 4 and sp[7] == 3  # 4 checkpoints, 3 held-out conditions
+    assert np.isfinite(sp[2]) and np.isfinite(sp[4])
+    assert list((tmp_path / "sweep").rglob("correlation/mse_vs_energy_benefit.png"))
