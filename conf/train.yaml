@@ -8,11 +8,13 @@ defaults:
   - logger: default
   - paths: default
   - experiment: null
+  - hparams_search: null
   - debug: null
 
 task_name: train
 seed: 0
 ckpt_path: null   # resume from this checkpoint
+optimized_metric: val/psnr   # what train.py returns to a sweeper (conf/hparams_search/)
 train: true
 test: false
 

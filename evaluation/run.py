@@ -306,6 +306,25 @@ def _example_trajectories(ds, settings, sources, ev, figs: Path, among=None) -> 
                 ways, _ = s.trajectories(speed, angle, voxel_to_metres(starts, ds.origin_m, ds.voxel_m), voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m))
                 paths[s.name] = [rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, st, ds.goal_index).path for w, st in zip(ways, starts)]
         plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, 6 of the 36 starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
+        _vtk_example(figs.parent / "vtk", f"U{speed:.1f}_theta{angle:.0f}", truth, ds, fields, paths)
+
+
+def _vtk_example(folder: Path, stem: str, truth, ds, fields: dict, paths: dict) -> None:
+    """ParaView files of one example condition: the truth with each surrogate's prediction and
+    difference (.vti) and every row's paths (.vtp); skipped, with one log line, without VTK."""
+    try:
+        from surrogates.data.paraview import write_field_vti, write_paths_vtp
+    except ImportError as exc:  # pragma: no cover - the extra is missing
+        log.warning("no vtk/ folder: %s", exc)
+        return
+    try:
+        write_paths_vtp(folder / f"paths_{stem}.vtp", paths, truth, ds.voxel_m, ds.origin_m)
+        write_field_vti(folder / f"field_{stem}.vti", truth, ds.solid, ds.voxel_m, ds.origin_m)
+        for name, f in fields.items():
+            if name not in ("current", "cfd"):
+                write_field_vti(folder / f"field_{stem}_{name}.vti", truth, ds.solid, ds.voxel_m, ds.origin_m, prediction=f)
+    except ImportError as exc:
+        log.warning("no vtk/ folder: %s", exc)
 
 
 def _timing(ds, sources, ev, settings):

@@ -75,7 +75,7 @@ class FIDEncoderModule(L.LightningModule):
         return loss
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
-        self.log("val/recon_mse", F.mse_loss(self(batch["volume"]), batch["volume"]), prog_bar=True, batch_size=batch["volume"].shape[0])
+        self.log("val/recon_mse", F.mse_loss(self(batch["volume"]), batch["volume"]), prog_bar=True, batch_size=batch["volume"].shape[0], sync_dist=True)
 
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)

@@ -184,7 +184,8 @@ class GANModule(L.LightningModule):
                 log["train/d_r1"] = r1.detach()
             self._optimise(opt_d, loss_d)
         self.batches_seen += 1
-        self.log_dict(log, prog_bar=False, on_step=True, on_epoch=True, batch_size=real.shape[0])
+        # epoch means are averaged over DDP ranks (scalars: cheap); step values stay per rank
+        self.log_dict(log, prog_bar=False, on_step=True, on_epoch=True, batch_size=real.shape[0], sync_dist=True)
         self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=real.shape[0])
 
     def inference_generator(self) -> nn.Module:
@@ -202,7 +203,7 @@ class GANModule(L.LightningModule):
         out = self.val_metrics.compute()
         self.log_dict(out, prog_bar=True, sync_dist=True)
         self.val_metrics.reset()
-        if self._val_example is not None and not self.trainer.sanity_checking:
+        if self._val_example is not None and not self.trainer.sanity_checking and self.trainer.is_global_zero:
             self._write_slice_png(*self._val_example)
         self._val_example = None
 

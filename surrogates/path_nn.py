@@ -199,7 +199,7 @@ class PathNNModule(L.LightningModule):
         return loss
 
     def validation_step(self, batch, batch_idx):
-        self.log("val/imitation_mse_m2", self._loss(batch), prog_bar=True, batch_size=batch[0].shape[0])
+        self.log("val/imitation_mse_m2", self._loss(batch), prog_bar=True, batch_size=batch[0].shape[0], sync_dist=True)
 
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)

@@ -34,6 +34,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     if cfg.get("train", True):
         log.info("training %s at %s^3", cfg.model.name, cfg.data.resolution)
         trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
+        log.info("rank %d of %d finished training %s", trainer.global_rank, trainer.world_size, cfg.model.name)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     if cfg.get("test", False):
         trainer.validate(model, dataloaders=datamodule.test_dataloader())

@@ -52,3 +52,23 @@ def test_data_config_builds_datamodule(tmp_path):
     cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}"])
     dm = instantiate(cfg.data)
     assert dm.hparams.resolution == 64 and dm.hparams.build_speeds == "0.1:5.0:0.1"
+
+
+def test_hparams_search_and_slurm_launcher_compose():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("train", overrides=["hparams_search=optuna", "hydra/launcher=slurm", "trainer=ddp"], return_hydra_config=True)
+    assert cfg.optimized_metric == "val/psnr"
+    assert cfg.hydra.sweeper._target_.endswith("OptunaSweeper") and "model.r1_gamma" in cfg.hydra.sweeper.params
+    assert cfg.hydra.launcher._target_.endswith("SlurmLauncher") and cfg.hydra.launcher.gpus_per_node == 4
+
+
+def test_plain_trainer_keys_need_no_plus():
+    cfg = compose_cfg(overrides=["trainer.max_steps=10", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "trainer.val_check_interval=0.5", "trainer.accumulate_grad_batches=1"])
+    assert cfg.trainer.max_steps == 10 and cfg.trainer.limit_train_batches == 2
+
+
+def test_ddp_config_finds_unused_parameters():
+    cfg = compose_cfg(overrides=["trainer=ddp"])
+    assert cfg.trainer.strategy == "ddp_find_unused_parameters_true"

@@ -70,6 +70,8 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
             assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
     assert (report / "summary.md").read_text().count("Benefit recovered") >= 1
     assert len(list((report / "figures").glob("*.png"))) >= 5
+    if __import__("importlib").util.find_spec("vtk"):
+        assert list((report / "vtk").glob("field_*_patchgan.vti")) and list((report / "vtk").glob("paths_*.vtp"))
     import csv
 
     rows = list(csv.DictReader(open(report / "trajectories.csv")))

@@ -1,4 +1,4 @@
-"""Command line: ``python -m surrogates.data {synth,import-wakeset,summary,demo,figure}``."""
+"""Command line: ``python -m surrogates.data {synth,import-wakeset,summary,demo,figure,vtk}``."""
 
 from __future__ import annotations
 
@@ -41,6 +41,13 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--out", default="docs/figures/synthetic_slices.png")
     g.add_argument("--resolution", type=int, default=128)
 
+    v = sub.add_parser("vtk", help="one condition as VTK image data (.vti) for ParaView (needs the vtk extra)")
+    v.add_argument("path")
+    v.add_argument("--index", type=int, required=True, help="condition index in the file")
+    v.add_argument("--out", required=True, help="FILE.vti")
+    v.add_argument("--slice-ckpt", default=None, help="with --ckpt: add the pipeline's prediction and its difference")
+    v.add_argument("--ckpt", default=None, help="3D-model checkpoint")
+
     a = ap.parse_args(argv)
     try:
         if a.cmd == "synth":
@@ -67,11 +74,15 @@ def main(argv: list[str] | None = None) -> int:
                 path, secs = build_synthetic(a.out, a.resolution, progress=True)
                 print(f"built {path} in {secs:.1f} s")
             print(summarise(a.out).text())
+        elif a.cmd == "vtk":
+            from .paraview import export_condition
+
+            print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt)}")
         elif a.cmd == "figure":
             from .figures import slice_figure
 
             print(f"wrote {slice_figure(a.out, a.resolution)}")
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0
