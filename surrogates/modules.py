@@ -203,14 +203,16 @@ class GANModule(L.LightningModule):
         out = self.val_metrics.compute()
         self.log_dict(out, prog_bar=True, sync_dist=True)
         self.val_metrics.reset()
-        if self._val_example is not None and not self.trainer.sanity_checking and self.trainer.is_global_zero:
-            self._write_slice_png(*self._val_example)
+        if self._val_example is not None and not self.trainer.sanity_checking:
+            # trainer.log_dir is a collective (a broadcast from rank zero): every rank asks
+            root = Path(self.trainer.log_dir or self.trainer.default_root_dir)
+            if self.trainer.is_global_zero:
+                self._write_slice_png(root, *self._val_example)
         self._val_example = None
 
-    def _write_slice_png(self, fake: torch.Tensor, real: torch.Tensor, speed: float, angle: float) -> None:
+    def _write_slice_png(self, root: Path, fake: torch.Tensor, real: torch.Tensor, speed: float, angle: float) -> None:
         from .plots import slice_comparison_figure
 
-        root = Path(self.trainer.log_dir or self.trainer.default_root_dir)
         path = root / "val_slices" / f"epoch_{self.current_epoch:04d}.png"
         fig = slice_comparison_figure(fake.numpy(), real.numpy(), f"{self.hparams.name}, U = {speed:.2f} m/s, theta = {angle:.0f} deg, epoch {self.current_epoch}")
         path.parent.mkdir(parents=True, exist_ok=True)
