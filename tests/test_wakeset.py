@@ -106,3 +106,55 @@ def test_no_cases(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(WakesetError, match="no CSV named like"):
         find_cases(tmp_path / "empty")
+
+
+def _write_published_layout(path, ds, index, rng, drop_fraction=0.015):
+    """One condition as a Fluent cell export in the published layout: padded headers,
+    scientific notation, no cells in the hull, ~1.5 % of cells missing away from it."""
+    from scipy import ndimage
+
+    R = ds.resolution
+    solid = ds.solid
+    near_hull = ndimage.binary_dilation(solid, iterations=2)
+    v = ds.velocity[index].astype(np.float64)
+    ii, jj, kk = np.nonzero(~solid)
+    keep = np.ones(len(ii), bool)
+    far = ~near_hull[ii, jj, kk]
+    drop = rng.random(len(ii)) < drop_fraction
+    keep &= ~(drop & far)
+    xyz = np.asarray(ds.origin_m) + (np.stack([ii, jj, kk], 1) + 0.5) * ds.voxel_m
+    header = "    cellnumber,    x-coordinate,    y-coordinate,    z-coordinate,velocity-magnitude,      x-velocity,      y-velocity,      z-velocity,  total-pressure, static-pressure"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as fh:
+        fh.write(header + "\n")
+        for n, (p, (a, b, c)) in enumerate(zip(xyz[keep], np.stack([ii, jj, kk], 1)[keep])):
+            s = v[a, b, c]
+            fh.write(f"{n + 1:14d},{p[0]:16.9E},{p[1]:16.9E},{p[2]:16.9E},{s:16.9E},{s:16.9E},{0.0:16.9E},{0.0:16.9E},{101325.0:16.9E},{101000.0:16.9E}\n")
+    return int((~keep).sum())
+
+
+def test_round_trip_through_the_published_csv_layout(tmp_path):
+    """Synthetic conditions written as WAKESET exports import back to the same fields, hull and goal."""
+    from surrogates.data.build import build_synthetic
+
+    src = tmp_path / "synthetic_32.h5"
+    build_synthetic(src, 32, "1.0:2.5:1.5", "0:15:15", dtype="float32")
+    ds = load_dataset(src)
+    rng = np.random.default_rng(0)
+    root = tmp_path / "WAKESET" / "Volumes"
+    dropped = 0
+    for i in range(ds.n_conditions):
+        name = f"Forward_{int(round(ds.speed[i] * 100)):04d}_ms_Angle_{int(ds.angle[i]):02d}_CUBE_128.csv"
+        dropped += _write_published_layout(root / name, ds, i, rng)
+    assert dropped > 0.01 * ds.n_conditions * (~ds.solid).sum() * 0.5
+    out = import_wakeset(tmp_path / "WAKESET", tmp_path / "ws.h5", resolution=32, domain_m=155.0, dtype="float32")
+    ws = load_dataset(out)
+    assert np.array_equal(ws.solid, ds.solid)  # hull exact; missing cells are gaps, not hull
+    assert ws.goal_index == ds.goal_index  # the generator's goal rule
+    assert np.allclose(ws.origin_m, ds.origin_m) and ws.voxel_m == pytest.approx(ds.voxel_m)
+    order = [int(np.flatnonzero(np.isclose(ds.speed, s) & np.isclose(ds.angle, a))[0]) for s, a in zip(ws.speed, ws.angle)]
+    for w, i in enumerate(order):
+        a, b = ws.velocity[w][~ds.solid], ds.velocity[i][~ds.solid].astype(np.float64)
+        exact = np.isclose(a, b, rtol=1e-6, atol=1e-6)
+        assert exact.mean() > 0.97  # every cell present comes back to float tolerance
+        assert np.abs(a - b).max() < 0.1 * float(ds.speed[i])  # gaps take a neighbour's value

@@ -101,13 +101,21 @@ def import_wakeset(
     vectors: bool = False,
     dtype: str = "float16",
     hull: HullGeometry = HullGeometry(),
+    hull_centre_m: tuple[float, float, float] | None = None,
 ) -> Path:
     """Map every condition's cells onto an R^3 grid by nearest neighbour and write a dataset.
 
     The grid is a cube of ``domain_m`` (default: the largest extent of the first export's cell
     centres plus one median cell spacing, the cells' own extent) with corner ``origin_m``
     (default: centred on the cells' bounding box). A voxel whose nearest
-    cell centre is further than ``max_distance_voxels`` voxel edges has no data and is solid.
+    cell centre is further than ``max_distance_voxels`` voxel edges has no data. The hull is the
+    largest 26-connected region of no-data voxels and becomes solid; smaller no-data regions
+    away from it are gaps in the export (cells missing) and take their nearest cell's values.
+
+    The goal follows the generator's rule (the voxel holding the bay opening's centre, or the
+    first traversable one below it) with the hull centred at ``hull_centre_m`` in the export's
+    coordinates: by default the origin when the hull's voxels contain it (the XLUUV-centred frame
+    of the paper's domain), else the centre of the hull voxels' bounding box.
     """
     cases = find_cases(root, speed_scale)
     first = read_cells(cases[0].path)
@@ -133,7 +141,7 @@ def import_wakeset(
             cells = first if i == 0 and not vectors else read_cells(case.path, vectors)
             pts = np.stack([cells[c] for c in REQUIRED_COLUMNS[:3]], axis=1)
             dist, nn = cKDTree(pts).query(centres, k=1, workers=-1)
-            missing = dist > max_distance_voxels * h
+            missing = hull_region(dist > max_distance_voxels * h, R)
             nodata[:] |= missing
             v = cells["velocity-magnitude"][nn].astype(np.float32)
             v[missing] = 0.0
@@ -151,7 +159,7 @@ def import_wakeset(
         return DatasetHeader(
             resolution=R,
             solid=solid,
-            goal_index=_goal_from_solid(solid, np.asarray(origin_m), h, hull),
+            goal_index=_goal_from_solid(solid, np.asarray(origin_m), h, hull, hull_centre_m),
             domain_m=(domain_m,) * 3,
             origin_m=tuple(float(v) for v in origin_m),
             source="wakeset-csv",
@@ -161,16 +169,32 @@ def import_wakeset(
     return write_dataset(out, header, samples(), len(cases), dtype=dtype, vectors=vectors, resolution=R)
 
 
-def _goal_from_solid(solid: np.ndarray, origin: np.ndarray, h: float, hull: HullGeometry) -> tuple[int, int, int]:
-    """Bay-opening voxel located from the hull's voxels: bay centre 7 m aft of the bow, hull bottom."""
-    idx = np.argwhere(solid)
-    lo = origin + idx.min(0) * h
-    hi = origin + (idx.max(0) + 1) * h
-    point = np.array([lo[0] + hull.bay_centre_from_bow, 0.5 * (lo[1] + hi[1]), lo[2]])
+def hull_region(nodata: np.ndarray, R: int) -> np.ndarray:
+    """(R^3,) bool: the largest 26-connected region of no-data voxels (the hull, absent from the
+    export); other no-data voxels are gaps, left to their nearest cell."""
+    from scipy import ndimage
+
+    m = nodata.reshape(R, R, R)
+    if not m.any():
+        return nodata
+    labels, n = ndimage.label(m, structure=np.ones((3, 3, 3), bool))
+    if n <= 1:
+        return nodata
+    sizes = np.bincount(labels.ravel())[1:]
+    return (labels == 1 + int(np.argmax(sizes))).ravel()
+
+
+def _goal_from_solid(solid: np.ndarray, origin: np.ndarray, h: float, hull: HullGeometry, centre_m=None) -> tuple[int, int, int]:
+    """The generator's goal rule (``geometry.goal_voxel``) with the hull centred at ``centre_m``."""
+    from .geometry import Grid, goal_voxel
+
     R = solid.shape[0]
-    i, j, k = np.clip(np.floor((point - origin) / h).astype(int), 0, R - 1)
-    while k >= 0 and solid[i, j, k]:
-        k -= 1
-    if k < 0:
-        raise WakesetError("goal_index: no traversable voxel below the bay opening")
-    return int(i), int(j), int(k)
+    if centre_m is None:
+        idx = np.argwhere(solid)
+        lo, hi = origin + idx.min(0) * h, origin + (idx.max(0) + 1) * h
+        centre_m = np.zeros(3) if ((lo <= 0) & (hi >= 0)).all() else 0.5 * (lo + hi)
+    grid = Grid(R, (R * h,) * 3, tuple(float(v) for v in np.asarray(origin) - np.asarray(centre_m, float)))
+    try:
+        return tuple(int(v) for v in goal_voxel(grid, solid, hull))
+    except ValueError as err:
+        raise WakesetError(f"goal_index: {err}") from err
