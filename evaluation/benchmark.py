@@ -243,6 +243,30 @@ def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
     return out
 
 
+def end_with_parent(parent_pid: int) -> None:
+    """Worker initializer: a worker dies with its parent, even after ``kill -9`` (Linux: the
+    kernel's parent-death signal; elsewhere a thread that polls the parent pid)."""
+    import signal
+    import sys
+    import threading
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(2.0)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="end-with-parent").start()
+
+
 def run_benchmark(
     settings: BenchmarkSettings,
     sources: Sequence,
@@ -270,7 +294,7 @@ def run_benchmark(
     else:
         import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn")) as ex:
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=end_with_parent, initargs=(os.getpid(),)) as ex:
             futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r) for i, r in jobs]
             for f in futs:
                 computed += len(f.result())
