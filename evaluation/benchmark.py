@@ -153,8 +153,9 @@ def metrics_columns(ms) -> dict:
     }
 
 
-def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str, index: int, reconstruction: bool) -> list[str]:
-    """Compute every planner of condition ``index`` missing from the cache; returns their names."""
+def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str, index: int, reconstruction: bool, only: Sequence[str] | None = None) -> list[str]:
+    """Compute every planner of condition ``index`` (those named in ``only``, when given) missing
+    from the cache; returns their names."""
     st = _state(settings)
     ds = st["data"]
     speed, angle = float(ds.speed[index]), float(ds.angle[index])
@@ -162,6 +163,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     by_name = {s.name: s for s in sources}
     todo = []
     for name, fp, field_source in planner_keys(settings, sources):
+        if only is not None and name not in only:
+            continue
         rec = reconstruction and field_source
         path = cache_path(cache_dir, settings, index, speed, angle, name, fp, rec)
         if not path.exists():
@@ -276,33 +279,42 @@ def run_benchmark(
     n_jobs: int = 1,
     progress: bool = True,
 ) -> dict:
-    """Fill the cache for ``indices`` (parallel over conditions); returns counts and wall time."""
+    """Fill the cache for ``indices``; returns counts and wall time.
+
+    Work is split into jobs of one condition and one group of rows: the baselines (``current``,
+    ``cfd``, the paper's A*, the trajectory rows) once per condition, shared by every checkpoint,
+    and each field checkpoint apart, so a sweep of many checkpoints runs in parallel over
+    (checkpoint, condition) pairs. Jobs whose results are all cached cost nothing.
+    """
     t0 = time.perf_counter()
     recon = set(int(i) for i in reconstruction_indices)
-    jobs = [(int(i), int(i) in recon) for i in indices]
+    field_names = [s.name for s in sources if getattr(s, "kind", "field") == "field"]
+    shared = [n for n, _, _ in planner_keys(settings, sources) if n not in field_names]
+    groups = [shared] + [[n] for n in field_names]
+    jobs = [(int(i), int(i) in recon, g) for i in indices for g in groups]
     computed = 0
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(jobs), desc="conditions", unit="cond")
+        bar = tqdm(total=len(jobs), desc="(condition, rows) jobs", unit="job")
     if n_jobs <= 1:
-        for i, r in jobs:
-            computed += len(run_condition(settings, sources, str(cache_dir), i, r))
+        for i, r, g in jobs:
+            computed += len(run_condition(settings, sources, str(cache_dir), i, r, g))
             if bar:
                 bar.update()
     else:
         import multiprocessing as mp
 
         with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=end_with_parent, initargs=(os.getpid(),)) as ex:
-            futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r) for i, r in jobs]
+            futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r, g) for i, r, g in jobs]
             for f in futs:
                 computed += len(f.result())
                 if bar:
                     bar.update()
     if bar:
         bar.close()
-    return {"conditions": len(jobs), "computed": computed, "seconds": time.perf_counter() - t0}
+    return {"conditions": len(indices), "jobs": len(jobs), "computed": computed, "seconds": time.perf_counter() - t0}
 
 
 def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = ()) -> list[dict]:

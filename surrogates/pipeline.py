@@ -99,7 +99,7 @@ class SurrogatePipeline:
         check_kind(slice_ckpt, type(self.slice_module).__name__, "SliceGAN", "slice_ckpt")
         check_kind(volume_ckpt, type(self.volume_module).__name__, "VolumeGAN", "ckpt")
         self.allow_extrapolation = bool(allow_extrapolation)
-        self.training_range = TrainingRange.of(slice_ckpt, volume_ckpt)
+        self._ckpts = (str(slice_ckpt), str(volume_ckpt))
         self._where = f"{Path(volume_ckpt).name} with {Path(slice_ckpt).name}"
         self.slice_net = self.slice_module.inference_generator().to(self.device).eval()
         self.volume_net = self.volume_module.inference_generator().to(self.device).eval()
@@ -111,8 +111,10 @@ class SurrogatePipeline:
             raise ExtrapolationError(f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers")
         if speed <= 0:
             raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s: expected a positive operating speed")
-        if not self.allow_extrapolation and self.training_range is not None:
-            self.training_range.check(float(speed), float(angle), self._where)
+        if not self.allow_extrapolation:
+            rng = _training_range(*self._ckpts)
+            if rng is not None:
+                rng.check(float(speed), float(angle), self._where)
 
     @torch.no_grad()
     def predict(self, speed: float, angle: float, resolution: int | None = None) -> Prediction:
@@ -136,6 +138,11 @@ class SurrogatePipeline:
         out = vol[0, 0].float().cpu().numpy()
         t3 = time.perf_counter()
         return Prediction(out, t1 - t0, t2 - t1, t3 - t2)
+
+
+@functools.lru_cache(maxsize=16)
+def _training_range(slice_ckpt: str, volume_ckpt: str) -> TrainingRange | None:
+    return TrainingRange.of(slice_ckpt, volume_ckpt)
 
 
 @functools.lru_cache(maxsize=16)
