@@ -1,6 +1,6 @@
 """Training and inference benchmark: python benchmarks/training.py [--steps 20]
 
-Prints steps/min at 32^3, batch 4, fp32 and bf16-mixed, for each 3D model (real Lightning fit
+Prints batches/min at 32^3 and 64^3 (``--resolutions``), batch 4, fp32 and bf16-mixed, for each 3D model (real Lightning fit
 loop: G step, D step, lazy R1 every 4 batches, clipping), and forward time and peak memory at
 128^3 for both 3D generators (fresh subprocess each, so peak RSS belongs to that forward alone).
 Times are wall seconds on this machine (CPU unless --gpu).
@@ -92,15 +92,26 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--gpu", action="store_true")
+    ap.add_argument("--resolutions", default="32,64", help="training resolutions to time, comma separated")
+    ap.add_argument("--threads", default="", help="also time these torch thread counts at 64^3 bf16 (e.g. 1,2)")
+    ap.add_argument("--no-forward", action="store_true", help="skip the 128^3 forward timing")
     a = ap.parse_args()
     acc = "gpu" if a.gpu else "cpu"
     dev = "cuda" if a.gpu else "cpu"
     print(f"device: {torch.cuda.get_device_name() if a.gpu else 'CPU'}, torch {torch.__version__}, {torch.get_num_threads()} threads")
-    for m in ("patchgan", "gan2d3d_sa"):
-        for prec in ("32-true", "bf16-mixed"):
-            spm = steps_per_minute(m, 32, 4, prec, a.steps, a.warmup, acc)
-            print(f"train {m:10s} 32^3 batch 4 {prec:10s}: {spm:6.1f} steps/min (median of {a.steps} batches)")
-    for m in ("patchgan", "gan2d3d_sa"):
+    for R in (int(r) for r in a.resolutions.split(",")):
+        for m in ("patchgan", "gan2d3d_sa"):
+            for prec in ("32-true", "bf16-mixed"):
+                spm = steps_per_minute(m, R, 4, prec, a.steps, a.warmup, acc)
+                print(f"train {m:10s} {R}^3 batch 4 {prec:10s}: {spm:6.1f} batches/min (median of {a.steps} batches), an epoch of 110 batches {110 / spm:.1f} min")
+    base = torch.get_num_threads()
+    for n in (int(t) for t in a.threads.split(",") if t):
+        torch.set_num_threads(n)
+        for m in ("patchgan", "gan2d3d_sa"):
+            spm = steps_per_minute(m, 64, 4, "bf16-mixed", a.steps, a.warmup, acc)
+            print(f"train {m:10s} 64^3 batch 4 bf16-mixed, {n} threads: {spm:6.1f} batches/min")
+    torch.set_num_threads(base)
+    for m in ("patchgan", "gan2d3d_sa") if not a.no_forward else ():
         res = subprocess.run([sys.executable, "-c", FORWARD, CONF, m, dev], capture_output=True, text=True, check=True)
         t, peak, gpu, n = res.stdout.split()
         extra = f", GPU peak {float(gpu):.0f} MiB" if a.gpu else ""
