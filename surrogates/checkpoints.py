@@ -98,6 +98,7 @@ def export_weights(src: str | Path, dst: str | Path) -> Path:
     os.close(fd)
     try:
         torch.save(keep, tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a shipped file is for everyone to read
         os.replace(tmp, dst)
     finally:
         if os.path.exists(tmp):

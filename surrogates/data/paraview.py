@@ -46,6 +46,7 @@ def _write(writer, data, path: Path) -> Path:
         writer.SetCompressorTypeToZLib()
         if writer.Write() != 1:
             raise OSError(f"{path}: VTK writer failed")
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
