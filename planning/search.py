@@ -149,14 +149,7 @@ def plan(
         raise PlanningError(f"tie_break: expected one of {TIE_BREAKS}, got {tie_break!r}")
     if method == "astar" and heuristic not in HEURISTICS:
         raise PlanningError(f"heuristic: expected one of {HEURISTICS}, got {heuristic!r}")
-    v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
-    grid = PaddedGrid(v.shape)
-    force = grid.pad(drag.force(np.where(s, 0.0, v)), 0.0)
-    blocked = grid.pad(s.astype(np.uint8), np.uint8(1))
-    lengths = grid.unit_lengths * float(voxel_m)
-    g = int(grid.flat(goal)[0])
-    targets = grid.flat(st)
-    max_len = int(np.prod(v.shape)) + 1
+    v, s, goal, st, grid, force, blocked, lengths, g, targets, max_len = _prepare(velocity, solid, goal, starts, voxel_m, drag)
 
     if method == "exact":
         t0 = time.perf_counter()
@@ -192,6 +185,18 @@ def plan(
         kernels.reset_touched(touched, nt, dist, parent, pos)
     _check_reachable(costs, st)
     return PlanResult(paths, costs, float(per.sum()), expanded, "astar", heuristic, queue="heap", per_start_seconds=per)
+
+
+def _prepare(velocity, solid, goal, starts, voxel_m, drag):
+    """Checked inputs and the padded flat arrays every search runs on."""
+    v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
+    grid = PaddedGrid(v.shape)
+    force = grid.pad(drag.force(np.where(s, 0.0, v)), 0.0)
+    blocked = grid.pad(s.astype(np.uint8), np.uint8(1))
+    lengths = grid.unit_lengths * float(voxel_m)
+    g = int(grid.flat(goal)[0])
+    targets = grid.flat(st)
+    return v, s, goal, st, grid, force, blocked, lengths, g, targets, int(np.prod(v.shape)) + 1
 
 
 def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue):
@@ -236,16 +241,9 @@ def tie_break_spread(
     Returns ``[paths for seed in seeds]``; each is a list of K (L, 3) voxel paths, all of the
     optimal cost on ``velocity``.
     """
-    v, s, goal, st = _check_inputs(velocity, solid, goal, starts, voxel_m)
-    grid = PaddedGrid(v.shape)
-    force = grid.pad(drag.force(np.where(s, 0.0, v)), 0.0)
-    blocked = grid.pad(s.astype(np.uint8), np.uint8(1))
-    lengths = grid.unit_lengths * float(voxel_m)
-    g = int(grid.flat(goal)[0])
-    targets = grid.flat(st)
+    v, s, goal, st, grid, force, blocked, lengths, g, targets, max_len = _prepare(velocity, solid, goal, starts, voxel_m, drag)
     dist, parent, _, _ = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "auto")
     _check_reachable(dist[targets], st)
-    max_len = int(np.prod(v.shape)) + 1
     return [_extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, "random", int(seed), max_len) for seed in seeds]
 
 
