@@ -164,3 +164,34 @@ def test_current_field_and_starts():
     assert not np.array_equal(a, sample_starts(solid, 36, seed=6))
     with pytest.raises(ValueError, match="fewer than"):
         sample_starts(solid, 200)
+
+
+def test_tie_breaks_keep_the_optimum_and_the_geometric_one_hugs_the_line():
+    from planning import tie_break_spread
+
+    R = 20
+    v = np.full((R, R, R), 1.5)
+    solid = np.zeros((R, R, R), bool)
+    goal, start = (2, 10, 3), (19, 4, 15)
+    geo = plan(v, solid, goal, [start], 1.0, tie_break="geometric")
+    par = plan(v, solid, goal, [start], 1.0, tie_break="parent")
+    rnd = tie_break_spread(v, solid, goal, [start], 1.0, range(6))
+    cost = lambda p: path_cost(p, v, 1.0)  # noqa: E731
+    best = geo.costs[0]
+    assert cost(geo.paths[0]) == pytest.approx(best, rel=1e-12) and cost(par.paths[0]) == pytest.approx(best, rel=1e-12)
+    assert all(cost(r[0]) == pytest.approx(best, rel=1e-12) for r in rnd)
+    assert len({tuple(map(tuple, r[0])) for r in rnd}) > 1  # ties exist and random choices differ
+
+    a, d = np.array(start, float), np.array(goal, float) - np.array(start, float)
+
+    def deviation(p):
+        q = np.asarray(p, float) - a
+        t = np.clip(q @ d / (d @ d), 0, 1)[:, None]
+        return float(((q - t * d) ** 2).sum())
+
+    assert deviation(geo.paths[0]) <= min(deviation(r[0]) for r in rnd) + 1e-9
+    assert deviation(geo.paths[0]) <= deviation(par.paths[0])
+    again = plan(v, solid, goal, [start], 1.0)
+    assert np.array_equal(again.paths[0], geo.paths[0])  # deterministic, and the default
+    with pytest.raises(PlanningError, match="tie_break"):
+        plan(v, solid, goal, [start], 1.0, tie_break="luck")
