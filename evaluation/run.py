@@ -52,12 +52,11 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[Check
     for p in paths:
         hp = read_checkpoint(p).get("hyper_parameters", {})
         names.append(str(hp.get("name", Path(p).parent.name)))
-    out = []
-    for p, n in zip(paths, names):
-        if names.count(n) > 1:
-            n = f"{n}_{Path(p).stem}"
-        out.append(CheckpointSource(n, slice_ckpt, p, device))
-    return out
+    # unique names: the model name, then its file stem, then its run folder
+    # (outputs/train/<model>/<time>/checkpoints/<stem>.ckpt) where stems repeat across runs
+    full = [names[k] if names.count(names[k]) == 1 else f"{names[k]}_{Path(p).stem}" for k, p in enumerate(paths)]
+    full = [n if full.count(n) == 1 else f"{names[k]}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}" for k, (n, p) in enumerate(zip(full, paths))]
+    return [CheckpointSource(n, slice_ckpt, p, device) for n, p in zip(full, paths)]
 
 
 def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
@@ -172,7 +171,12 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     if shard:
         print(f"shard {ev.shard}: {len(todo)} conditions cached under {cache}; run again without eval.shard to write the tables")
         return result
-    report = run_dir / "report" / ("+".join(s.name for s in sources) or "baselines")
+    label = "+".join(s.name for s in sources) or "baselines"
+    if len(label) > 100:  # a sweep: keep the folder name short, and stable for the same rows
+        import hashlib
+
+        label = f"{len(sources)}_rows_{hashlib.sha1(label.encode()).hexdigest()[:8]}"
+    report = run_dir / "report" / label
     records = load_records(settings, sources, cache, all_idx, recon_idx)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
