@@ -26,6 +26,7 @@ eval:
   conditions: test             # test | train | val | all: test = conditions none of the evaluated checkpoints
                                # trained or validated on (their records say which), other sources' too
   compare_train: true          # also score training conditions, for the side-by-side headline only
+  compare_max: null            # at most this many of them, thinned evenly (null: all)
   bootstrap: 1000              # resamples of conditions for the correlation intervals
   tie_break_samples: 5         # random tie-breaks of `current`: the noise floor of benefit recovered
   wake_radius_m: 10.0

@@ -159,6 +159,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     if bool(ev.get("compare_train", True)) and chosen != "train" and every:
         compare_idx = sel[splits[sel] == "train"]
         compare_idx = np.setdiff1d(compare_idx, plan_idx)
+        cap = ev.get("compare_max")
+        if cap and len(compare_idx) > int(cap):  # thinned evenly over the condition grid
+            compare_idx = compare_idx[np.linspace(0, len(compare_idx) - 1, int(cap)).round().astype(int)]
     recon_idx = sel[np.isin(splits[sel], HELD_OUT)] if field_sources else np.array([], int)
     all_idx = np.union1d(np.union1d(plan_idx, recon_idx), compare_idx).astype(int)
     run_dir = Path(ev.run_dir)
