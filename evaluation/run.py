@@ -52,10 +52,18 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[Check
     for p in paths:
         hp = read_checkpoint(p).get("hyper_parameters", {})
         names.append(str(hp.get("name", Path(p).parent.name)))
-    # unique names: the model name, then its file stem, then its run folder
-    # (outputs/train/<model>/<time>/checkpoints/<stem>.ckpt) where stems repeat across runs
-    full = [names[k] if names.count(names[k]) == 1 else f"{names[k]}_{Path(p).stem}" for k, p in enumerate(paths)]
-    full = [n if full.count(n) == 1 else f"{names[k]}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}" for k, (n, p) in enumerate(zip(full, paths))]
+    # unique names that do not depend on which other checkpoints are evaluated alongside: the
+    # model name alone when it is unique, else with the file stem, and with the run folder
+    # (outputs/train/<model>/<time>/checkpoints/<stem>.ckpt) when one model has several runs
+    runs = {n: {Path(p).resolve().parent.parent for p, m in zip(paths, names) if m == n} for n in set(names)}
+    full = []
+    for p, n in zip(paths, names):
+        if names.count(n) == 1:
+            full.append(n)
+        elif len(runs[n]) == 1:
+            full.append(f"{n}_{Path(p).stem}")
+        else:
+            full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
     return [CheckpointSource(n, slice_ckpt, p, device) for n, p in zip(full, paths)]
 
 
