@@ -108,8 +108,9 @@ def correlation_scatters(summaries: list[dict], correlations: list, folder: Path
             continue
         fig, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
         ax.scatter(x, y, s=30)
-        for r, xi, yi in zip(summaries, x, y):
-            ax.annotate(r["checkpoint"], (xi, yi), fontsize=6)
+        if len(summaries) <= 8:  # a sweep's names would cover the points; its table has them
+            for r, xi, yi in zip(summaries, x, y):
+                ax.annotate(r["checkpoint"], (xi, yi), fontsize=6)
         ax.set_xlabel(f"{c.metric} (held-out conditions)")
         ax.set_ylabel(f"{c.utility.replace('_', ' ')} recovered (%)")
         iv = f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"
