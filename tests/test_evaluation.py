@@ -109,6 +109,11 @@ def test_shards_then_aggregate(small_dataset, tmp_path):
     final = evaluate(eval_cfg(small_dataset, run, "eval.paper_heuristic=false"))
     assert final["benchmark"]["computed"] == 0
     assert (run / "report" / "baselines" / "tables" / "headline.md").exists()
+    # the aggregate of the shards equals one unsharded run, table for table
+    single = evaluate(eval_cfg(small_dataset, tmp_path / "single", "eval.paper_heuristic=false"))
+    assert single["benchmark"]["computed"] > 0
+    timed = ("table_timing", "table_search_seconds")
+    assert {k: v for k, v in final["tables"].items() if k not in timed} == {k: v for k, v in single["tables"].items() if k not in timed}
 
 
 def test_bad_inputs(small_dataset, tmp_path):
