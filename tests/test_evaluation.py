@@ -113,7 +113,8 @@ def test_shards_then_aggregate(small_dataset, tmp_path):
     single = evaluate(eval_cfg(small_dataset, tmp_path / "single", "eval.paper_heuristic=false"))
     assert single["benchmark"]["computed"] > 0
     timed = ("table_timing", "table_search_seconds")
-    assert {k: v for k, v in final["tables"].items() if k not in timed} == {k: v for k, v in single["tables"].items() if k not in timed}
+    text = lambda root: {p.name: p.read_text() for p in (root / "report" / "baselines" / "tables").glob("*.csv") if p.stem not in timed}  # noqa: E731
+    assert text(run) == text(tmp_path / "single") and len(text(run)) >= 6
 
 
 def test_bad_inputs(small_dataset, tmp_path):
