@@ -100,7 +100,7 @@ CONDITION_LABELS = {
 }
 
 
-def provenances(sources, slice_ckpt: str | None) -> dict[str, list]:
+def provenances(sources) -> dict[str, list]:
     """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
     from .conditions import Provenance
 
@@ -120,6 +120,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data.build import ensure_synthetic
 
     from .conditions import HELD_OUT, condition_splits, describe, select_split
+    from .timing import hardware_name
 
     t_start = time.perf_counter()
     ev = cfg.eval
@@ -150,7 +151,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         tie_break_samples=int(ev.tie_break_samples),
     )
     # which conditions each checkpoint has seen: the headline is on those none of them saw
-    provs = provenances(sources, cfg.slice_ckpt)
+    provs = provenances(sources)
     every = list({p.path: p for ps in provs.values() for p in ps}.values())
     splits = condition_splits(every, ds.source, ds.speed, ds.angle)
     planner_splits = {name: condition_splits(ps, ds.source, ds.speed, ds.angle) for name, ps in provs.items()}
@@ -191,7 +192,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     records = load_records(settings, sources, cache, all_idx, recon_idx)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
-    context = {"conditions": chosen, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": _hardware(ev.device)}
+    context = {"conditions": chosen, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device)}
     with staged_folder(report) as stage:
         result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
         result["report"] = str(report)
@@ -199,12 +200,6 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         (stage / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
     print(f"report: {report}")
     return result
-
-
-def _hardware(device: str) -> str:
-    from .timing import hardware_name
-
-    return hardware_name(device)
 
 
 @contextlib.contextmanager
@@ -229,7 +224,7 @@ def staged_folder(final: Path):
 
 def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:
     from . import plots
-    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows, write_rows_csv
+    from .tables import METRIC_LABELS, METRICS, Aggregate, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, surrogate_names, tie_break_table, trajectory_rows, write_rows_csv
     from .utility import utility_table
 
     context = context or {}
@@ -247,7 +242,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     if len(compare_idx):
         comp_set = set(int(i) for i in compare_idx)
         groups["training"] = Aggregate([r for r in records if r["index"] in comp_set], bins)
-    if surrogate_names_of(agg):
+    if surrogate_names(agg):
         tables["headline_benefit"] = split_benefit_table(groups)
     tb = tie_break_table(agg)
     if tb is not None:
@@ -282,12 +277,6 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     tables["table_timing"] = timing
     _summary_md(report, tables, summaries, len(plan_idx), ds, paper_comparison(agg), context, len(compare_idx))
     return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries}
-
-
-def surrogate_names_of(agg) -> list[str]:
-    from .tables import surrogate_names
-
-    return surrogate_names(agg)
 
 
 def _nearest(ds, speed, angle, among=None) -> int:
