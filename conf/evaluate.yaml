@@ -25,7 +25,9 @@ eval:
   seed: 0
   conditions: test             # test | train | val | all: test = conditions none of the evaluated checkpoints
                                # trained or validated on (their records say which), other sources' too
-  compare_train: true          # also score training conditions, for the side-by-side headline only
+  compare_train: true          # also score a comparison set (compare_split), for the side-by-side headline only
+  compare_split: train         # which conditions go beside the held-out ones: train, or val (the
+                               # in-distribution conditions of an extrapolation study, data.holdout_*)
   compare_max: null            # at most this many of them, thinned evenly (null: all)
   bootstrap: 1000              # resamples of conditions for the correlation intervals
   tie_break_samples: 5         # random tie-breaks of `current`: the noise floor of benefit recovered

@@ -165,8 +165,11 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             "pick other eval.speeds/eval.angles, checkpoints trained with a held-out split, or eval.conditions=all to score training conditions, labelled as such"
         )
     compare_idx = np.array([], int)
-    if bool(ev.get("compare_train", True)) and chosen != "train" and every:
-        compare_idx = sel[splits[sel] == "train"]
+    compare_split = str(ev.get("compare_split", "train"))
+    if compare_split not in ("train", "val"):
+        raise ValueError(f"eval.compare_split: expected train or val, got {compare_split!r}")
+    if bool(ev.get("compare_train", True)) and chosen != compare_split and every:
+        compare_idx = sel[splits[sel] == compare_split]
         compare_idx = np.setdiff1d(compare_idx, plan_idx)
         cap = ev.get("compare_max")
         if cap and len(compare_idx) > int(cap):  # thinned evenly over the condition grid
@@ -177,7 +180,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     cache = run_dir / "cache"
     shard = parse_shard(ev.get("shard"), len(all_idx))
     todo = all_idx[shard] if shard else all_idx
-    log.info("evaluating %d conditions (%d %s, %d training for comparison, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), chosen, len(compare_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
+    log.info("evaluating %d conditions (%d %s, %d " + compare_split + " for comparison, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), chosen, len(compare_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
     stats = run_benchmark(settings, sources, cache, todo, recon_idx, n_jobs=int(ev.n_jobs), progress=bool(ev.progress))
     result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources], "conditions": chosen, "n_conditions": {"planned": len(plan_idx), "training_comparison": len(compare_idx), "reconstruction": len(recon_idx)}}
     if shard:
@@ -192,7 +195,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     records = load_records(settings, sources, cache, all_idx, recon_idx)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
-    context = {"conditions": chosen, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device)}
+    context = {"conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device)}
     with staged_folder(report) as stage:
         result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
         result["report"] = str(report)
@@ -241,7 +244,8 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     groups = {"held-out" if context.get("conditions", "test") == "test" else context.get("conditions", "selected"): agg}
     if len(compare_idx):
         comp_set = set(int(i) for i in compare_idx)
-        groups["training"] = Aggregate([r for r in records if r["index"] in comp_set], bins)
+        label = {"train": "training", "val": "in-distribution (val)"}[context.get("compare_split", "train")]
+        groups[label] = Aggregate([r for r in records if r["index"] in comp_set], bins)
     if surrogate_names(agg):
         tables["headline_benefit"] = split_benefit_table(groups)
     tb = tie_break_table(agg)
@@ -397,7 +401,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         "",
         f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
         f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x 36 seeded starts on the face x = R-1, the same starts for every planner"
-        + (f"; the side-by-side headline adds {n_compare} training conditions." if n_compare else ".")
+        + (f"; the side-by-side headline adds {n_compare} {'training' if context.get('compare_split', 'train') == 'train' else 'in-distribution validation (never trained on)'} conditions." if n_compare else ".")
         + f" Measured on {context.get('hardware', 'this machine')}.",
         "",
         "Definitions (docs/evaluation.md in the repository has them in full): planners differ only in the field they plan on: "

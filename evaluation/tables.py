@@ -311,8 +311,10 @@ def split_benefit_table(aggs: dict[str, Aggregate]) -> Table:
         cols += [f"{lab}: conditions", f"{lab}: cfd energy saving %"]
         cols += [f"{lab}: {s} {k}" for s in surr for k in ("energy benefit %", "high-velocity benefit %")]
     t = Table("Benefit recovered per angle bin, all speeds: " + " vs ".join(labels) + " conditions (%; n/a: undefined, see the noise rule)", cols)
-    for ai in range(first.bins.shape[1]):
-        row = [first.bins.angle_label(ai)]
+    # the last row pools every angle bin: held-out ranges that fill other bins than the
+    # in-distribution conditions (an extrapolation study) still compare on one number
+    for ai in [*range(first.bins.shape[1]), None]:
+        row = [first.bins.angle_label(ai) if ai is not None else "all angles"]
         for lab in labels:
             agg = aggs[lab]
             m = agg.bin_mask(None, ai) if len(agg.conditions) else np.zeros(0, bool)

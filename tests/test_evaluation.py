@@ -100,6 +100,15 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     assert len(after) >= 8
     assert before == after
 
+    # an extrapolation study compares the held-out range with the in-distribution val conditions
+    r3 = evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=val"))
+    assert r3["n_conditions"]["planned"] == 1 and r3["n_conditions"]["training_comparison"] == 1
+    head = (report / "tables" / "headline_benefit.md").read_text()
+    assert "in-distribution (val): conditions" in head and "training: conditions" not in head
+    assert "all angles" in head
+    with pytest.raises(ValueError, match="eval.compare_split"):
+        evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=test"))
+
 
 def test_shards_then_aggregate(small_dataset, tmp_path):
     run = tmp_path / "run"
