@@ -51,16 +51,41 @@ def batches(R: int, B: int, n: int) -> list[dict]:
     return out
 
 
-def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str) -> float:
+class ChannelsLast(L.Callback):
+    """Weights and input volumes in channels-last-3d memory order (NDHWC)."""
+
+    def on_fit_start(self, trainer, pl_module):
+        pl_module.to(memory_format=torch.channels_last_3d)
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        batch["volume"] = batch["volume"].contiguous(memory_format=torch.channels_last_3d)
+
+
+def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str, channels_last: bool = False) -> float:
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         cfg = compose("train", overrides=[f"model={model_name}", f"data.resolution={R}"])
     torch.manual_seed(0)
     model = instantiate(cfg.model)
     timer = BatchTimer(warmup)
-    trainer = L.Trainer(accelerator=accelerator, devices=1, precision=precision, max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0, callbacks=[timer])
+    callbacks = [timer, ChannelsLast()] if channels_last else [timer]
+    trainer = L.Trainer(accelerator=accelerator, devices=1, precision=precision, max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0, callbacks=callbacks)
     trainer.fit(model, train_dataloaders=DataLoader(batches(R, B, steps + warmup), batch_size=None))
     t = np.asarray(timer.times[warmup:])
     return 60.0 / float(np.median(t))
+
+
+def loader_ms_per_batch(R: int, B: int, n: int) -> float:
+    """Median wall ms per batch of the real training loader (HDF5 file, num_workers=0)."""
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose("train", overrides=[f"data.resolution={R}", f"data.batch_size={B}"])
+    dm = instantiate(cfg.data)
+    dm.setup("fit")
+    it, ts = iter(dm.train_dataloader()), []
+    for _ in range(n):
+        t = time.perf_counter()
+        next(it)
+        ts.append(time.perf_counter() - t)
+    return 1000 * float(np.median(ts))
 
 
 FORWARD = """
@@ -92,14 +117,16 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--gpu", action="store_true")
-    ap.add_argument("--resolutions", default="32,64", help="training resolutions to time, comma separated")
+    ap.add_argument("--resolutions", default="32,64", help="training resolutions to time, comma separated (\"\" for none)")
     ap.add_argument("--threads", default="", help="also time these torch thread counts at 64^3 bf16 (e.g. 1,2)")
     ap.add_argument("--no-forward", action="store_true", help="skip the 128^3 forward timing")
+    ap.add_argument("--channels-last", action="store_true", help="also time channels-last-3d memory order at 64^3 bf16, beside the default, alternating")
+    ap.add_argument("--loader", action="store_true", help="time the real HDF5 training loader per batch at 64^3")
     a = ap.parse_args()
     acc = "gpu" if a.gpu else "cpu"
     dev = "cuda" if a.gpu else "cpu"
     print(f"device: {torch.cuda.get_device_name() if a.gpu else 'CPU'}, torch {torch.__version__}, {torch.get_num_threads()} threads")
-    for R in (int(r) for r in a.resolutions.split(",")):
+    for R in (int(r) for r in a.resolutions.split(",") if r):
         for m in ("patchgan", "gan2d3d_sa"):
             for prec in ("32-true", "bf16-mixed"):
                 spm = steps_per_minute(m, R, 4, prec, a.steps, a.warmup, acc)
@@ -111,6 +138,17 @@ def main() -> None:
             spm = steps_per_minute(m, 64, 4, "bf16-mixed", a.steps, a.warmup, acc)
             print(f"train {m:10s} 64^3 batch 4 bf16-mixed, {n} threads: {spm:6.1f} batches/min")
     torch.set_num_threads(base)
+    if a.channels_last:
+        for m in ("patchgan", "gan2d3d_sa"):
+            runs = {False: [], True: []}
+            for _ in range(2):  # alternate, so drift on a shared machine hits both alike
+                for cl in (False, True):
+                    runs[cl].append(steps_per_minute(m, 64, 4, "bf16-mixed", a.steps, a.warmup, acc, channels_last=cl))
+            d, c = float(np.median(runs[False])), float(np.median(runs[True]))
+            print(f"train {m:10s} 64^3 batch 4 bf16-mixed: default {d:6.1f}, channels-last-3d {c:6.1f} batches/min (ratio {c / d:.2f})")
+    if a.loader:
+        ms = loader_ms_per_batch(64, 4, max(a.steps, 10))
+        print(f"data loader 64^3 batch 4 (HDF5, num_workers=0): {ms:.1f} ms per batch")
     for m in ("patchgan", "gan2d3d_sa") if not a.no_forward else ():
         res = subprocess.run([sys.executable, "-c", FORWARD, CONF, m, dev], capture_output=True, text=True, check=True)
         t, peak, gpu, n = res.stdout.split()

@@ -74,13 +74,19 @@ def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds:
     if metrics_csv and metrics_csv.exists():
         last, val_rows = last_metrics(metrics_csv)
         vals = {k: v for k, v in last.items() if k.startswith("val/")}
-        lines += ["", "## Validation (held-out conditions, v / U)", ""]
+        # a checkpoint picked from the middle of a run is described by its own epoch's row
+        mine = [r for r in val_rows if r.get("epoch") not in ("", None) and int(float(r["epoch"])) == int(ck.get("epoch", -1))]
+        if mine:
+            vals = {k: float(v) for k, v in mine[-1].items() if k.startswith("val/") and v not in ("", None)}
+        title = f"## Validation at epoch {ck.get('epoch')} (validation conditions, never trained on; v / U)" if mine else "## Validation (last logged; validation conditions, never trained on; v / U)"
+        lines += ["", title, ""]
         lines += ["| " + " | ".join(vals) + " |", "|" + "---|" * len(vals), "| " + " | ".join(f"{v:.4g}" for v in vals.values()) + " |"]
         if val_rows:
             keys = [k for k in val_rows[0] if k.startswith("val/")]
             lines += ["", "Curve (per validation epoch):", "", "| epoch | logged step (batches) | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]
             for r in val_rows:
-                lines.append(f"| {r['epoch']} | {r['step']} | " + " | ".join(f"{float(r[k]):.4g}" if r.get(k) else "" for k in keys) + " |")
+                shipped = " (this checkpoint)" if mine and r is mine[-1] else ""
+                lines.append(f"| {r['epoch']}{shipped} | {r['step']} | " + " | ".join(f"{float(r[k]):.4g}" if r.get(k) else "" for k in keys) + " |")
     lines += ["", "## Configuration", "", "```json", json.dumps(hp, indent=1, default=str), "```", ""]
     if weaknesses:
         lines += ["## Known weaknesses", ""] + [f"* {w}" for w in weaknesses] + [""]
