@@ -33,6 +33,11 @@ def test_experiment_configs_compose(experiment):
         assert cfg.trainer.max_epochs == 550 and cfg.model.loss.mse == 200 and cfg.model.loss.gmse == 200
         assert compose_cfg(overrides=["experiment=paper", "model=patchgan"]).data.batch_size == 4
         assert compose_cfg(overrides=["experiment=paper", "model=gan2d3d_sa"]).data.batch_size == 2
+    if experiment == "extrapolation":
+        # kept out of the sweep study's glob over outputs/train/
+        cfg = compose_cfg(overrides=["experiment=extrapolation", "model=patchgan", "data.holdout_angle=[45,50]"])
+        assert cfg.task_name == "extrapolation" and "/outputs/extrapolation/patchgan/" in str(cfg.paths.output_dir)
+        assert list(cfg.data.holdout_angle) == [45, 50] and cfg.data.resolution == 32
 
 
 @pytest.mark.parametrize("debug", GROUPS["debug"])
