@@ -55,7 +55,11 @@ class ChannelsLast(L.Callback):
     """Weights and input volumes in channels-last-3d memory order (NDHWC)."""
 
     def on_fit_start(self, trainer, pl_module):
-        pl_module.to(memory_format=torch.channels_last_3d)
+        # Module.to(memory_format=...) refuses models with non-5D parameters: convert the 3D kernels
+        with torch.no_grad():
+            for p in pl_module.parameters():
+                if p.dim() == 5:
+                    p.data = p.data.contiguous(memory_format=torch.channels_last_3d)
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
         batch["volume"] = batch["volume"].contiguous(memory_format=torch.channels_last_3d)
