@@ -5,6 +5,7 @@ Every function works for 2D slices (B, C, H, W) and volumes (B, C, D, H, W).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -51,6 +52,25 @@ def discriminator_stats(real_logits: torch.Tensor, fake_logits: torch.Tensor) ->
     return gap, acc
 
 
+# --- precision -------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def full_precision(x: torch.Tensor):
+    """Autocast off for ``x``'s device: filters and moment sums run in fp32 (or the input's wider
+    dtype) even inside ``torch.autocast``.
+
+    Autocast casts ``conv2d``/``conv3d`` inputs to bf16/fp16 whatever their dtype, so converting
+    the tensors to fp32 is not enough: under bf16 the 11-tap Gaussian means of x^2 and y^2 lose
+    their low bits and ``E[x^2] - E[x]^2`` (the local variance SSIM divides by) is mostly
+    rounding noise (SSIM 0.516 instead of 0.701 on a 64^3 pair).
+    """
+    with torch.autocast(device_type=x.device.type, enabled=False):
+        yield
+
+
+def _wide(x: torch.Tensor) -> torch.dtype:
+    return torch.float32 if x.dtype in (torch.float16, torch.bfloat16) else x.dtype
+
+
 # --- pixel losses --------------------------------------------------------------------------------
 def mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return F.mse_loss(pred, target)
@@ -91,7 +111,7 @@ def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, e
     for a region mask ``extra`` (same spatial shape, broadcastable), then normalised to mean 1
     per sample.
     """
-    with torch.no_grad():
+    with torch.no_grad(), full_precision(target):
         t = target.float()
         dims = t.dim() - 2
         grads = torch.gradient(t, dim=tuple(range(2, 2 + dims)))
@@ -117,20 +137,22 @@ def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kern
     Same constants and border handling as ``torchmetrics.functional.structural_similarity_index_measure``
     (reflect padding by K // 2, the SSIM map averaged over every voxel, variances clamped at 0),
     but separable 1D convolutions per moment instead of one dense K^3 kernel, which makes the 3D
-    backward pass cheap.
+    backward pass cheap. Computed in fp32 inside autocast (:func:`full_precision`); the result is
+    an fp32 scalar whatever the ambient precision.
     """
     c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
-    dtype = torch.float32 if pred.dtype in (torch.float16, torch.bfloat16) else pred.dtype
-    x, y = pred.to(dtype), target.to(dtype)
-    kern = gaussian_kernel1d(sigma, kernel_size // 2, device=x.device, dtype=dtype)
-    B, C = x.shape[:2]
-    stack = torch.cat([x, y, x * x, y * y, x * y], dim=1)
-    m = separable_filter(stack, kern, padding="reflect")
-    mx, my, exx, eyy, exy = m.split(C, dim=1)
-    vx, vy = (exx - mx * mx).clamp_min(0.0), (eyy - my * my).clamp_min(0.0)
-    cxy = exy - mx * my
-    s = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
-    return s.mean()
+    dtype = _wide(pred)
+    with full_precision(pred):
+        x, y = pred.to(dtype), target.to(dtype)
+        kern = gaussian_kernel1d(sigma, kernel_size // 2, device=x.device, dtype=dtype)
+        C = x.shape[1]
+        stack = torch.cat([x, y, x * x, y * y, x * y], dim=1)
+        m = separable_filter(stack, kern, padding="reflect")
+        mx, my, exx, eyy, exy = m.split(C, dim=1)
+        vx, vy = (exx - mx * mx).clamp_min(0.0), (eyy - my * my).clamp_min(0.0)
+        cxy = exy - mx * my
+        s = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
+        return s.mean()
 
 
 def ssim_loss(pred, target, data_range: float = 1.0, **kw) -> torch.Tensor:

@@ -10,6 +10,7 @@ optimisers as ``_target_`` configs), so a checkpoint alone rebuilds its model an
 from __future__ import annotations
 
 import contextlib
+import math
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ import lightning as L
 import torch
 from torch import nn
 from torch.nn.attention import SDPBackend, sdpa_kernel
-from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+from torch.optim.swa_utils import AveragedModel
 from torchmetrics import MeanSquaredError, MetricCollection
 from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
 
@@ -36,6 +37,30 @@ DEFAULT_LOSS = {
     "wake_radius_m": 10.0,
     "vgg_weights": None,
 }
+
+
+def ema_multi_avg_fn(decay: float, rampup: float | None):
+    """Exponential moving average of the generator's weights with a ramped horizon.
+
+    Per optimiser step the average moves towards the weights by ``1 - beta``. With ``rampup``
+    set, the half-life (in steps) is min(that of ``decay``, ``rampup`` x steps averaged so far), as
+    StyleGAN's ``ema_rampup`` does: early, still-random weights do not linger in a short run.
+    ``beta`` stays a tensor on the parameters' device (no host sync per step).
+    """
+    half_life = math.log(0.5) / math.log(decay)
+
+    @torch.no_grad()
+    def update(ema_params, params, num_averaged):
+        if rampup:
+            h = torch.clamp(num_averaged.to(torch.float32) * rampup, min=1e-8, max=half_life)
+            beta = torch.pow(0.5, 1.0 / h)
+        else:
+            beta = torch.tensor(decay)
+        w = (1.0 - beta).to(ema_params[0].device)
+        for e, p in zip(ema_params, params):
+            e.lerp_(p.to(e.dtype), w.to(e.dtype))
+
+    return update
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -58,6 +83,7 @@ class GANModule(L.LightningModule):
         r1_every: int = 4,
         gradient_clip_val: float | None = 1.0,
         ema_decay: float | None = None,
+        ema_rampup: float | None = None,
         data_range: float = 1.0,
         name: str = "model",
         resolution: int | None = None,
@@ -81,6 +107,7 @@ class GANModule(L.LightningModule):
                 "r1_every": r1_every,
                 "gradient_clip_val": gradient_clip_val,
                 "ema_decay": ema_decay,
+                "ema_rampup": ema_rampup,
                 "data_range": data_range,
                 "name": name,
                 "resolution": resolution,
@@ -90,7 +117,9 @@ class GANModule(L.LightningModule):
         )
         self.generator = instantiate_safe(self.hparams.generator)
         self.discriminator = instantiate_safe(self.hparams.discriminator)
-        self.ema = AveragedModel(self.generator, multi_avg_fn=get_ema_multi_avg_fn(ema_decay)) if ema_decay else None
+        self.ema = AveragedModel(self.generator, multi_avg_fn=ema_multi_avg_fn(ema_decay, ema_rampup)) if ema_decay else None
+        if self.ema is not None:
+            self.ema.requires_grad_(False)  # updated in place, never by an optimiser
         self.perceptual = Lf.PerceptualSliceLoss(loss["vgg_weights"]) if loss["perceptual"] > 0 else None
         self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
         metrics = MetricCollection(
@@ -195,7 +224,8 @@ class GANModule(L.LightningModule):
         real = self.target(batch)
         z = torch.zeros(real.shape[0], self.generator.latent_dim, device=real.device, dtype=real.dtype)
         fake = self.generate(batch, z=z, net=self.inference_generator()).float()
-        self.val_metrics.update(fake, real.float())
+        with Lf.full_precision(real):  # torchmetrics' SSIM filters would run in bf16/fp16 under autocast
+            self.val_metrics.update(fake, real.float())
         if batch_idx == 0:
             self._val_example = (fake[0].detach().cpu(), real[0].detach().cpu(), float(batch["speed"][0]), float(batch["angle"][0]))
 

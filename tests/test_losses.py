@@ -97,3 +97,50 @@ def test_discriminator_stats():
     gap, acc = L.discriminator_stats(torch.tensor([1.0, 3.0, -1.0, 2.0]), torch.tensor([-1.0, -1.0, 1.0, -3.0]))
     assert float(gap) == pytest.approx(1.25 - (-1.0))
     assert float(acc) == pytest.approx(0.75)
+
+
+def _wake_like_pair(rng, n=32):
+    """A smooth field near 1 (v / U) with a wake-like dip, and the same + 2 % noise."""
+    z, y, x = np.meshgrid(*(np.linspace(-1, 1, n),) * 3, indexing="ij")
+    truth = 1.0 - 0.3 * np.exp(-((y**2 + z**2) / 0.05)) * (x > -0.5)
+    noisy = truth + 0.02 * rng.standard_normal(truth.shape)
+    t = torch.from_numpy(truth.astype(np.float32))[None, None]
+    return torch.from_numpy(noisy.astype(np.float32))[None, None], t
+
+
+@pytest.mark.parametrize("dtype", [torch.bfloat16, torch.float16])
+def test_ssim_loss_and_logged_metric_are_fp32_inside_autocast(dtype, rng):
+    from hydra.utils import instantiate
+
+    from tests.hydra_utils import compose_cfg
+
+    pred, truth = _wake_like_pair(rng)
+    ref_loss = float(L.ssim(pred, truth))
+    ref_metric = float(tm_ssim(pred, truth, data_range=1.0))
+    with torch.autocast("cpu", dtype=dtype):
+        got_loss = float(L.ssim(pred, truth))
+        unguarded = float(tm_ssim(pred, truth, data_range=1.0))
+    assert got_loss == pytest.approx(ref_loss, abs=1e-4)
+    # torchmetrics' own filters drift far past 1e-4 under autocast: what the module must guard
+    assert abs(unguarded - ref_metric) > 1e-3
+
+    # the logged val/ssim: the module's validation step under autocast, generator output fixed
+    module = instantiate(compose_cfg(overrides=["model=patchgan", "data.resolution=32"]).model)
+    module.generate = lambda batch, z=None, net=None: pred.to(dtype)
+    module.target = lambda batch: truth
+    batch = {"speed": torch.tensor([2.0]), "angle": torch.tensor([20.0])}
+    with torch.autocast("cpu", dtype=dtype):
+        module.validation_step(batch, 1)
+    got_metric = float(module.val_metrics.compute()["val/ssim"])
+    ref_bf = float(tm_ssim(pred.to(dtype).float(), truth, data_range=1.0))  # the prediction's own rounding
+    assert got_metric == pytest.approx(ref_bf, abs=1e-4)
+
+
+@pytest.mark.parametrize("dtype", [torch.bfloat16, torch.float16])
+def test_gmse_weights_are_fp32_inside_autocast(dtype, rng):
+    _, truth = _wake_like_pair(rng)
+    ref = L.gmse_weights(truth, 1.0, 0.5)
+    with torch.autocast("cpu", dtype=dtype):
+        got = L.gmse_weights(truth, 1.0, 0.5)
+    assert got.dtype == torch.float32
+    assert torch.allclose(got, ref, rtol=1e-5, atol=1e-5)

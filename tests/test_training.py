@@ -77,3 +77,25 @@ def test_ema_generator_used_for_validation(small_dataset, tmp_path):
     m = objs["model"]
     assert m.ema is not None and m.inference_generator() is m.ema.module
     assert int(m.ema.n_averaged) == 1
+    assert not any(p.requires_grad for p in m.ema.parameters())  # no gradients, no DDP sync
+
+
+def test_ema_average_follows_the_ramped_half_life():
+    from torch.optim.swa_utils import AveragedModel
+
+    from surrogates.modules import ema_multi_avg_fn
+
+    net = torch.nn.Linear(1, 1, bias=False)
+    torch.nn.init.zeros_(net.weight)
+    ema = AveragedModel(net, multi_avg_fn=ema_multi_avg_fn(0.99, rampup=0.5))
+    ema.update_parameters(net)  # first call copies
+    expected = 0.0
+    half_life = torch.log(torch.tensor(0.5)) / torch.log(torch.tensor(0.99))
+    for n in range(1, 200):
+        with torch.no_grad():
+            net.weight.fill_(float(n))
+        h = min(0.5 * n, float(half_life))
+        beta = 0.5 ** (1.0 / h)
+        expected = beta * expected + (1 - beta) * n
+        ema.update_parameters(net)
+    assert float(ema.module.weight) == pytest.approx(expected, rel=1e-4)

@@ -35,5 +35,6 @@ loss:
 r1_gamma: 1.0
 r1_every: 4
 gradient_clip_val: 1.0
-ema_decay: null
+ema_decay: null        # generator weight average per step (e.g. 0.993: half-life ~100 steps)
+ema_rampup: null       # half-life at most this x steps so far (StyleGAN's ema_rampup), e.g. 0.25
 data_range: 1.0
