@@ -83,24 +83,54 @@ def gaussian_kernel1d(sigma: float, radius: int | None = None, device=None, dtyp
     return k / k.sum()
 
 
-def separable_filter(x: torch.Tensor, kernel: torch.Tensor, padding: str = "reflect") -> torch.Tensor:
+class _ValidFilter1d(torch.autograd.Function):
+    """1D correlation of ``x`` with ``taps`` along ``axis``, 'valid' (the axis shrinks by K - 1).
+
+    Written as K scaled, shifted in-place adds rather than a ``conv3d`` with a (K, 1, 1) kernel:
+    on a CPU in fp32 the convolution's backward is about 13x slower (2.9 s against 0.22 s for 20
+    64^3 volumes, forward and backward, one thread), and fp32 is what autocast must not take
+    away from SSIM. The backward is the transposed sum, again in place; taps are Python floats,
+    so nothing waits on the device.
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, taps: tuple[float, ...], axis: int) -> torch.Tensor:
+        n = x.shape[axis] - len(taps) + 1
+        ctx.taps, ctx.axis, ctx.n_in = taps, axis, x.shape[axis]
+        out = x.narrow(axis, 0, n) * taps[0]
+        for k in range(1, len(taps)):
+            out.add_(x.narrow(axis, k, n), alpha=taps[k])
+        return out
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        shape = list(grad.shape)
+        shape[ctx.axis] = ctx.n_in
+        gx = grad.new_zeros(shape)
+        n = grad.shape[ctx.axis]
+        for k, w in enumerate(ctx.taps):
+            gx.narrow(ctx.axis, k, n).add_(grad, alpha=w)
+        return gx, None, None
+
+
+def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], padding: str = "reflect") -> torch.Tensor:
     """Convolve every channel of x (B, C, *spatial) with ``kernel`` (K,) along each spatial axis.
 
-    ``padding="reflect"`` keeps the shape; ``"valid"`` shrinks each axis by K - 1.
+    ``padding="reflect"`` keeps the shape; ``"valid"`` shrinks each axis by K - 1. The kernel may
+    be a tensor or a tuple of floats (no device sync); it is applied as a correlation, which for
+    the symmetric Gaussian is the same thing.
     """
+    taps = tuple(float(v) for v in kernel.detach().cpu()) if torch.is_tensor(kernel) else tuple(float(v) for v in kernel)
     dims = x.dim() - 2
-    B, C = x.shape[:2]
-    K = kernel.numel()
-    r = K // 2
-    conv = F.conv2d if dims == 2 else F.conv3d
-    y = x.reshape(B * C, 1, *x.shape[2:])
+    r = len(taps) // 2
+    y = x
     if padding == "reflect":
-        y = F.pad(y, [r, r] * dims, mode="reflect")
-    for axis in range(dims):
-        shape = [1, 1] + [1] * dims
-        shape[2 + axis] = K
-        y = conv(y, kernel.view(shape).to(y.dtype))
-    return y.reshape(B, C, *y.shape[2:])
+        B, C = x.shape[:2]
+        # F.pad's reflect mode wants (N, C, *spatial) with at most 3 spatial dims
+        y = F.pad(x.reshape(B * C, 1, *x.shape[2:]), [r, r] * dims, mode="reflect").reshape(B, C, *(n + 2 * r for n in x.shape[2:]))
+    for axis in range(2, 2 + dims):
+        y = _ValidFilter1d.apply(y, taps, axis)
+    return y
 
 
 def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, extra: torch.Tensor | None = None, extra_weight: float = 0.0) -> torch.Tensor:

@@ -144,3 +144,17 @@ def test_gmse_weights_are_fp32_inside_autocast(dtype, rng):
         got = L.gmse_weights(truth, 1.0, 0.5)
     assert got.dtype == torch.float32
     assert torch.allclose(got, ref, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("dims", [2, 3])
+def test_separable_filter_matches_dense_convolution_and_its_gradient(dims):
+    x = torch.rand((2, 3) + (9,) * dims, dtype=torch.float64, requires_grad=True)
+    k = L.gaussian_kernel1d(1.5, 2, dtype=torch.float64)
+    dense = k
+    for _ in range(dims - 1):
+        dense = dense[..., None] * k
+    conv = torch.nn.functional.conv3d if dims == 3 else torch.nn.functional.conv2d
+    padded = torch.nn.functional.pad(x.reshape(6, 1, *x.shape[2:]), [2, 2] * dims, mode="reflect")
+    ref = conv(padded, dense[None, None]).reshape(x.shape)
+    assert torch.allclose(L.separable_filter(x, k), ref, atol=1e-12)
+    assert torch.autograd.gradcheck(lambda t: L.separable_filter(t, k), (x,))
