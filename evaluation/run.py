@@ -6,13 +6,9 @@ benchmark conditions) and writes the tables, plots and a summary into the run di
 
 from __future__ import annotations
 
-import contextlib
 import glob
 import json
 import logging
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -21,6 +17,8 @@ import numpy as np
 from omegaconf import DictConfig, ListConfig
 
 from .benchmark import BenchmarkSettings, load_records, run_benchmark
+from surrogates.atomic import staged_folder
+
 from .bins import Bins
 from .sources import CheckpointSource, PathNNSource
 
@@ -203,26 +201,6 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         (stage / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
     print(f"report: {report}")
     return result
-
-
-@contextlib.contextmanager
-def staged_folder(final: Path):
-    """Write a folder under a temporary name unique to this process and swap it in whole on
-    success, so an interrupted report never leaves new tables beside an old summary."""
-    final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
-    try:
-        yield stage
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    old = None
-    if final.exists():
-        old = final.with_name(f".{final.name}.old-{os.getpid()}")
-        os.replace(final, old)
-    os.replace(stage, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:

@@ -11,6 +11,8 @@ from typing import Sequence
 
 import numpy as np
 
+from surrogates.atomic import atomic_write_text
+
 from .bins import Bins
 
 METRICS = ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")
@@ -62,22 +64,6 @@ class Table:
         folder.mkdir(parents=True, exist_ok=True)
         for ext, text in (("csv", self.to_csv()), ("md", self.to_markdown()), ("tex", self.to_latex())):
             atomic_write_text(folder / f"{stem}.{ext}", text)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write through a temporary file unique to this process and call, then rename."""
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def trajectory_rows(records: Sequence[dict]) -> list[dict]:

@@ -62,7 +62,11 @@ def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[st
     ``expect``: the module class name(s) this caller can use; another kind is refused with an
     error naming the file, the role (e.g. ``fid_encoder``) and both kinds.
     """
-    ckpt = read_checkpoint(path)
+    return module_from_checkpoint(read_checkpoint(path), path, eval_mode, expect, role)
+
+
+def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True, expect: str | tuple[str, ...] | None = None, role: str = ""):
+    """:func:`load_module` for a checkpoint dict already read from ``path`` (named in errors)."""
     name = ckpt.get("module_class")
     table = module_classes()
     if name not in table:
@@ -72,38 +76,105 @@ def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[st
     hp = ckpt.get("hyper_parameters")
     if not isinstance(hp, dict):
         raise CheckpointError(f"{path}: key 'hyper_parameters' missing")
-    module = table[name](**hp)
-    module.load_state_dict(ckpt["state_dict"], strict=True)
+    from .config import UnsafeConfigError, check_tree
+
+    try:
+        check_tree(hp, "hyper_parameters")  # the whole tree, before anything is instantiated
+    except UnsafeConfigError as err:
+        raise CheckpointError(f"{path}: {err}") from None
+    try:
+        module = table[name](**hp)
+    except (TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: hyper_parameters do not rebuild a {name} ({err})") from err
+    if not isinstance(ckpt.get("state_dict"), dict):
+        raise CheckpointError(f"{path}: key 'state_dict' missing")
+    try:
+        module.load_state_dict(ckpt["state_dict"], strict=True)
+    except RuntimeError as err:
+        raise CheckpointError(f"{path}: weights do not fit the {name} its hyper_parameters describe ({str(err).splitlines()[0]})") from None
     if eval_mode:
         module.eval()
     return module
 
 
-def export_weights(src: str | Path, dst: str | Path) -> Path:
-    """Write a weights-only copy of a training checkpoint (no optimiser or loop state).
+EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "hardware")
 
-    Keeps the module class, hyperparameters, state_dict and the counters a model card quotes.
+
+def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None = None, wall_seconds: float | None = None, weaknesses: list[str] | tuple = (), force: bool = False) -> tuple[Path, Path]:
+    """Ship ``src`` as ``dst`` (weights only: no optimiser or loop state) with its model card.
+
+    All or nothing: the new weights are written and rebuilt under a temporary name, the card is
+    rendered from them, and only then are weights and card renamed into place, weights first;
+    if the card's rename fails the old weights are put back. Any failure before leaves the old
+    pair and the folder as they were (a folder this call created is removed again). Replacing an
+    existing ``dst`` needs ``force``. The card is ``MODEL_CARD.md`` for ``model.ckpt`` and
+    ``<stem>.MODEL_CARD.md`` otherwise, and quotes the file name and its sha256.
     """
-    ckpt = read_checkpoint(src)
-    keys = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config")
-    keep = {k: ckpt[k] for k in keys if k in ckpt}
-    if "conditions" not in keep and "datamodule_hyper_parameters" in keep:
-        keep["conditions"] = checkpoint_conditions(src, ckpt)
-    dst = Path(dst)
-    dst.parent.mkdir(parents=True, exist_ok=True)
+    import hashlib
     import os
     import tempfile
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent)
-    os.close(fd)
+    from .atomic import user_mode
+    from .model_card import card_name, card_text
+
+    src, dst = Path(src), Path(dst)
+    if dst.suffix != ".ckpt":
+        raise CheckpointError(f"--to {dst}: expected a file name ending in .ckpt (e.g. checkpoints/patchgan/model.ckpt)")
+    if dst.resolve() == src.resolve():
+        raise CheckpointError(f"--to {dst}: the destination is the source file")
+    ckpt = read_checkpoint(src)
+    module_from_checkpoint(ckpt, src)  # a source that would not rebuild (or would run code) stops here
+    card = dst.with_name(card_name(dst))
+    if dst.exists() and not force:
+        raise FileExistsError(f"--to {dst}: already exists (with {card.name}); pass --force to replace both")
+    keep = {k: ckpt[k] for k in EXPORT_KEYS if k in ckpt}
+    if "conditions" not in keep and "datamodule_hyper_parameters" in keep:
+        keep["conditions"] = checkpoint_conditions(src, ckpt)
+    created = [p for p in [dst.parent, *dst.parent.parents] if not p.exists()]
+    made: list[str] = []
     try:
-        torch.save(keep, tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a shipped file is for everyone to read
-        os.replace(tmp, dst)
+        try:
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            for name in (dst.name, card.name):
+                fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=dst.parent)
+                os.close(fd)
+                made.append(tmp)
+        except PermissionError as err:
+            raise PermissionError(f"--to {dst}: folder {dst.parent} is not writable ({err.strerror})") from None
+        tmp_w, tmp_c = made
+        torch.save(keep, tmp_w)
+        module = load_module(tmp_w)  # proves the file to ship rebuilds its model
+        data = Path(tmp_w).read_bytes()
+        text = card_text(keep, sum(p.numel() for p in module.parameters()), dst.name, len(data), hashlib.sha256(data).hexdigest(), metrics_csv, wall_seconds, list(weaknesses))
+        Path(tmp_c).write_text(text)
+        for tmp in made:
+            os.chmod(tmp, user_mode())
+        backup = None
+        if dst.exists():
+            backup = str(dst.with_name(f".{dst.name}.previous-{os.getpid()}"))
+            os.link(dst, backup)
+            made.append(backup)
+        os.replace(tmp_w, dst)
+        try:
+            os.replace(tmp_c, card)
+        except BaseException:
+            if backup:
+                os.replace(backup, dst)
+            else:
+                os.unlink(dst)
+            raise
+    except BaseException:
+        for d in created:  # innermost first: only folders this call made, and only if empty
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        raise
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return dst
+        for tmp in made:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return dst, card
 
 
 def attach_provenance(module, checkpoint: dict) -> None:
@@ -152,24 +223,36 @@ def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
 
 
 def main(argv=None) -> int:
-    """``python -m surrogates.checkpoints export RUN_CKPT --to checkpoints/<model>/model.ckpt``."""
+    """``python -m surrogates.checkpoints export RUN_CKPT --to checkpoints/<model>/model.ckpt [--force]``."""
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m surrogates.checkpoints", description="Ship a training checkpoint: a weights-only copy plus MODEL_CARD.md beside it.")
+    from .cli import run_cli
+
+    ap = argparse.ArgumentParser(prog="python -m surrogates.checkpoints", description="Ship a training checkpoint: a weights-only copy plus its model card beside it.")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    ex = sub.add_parser("export", help="weights-only copy of a run's checkpoint with its model card")
+    ex = sub.add_parser("export", help="weights-only copy of a run's checkpoint with its model card (all or nothing)")
     ex.add_argument("ckpt", help="a checkpoint under outputs/train/<model>/<time>/checkpoints/")
     ex.add_argument("--to", required=True, help="destination file, e.g. checkpoints/patchgan/model.ckpt")
+    ex.add_argument("--force", action="store_true", help="replace an existing destination and its card")
     ex.add_argument("--metrics", default=None, help="the run's csv/version_0/metrics.csv (found beside the run when omitted)")
     ex.add_argument("--wall-seconds", type=float, default=None)
     ex.add_argument("--weakness", action="append", default=[])
     a = ap.parse_args(argv)
-    from .model_card import find_metrics, write_card
 
-    dst = Path(a.to)
-    metrics = Path(a.metrics) if a.metrics else find_metrics(Path(a.ckpt))
-    print(write_card(Path(a.ckpt), dst.parent, metrics, a.wall_seconds, a.weakness, filename=dst.name))
-    return 0
+    def export() -> int:
+        from .model_card import find_metrics
+
+        src = Path(a.ckpt)
+        metrics = Path(a.metrics) if a.metrics else (find_metrics(src) if src.is_file() else None)
+        if a.metrics and not metrics.is_file():
+            raise FileNotFoundError(f"--metrics {metrics}: file not found")
+        if a.wall_seconds is not None and not a.wall_seconds > 0:
+            raise ValueError(f"--wall-seconds: expected a positive number of seconds, got {a.wall_seconds}")
+        weights, card = export_checkpoint(src, Path(a.to), metrics, a.wall_seconds, a.weakness, force=a.force)
+        print(f"{weights}\n{card}")
+        return 0
+
+    return run_cli(export, "python -m surrogates.checkpoints export")
 
 
 if __name__ == "__main__":

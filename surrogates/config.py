@@ -1,14 +1,54 @@
 """Config helpers: plain containers for hyperparameters, and instantiation limited to our code.
 
 A checkpoint's hyperparameters name the networks and optimisers by ``_target_``; instantiating
-an arbitrary dotted path from a file would run whatever it names, so only these prefixes pass.
+an arbitrary dotted path from a file would run whatever it names, and Hydra instantiates nested
+targets too, so every ``_target_`` in the tree must be one of the exact classes listed here.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-ALLOWED_TARGETS = ("surrogates.", "torch.optim.")
+# Everything a model config may instantiate, by exact dotted path: the networks and the optimisers.
+# A prefix rule ("surrogates.") would admit any function of ours, file writers included.
+ALLOWED_TARGETS = frozenset(
+    {
+        "surrogates.networks.patchgan.PatchGANGenerator",
+        "surrogates.networks.patchgan.PatchDiscriminator3D",
+        "surrogates.networks.gan2d3d.Gan2D3DGenerator",
+        "surrogates.networks.gan2d3d.Gan2D3DDiscriminator",
+        "surrogates.networks.slice2d.SliceGenerator",
+        "surrogates.networks.slice2d.SliceDiscriminator",
+        "torch.optim.Adam",
+        "torch.optim.AdamW",
+        "torch.optim.SGD",
+        "torch.optim.RMSprop",
+    }
+)
+
+
+class UnsafeConfigError(ValueError):
+    """A config (typically a checkpoint's hyperparameters) names code outside the allowlist."""
+
+
+def check_tree(cfg: Any, where: str = "") -> None:
+    """Refuse a config tree that would run anything but our networks and optimisers.
+
+    Walks every dict and list at any depth: each ``_target_`` must be in :data:`ALLOWED_TARGETS`,
+    and no string may hold an OmegaConf interpolation (``${oc.decode:...}`` builds new nodes,
+    targets included, only when resolved), so what is checked is what gets instantiated.
+    """
+    if isinstance(cfg, dict):
+        for k, v in cfg.items():
+            key = f"{where}.{k}" if where else str(k)
+            if k == "_target_" and v not in ALLOWED_TARGETS:
+                raise UnsafeConfigError(f"{key}: {v!r} is not one of the allowed classes ({', '.join(sorted(ALLOWED_TARGETS))})")
+            check_tree(v, key)
+    elif isinstance(cfg, (list, tuple)):
+        for i, v in enumerate(cfg):
+            check_tree(v, f"{where}[{i}]")
+    elif isinstance(cfg, str) and "${" in cfg:
+        raise UnsafeConfigError(f"{where}: interpolation {cfg!r} not allowed in a stored config (values must be resolved)")
 
 
 def plain(cfg: Any) -> Any:
@@ -28,13 +68,15 @@ def plain(cfg: Any) -> Any:
 
 
 def instantiate_safe(cfg: dict, partial: bool = False, **kwargs):
-    """``hydra.utils.instantiate`` for a config whose ``_target_`` is one of ours or torch.optim."""
+    """``hydra.utils.instantiate`` for a config whose every ``_target_``, at any depth, is one of
+    :data:`ALLOWED_TARGETS` (see :func:`check_tree`)."""
     from hydra.utils import instantiate
 
-    cfg = dict(plain(cfg))
-    target = cfg.get("_target_")
-    if not isinstance(target, str) or not target.startswith(ALLOWED_TARGETS):
-        raise ValueError(f"_target_: expected a class under {ALLOWED_TARGETS}, got {target!r}")
+    cfg = plain(cfg)
+    if not isinstance(cfg, dict) or "_target_" not in cfg:
+        raise UnsafeConfigError(f"_target_: expected a config naming one of {sorted(ALLOWED_TARGETS)}, got {cfg!r}")
+    check_tree(cfg)
+    cfg = dict(cfg)
     if partial:
         cfg["_partial_"] = True
     return instantiate(cfg, **kwargs)

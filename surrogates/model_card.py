@@ -1,21 +1,14 @@
-"""Ship a trained checkpoint: weights-only export plus a model card.
+"""The text of a model card: what a shipped checkpoint is, how it was trained, its validation curve.
 
-    python -m surrogates.model_card RUN_CKPT --out checkpoints/patchgan [--metrics metrics.csv]
-        [--wall-seconds 540] [--weakness "..."]
-
-Writes ``model.ckpt`` (module class, hyperparameters, state_dict and step counters; no optimiser
-or loop state; loads through the same weights_only path as any checkpoint) and ``MODEL_CARD.md``.
+Pure rendering from the exported checkpoint dict, the rebuilt module and the run's CSV log; the
+export command (``python -m surrogates.checkpoints export``) writes weights and card together.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
-import sys
 from pathlib import Path
-
-from .checkpoints import export_weights, load_module, read_checkpoint
 
 
 def last_metrics(metrics_csv: Path) -> tuple[dict[str, float], list[dict[str, str]]]:
@@ -53,17 +46,30 @@ def find_metrics(ckpt: Path) -> Path | None:
     return hits[-1] if hits else None
 
 
-def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str], filename: str = "model.ckpt") -> Path:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    dst = export_weights(src, out_dir / filename)
-    ck = read_checkpoint(dst)
-    module = load_module(dst)  # proves the shipped file rebuilds its model
+def card_name(weights: str | Path) -> str:
+    """The card file beside ``weights``: ``MODEL_CARD.md`` for ``model.ckpt``, else ``<stem>.MODEL_CARD.md``."""
+    stem = Path(weights).stem
+    return "MODEL_CARD.md" if stem == "model" else f"{stem}.MODEL_CARD.md"
+
+
+def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha256: str, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str], hardware: str | None = None) -> str:
+    """Markdown card for an exported checkpoint ``ck`` (the dict written as ``weights_name``)."""
     hp = ck["hyper_parameters"]
-    n_params = sum(p.numel() for p in module.parameters())
+    hardware = hardware or ck.get("hardware")
     lines = [f"# Model card: {hp.get('name', ck['module_class'])}", ""]
-    lines += [f"* Module: `{ck['module_class']}`, {n_params / 1e6:.2f} M parameters, file `model.ckpt` ({dst.stat().st_size / 1e6:.1f} MB, weights only)."]
-    lines += [f"* Training: {ck.get('epoch', 0) + 1} epochs, {ck.get('global_step', 0)} optimiser steps" + (f" ({ck['batches_seen']} batches)" if "batches_seen" in ck else "") + (f", {wall_seconds / 60:.1f} min wall time on a 2-core CPU (no GPU)" if wall_seconds else "") + "."]
-    data = ck.get("datamodule_hyper_parameters") or read_checkpoint(src).get("datamodule_hyper_parameters", {})
+    lines += [f"* Module: `{ck['module_class']}`, {n_params / 1e6:.2f} M parameters, file `{weights_name}` ({size_bytes / 1e6:.1f} MB, weights only, sha256 `{sha256[:16]}`)."]
+    if hp.get("ema_decay"):
+        lines += [f"* Generator weight average: on (decay {hp['ema_decay']}, rampup {hp.get('ema_rampup')}); evaluation and export use the averaged generator (`ema.module`)."]
+    train_line = f"* Training: {ck.get('epoch', 0) + 1} epochs, {ck.get('global_step', 0)} optimiser steps" + (f" ({ck['batches_seen']} batches)" if "batches_seen" in ck else "")
+    if wall_seconds:
+        train_line += f", {wall_seconds / 60:.1f} min wall time" + (f" on {hardware}" if hardware else "")
+    elif hardware:
+        train_line += f", trained on {hardware}"
+    lines += [train_line + "."]
+    run = ck.get("run_config") or {}
+    if isinstance(run.get("trainer"), dict) and run["trainer"].get("precision"):
+        lines += [f"* Precision: `{run['trainer']['precision']}`."]
+    data = ck.get("datamodule_hyper_parameters") or {}
     if data:
         lines += [f"* Data: `{data.get('path')}` ({_source_of(data.get('path'))}, {data.get('resolution')}^3), condition split fractions {data.get('fractions')}, seed {data.get('seed')}" + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + "."]
     cond = ck.get("conditions")
@@ -90,22 +96,4 @@ def write_card(src: Path, out_dir: Path, metrics_csv: Path | None, wall_seconds:
     lines += ["", "## Configuration", "", "```json", json.dumps(hp, indent=1, default=str), "```", ""]
     if weaknesses:
         lines += ["## Known weaknesses", ""] + [f"* {w}" for w in weaknesses] + [""]
-    card = out_dir / "MODEL_CARD.md"
-    card.write_text("\n".join(lines))
-    return card
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m surrogates.model_card", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("ckpt")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--metrics", default=None)
-    ap.add_argument("--wall-seconds", type=float, default=None)
-    ap.add_argument("--weakness", action="append", default=[])
-    a = ap.parse_args(argv)
-    print(write_card(Path(a.ckpt), Path(a.out), Path(a.metrics) if a.metrics else None, a.wall_seconds, a.weakness))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return "\n".join(lines)

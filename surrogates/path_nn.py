@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.utils.data import DataLoader, TensorDataset
 
+from .atomic import atomic_path
 from .config import plain
 from .data.dataset import dataset_fingerprint
 from .networks.blocks import normalise_condition
@@ -112,11 +112,8 @@ class PathDataModule(L.LightningDataModule):
             if out.exists():
                 continue
             data = build_path_dataset(p.path, p.planner, idx, p.extra_starts if name == "train" else 0, p.seed)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(suffix=".npz", dir=out.parent)
-            os.close(fd)
-            np.savez(tmp, **data)
-            os.replace(tmp, out)
+            with atomic_path(out, suffix=".npz") as tmp:
+                np.savez(tmp, **data)
 
     def conditions_record(self) -> dict:
         """Conditions whose trajectories this run imitates (see ``datamodule.conditions_record``)."""

@@ -54,7 +54,7 @@ def test_kill_9_leaves_no_orphan_workers(small_dataset, tmp_path):
 
 
 def test_report_folder_is_swapped_in_whole(tmp_path):
-    from evaluation.run import staged_folder
+    from surrogates.atomic import staged_folder
 
     final = tmp_path / "report"
     with staged_folder(final) as stage:

@@ -44,11 +44,12 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
 def test_card_of_a_mid_run_checkpoint_quotes_its_own_epoch(tiny_checkpoints, tmp_path):
     """A checkpoint picked from epoch 0 of a longer run is described by epoch 0's validation row,
     not by the run's last one."""
-    from surrogates.model_card import write_card
+    from surrogates.checkpoints import export_checkpoint
 
     metrics = tmp_path / "metrics.csv"
     metrics.write_text("epoch,step,train/g,val/mse,val/psnr,val/ssim\n0,9,1.0,,,\n0,9,,0.0123,19.1,0.51\n1,19,,0.0045,23.5,0.77\n")
-    card = write_card(Path(tiny_checkpoints["patchgan"]), tmp_path / "ship", metrics, None, []).read_text()
+    _, card_path = export_checkpoint(Path(tiny_checkpoints["patchgan"]), tmp_path / "ship" / "model.ckpt", metrics)
+    card = card_path.read_text()
     assert read_checkpoint(tmp_path / "ship" / "model.ckpt")["epoch"] == 0
     assert "## Validation at epoch 0" in card
     section = card.split("## Validation at epoch 0")[1].split("Curve")[0]

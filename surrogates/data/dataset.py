@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
 
 import h5py
 import numpy as np
+
+from ..atomic import atomic_path
 
 FORMAT_VERSION = 1
 REQUIRED_ATTRS = ("domain_m", "origin_m", "resolution", "goal_index", "source", "units", "format_version")
@@ -244,9 +245,7 @@ def write_dataset(
     R = int(resolution if resolution is not None else header.resolution)
     if dtype not in ("float16", "float32"):
         raise ValueError(f"dtype: expected 'float16' or 'float32', got {dtype!r}")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             speed = np.full(n_conditions, np.nan, np.float32)
             angle = np.full(n_conditions, np.nan, np.float32)
@@ -287,14 +286,6 @@ def write_dataset(
             f.attrs["units"] = "m/s"
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["metadata"] = json.dumps(header.metadata or {})
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 

@@ -14,12 +14,12 @@ ImportError that says so. Files are written to a temporary name and renamed.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+
+from ..atomic import atomic_path
 
 
 def _vtk():
@@ -35,22 +35,17 @@ def _vtk():
 
 def _write(writer, data, path: Path) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
     try:
-        writer.SetFileName(tmp)
-        writer.SetInputData(data)
-        writer.SetDataModeToAppended()
-        writer.EncodeAppendedDataOff()
-        writer.SetCompressorTypeToZLib()
-        if writer.Write() != 1:
-            raise OSError(f"{path}: VTK writer failed")
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        with atomic_path(path) as tmp:
+            writer.SetFileName(str(tmp))
+            writer.SetInputData(data)
+            writer.SetDataModeToAppended()
+            writer.EncodeAppendedDataOff()
+            writer.SetCompressorTypeToZLib()
+            if writer.Write() != 1:
+                raise OSError(f"{path}: VTK writer failed (disk full or folder not writable?)")
+    except PermissionError as err:
+        raise PermissionError(f"{path}: cannot write here ({err.strerror})") from None
     return path
 
 

@@ -1,0 +1,102 @@
+"""Atomic writes: every file and report folder the project writes appears whole or not at all.
+
+One permission policy for all of them: what the user's umask gives any file they create
+(usually 0644 files and 0755 folders), not the 0600 / 0700 that ``tempfile`` uses, so a
+colleague on the same cluster can read a report, a cache entry or a shipped checkpoint.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+
+def user_mode(directory: bool = False) -> int:
+    """Permission bits a new file (or folder) gets from the process umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if directory else 0o666) & ~mask
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (unique to this process and call); when the block
+    succeeds it gets the user's permissions and is renamed onto ``path``; on any error it is
+    removed and ``path`` is untouched."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, user_mode())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    return True
+
+
+def remove_stale_stages(final: Path) -> list[Path]:
+    """Remove ``.<name>.partial-<pid>-*`` and ``.<name>.old-<pid>`` folders left beside ``final`` by
+    processes that no longer exist (a ``kill -9`` mid-write); live writers' folders stay."""
+    removed = []
+    for p in final.parent.glob(f".{final.name}.*-*"):
+        tag = p.name[len(final.name) + 2 :]
+        kind, _, rest = tag.partition("-")
+        if kind not in ("partial", "old"):
+            continue
+        pid = rest.split("-")[0]
+        if pid.isdigit() and not _pid_alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
+
+
+@contextlib.contextmanager
+def staged_folder(final: str | Path) -> Iterator[Path]:
+    """Write a folder under a temporary name unique to this process and swap it in whole on
+    success, so an interrupted writer never leaves new tables beside an old summary; leftovers
+    of killed writers are swept on the next success."""
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-{os.getpid()}-", dir=final.parent))
+    os.chmod(stage, user_mode(directory=True))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    old = None
+    if final.exists():
+        old = final.with_name(f".{final.name}.old-{os.getpid()}")
+        os.replace(final, old)
+    os.replace(stage, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    remove_stale_stages(final)
