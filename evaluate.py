@@ -13,11 +13,13 @@ import hydra
 from omegaconf import DictConfig
 
 from evaluation.run import evaluate
+from surrogates.cli import one_line_errors
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
-    evaluate(cfg)
+    with one_line_errors("evaluate.py"):
+        evaluate(cfg)
 
 
 if __name__ == "__main__":

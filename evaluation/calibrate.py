@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from surrogates.cli import run_cli
+
 from .benchmark import BenchmarkSettings, load_records, run_benchmark
 from .bins import Bins
 from .tables import Aggregate, pct
@@ -171,9 +173,13 @@ def main(argv=None) -> int:
     ap.add_argument("--dataset", default=None, help="use (or build) this file instead of a temporary one")
     ap.add_argument("--n-jobs", type=int, default=2)
     a = ap.parse_args(argv)
+    return run_cli(lambda: _run(a), "python -m evaluation.calibrate")
+
+
+def _run(a) -> int:
     params = _parse_params(a.param)
     if a.dataset and Path(a.dataset).exists() and params:
-        raise SystemExit(f"--dataset {a.dataset} exists, so --param would not change it; name a new file or drop --param")
+        raise ValueError(f"--dataset {a.dataset} exists, so --param would not change it; name a new file or drop --param")
     text, verdict, secs = calibrate(a.resolution, a.speeds, a.angles, params, a.dataset, a.n_jobs)
     print(text)
     print(f"wall time {secs:.1f} s ({a.resolution}^3, speeds {a.speeds}, angles {a.angles})")

@@ -98,6 +98,26 @@ CONDITION_LABELS = {
 }
 
 
+def _whole(ev, key: str, minimum: int, what: str) -> int:
+    v = ev.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ValueError(f"eval.{key}={v!r}: expected a whole number >= {minimum} ({what})")
+    return v
+
+
+def check_eval_options(ev) -> None:
+    """Options that would otherwise fail deep in numpy or the planner, or silently drop a table."""
+    _whole(ev, "n_starts", 1, "start positions per condition")
+    _whole(ev, "tie_break_samples", 0, "random tie-breaks of current; 0 drops the noise-floor table and rule")
+    _whole(ev, "n_jobs", 1, "worker processes")
+    _whole(ev, "timing_repeats", 1, "repeats of the timing runs")
+    _whole(ev, "bootstrap", 0, "bootstrap resamples")
+    for key in ("wake_radius_m", "data_range"):
+        v = ev.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise ValueError(f"eval.{key}={v!r}: expected a positive number")
+
+
 def provenances(sources) -> dict[str, list]:
     """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
     from .conditions import Provenance
@@ -122,6 +142,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     t_start = time.perf_counter()
     ev = cfg.eval
+    check_eval_options(ev)
     if cfg.get("build_if_missing", True):
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
@@ -193,7 +214,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     records = load_records(settings, sources, cache, all_idx, recon_idx)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
-    context = {"conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device)}
+    context = {"conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}
     with staged_folder(report) as stage:
         result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
         result["report"] = str(report)
@@ -378,7 +399,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         "# wakeplan evaluation report",
         "",
         f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
-        f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x 36 seeded starts on the face x = R-1, the same starts for every planner"
+        f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x {context.get('n_starts', 36)} seeded starts on the face x = R-1, the same starts for every planner"
         + (f"; the side-by-side headline adds {n_compare} {'training' if context.get('compare_split', 'train') == 'train' else 'in-distribution validation (never trained on)'} conditions." if n_compare else ".")
         + f" Measured on {context.get('hardware', 'this machine')}.",
         "",
@@ -394,7 +415,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd), for energy and high-velocity cells only: 100 % "
         "means the surrogate planned as well as knowing the true field, 0 % no better than the uniform current. It is n/a "
         "where CFD does not improve on current, or its benefit is within 2 standard errors of the paired start-to-start "
-        "differences or within the spread of current over random tie-breaks.",
+        + ("differences or within the spread of current over random tie-breaks." if context.get("tie_break_samples", 1) else "differences (eval.tie_break_samples=0: the tie-break spread of current was not measured, so that rule is off)."),
         "",
     ]
     if ds.source.startswith("synthetic"):

@@ -1,23 +1,42 @@
 """How every command line of the project reports bad input: one line naming the option or file,
-exit status 2, no traceback. Anything else (a bug) still raises with its traceback."""
+exit status 2, no traceback. Anything else (a bug) still raises with its traceback; so does any
+error with ``WAKEPLAN_TRACEBACK=1`` set."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
-from typing import Callable
+from typing import Callable, Iterator
 
-# Errors the code raises on purpose for bad input (each message names the file or option), and
-# the OS's answers about files: missing, not writable, disk full.
-EXPECTED = (ValueError, OSError, KeyError, ImportError)
+# Errors the code raises on purpose for bad input (each message names the file or option), the
+# OS's answers about files (missing, not writable, disk full) and a training loss gone NaN.
+EXPECTED = (ValueError, OSError, KeyError, ImportError, FloatingPointError)
+
+
+def one_line(exc: BaseException) -> str:
+    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:
+        msg = f"{exc.filename}: {msg}"
+    return msg.splitlines()[0] if msg else type(exc).__name__
+
+
+@contextlib.contextmanager
+def one_line_errors(prog: str) -> Iterator[None]:
+    """Turn an expected error inside the block into ``prog: error: <message>`` and exit 2."""
+    try:
+        yield
+    except EXPECTED as exc:
+        if os.environ.get("WAKEPLAN_TRACEBACK"):
+            raise
+        print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
+        sys.exit(2)
 
 
 def run_cli(fn: Callable[[], int | None], prog: str) -> int:
-    """Run ``fn``; on an expected error print ``prog: error: <message>`` to stderr and return 2."""
+    """Run ``fn``; on an expected error print ``prog: error: <message>`` and return 2."""
     try:
-        return int(fn() or 0)
-    except EXPECTED as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in str(exc):
-            msg = f"{exc.filename}: {exc}"
-        print(f"{prog}: error: {msg}", file=sys.stderr)
-        return 2
+        with one_line_errors(prog):
+            return int(fn() or 0)
+    except SystemExit as stop:
+        return int(stop.code or 0)

@@ -80,3 +80,30 @@ def instantiate_safe(cfg: dict, partial: bool = False, **kwargs):
     if partial:
         cfg["_partial_"] = True
     return instantiate(cfg, **kwargs)
+
+
+def run_id() -> str:
+    """A run folder name no other run shares: ``<start time>_<host>-<pid>``, even for runs started
+    in the same second on one node or many; under SLURM ``slurm-<job>[_<array task>]``, which a
+    requeued job keeps, so it resumes in its own folder with ``ckpt_path=last``."""
+    import datetime
+    import os
+    import socket
+
+    env = os.environ
+    if env.get("SLURM_JOB_ID") and not env.get("WAKEPLAN_IGNORE_SLURM"):
+        if env.get("SLURM_ARRAY_JOB_ID") and env.get("SLURM_ARRAY_TASK_ID"):
+            return f"slurm-{env['SLURM_ARRAY_JOB_ID']}_{env['SLURM_ARRAY_TASK_ID']}"
+        return f"slurm-{env['SLURM_JOB_ID']}"
+    return f"{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}_{socket.gethostname().split('.')[0]}-{os.getpid()}"
+
+
+def register_resolvers() -> None:
+    """``${run_id:}`` for the configs (cached: one value per config, like Hydra's ``${now:}``)."""
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("run_id"):
+        OmegaConf.register_new_resolver("run_id", run_id, use_cache=True)
+
+
+register_resolvers()

@@ -107,6 +107,9 @@ class SurrogatePipeline:
         self.name = self.volume_module.hparams.name
 
     def check_condition(self, speed: float, angle: float) -> None:
+        for name, v in (("speed", speed), ("angle", angle)):
+            if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ExtrapolationError(f"{self._where}: {name} {v!r}: expected one number (m/s for speed, degrees for angle); call predict once per condition")
         if not (np.isfinite(speed) and np.isfinite(angle)):
             raise ExtrapolationError(f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers")
         if speed <= 0:
@@ -118,7 +121,10 @@ class SurrogatePipeline:
 
     @torch.no_grad()
     def predict(self, speed: float, angle: float, resolution: int | None = None) -> Prediction:
-        self.check_condition(float(speed), float(angle))
+        self.check_condition(speed, angle)
+        if resolution is not None and (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2):
+            raise ValueError(f"{self._where}: resolution {resolution!r}: expected a whole number of voxels per edge >= 2 (e.g. 64 or 128), or None for the model's own")
+        speed, angle = float(speed), float(angle)
         dev = self.device
         s = torch.tensor([float(speed)], device=dev)
         a = torch.tensor([float(angle)], device=dev)

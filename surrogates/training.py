@@ -19,6 +19,20 @@ def instantiate_group(cfg: DictConfig | None) -> list:
     return [instantiate(c) for c in cfg.values() if isinstance(c, DictConfig) and "_target_" in c]
 
 
+def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> None:
+    """Refuse ``ckpt_path`` of another kind of model (a slice model given to ``model=patchgan``)
+    with one message naming both, instead of a page of tensor size mismatches."""
+    if not ckpt_path or str(ckpt_path) in ("last", "hpc", "best"):
+        return
+    from surrogates.checkpoints import CheckpointError, check_kind, read_checkpoint
+
+    ck = read_checkpoint(ckpt_path)
+    check_kind(ckpt_path, ck.get("module_class"), type(model).__name__, "ckpt_path")
+    theirs = (ck.get("hyper_parameters") or {}).get("name")
+    if name and theirs and theirs != name:
+        raise CheckpointError(f"ckpt_path={ckpt_path}: a checkpoint of model={theirs}, but this run trains model={name}; pass model={theirs} to resume it")
+
+
 def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     """Fit (and optionally test) the configured model; returns (metrics, objects)."""
     L.seed_everything(cfg.seed, workers=True)
@@ -31,6 +45,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     loggers = [] if fast else instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     objects = {"cfg": cfg, "datamodule": datamodule, "model": model, "trainer": trainer}
+    check_resume_kind(cfg.get("ckpt_path"), model, cfg.model.get("name"))
     if cfg.get("train", True):
         log.info("training %s at %s^3", cfg.model.name, cfg.data.resolution)
         trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)

@@ -2,6 +2,8 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+import surrogates  # noqa: F401  (config resolvers)
+
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
 

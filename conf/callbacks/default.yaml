@@ -11,3 +11,9 @@ model_checkpoint:
 progress_bar:
   _target_: lightning.pytorch.callbacks.TQDMProgressBar
   refresh_rate: 1
+# last.ckpt every 5 minutes of training and on SIGTERM (timeout, kill, SLURM preemption), so a
+# stopped run loses at most ~5 minutes: resume with ckpt_path=last (or the file's path).
+preemption_checkpoint:
+  _target_: surrogates.callbacks.PreemptionCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  every_minutes: 5

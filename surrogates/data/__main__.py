@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..cli import run_cli
 from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, summarise
 
 
@@ -49,42 +50,42 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--ckpt", default=None, help="3D-model checkpoint")
 
     a = ap.parse_args(argv)
-    try:
-        if a.cmd == "synth":
-            path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True)
-            print(f"wrote {path} in {secs:.1f} s")
-            print(summarise(path).text())
-        elif a.cmd == "import-wakeset":
-            from .wakeset import import_wakeset
+    return run_cli(lambda: _run(a), f"python -m surrogates.data {a.cmd}")
 
-            origin = tuple(float(v) for v in a.origin.split(",")) if a.origin else None
-            if origin is not None and len(origin) != 3:
-                raise ValueError(f"--origin: expected x,y,z, got {a.origin!r}")
-            path = import_wakeset(
-                a.root, a.out, resolution=a.resolution, speed_scale=a.speed_scale, domain_m=a.domain,
-                origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype,
-            )
-            print(summarise(path).text())
-        elif a.cmd == "summary":
-            print(summarise(a.path).text())
-        elif a.cmd == "demo":
-            from pathlib import Path
 
-            if not Path(a.out).exists():
-                path, secs = build_synthetic(a.out, a.resolution, progress=True)
-                print(f"built {path} in {secs:.1f} s")
-            print(summarise(a.out).text())
-        elif a.cmd == "vtk":
-            from .paraview import export_condition
+def _run(a) -> int:
+    if a.cmd == "synth":
+        path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True)
+        print(f"wrote {path} in {secs:.1f} s")
+        print(summarise(path).text())
+    elif a.cmd == "import-wakeset":
+        from .wakeset import import_wakeset
 
-            print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt)}")
-        elif a.cmd == "figure":
-            from .figures import slice_figure
+        origin = tuple(float(v) for v in a.origin.split(",")) if a.origin else None
+        if origin is not None and len(origin) != 3:
+            raise ValueError(f"--origin: expected x,y,z, got {a.origin!r}")
+        path = import_wakeset(
+            a.root, a.out, resolution=a.resolution, speed_scale=a.speed_scale, domain_m=a.domain,
+            origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype,
+        )
+        print(summarise(path).text())
+    elif a.cmd == "summary":
+        print(summarise(a.path).text())
+    elif a.cmd == "demo":
+        from pathlib import Path
 
-            print(f"wrote {slice_figure(a.out, a.resolution)}")
-    except (ValueError, FileNotFoundError, ImportError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        if not Path(a.out).exists():
+            path, secs = build_synthetic(a.out, a.resolution, progress=True)
+            print(f"built {path} in {secs:.1f} s")
+        print(summarise(a.out).text())
+    elif a.cmd == "vtk":
+        from .paraview import export_condition
+
+        print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt)}")
+    elif a.cmd == "figure":
+        from .figures import slice_figure
+
+        print(f"wrote {slice_figure(a.out, a.resolution)}")
     return 0
 
 
