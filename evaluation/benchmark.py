@@ -221,11 +221,11 @@ def _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds) 
 
 
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
-    from surrogates.data.regions import wake_region_mask
+    from surrogates.data.regions import cached_wake_region_mask
 
     from .reconstruction import field_scores, fid_feature_vectors, lpips_values, masked_pair
 
-    wake = wake_region_mask(R, angle, settings.wake_radius_m, domain_m)
+    wake = cached_wake_region_mask(R, float(angle), float(settings.wake_radius_m), float(domain_m))
     scores = field_scores(pred, truth, solid, wake, settings.data_range)
     out: dict = {"recon": asdict(scores)}
     pairs = masked_pair(pred, truth, solid, wake)

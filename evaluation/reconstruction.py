@@ -1,8 +1,12 @@
 """Reconstruction scores of a predicted field against the truth (docs/evaluation.md).
 
-Pure functions on (R, R, R) arrays of v / U. MSE, PSNR and SSIM come from torchmetrics; each is
-reported over the whole traversable volume and over the wake region (``surrogates.data.regions``),
-because global scores hide wake-core errors. The Frechet distance needs many conditions: features
+Pure functions on (R, R, R) arrays of v / U. PSNR comes from torchmetrics; SSIM is torchmetrics'
+definition (11-tap Gaussian window, sigma 1.5, reflect padding, mean over every voxel) computed by
+``surrogates.losses.ssim_map``: separable, and with the moments taken about the mean so that fp32
+matches the float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on
+fields near 1, and takes 3.2 s at 128^3 against about 0.5 s). Each score is reported over the whole
+traversable volume and over the wake region (``surrogates.data.regions``), because global scores
+hide wake-core errors. The Frechet distance needs many conditions: features
 are computed per condition (:func:`fid_feature_vectors`) and combined by :func:`frechet_distance`.
 """
 
@@ -14,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torchmetrics.functional.image import peak_signal_noise_ratio, structural_similarity_index_measure
+from torchmetrics.functional.image import peak_signal_noise_ratio
+
+from surrogates.losses import ssim_map
 
 LPIPS_BACKBONE_FILES = {"alex": "alexnet-owt-7be5be79.pth", "vgg": "vgg16-397923af.pth", "squeeze": "squeezenet1_1-b8a52dc0.pth"}
 
@@ -35,6 +41,7 @@ def _psnr(mse: float, data_range: float) -> float:
     return float(10 * np.log10(data_range**2 / mse)) if mse > 0 else float("inf")
 
 
+@torch.no_grad()
 def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0) -> FieldScores:
     """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks."""
     p = torch.from_numpy(np.asarray(pred, np.float32))[None, None]
@@ -46,8 +53,9 @@ def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: n
     err = (p - t) ** 2
     mse = float(err[0, 0][free].mean())
     wmse = float(err[0, 0][wk].mean()) if wk.any() else float("nan")
-    ssim_all, ssim_map = structural_similarity_index_measure(p, t, data_range=data_range, return_full_image=True)
-    wssim = float(ssim_map[0, 0][wk].mean()) if wk.any() else float("nan")
+    smap = ssim_map(p, t, data_range=data_range)
+    ssim_all = smap.mean()
+    wssim = float(smap[0, 0][wk].mean()) if wk.any() else float("nan")
     psnr = float(peak_signal_noise_ratio(p[0, 0][free], t[0, 0][free], data_range=data_range))
     return FieldScores(mse, psnr, float(ssim_all), wmse, _psnr(wmse, data_range), wssim)
 

@@ -6,7 +6,6 @@ Every function works for 2D slices (B, C, H, W) and volumes (B, C, D, H, W).
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 import os
 import warnings
@@ -29,18 +28,26 @@ def hinge_g(fake_logits: torch.Tensor) -> torch.Tensor:
     return -fake_logits.mean()
 
 
-def r1_penalty(real: torch.Tensor, real_logits: torch.Tensor) -> torch.Tensor:
+def r1_penalty(real: torch.Tensor, real_logits: torch.Tensor, scaler=None) -> torch.Tensor:
     """R1 (Mescheder et al. 2018): mean over the batch of ||d mean D(real) / d real||^2.
 
     ``real_logits`` may be a map of patch logits (B, ...); R1 differentiates each sample's *mean*
     logit, the reduction :func:`hinge_d` uses, so ``r1_gamma`` means the same for a PatchGAN as
     for a single-logit critic. Differentiating the sum instead makes R1 (number of patches)^2
     times stronger relative to the hinge (4096x for 4^3 patches) and holds D flat.
-    ``real`` must have ``requires_grad`` set before the discriminator saw it.
+    ``real`` must have ``requires_grad`` set before the discriminator saw it. ``scaler``: the
+    16-mixed ``torch.amp.GradScaler``, if any.
     """
     per_sample = real_logits.flatten(1).mean(1) if real_logits.dim() > 1 else real_logits
-    (grad,) = torch.autograd.grad(per_sample.sum(), real, create_graph=True)
-    return grad.pow(2).flatten(1).sum(1).mean()
+    out = per_sample.float().sum()
+    if scaler is not None and scaler.is_enabled():
+        # fp16: take the input gradient of the scaled output, then unscale (PyTorch's AMP recipe
+        # for gradient penalties), or small gradients underflow to zero in half precision
+        (grad,) = torch.autograd.grad(scaler.scale(out), real, create_graph=True)
+        grad = grad.float() / scaler.get_scale()
+    else:
+        (grad,) = torch.autograd.grad(out, real, create_graph=True)
+    return grad.float().pow(2).flatten(1).sum(1).mean()
 
 
 def discriminator_stats(real_logits: torch.Tensor, fake_logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -161,28 +168,36 @@ def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor) -> tor
 
 
 # --- SSIM ------------------------------------------------------------------------------------------
-def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
-    """Mean SSIM with a separable Gaussian window (2D or 3D), as torchmetrics computes it.
+def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
+    """Per-voxel SSIM map (B, C, *spatial) with a separable Gaussian window (2D or 3D).
 
-    Same constants and border handling as ``torchmetrics.functional.structural_similarity_index_measure``
-    (reflect padding by K // 2, the SSIM map averaged over every voxel, variances clamped at 0),
-    but separable 1D convolutions per moment instead of one dense K^3 kernel, which makes the 3D
-    backward pass cheap. Computed in fp32 inside autocast (:func:`full_precision`); the result is
-    an fp32 scalar whatever the ambient precision.
+    The definition torchmetrics' ``structural_similarity_index_measure`` uses (window of
+    ``kernel_size`` taps, reflect padding by K // 2, variances clamped at 0), but separable 1D
+    filters instead of one dense K^3 kernel, and the local moments taken about the target's
+    mean: fields of v / U sit near 1, where E[x^2] - E[x]^2 in fp32 cancels to noise (torchmetrics'
+    fp32 3D SSIM is off by 3e-3 on a 64^3 wake pair; this is within 1e-4 of the float64 value).
+    Computed in fp32 or wider even inside ``torch.autocast`` (:func:`full_precision`).
     """
     c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
     dtype = _wide(pred)
     with full_precision(pred):
         x, y = pred.to(dtype), target.to(dtype)
-        kern = gaussian_kernel1d(sigma, kernel_size // 2, device=x.device, dtype=dtype)
+        shift = y.detach().mean()
+        x, y = x - shift, y - shift
+        kern = gaussian_kernel1d(sigma, kernel_size // 2, dtype=torch.float64)
         C = x.shape[1]
-        stack = torch.cat([x, y, x * x, y * y, x * y], dim=1)
-        m = separable_filter(stack, kern, padding="reflect")
+        m = separable_filter(torch.cat([x, y, x * x, y * y, x * y], dim=1), kern, padding="reflect")
         mx, my, exx, eyy, exy = m.split(C, dim=1)
         vx, vy = (exx - mx * mx).clamp_min(0.0), (eyy - my * my).clamp_min(0.0)
         cxy = exy - mx * my
-        s = ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
-        return s.mean()
+        mx, my = mx + shift, my + shift
+        return ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
+
+
+def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
+    """Mean SSIM over every voxel (an fp32-or-wider scalar): the mean of :func:`ssim_map`; its
+    backward is cheap in 3D because the filters are separable."""
+    return ssim_map(pred, target, data_range, kernel_size, sigma, k1, k2).mean()
 
 
 def ssim_loss(pred, target, data_range: float = 1.0, **kw) -> torch.Tensor:
@@ -251,17 +266,38 @@ class PerceptualSliceLoss(nn.Module):
 
 
 # --- wake region -----------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=256)
-def _wake_mask_np(resolution: int, angle: float, radius_m: float, domain_m: float) -> np.ndarray:
-    from surrogates.data.regions import wake_region_mask
+_WAKE_GEOMETRY: dict = {}
 
-    return wake_region_mask(resolution, angle, radius_m, domain_m)
+
+def _wake_geometry(resolution: int, domain_m: float, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """Voxel centres relative to the stern (N, 3) and their distance to the hull axis segment
+    (N,), float64 on ``device``: the angle-independent half of the wake region, kept per device."""
+    key = (int(resolution), float(domain_m), str(device))
+    if key not in _WAKE_GEOMETRY:
+        from surrogates.data.geometry import Grid, HullGeometry
+
+        hull = HullGeometry()
+        p = Grid(int(resolution), (float(domain_m),) * 3).points().reshape(-1, 3)
+        xa = np.clip(p[:, 0], hull.bow_x, hull.stern_x)
+        r_hull = np.sqrt((p[:, 0] - xa) ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2)
+        rel = p - np.array([hull.stern_x, 0.0, 0.0])
+        _WAKE_GEOMETRY[key] = (torch.from_numpy(rel).to(device), torch.from_numpy(r_hull).to(device))
+    return _WAKE_GEOMETRY[key]
 
 
 def wake_masks(angles: torch.Tensor, resolution: int, radius_m: float, domain_m: float = 155.0, dims: int = 3) -> torch.Tensor:
-    """(B, 1, R, R, R) float masks of the wake region for each angle (deg); 2D: the two planes."""
-    ms = [_wake_mask_np(resolution, round(float(a), 3), float(radius_m), float(domain_m)) for a in angles]
-    t = torch.from_numpy(np.stack(ms)).unsqueeze(1).to(angles.device, torch.float32)
+    """(B, 1, R, R, R) float masks of the wake region for each angle (deg); 2D: the two planes.
+
+    The rule of :func:`surrogates.data.regions.wake_region_mask`, computed on the angles' device
+    from cached geometry: no host round trip per training step.
+    """
+    rel, r_hull = _wake_geometry(resolution, domain_m, angles.device)
+    th = torch.deg2rad(angles.detach().to(torch.float64)).view(-1, 1)
+    d = torch.stack([torch.cos(th), torch.sin(th), torch.zeros_like(th)], dim=-1)  # (B, 1, 3)
+    s = (rel.unsqueeze(0) * d).sum(-1).clamp_min(0.0)  # (B, N)
+    r_wake = torch.linalg.vector_norm(rel.unsqueeze(0) - s.unsqueeze(-1) * d, dim=-1)
+    m = (torch.minimum(r_wake, r_hull.unsqueeze(0)) <= float(radius_m)).to(torch.float32)
+    t = m.view(-1, 1, *(int(resolution),) * 3)
     if dims == 2:
         from surrogates.data.slices import axis_slices
 

@@ -141,14 +141,22 @@ class GANModule(L.LightningModule):
         raise NotImplementedError
 
     # --- losses ---------------------------------------------------------------------------------
-    def _check(self, name: str, value: torch.Tensor) -> torch.Tensor:
-        if not torch.isfinite(value.detach()).all():
-            raise NonFiniteLossError(
-                f"{self.hparams.name}: loss term '{name}' is {value.detach().float().item()} at batch {self.batches_seen} "
-                f"(epoch {self.current_epoch}, global step {self.global_step}); stopping. Lower the learning rate "
-                f"or loss weight, raise r1_gamma, or check the data for NaN."
-            )
-        return value
+    def _check_finite(self, terms: dict[str, torch.Tensor]) -> None:
+        """Stop on the first NaN or inf among this batch's loss terms, naming it.
+
+        One host sync per batch (a single ``isfinite`` over all terms stacked); a per-term check
+        would wait on the device once per term. The batch's steps have run by then, but the run
+        stops before any checkpoint could store them.
+        """
+        vals = torch.stack([v.detach().float().reshape(()) for v in terms.values()])
+        if bool(torch.isfinite(vals).all()):
+            return
+        name, value = next((k, float(v)) for k, v in zip(terms, vals.tolist()) if not math.isfinite(v))
+        raise NonFiniteLossError(
+            f"{self.hparams.name}: loss term '{name}' is {value} at batch {self.batches_seen} "
+            f"(epoch {self.current_epoch}, global step {self.global_step}); stopping. Lower the learning rate "
+            f"or loss weight, raise r1_gamma, or check the data for NaN."
+        )
 
     def generator_terms(self, fake: torch.Tensor, real: torch.Tensor, batch: dict) -> dict[str, torch.Tensor]:
         w = self.hparams.loss
@@ -171,13 +179,23 @@ class GANModule(L.LightningModule):
 
     # --- the loop -------------------------------------------------------------------------------
     def _optimise(self, opt, loss: torch.Tensor) -> None:
-        """Backward, clip, step and untoggle one (already toggled) optimiser."""
+        """Backward, step (clipping in :meth:`on_before_optimizer_step`) and untoggle one (already
+        toggled) optimiser."""
         opt.zero_grad(set_to_none=True)
         self.manual_backward(loss)
-        if self.hparams.gradient_clip_val:
-            self.clip_gradients(opt, gradient_clip_val=self.hparams.gradient_clip_val, gradient_clip_algorithm="norm")
         opt.step()
         self.untoggle_optimizer(opt)
+
+    def on_before_optimizer_step(self, optimizer) -> None:
+        # Lightning calls this inside opt.step(), after a 16-mixed GradScaler has unscaled the
+        # gradients: clipping before opt.step() would act on gradients up to 65536x too large.
+        if self.hparams.gradient_clip_val:
+            self.clip_gradients(optimizer, gradient_clip_val=self.hparams.gradient_clip_val, gradient_clip_algorithm="norm")
+
+    def grad_scaler(self):
+        """The 16-mixed GradScaler Lightning uses, or None (fp32, bf16-mixed)."""
+        trainer = self._trainer
+        return getattr(getattr(trainer, "precision_plugin", None), "scaler", None) if trainer is not None else None
 
     def training_step(self, batch: dict, batch_idx: int) -> None:
         opt_g, opt_d = self.optimizers()
@@ -187,11 +205,12 @@ class GANModule(L.LightningModule):
         self.toggle_optimizer(opt_g)
         fake = self.generate(batch)
         terms = self.generator_terms(fake, real, batch)
-        loss_g = sum(hp.loss[k] * self._check(k, v) for k, v in terms.items())
-        self._optimise(opt_g, self._check("generator_total", loss_g))
+        loss_g = sum(hp.loss[k] * v for k, v in terms.items())
+        self._optimise(opt_g, loss_g)
         if self.ema is not None:
             self.ema.update_parameters(self.generator)
 
+        checked = {**terms, "generator_total": loss_g}
         log = {f"train/g_{k}": v.detach() for k, v in terms.items()}
         log["train/g_total"] = loss_g.detach()
         if hp.loss["adversarial"] > 0:
@@ -203,19 +222,33 @@ class GANModule(L.LightningModule):
             with sdpa_kernel(SDPBackend.MATH) if do_r1 else contextlib.nullcontext():
                 real_logits = self.discriminator(real_in, batch["speed"], batch["angle"])
             fake_logits = self.discriminator(fake.detach(), batch["speed"], batch["angle"])
-            loss_d = self._check("discriminator_hinge", Lf.hinge_d(real_logits, fake_logits))
+            loss_d = Lf.hinge_d(real_logits, fake_logits)
+            checked["discriminator_hinge"] = loss_d
             log["train/d_hinge"] = loss_d.detach()
             log["train/d_gap"], log["train/d_acc"] = Lf.discriminator_stats(real_logits, fake_logits)
             if do_r1:
                 # lazy regularisation: scale by the interval so the average strength is r1_gamma / 2
-                r1 = self._check("r1", Lf.r1_penalty(real_in, real_logits))
+                scaler = self.grad_scaler()
+                r1 = Lf.r1_penalty(real_in, real_logits, scaler)
+                if scaler is None:  # under a GradScaler an overflow is expected: the step is skipped
+                    checked["r1"] = r1
                 loss_d = loss_d + 0.5 * hp.r1_gamma * hp.r1_every * r1
                 log["train/d_r1"] = r1.detach()
             self._optimise(opt_d, loss_d)
+        self._check_finite(checked)
         self.batches_seen += 1
-        # epoch means are averaged over DDP ranks (scalars: cheap); step values stay per rank
-        self.log_dict(log, prog_bar=False, on_step=True, on_epoch=True, batch_size=real.shape[0], sync_dist=True)
-        self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=real.shape[0])
+        # step values stay per rank (no all-reduce per step); epoch means are reduced over DDP
+        # ranks once, when Lightning computes them at the epoch's end
+        n = real.shape[0]
+        self.log_dict({f"{k}_step": v for k, v in log.items()}, on_step=True, on_epoch=False, batch_size=n, sync_dist=False)
+        self.log_dict({f"{k}_epoch": v for k, v in log.items()}, on_step=False, on_epoch=True, batch_size=n, sync_dist=True)
+        self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=n)
+
+    def on_fit_start(self) -> None:
+        # the same seed on every DDP rank would draw the same latent noise on every rank; the data
+        # split comes from data.seed and the sampler's own seed, so it stays the same
+        if self.trainer.world_size > 1 and self.global_rank > 0:
+            torch.manual_seed((torch.initial_seed() + 1_000_003 * self.global_rank) % 2**63)
 
     def inference_generator(self) -> nn.Module:
         return self.ema.module if self.ema is not None else self.generator

@@ -158,3 +158,24 @@ def test_separable_filter_matches_dense_convolution_and_its_gradient(dims):
     ref = conv(padded, dense[None, None]).reshape(x.shape)
     assert torch.allclose(L.separable_filter(x, k), ref, atol=1e-12)
     assert torch.autograd.gradcheck(lambda t: L.separable_filter(t, k), (x,))
+
+
+def test_ssim_matches_torchmetrics_in_float64_and_stays_within_1e4_in_fp32(rng):
+    """Fields of v / U sit near 1: the moments about the mean keep fp32 at the float64 value,
+    where torchmetrics' own fp32 3D SSIM cancels to an error above 1e-3."""
+    pred, truth = _wake_like_pair(rng, 40)
+    exact = float(tm_ssim(pred.double(), truth.double(), data_range=1.0))
+    assert float(L.ssim(pred.double(), truth.double())) == pytest.approx(exact, abs=1e-9)
+    assert float(L.ssim(pred, truth)) == pytest.approx(exact, abs=1e-4)
+    m = L.ssim_map(pred, truth)
+    _, ref_map = tm_ssim(pred.double(), truth.double(), data_range=1.0, return_full_image=True)
+    assert torch.allclose(m.double(), ref_map, atol=1e-4)
+
+
+def test_wake_masks_on_device_equal_the_region_rule():
+    from surrogates.data.regions import wake_region_mask
+
+    angles = torch.tensor([0.0, 12.5, 25.0, 50.0, -30.0])
+    m = L.wake_masks(angles, 32, 10.0)
+    for i, a in enumerate(angles.tolist()):
+        assert torch.equal(m[i, 0].bool(), torch.from_numpy(wake_region_mask(32, a, 10.0)))

@@ -99,3 +99,39 @@ def test_ema_average_follows_the_ramped_half_life():
         expected = beta * expected + (1 - beta) * n
         ema.update_parameters(net)
     assert float(ema.module.weight) == pytest.approx(expected, rel=1e-4)
+
+
+class _GradNormAfterStep:
+    """Callback recording D's gradient norm after its step (unscaled, clipped)."""
+
+    def __new__(cls):
+        import lightning as L
+
+        class _Rec(L.Callback):
+            norms: list = []
+
+            def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+                g = [p.grad for p in pl_module.discriminator.parameters() if p.grad is not None]
+                self.norms.append(float(torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(x.float()) for x in g]))))
+
+        return _Rec()
+
+
+def test_16_mixed_clips_unscaled_gradients(small_dataset, tmp_path):
+    """With a GradScaler (scale 65536), clipping before the scaler unscales would leave D's
+    gradients at ~1/65536 of the clip; clipped after unscaling they sit at the clip value.
+    Lightning swaps 16-mixed for bf16 on a CPU, so the fp16 plugin is given explicitly."""
+    import lightning as L
+    from hydra.utils import instantiate
+    from lightning.pytorch.plugins.precision import MixedPrecision
+
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "model.gradient_clip_val=0.01"))
+    model, dm = instantiate(cfg.model), instantiate(cfg.data)
+    rec = _GradNormAfterStep()
+    plugin = MixedPrecision("16-mixed", "cpu", scaler=torch.amp.GradScaler("cpu"))
+    trainer = L.Trainer(accelerator="cpu", max_epochs=1, limit_train_batches=2, limit_val_batches=0, plugins=[plugin], callbacks=[rec], logger=False, enable_checkpointing=False, enable_progress_bar=False)
+    trainer.fit(model, datamodule=dm)
+    assert model.grad_scaler() is plugin.scaler and plugin.scaler.get_scale() > 1
+    assert len(rec.norms) == 2
+    for n in rec.norms:
+        assert n == pytest.approx(0.01, rel=0.05)

@@ -10,7 +10,7 @@ model_checkpoint:
   every_n_epochs: 1
 progress_bar:
   _target_: lightning.pytorch.callbacks.TQDMProgressBar
-  refresh_rate: 1
+  refresh_rate: 5        # a refresh per step costs a host sync and a terminal write each step
 # last.ckpt every 5 minutes of training and on SIGTERM (timeout, kill, SLURM preemption), so a
 # stopped run loses at most ~5 minutes: resume with ckpt_path=last (or the file's path).
 preemption_checkpoint:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .geometry import DOMAIN_M, Grid, HullGeometry
@@ -24,3 +26,12 @@ def wake_region_mask(resolution: int, angle: float, radius_m: float = 10.0, doma
     xa = np.clip(p[:, 0], hull.bow_x, hull.stern_x)
     r_hull = np.sqrt((p[:, 0] - xa) ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2)
     return (np.minimum(r_wake, r_hull) <= radius_m).reshape((resolution,) * 3)
+
+
+@functools.lru_cache(maxsize=256)
+def cached_wake_region_mask(resolution: int, angle: float, radius_m: float = 10.0, domain_m: float = DOMAIN_M) -> np.ndarray:
+    """:func:`wake_region_mask` for the default hull, computed once per (grid, angle, radius) in
+    a process and returned read-only (0.46 s at 128^3, and every row of a condition needs it)."""
+    m = wake_region_mask(int(resolution), float(angle), float(radius_m), float(domain_m))
+    m.setflags(write=False)
+    return m
