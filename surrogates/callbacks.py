@@ -52,3 +52,40 @@ class PreemptionCheckpoint(L.Callback):
         if isinstance(exception, SIGTERMException):
             trainer.save_checkpoint(self.path)
             log.warning("SIGTERM: saved %s at global step %d; resume with ckpt_path=%s", self.path, trainer.global_step, self.path)
+
+
+def hardware_description() -> str:
+    """What trained it, in words: the GPU's name, or the CPU model with its logical cores."""
+    import os
+    import platform
+
+    import torch
+
+    if torch.cuda.is_available():
+        return f"{torch.cuda.device_count()} x {torch.cuda.get_device_name(0)}"
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), model)
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} logical CPUs, no GPU"
+
+
+class Provenance(L.Callback):
+    """Every checkpoint of every module records where it came from: the conditions its run trains
+    and validates on (the datamodule's ``conditions_record``), the resolved run config that
+    ``train()`` gives the module, and the hardware, measured when the file is written.
+
+    ``evaluate.py`` reads the conditions to keep the headline on held-out conditions; the export
+    command's model card quotes the hardware.
+    """
+
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict) -> None:
+        record = getattr(trainer.datamodule, "conditions_record", None) if trainer.datamodule is not None else None
+        if callable(record):
+            checkpoint["conditions"] = record()
+        cfg = getattr(pl_module, "run_config", None)
+        if cfg is not None:
+            checkpoint["run_config"] = cfg
+        checkpoint["hardware"] = hardware_description()

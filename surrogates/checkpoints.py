@@ -12,16 +12,7 @@ from pathlib import Path
 import torch
 
 
-def module_classes() -> dict:
-    from .modules import SliceGAN, VolumeGAN
-
-    table = {"SliceGAN": SliceGAN, "VolumeGAN": VolumeGAN}
-    from .fid_encoder import FIDEncoderModule
-    from .path_nn import PathNNModule
-
-    table["FIDEncoderModule"] = FIDEncoderModule
-    table["PathNNModule"] = PathNNModule
-    return table
+from .registry import KIND_LABELS, module_classes
 
 
 class CheckpointError(ValueError):
@@ -36,14 +27,6 @@ def read_checkpoint(path: str | Path) -> dict:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # the unpickler refuses anything but tensors and containers
         raise CheckpointError(f"{path}: not loadable with weights_only=True ({type(exc).__name__}: {exc})") from exc
-
-
-KIND_LABELS = {
-    "SliceGAN": "slice model (python train.py model=slice2d)",
-    "VolumeGAN": "3D generator (python train.py model=patchgan or model=gan2d3d_sa)",
-    "FIDEncoderModule": "FID encoder (python train.py model=fid_encoder)",
-    "PathNNModule": "path approximator (python train.py experiment=path_nn)",
-}
 
 
 def check_kind(path, got: str, expect: str | tuple[str, ...], role: str = "") -> None:
@@ -177,19 +160,6 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     return dst, card
 
 
-def attach_provenance(module, checkpoint: dict) -> None:
-    """Record in ``checkpoint`` the conditions its run trains and validates on (from the
-    datamodule's ``conditions_record``) and the run's resolved config when ``train()`` gave one."""
-    trainer = getattr(module, "_trainer", None)
-    dm = getattr(trainer, "datamodule", None) if trainer is not None else None
-    record = getattr(dm, "conditions_record", None)
-    if callable(record):
-        checkpoint["conditions"] = record()
-    cfg = getattr(module, "run_config", None)
-    if cfg is not None:
-        checkpoint["run_config"] = cfg
-
-
 def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
     """The conditions record of a checkpoint: ``{"source", "resolution", "train", "val", "test"}``
     with (speed m/s, angle deg) pairs. Checkpoints written before records existed are answered by
@@ -203,21 +173,14 @@ def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
     if not isinstance(dm, dict) or "path" not in dm:
         raise CheckpointError(f"{path}: no 'conditions' record and no 'datamodule_hyper_parameters' to rebuild it; re-export it with python -m surrogates.checkpoints export")
     from .data import load_dataset
-    from .data.datamodule import Split, conditions_record, datamodule_split
+    from .data.datamodule import conditions_record, datamodule_split
 
     try:
         ds = load_dataset(dm["path"])
     except (FileNotFoundError, OSError) as err:
         raise CheckpointError(f"{path}: no 'conditions' record, and its training data {dm['path']!r} cannot be read to rebuild it ({err})") from err
     try:
-        if "planner" in dm:  # a path approximator's split rule
-            from .path_nn import PathDataModule
-
-            idx = PathDataModule(**dm).split_indices(ds.speed, ds.angle)
-            split = Split(idx["train"], idx["val"], idx["test"])
-        else:
-            split = datamodule_split(ds.speed, ds.angle, dm)
-        return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, split)
+        return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, datamodule_split(ds.speed, ds.angle, dm))
     finally:
         ds.close()
 

@@ -297,10 +297,7 @@ class GANModule(L.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["module_class"] = type(self).__name__
         checkpoint["batches_seen"] = self.batches_seen
-        checkpoint["perceptual_active"] = self.perceptual_active
-        from .checkpoints import attach_provenance
-
-        attach_provenance(self, checkpoint)
+        checkpoint["perceptual_active"] = self.perceptual_active  # conditions and run config: callbacks.Provenance
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         self.batches_seen = int(checkpoint.get("batches_seen", 0))

@@ -117,27 +117,22 @@ class PathDataModule(L.LightningDataModule):
 
     def conditions_record(self) -> dict:
         """Conditions whose trajectories this run imitates (see ``datamodule.conditions_record``)."""
-        from .data.datamodule import Split, conditions_record
+        from .data.datamodule import conditions_record, datamodule_split
         from .data.dataset import load_dataset
 
         ds = load_dataset(self.hparams.path)
         try:
-            idx = self.split_indices(ds.speed, ds.angle)
-            return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, Split(idx["train"], idx["val"], idx["test"]))
+            return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, datamodule_split(ds.speed, ds.angle, self.hparams))
         finally:
             ds.close()
 
     def split_indices(self, speed, angle) -> dict:
-        from .data.datamodule import split_conditions
+        """{"train", "val", "test"} condition indices: the same rule as the field models'
+        (:func:`surrogates.data.datamodule.datamodule_split`)."""
+        from .data.datamodule import datamodule_split
 
-        p = self.hparams
-        split = split_conditions(speed, angle, p.fractions, p.seed)
-        out = {"test": split.test}
-        for name, idx in (("train", split.train), ("val", split.val)):
-            if p.max_conditions:
-                idx = idx[:: max(1, len(idx) * (1 if name == "train" else 4) // p.max_conditions)]
-            out[name] = idx
-        return out
+        split = datamodule_split(speed, angle, self.hparams)
+        return {"train": split.train, "val": split.val, "test": split.test}
 
     def setup(self, stage: str | None = None) -> None:
         for name in ("train", "val"):
@@ -202,7 +197,4 @@ class PathNNModule(L.LightningModule):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        from .checkpoints import attach_provenance
-
-        checkpoint["module_class"] = type(self).__name__
-        attach_provenance(self, checkpoint)
+        checkpoint["module_class"] = type(self).__name__  # conditions and run config: callbacks.Provenance

@@ -135,3 +135,15 @@ def test_16_mixed_clips_unscaled_gradients(small_dataset, tmp_path):
     assert len(rec.norms) == 2
     for n in rec.norms:
         assert n == pytest.approx(0.01, rel=0.05)
+
+
+@pytest.mark.parametrize("model", ["slice2d", "fid_encoder"])
+def test_every_module_records_its_provenance(small_dataset, tmp_path, model):
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, model, "trainer.max_epochs=1", "trainer.limit_train_batches=1", "trainer.limit_val_batches=1", "~logger"))
+    train(cfg)
+    ck = read_checkpoint(run_checkpoint(tmp_path, model))
+    assert ck["module_class"] in ("SliceGAN", "FIDEncoderModule")
+    n = len(ck["conditions"]["train"]) + len(ck["conditions"]["val"]) + len(ck["conditions"]["test"])
+    assert n == 12 and ck["conditions"]["source"].startswith("synthetic")
+    assert ck["run_config"]["model"]["name"] == model
+    assert "CPU" in ck["hardware"] or "GPU" in ck["hardware"] or " x " in ck["hardware"]

@@ -17,3 +17,6 @@ preemption_checkpoint:
   _target_: surrogates.callbacks.PreemptionCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
   every_minutes: 5
+# conditions trained/validated on, the resolved run config and the hardware, in every checkpoint
+provenance:
+  _target_: surrogates.callbacks.Provenance
