@@ -38,7 +38,7 @@ eval:
   n_jobs: 2
   shard: null                  # "i/n": compute only every n-th condition from i (cluster sharding)
   progress: true
-  device: cpu
+  device: cpu                  # cpu, cuda, cuda:N or auto (GPU when visible); the search stays on CPU workers
   timing_repeats: 5
   speed_edges: [0.3, 1.0, 2.0, 3.0, 4.0, 5.0]
   angle_edges: [0, 15, 30, 45, 50]

@@ -156,11 +156,11 @@ def _parse_params(items: list[str]) -> dict:
     for it in items:
         k, _, v = it.partition("=")
         if k not in fields:
-            raise SystemExit(f"--param {it!r}: unknown parameter; expected one of {sorted(fields)}")
+            raise ValueError(f"--param {it!r}: unknown parameter; expected one of {sorted(fields)}")
         try:
             out[k] = float(v)
         except ValueError:
-            raise SystemExit(f"--param {it!r}: expected name=number") from None
+            raise ValueError(f"--param {it!r}: expected name=number") from None
     return out
 
 

@@ -118,6 +118,24 @@ def check_eval_options(ev) -> None:
             raise ValueError(f"eval.{key}={v!r}: expected a positive number")
 
 
+def resolve_device(device) -> str:
+    """``eval.device``: cpu, cuda, cuda:N or auto (a GPU when one is visible, else the CPU)."""
+    import torch
+
+    d = str(device)
+    if d == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if d == "cpu":
+        return d
+    if d == "cuda" or (d.startswith("cuda:") and d[5:].isdigit()):
+        if not torch.cuda.is_available():
+            raise ValueError(f"eval.device={d}: no CUDA device is visible here (torch.cuda.is_available() is False); use eval.device=cpu or auto")
+        if d != "cuda" and int(d[5:]) >= torch.cuda.device_count():
+            raise ValueError(f"eval.device={d}: only {torch.cuda.device_count()} CUDA device(s) visible")
+        return d
+    raise ValueError(f"eval.device={d!r}: expected cpu, cuda, cuda:N or auto")
+
+
 def provenances(sources) -> dict[str, list]:
     """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
     from .conditions import Provenance
@@ -143,6 +161,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     t_start = time.perf_counter()
     ev = cfg.eval
     check_eval_options(ev)
+    ev.device = resolve_device(ev.get("device", "cpu"))
     if cfg.get("build_if_missing", True):
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)

@@ -44,7 +44,10 @@ class CheckpointSource:
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
         if not self.fingerprint:
-            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt)
+            # a GPU's kernels give other low bits than the CPU's: results of the two never share a
+            # cache entry (CPU keys stay as they always were)
+            device = "" if str(self.device) == "cpu" else f"-{str(self.device).replace(':', '')}-fp32"
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device
 
     def __getstate__(self):
         d = self.__dict__.copy()

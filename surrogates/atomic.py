@@ -28,8 +28,11 @@ def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     succeeds it gets the user's permissions and is renamed onto ``path``; on any error it is
     removed and ``path`` is untouched."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    except OSError as err:  # name the file asked for, not a temporary one
+        raise type(err)(err.errno, f"{path}: cannot write in {path.parent} ({err.strerror})") from None
     os.close(fd)
     try:
         yield Path(tmp)

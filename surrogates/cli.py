@@ -26,7 +26,14 @@ def one_line_errors(prog: str) -> Iterator[None]:
     """Turn an expected error inside the block into ``prog: error: <message>`` and exit 2."""
     try:
         yield
-    except EXPECTED as exc:
+    except Exception as exc:
+        # Hydra wraps what a constructor raised while instantiating the config
+        cause = exc
+        while type(cause).__name__ == "InstantiationException" and cause.__cause__ is not None:
+            cause = cause.__cause__
+        if not isinstance(cause, EXPECTED):
+            raise
+        exc = cause
         if os.environ.get("WAKEPLAN_TRACEBACK"):
             raise
         print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
@@ -39,4 +46,7 @@ def run_cli(fn: Callable[[], int | None], prog: str) -> int:
         with one_line_errors(prog):
             return int(fn() or 0)
     except SystemExit as stop:
+        if isinstance(stop.code, str):  # sys.exit("message")
+            print(f"{prog}: error: {stop.code}", file=sys.stderr)
+            return 2
         return int(stop.code or 0)

@@ -101,8 +101,16 @@ class SurrogatePipeline:
         self.allow_extrapolation = bool(allow_extrapolation)
         self._ckpts = (str(slice_ckpt), str(volume_ckpt))
         self._where = f"{Path(volume_ckpt).name} with {Path(slice_ckpt).name}"
-        self.slice_net = self.slice_module.inference_generator().to(self.device).eval()
-        self.volume_net = self.volume_module.inference_generator().to(self.device).eval()
+        nets = (self.slice_module.inference_generator(), self.volume_module.inference_generator())
+        if self.device.type != "cpu":
+            # the modules are cached per file and shared: move copies, never the cached ones; and
+            # no TF32, so a GPU prediction is the fp32 one up to summation order
+            import copy
+
+            nets = tuple(copy.deepcopy(n) for n in nets)
+            torch.backends.cuda.matmul.allow_tf32 = False
+            torch.backends.cudnn.allow_tf32 = False
+        self.slice_net, self.volume_net = (n.to(self.device).eval() for n in nets)
         self.resolution = int(self.volume_net.resolution)
         self.name = self.volume_module.hparams.name
 

@@ -245,3 +245,17 @@ def test_two_training_runs_started_together_get_two_folders(small_dataset, tmp_p
     errs = [p.communicate()[1] for p in procs]
     assert all(p.returncode == 0 for p in procs), errs
     assert len(list((tmp_path / "outputs" / "train" / "slice2d").iterdir())) == 2
+
+
+def test_eval_device_is_checked_before_anything_runs():
+    import torch
+
+    from evaluation.run import resolve_device
+
+    assert resolve_device("cpu") == "cpu"
+    assert resolve_device("auto") == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="eval.device='tpu'"):
+        resolve_device("tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="no CUDA device"):
+            resolve_device("cuda")
