@@ -46,14 +46,14 @@ def test_calibrated_defaults_meet_the_criteria_at_64():
     assert v["energy_rises_with_angle_every_speed"], text
 
 
-def test_command_line_refuses_bad_parameters(tmp_path):
+def test_command_line_refuses_bad_parameters(tmp_path, capsys):
     from evaluation.calibrate import main
 
-    with pytest.raises(SystemExit, match="unknown parameter"):
-        main(["--param", "wake_widht_m=5"])
-    with pytest.raises(SystemExit, match="expected name=number"):
-        main(["--param", "wake_width_m=wide"])
+    assert main(["--param", "wake_widht_m=5"]) == 2
+    assert "unknown parameter" in capsys.readouterr().err
+    assert main(["--param", "wake_width_m=wide"]) == 2
+    assert "expected name=number" in capsys.readouterr().err
     existing = tmp_path / "d.h5"
     existing.write_bytes(b"")
-    with pytest.raises(SystemExit, match="would not change it"):
-        main(["--dataset", str(existing), "--param", "wake_width_m=5"])
+    assert main(["--dataset", str(existing), "--param", "wake_width_m=5"]) == 2
+    assert "would not change it" in capsys.readouterr().err
