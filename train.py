@@ -15,12 +15,30 @@ from surrogates.cli import one_line_errors
 from surrogates.training import train
 
 
+def check_multirun_ddp(cfg: DictConfig, hc) -> None:
+    """``-m`` with DDP on the basic launcher: Lightning starts each rank by re-running this
+    command line, so every rank child would re-run the whole sweep. Refused; a cluster launcher
+    (hydra/launcher=slurm) gives each job its own processes."""
+    from hydra.types import RunMode
+
+    strategy = str(cfg.trainer.get("strategy", ""))
+    many = int(cfg.trainer.get("devices", 1) or 1) > 1 or int(cfg.trainer.get("num_nodes", 1) or 1) > 1
+    launcher = str(hc.launcher.get("_target_", ""))
+    if hc.mode == RunMode.MULTIRUN and "ddp" in strategy and many and "BasicLauncher" in launcher:
+        raise ValueError(
+            "trainer=ddp with -m on the basic launcher: each DDP rank would re-run the whole sweep; "
+            "run the jobs one at a time, or use a cluster launcher (hydra/launcher=slurm)"
+        )
+
+
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> float | None:
     # Hydra's own run folder: one per multirun job, and the one Lightning hands to DDP ranks
+    hc = HydraConfig.get()
     with open_dict(cfg):
-        cfg.paths.output_dir = HydraConfig.get().runtime.output_dir
+        cfg.paths.output_dir = hc.runtime.output_dir
     with one_line_errors("train.py"):
+        check_multirun_ddp(cfg, hc)
         metrics, _ = train(cfg)
     return metrics.get(cfg.get("optimized_metric") or "val/psnr")
 

@@ -74,7 +74,8 @@ def path_metrics(
     inside = bool(((p >= 0) & (p < shape)).all())
     jumps = bool(len(p) > 1 and (np.abs(np.diff(p, axis=0)).max() > 1))
     q = np.clip(p, 0, shape - 1)
-    v = np.asarray(truth_velocity, np.float64)[q[:, 0], q[:, 1], q[:, 2]]
+    # gather, then widen: converting the whole field first cost 16 MB per path at 128^3
+    v = np.asarray(np.asarray(truth_velocity)[q[:, 0], q[:, 1], q[:, 2]], np.float64)
     steps = np.sqrt((np.diff(q, axis=0) ** 2).sum(1)) * float(voxel_m)
     return PathMetrics(
         energy_j=energy_cost(q, truth_velocity, voxel_m, drag),

@@ -66,3 +66,19 @@ def test_mirror_flips_y_and_negates_angle(small_dataset):
         if float(m["angle"]) < 0:
             break
     assert torch.equal(m["volume"], torch.flip(plain["volume"], dims=[2]))
+
+
+def test_loader_with_two_forked_workers_reads_every_condition(small_dataset):
+    """h5py handles are not fork-safe: each forked worker must open the file itself."""
+    import torch
+    from torch.utils.data import DataLoader
+
+    from surrogates.data.datamodule import WakeVolumes
+
+    ds = WakeVolumes(small_dataset, range(12))
+    ds.data.velocity[0]  # the parent has the file open before the fork
+    loader = DataLoader(ds, batch_size=3, num_workers=2, multiprocessing_context="fork")
+    seen = torch.cat([b["index"] for b in loader])
+    assert sorted(seen.tolist()) == list(range(12))
+    first = next(iter(loader))["volume"][0]
+    assert torch.allclose(first, torch.from_numpy(ds.data.velocity[0] / float(ds.data.speed[0])).float()[None], atol=1e-3)

@@ -3,7 +3,8 @@ _target_: surrogates.data.datamodule.WakeDataModule
 resolution: 64
 path: ${paths.data_dir}/synthetic_${data.resolution}.h5
 batch_size: 4
-num_workers: 0
+num_workers: auto     # 4 loader workers when a GPU is visible, else 0 (on a CPU they only steal cores)
+pin_memory: null      # null: pinned when a GPU is visible
 fractions: [0.8, 0.1, 0.1]
 seed: ${seed}
 holdout_speed: null   # e.g. [4.0, 5.0]: withhold these speeds (m/s) as the test split

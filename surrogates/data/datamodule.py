@@ -9,6 +9,7 @@ Batches are dicts:
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -146,7 +147,8 @@ class WakeDataModule(L.LightningDataModule):
         path: str = "data/synthetic_64.h5",
         resolution: int = 64,
         batch_size: int = 4,
-        num_workers: int = 0,
+        num_workers: int | str = 0,
+        pin_memory: bool | None = None,
         fractions: Sequence[float] = (0.8, 0.1, 0.1),
         seed: int = 0,
         holdout_speed: Sequence[float] | None = None,
@@ -194,12 +196,18 @@ class WakeDataModule(L.LightningDataModule):
 
     def _loader(self, idx, shuffle: bool, mirror: bool = False) -> DataLoader:
         p = self.hparams
+        workers = p.num_workers
+        if workers == "auto":  # loader workers pay off only when a GPU does the maths
+            workers = min(4, os.cpu_count() or 1) if torch.cuda.is_available() else 0
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+            raise ValueError(f"data.num_workers={p.num_workers!r}: expected a whole number >= 0 or auto")
         return DataLoader(
             WakeVolumes(p.path, idx, mirror=mirror),
             batch_size=p.batch_size,
             shuffle=shuffle,
-            num_workers=p.num_workers,
-            persistent_workers=p.num_workers > 0,
+            num_workers=workers,
+            persistent_workers=workers > 0,
+            pin_memory=bool(torch.cuda.is_available()) if p.get("pin_memory") is None else bool(p.pin_memory),
             generator=torch.Generator().manual_seed(p.seed) if shuffle else None,
         )
 

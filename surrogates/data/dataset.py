@@ -76,13 +76,17 @@ class WakeDataset:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self._h5: h5py.File | None = None
+        self._h5_pid = os.getpid()
         self._validate()
         self.velocity = VelocityView(self, "velocity")
         self.velocity_vector = VelocityView(self, "velocity_vector") if self.has_vectors else None
 
     def _file(self) -> h5py.File:
-        if self._h5 is None:
+        # h5py handles are not fork-safe: a DataLoader worker forked from the process that
+        # opened the file opens its own instead of using the inherited one
+        if self._h5 is None or self._h5_pid != os.getpid():
             self._h5 = h5py.File(self.path, "r")
+            self._h5_pid = os.getpid()
         return self._h5
 
     def close(self) -> None:

@@ -6,7 +6,7 @@ defaults:
   - submitit_slurm
 
 timeout_min: 720
-nodes: 1
+nodes: ${oc.select:trainer.num_nodes,1}   # the trainer's own node count
 tasks_per_node: ${oc.select:trainer.devices,1}
 gpus_per_node: ${oc.select:trainer.devices,1}
 cpus_per_task: 8
