@@ -20,6 +20,7 @@ discriminator:
   base_channels: 16
   max_channels: 128
   spectral: true
+  max_attention_resolution: 16   # attention at R/4, at most 16^3 tokens (R/8 at 128^3): R1's math kernel stores tokens^2
 optimizer_g: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
 optimizer_d: {_target_: torch.optim.Adam, lr: 2.0e-4, betas: [0.0, 0.99]}
 loss:

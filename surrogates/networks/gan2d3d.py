@@ -70,7 +70,15 @@ class Gan2D3DGenerator(nn.Module):
 
 
 class Gan2D3DDiscriminator(PatchDiscriminator3D):
-    """The 3D PatchGAN with its self-attention moved to R/4 (global over (R/4)^3 tokens)."""
+    """The 3D PatchGAN with its self-attention moved to R/4 (global over (R/4)^3 tokens), the
+    token grid capped at ``max_attention_resolution``^3.
 
-    def __init__(self, resolution: int = 64, base_channels: int = 16, max_channels: int = 128, spectral: bool = True):
-        super().__init__(resolution, base_channels, max_channels, attention_resolution=resolution // 4, spectral=spectral)
+    R1 differentiates D's input gradient again, which only PyTorch's math attention kernel can,
+    and it materialises the tokens x tokens matrix: 4096 tokens (16^3, R/4 at 64^3) cost about
+    0.8 GB per sample, the 32768 of R/4 at 128^3 about 48 GB (64x). So at 128^3 the attention
+    sits at R/8 (16^3 tokens) by default; 64^3 is unchanged.
+    """
+
+    def __init__(self, resolution: int = 64, base_channels: int = 16, max_channels: int = 128, spectral: bool = True, max_attention_resolution: int | None = 16):
+        at = resolution // 4 if max_attention_resolution is None else min(resolution // 4, int(max_attention_resolution))
+        super().__init__(resolution, base_channels, max_channels, attention_resolution=at, spectral=spectral)
