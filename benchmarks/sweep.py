@@ -7,11 +7,17 @@ condition (current with its random tie-breaks, cfd, the paper's A*; computed onc
 checkpoints are swept) and one checkpoint on one condition (pipeline prediction, resize, exact
 search, scoring, reconstruction scores). A sweep of N checkpoints over C conditions costs about
 C x baselines + N x C x per-checkpoint, divided by ``eval.n_jobs``.
+
+Then the stages of one (checkpoint, condition) job, each timed alone (median of the conditions),
+with the paths they replaced timed beside them in the same run: torchmetrics' dense-kernel 3D
+SSIM (what ``field_scores`` called before) against ``surrogates.losses.ssim_map``, and the wake
+mask computed per job against the per-worker cache.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -19,10 +25,53 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _t(fn, *args, **kw):
+    t0 = time.perf_counter()
+    out = fn(*args, **kw)
+    return time.perf_counter() - t0, out
+
+
+def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
+    import numpy as np
+    import torch
+    from torchmetrics.functional.image import structural_similarity_index_measure
+
+    from evaluation.benchmark import _score_paths
+    from evaluation.reconstruction import field_scores
+    from planning import FieldThresholds, plan, sample_starts
+    from planning.variants import condition_seed
+    from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
+    from surrogates.losses import ssim_map
+
+    rows: dict[str, list[float]] = {}
+    for i in indices:
+        speed, angle = float(ds.speed[i]), float(ds.angle[i])
+        truth, solid = ds.velocity[i], ds.solid
+        starts = sample_starts(solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
+        thr = FieldThresholds.of(truth, solid, speed)
+        t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
+        rows.setdefault("prediction (slice model + 3D generator + resize)", []).append(t)
+        rows.setdefault("wake-region mask, per job (before)", []).append(_t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
+        cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
+        rows.setdefault("wake-region mask, per-worker cache (after)", []).append(_t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
+        wake = cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
+        p = torch.from_numpy(np.where(solid, truth, field).astype(np.float32) / speed)[None, None]
+        q = torch.from_numpy(np.asarray(truth, np.float32) / speed)[None, None]
+        with torch.no_grad():
+            rows.setdefault("reconstruction SSIM, torchmetrics 3D dense kernel (before)", []).append(_t(structural_similarity_index_measure, p, q, data_range=1.0, return_full_image=True)[0])
+            rows.setdefault("reconstruction SSIM, separable ssim_map (after)", []).append(_t(ssim_map, p, q)[0])
+        rows.setdefault("all reconstruction scores (field_scores)", []).append(_t(field_scores, field / speed, np.asarray(truth) / speed, solid, wake)[0])
+        t, res = _t(plan, field, solid, ds.goal_index, starts, ds.voxel_m)
+        rows.setdefault(f"exact search ({settings.n_starts} starts)", []).append(t)
+        rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(_t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0])
+    return [(k, statistics.median(v), "") for k, v in rows.items()]
+
+
 def main() -> None:
     from evaluation.benchmark import BenchmarkSettings, run_condition
     from evaluation.sources import CheckpointSource
     from evaluation.timing import hardware_name
+    from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 
     ap = argparse.ArgumentParser()
@@ -53,6 +102,18 @@ def main() -> None:
         b, p = sum(base) / len(base), sum(per) / len(per)
         print(f"{R}^3 planning grid: baselines {b:.2f} s per condition (shared), one checkpoint {p:.2f} s per (checkpoint, condition); "
               f"ratio {p / b:.2f}; 20 checkpoints x 55 conditions on 2 jobs ~ {(55 * b + 20 * 55 * p) / 2 / 60:.1f} min")
+        ds = load_dataset(data)
+        try:
+            stages = stage_table(ds, src, settings, idx)
+        finally:
+            ds.close()
+        print(f"\n| stage of one (checkpoint, condition) job at {R}^3, median of {len(idx)} conditions | seconds |")
+        print("|---|---|")
+        for name, secs, _ in stages:
+            print(f"| {name} | {secs:.3f} |")
+        d = dict((n, s) for n, s, _ in stages)
+        print(f"SSIM after / before: {d['reconstruction SSIM, separable ssim_map (after)'] / d['reconstruction SSIM, torchmetrics 3D dense kernel (before)']:.3f}; "
+              f"wake mask after / before: {d['wake-region mask, per-worker cache (after)'] / max(d['wake-region mask, per job (before)'], 1e-9):.4f}\n")
 
 
 if __name__ == "__main__":
