@@ -77,3 +77,9 @@ def test_plain_trainer_keys_need_no_plus():
 def test_ddp_config_finds_unused_parameters():
     cfg = compose_cfg(overrides=["trainer=ddp"])
     assert cfg.trainer.strategy == "ddp_find_unused_parameters_true"
+
+
+def test_debug_fdr_keeps_the_chosen_accelerator():
+    gpu = compose_cfg(overrides=["trainer=gpu", "debug=fdr"])
+    assert gpu.trainer.accelerator == "gpu" and gpu.trainer.fast_dev_run is True and gpu.trainer.devices == 1
+    assert compose_cfg(overrides=["debug=fdr"]).trainer.accelerator == "cpu"
