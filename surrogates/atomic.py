@@ -28,19 +28,44 @@ def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     succeeds it gets the user's permissions and is renamed onto ``path``; on any error it is
     removed and ``path`` is untouched."""
     path = Path(path)
+    tmp = temporary_file(path, suffix)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-    except OSError as err:  # name the file asked for, not a temporary one
-        raise type(err)(err.errno, f"{path}: cannot write in {path.parent} ({err.strerror})") from None
-    os.close(fd)
-    try:
-        yield Path(tmp)
+        yield tmp
         os.chmod(tmp, user_mode())
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp.exists():
+            tmp.unlink()
+    remove_stale_temporaries(path)
+
+
+def temporary_file(path: Path, suffix: str = ".tmp") -> Path:
+    """An empty ``.<name>.<pid>-<random><suffix>`` beside ``path``: the pid lets a later writer
+    tell a killed writer's leftover from a live one's."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix, dir=path.parent)
+    except OSError as err:  # name the file asked for, not a temporary one
+        raise type(err)(err.errno, f"{path}: cannot write in {path.parent} ({err.strerror})") from None
+    os.close(fd)
+    return Path(tmp)
+
+
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove temporaries of ``path`` left by writers that no longer exist (``kill -9``)."""
+    removed = []
+    for p in path.parent.glob(f".{glob_escape(path.name)}.*-*"):
+        pid = p.name[len(path.name) + 2 :].split("-")[0]
+        if p.is_file() and pid.isdigit() and not _pid_alive(int(pid)):
+            p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    import glob
+
+    return glob.escape(name)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -69,7 +94,7 @@ def remove_stale_stages(final: Path) -> list[Path]:
     """Remove ``.<name>.partial-<pid>-*`` and ``.<name>.old-<pid>`` folders left beside ``final`` by
     processes that no longer exist (a ``kill -9`` mid-write); live writers' folders stay."""
     removed = []
-    for p in final.parent.glob(f".{final.name}.*-*"):
+    for p in final.parent.glob(f".{glob_escape(final.name)}.*-*"):
         tag = p.name[len(final.name) + 2 :]
         kind, _, rest = tag.partition("-")
         if kind not in ("partial", "old"):

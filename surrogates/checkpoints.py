@@ -95,9 +95,8 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     """
     import hashlib
     import os
-    import tempfile
 
-    from .atomic import user_mode
+    from .atomic import remove_stale_temporaries, temporary_file, user_mode
     from .model_card import card_name, card_text
 
     src, dst = Path(src), Path(dst)
@@ -118,10 +117,8 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     try:
         try:
             dst.parent.mkdir(parents=True, exist_ok=True)
-            for name in (dst.name, card.name):
-                fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=dst.parent)
-                os.close(fd)
-                made.append(tmp)
+            for target in (dst, card):
+                made.append(str(temporary_file(target)))
         except PermissionError as err:
             raise PermissionError(f"--to {dst}: folder {dst.parent} is not writable ({err.strerror})") from None
         tmp_w, tmp_c = made
@@ -134,7 +131,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
             os.chmod(tmp, user_mode())
         backup = None
         if dst.exists():
-            backup = str(dst.with_name(f".{dst.name}.previous-{os.getpid()}"))
+            backup = str(dst.with_name(f".{dst.name}.{os.getpid()}-previous"))
             os.link(dst, backup)
             made.append(backup)
         os.replace(tmp_w, dst)
@@ -157,6 +154,8 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
         for tmp in made:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+    for target in (dst, card):  # what a killed export (kill -9) left behind
+        remove_stale_temporaries(target)
     return dst, card
 
 

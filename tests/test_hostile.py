@@ -259,3 +259,15 @@ def test_eval_device_is_checked_before_anything_runs():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="no CUDA device"):
             resolve_device("cuda")
+
+
+def test_a_killed_exports_temporaries_are_swept_by_the_next_one(tiny_checkpoints, tmp_path):
+    dst = tmp_path / "ship" / "model.ckpt"
+    dst.parent.mkdir()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    left = [dst.parent / f".model.ckpt.{dead.pid}-abc.tmp", dst.parent / f".MODEL_CARD.md.{dead.pid}-abc.tmp"]
+    for p in left:
+        p.write_bytes(b"half a file")
+    export_checkpoint(tiny_checkpoints["patchgan"], dst)
+    assert sorted(p.name for p in dst.parent.iterdir()) == ["MODEL_CARD.md", "model.ckpt"]
