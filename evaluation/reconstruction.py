@@ -1,6 +1,6 @@
 """Reconstruction scores of a predicted field against the truth (docs/evaluation.md).
 
-Pure functions on (R, R, R) arrays of v / U. PSNR comes from torchmetrics; SSIM is torchmetrics'
+Pure functions on (R, R, R) arrays of v / U. MSE and PSNR come from torchmetrics; SSIM is torchmetrics'
 definition (11-tap Gaussian window, sigma 1.5, reflect padding, mean over every voxel) computed by
 ``surrogates.losses.ssim_map``: separable, and with the moments taken about the mean so that fp32
 matches the float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on
@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torchmetrics.functional import mean_squared_error
 from torchmetrics.functional.image import peak_signal_noise_ratio
 
 from surrogates.losses import ssim_map
@@ -37,10 +38,6 @@ class FieldScores:
     wake_ssim: float
 
 
-def _psnr(mse: float, data_range: float) -> float:
-    return float(10 * np.log10(data_range**2 / mse)) if mse > 0 else float("inf")
-
-
 @torch.no_grad()
 def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0) -> FieldScores:
     """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks."""
@@ -50,14 +47,16 @@ def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: n
     wk = torch.from_numpy(np.asarray(wake, bool)) & free
     # Hull voxels carry no prediction target; give both fields the truth there.
     p = torch.where(free, p, t)
-    err = (p - t) ** 2
-    mse = float(err[0, 0][free].mean())
-    wmse = float(err[0, 0][wk].mean()) if wk.any() else float("nan")
+    pf, tf = p[0, 0][free], t[0, 0][free]
+    mse = float(mean_squared_error(pf, tf))
+    psnr = float(peak_signal_noise_ratio(pf, tf, data_range=data_range))
     smap = ssim_map(p, t, data_range=data_range)
-    ssim_all = smap.mean()
-    wssim = float(smap[0, 0][wk].mean()) if wk.any() else float("nan")
-    psnr = float(peak_signal_noise_ratio(p[0, 0][free], t[0, 0][free], data_range=data_range))
-    return FieldScores(mse, psnr, float(ssim_all), wmse, _psnr(wmse, data_range), wssim)
+    if wk.any():
+        pw, tw = p[0, 0][wk], t[0, 0][wk]
+        wmse, wpsnr, wssim = float(mean_squared_error(pw, tw)), float(peak_signal_noise_ratio(pw, tw, data_range=data_range)), float(smap[0, 0][wk].mean())
+    else:
+        wmse = wpsnr = wssim = float("nan")
+    return FieldScores(mse, psnr, float(smap.mean()), wmse, wpsnr, wssim)
 
 
 def lpips_availability(net: str = "alex") -> tuple[bool, str]:

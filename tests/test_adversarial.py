@@ -6,11 +6,14 @@ Before R1 was reduced like the hinge (per-sample mean logit), R1 was 4096x too s
 
 import lightning as L
 import pytest
+
 import torch
 from hydra.utils import instantiate
 from torch import nn
 
 from tests.hydra_utils import compose_cfg
+
+pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
 
 
 class FreestreamGenerator(nn.Module):

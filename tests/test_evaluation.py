@@ -10,6 +10,8 @@ from evaluation.sources import CurrentSource, TruthSource
 from evaluation.tables import Aggregate, benefit_recovered, benefit_table
 from tests.hydra_utils import compose_cfg
 
+pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
+
 
 def eval_cfg(dataset, run_dir, *extra):
     """Baselines only unless ``extra`` names checkpoints (the shipped defaults are left out)."""

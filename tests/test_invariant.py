@@ -16,6 +16,8 @@ from evaluation.sources import CheckpointSource, PathNNSource
 from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts, tie_break_spread, waypoint_path_metrics
 from surrogates.data.build import build_synthetic
 
+pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
+
 REL = 1e-9
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -92,4 +92,6 @@ def test_temporary_names_are_unique_per_writer(tmp_path):
     [th.join() for th in threads]
     assert not errors
     assert not list(tmp_path.glob(".*tmp"))
-    assert t.to_csv().startswith("a")
+    # each file is one writer's whole table, never a mix of two
+    assert (tmp_path / "table_energy_j.csv").read_text() in {Table("x", ["a"], [[float(k)]]).to_csv() for k in range(4)}
+    assert t.to_csv() != Table("x", ["a"], [[2.0]]).to_csv()

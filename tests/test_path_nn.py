@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+
 import torch
 
 from planning import FieldThresholds, path_metrics, plan, sample_starts, waypoint_path_metrics
@@ -8,6 +9,8 @@ from surrogates.path_nn import PathDataModule, PathNNModule, resample_path, voxe
 from surrogates.training import train
 from tests.conftest import run_checkpoint
 from tests.hydra_utils import compose_cfg
+
+pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
 
 
 def test_resample_keeps_ends_and_spacing():

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import torch
 
 from surrogates.pipeline import SurrogatePipeline, predict
 
@@ -18,6 +19,14 @@ def test_predict_resizes_and_scales_with_speed(tiny_checkpoints):
     big = pipe.predict(3.0, 10.0, resolution=48)
     assert big.velocity.shape == (48, 48, 48)
     assert pipe.name == "gan2d3d_sa"
+    # the networks give v / U: the pipeline multiplies by the speed (and clips at 0)
+    s, a = torch.tensor([3.0]), torch.tensor([10.0])
+    with torch.no_grad():
+        planes = pipe.slice_net(s, a, torch.zeros(1, pipe.slice_net.latent_dim))
+        v_over_u = pipe.volume_net(planes[:, :1], planes[:, 1:], s, a, torch.zeros(1, pipe.volume_net.latent_dim))[0, 0]
+    native = pipe.predict(3.0, 10.0).velocity
+    assert np.allclose(native, (3.0 * v_over_u).clamp_min(0).numpy(), atol=1e-5)
+    assert native.mean() == pytest.approx(3.0 * float(v_over_u.clamp_min(0).mean()), rel=1e-4)
 
 
 def test_wrong_checkpoint_kind(tiny_checkpoints):
