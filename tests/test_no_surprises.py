@@ -93,5 +93,5 @@ def test_temporary_names_are_unique_per_writer(tmp_path):
     assert not errors
     assert not list(tmp_path.glob(".*tmp"))
     # each file is one writer's whole table, never a mix of two
-    assert (tmp_path / "table_energy_j.csv").read_text() in {Table("x", ["a"], [[float(k)]]).to_csv() for k in range(4)}
+    assert (tmp_path / "table_energy_j.csv").read_bytes() in {Table("x", ["a"], [[float(k)]]).to_csv().encode() for k in range(4)}
     assert t.to_csv() != Table("x", ["a"], [[2.0]]).to_csv()

@@ -37,12 +37,12 @@ loss:
   perceptual: 0.0      # VGG-19 slice loss; needs local weights (vgg_weights or the torch hub cache)
   gmse_sigma: 1.0      # voxels
   gmse_gamma: 0.5
-  wake_weight: 0.0     # extra GMSE weight inside the wake region (planning-relevant objective)
+  wake_weight: 4.0     # extra GMSE weight inside the wake region (planning-relevant; the shipped recipe, docs/findings.md)
   wake_radius_m: 10.0
   vgg_weights: null
 r1_gamma: 1.0
 r1_every: 4
 gradient_clip_val: 1.0
-ema_decay: null        # generator weight average per step (e.g. 0.993: half-life ~100 steps)
-ema_rampup: null       # half-life at most this x steps so far (StyleGAN's ema_rampup), e.g. 0.25
+ema_decay: 0.993       # generator weight average per step (half-life ~100 steps); null: none. docs/findings.md: removes the epoch-to-epoch swing
+ema_rampup: 0.25       # half-life at most this x steps so far (StyleGAN's ema_rampup)
 data_range: 1.0        # PSNR/SSIM range, in units of U
