@@ -271,3 +271,14 @@ def test_a_killed_exports_temporaries_are_swept_by_the_next_one(tiny_checkpoints
         p.write_bytes(b"half a file")
     export_checkpoint(tiny_checkpoints["patchgan"], dst)
     assert sorted(p.name for p in dst.parent.iterdir()) == ["MODEL_CARD.md", "model.ckpt"]
+
+
+def test_timed_checkpoints_and_epoch_ends_share_one_last_ckpt(small_dataset, tmp_path):
+    from surrogates.training import train
+    from tests.hydra_utils import compose_cfg
+
+    cfg = compose_cfg(overrides=["model=slice2d", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={tmp_path}", "trainer.max_epochs=2", "trainer.limit_train_batches=3", "trainer.limit_val_batches=1", "~logger", "callbacks.preemption_checkpoint.every_minutes=1e-6", "+callbacks.preemption_checkpoint.check_every_n_batches=1"])
+    _, objs = train(cfg)
+    folder = next(tmp_path.glob("outputs/train/slice2d/*/checkpoints"))
+    assert not list(folder.glob("last-v*.ckpt")), sorted(p.name for p in folder.iterdir())
+    assert read_checkpoint(folder / "last.ckpt")["global_step"] == objs["trainer"].global_step == 12

@@ -6,6 +6,7 @@ model_checkpoint:
   filename: "epoch{epoch:04d}-step{step:06d}"
   auto_insert_metric_name: false
   save_last: true
+  enable_version_counter: false   # last.ckpt is also written by preemption_checkpoint: overwrite, never last-v1.ckpt
   save_top_k: 1          # -1 keeps every epoch's checkpoint (experiment=sweep_study sets it)
   every_n_epochs: 1
 progress_bar:
