@@ -8,21 +8,26 @@ import torch
 from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
-SHIPPED = sorted(ROOT.glob("*/model.ckpt"))
+SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus candidates such as patchgan/averaged.ckpt
 EXPECTED = {"slice2d", "patchgan", "gan2d3d_sa", "fid_encoder", "current_nn", "cfd_nn"}
 
 
 def test_every_model_is_shipped_under_100_mb():
-    assert {p.parent.name for p in SHIPPED} == EXPECTED
+    assert {p.parent.name for p in SHIPPED if p.name == "model.ckpt"} == EXPECTED
     assert sum(p.stat().st_size for p in SHIPPED) < 100e6
 
 
-@pytest.mark.parametrize("ckpt", SHIPPED, ids=lambda p: p.parent.name)
+@pytest.mark.parametrize("ckpt", SHIPPED, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
     raw = read_checkpoint(ckpt)  # weights_only=True
     assert "optimizer_states" not in raw and "loops" not in raw
     m = load_module(ckpt)
-    assert (ckpt.parent / "MODEL_CARD.md").read_text().startswith("# Model card")
+    from surrogates.model_card import card_name
+
+    card = (ckpt.parent / card_name(ckpt)).read_text()
+    assert card.startswith("# Model card")
+    if ckpt.name != "model.ckpt":
+        assert f"file `{ckpt.name}`" in card
     name = ckpt.parent.name
     with torch.no_grad():
         if name == "slice2d":
