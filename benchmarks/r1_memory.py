@@ -4,7 +4,7 @@
 
 Each configuration runs in its own process (so each peak is its own): real volumes with
 ``requires_grad``, D forward under the math attention kernel (the only one with a double
-backward), hinge + R1, backward. Prints the peak resident memory (ru_maxrss, GB) and the seconds
+backward), hinge + R1, backward. Prints the peak resident memory (VmHWM, GB) and the seconds
 of the step. A configuration whose attention alone would exceed ``--limit-gb`` (tokens^2 x heads
 x 4 bytes x 12 stored copies, the ratio measured at 64^3) is skipped with a message instead of
 being killed by the kernel's OOM killer. ``uncapped`` is 2D3DGAN-SA's discriminator with its
@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
-import json, resource, sys, time, torch
+import json, sys, time, torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 sys.path.insert(0, {root!r})
 from tests.hydra_utils import compose_cfg
@@ -35,7 +35,8 @@ d = dict(cfg.model.discriminator)
 if model == "gan2d3d_sa":
     d["max_attention_resolution"] = cap
 D = instantiate_safe(d)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+hwm = lambda: int(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])  # kB, this process's own peak
+base = hwm()
 real = (1 + 0.01 * torch.randn(B, 1, R, R, R)).requires_grad_(True)
 fake = 1 + 0.01 * torch.randn(B, 1, R, R, R)
 s, a = torch.full((B,), 2.5), torch.full((B,), 25.0)
@@ -47,7 +48,7 @@ with torch.autocast("cpu", dtype=torch.bfloat16):
     loss = L.hinge_d(rl, fl) + 0.5 * 4 * L.r1_penalty(real, rl)
 loss.backward()
 dt = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+peak = hwm()
 print(json.dumps({{"peak_gb": peak / 1e6, "model_gb": base / 1e6, "seconds": dt}}))
 """
 

@@ -58,13 +58,15 @@ def test_gan2d3d_forward_at_128_under_3gb():
     import sys
 
     code = (
-        "import resource, torch\n"
+        "import torch\n"
         "from surrogates.networks.gan2d3d import Gan2D3DGenerator\n"
         "G = Gan2D3DGenerator(128).eval(); s = torch.ones(1, 1, 128, 128)\n"
         "base = int(open('/proc/self/status').read().split('VmRSS:')[1].split()[0])\n"
         "with torch.no_grad(): out = G(s, s, torch.tensor([2.0]), torch.tensor([20.0]))\n"
         "assert out.shape == (1, 1, 128, 128, 128)\n"
-        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024)\n"
+        # VmHWM, the peak of this process's own memory map: ru_maxrss also counts the parent's
+        # peak when the child was started by vfork (CPython's subprocess does), i.e. pytest's
+        "print((int(open('/proc/self/status').read().split('VmHWM:')[1].split()[0]) - base) / 1024)\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     extra_mb = float(res.stdout.split()[-1])
