@@ -8,6 +8,7 @@ colleague on the same cluster can read a report, a cache entry or a shipped chec
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -36,7 +37,13 @@ def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     finally:
         if tmp.exists():
             tmp.unlink()
-    remove_stale_temporaries(path)
+    remove_stale(path)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
 
 
 def temporary_file(path: Path, suffix: str = ".tmp") -> Path:
@@ -51,35 +58,6 @@ def temporary_file(path: Path, suffix: str = ".tmp") -> Path:
     return Path(tmp)
 
 
-def remove_stale_temporaries(path: Path) -> list[Path]:
-    """Remove temporaries of ``path`` left by writers that no longer exist (``kill -9``)."""
-    removed = []
-    for p in path.parent.glob(f".{glob_escape(path.name)}.*-*"):
-        pid = p.name[len(path.name) + 2 :].split("-")[0]
-        if p.is_file() and pid.isdigit() and not _pid_alive(int(pid)):
-            p.unlink(missing_ok=True)
-            removed.append(p)
-    return removed
-
-
-def glob_escape(name: str) -> str:
-    import glob
-
-    return glob.escape(name)
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-    return Path(path)
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-    return Path(path)
-
-
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -90,18 +68,21 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_stages(final: Path) -> list[Path]:
-    """Remove ``.<name>.partial-<pid>-*`` and ``.<name>.old-<pid>`` folders left beside ``final`` by
-    processes that no longer exist (a ``kill -9`` mid-write); live writers' folders stay."""
+def remove_stale(path: Path) -> list[Path]:
+    """Remove what writers that no longer exist (``kill -9``) left beside ``path``: temporaries
+    ``.<name>.<pid>-*`` and stage folders ``.<name>.partial-<pid>-*`` / ``.<name>.old-<pid>``.
+    Those of live writers stay."""
     removed = []
-    for p in final.parent.glob(f".{glob_escape(final.name)}.*-*"):
-        tag = p.name[len(final.name) + 2 :]
-        kind, _, rest = tag.partition("-")
-        if kind not in ("partial", "old"):
-            continue
-        pid = rest.split("-")[0]
+    for p in path.parent.glob(f".{glob.escape(path.name)}.*"):
+        tag = p.name[len(path.name) + 2 :]
+        for kind in ("partial-", "old-"):
+            tag = tag.removeprefix(kind)
+        pid = tag.split("-")[0]
         if pid.isdigit() and not _pid_alive(int(pid)):
-            shutil.rmtree(p, ignore_errors=True)
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
             removed.append(p)
     return removed
 
@@ -127,4 +108,4 @@ def staged_folder(final: str | Path) -> Iterator[Path]:
     os.replace(stage, final)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
-    remove_stale_stages(final)
+    remove_stale(final)

@@ -96,7 +96,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     import hashlib
     import os
 
-    from .atomic import remove_stale_temporaries, temporary_file, user_mode
+    from .atomic import remove_stale, temporary_file, user_mode
     from .model_card import card_name, card_text
 
     src, dst = Path(src), Path(dst)
@@ -155,7 +155,7 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
             if os.path.exists(tmp):
                 os.unlink(tmp)
     for target in (dst, card):  # what a killed export (kill -9) left behind
-        remove_stale_temporaries(target)
+        remove_stale(target)
     return dst, card
 
 

@@ -74,10 +74,6 @@ def full_precision(x: torch.Tensor):
         yield
 
 
-def _wide(x: torch.Tensor) -> torch.dtype:
-    return torch.float32 if x.dtype in (torch.float16, torch.bfloat16) else x.dtype
-
-
 # --- pixel losses --------------------------------------------------------------------------------
 def mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return F.mse_loss(pred, target)
@@ -179,7 +175,7 @@ def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, 
     Computed in fp32 or wider even inside ``torch.autocast`` (:func:`full_precision`).
     """
     c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
-    dtype = _wide(pred)
+    dtype = torch.float32 if pred.dtype in (torch.float16, torch.bfloat16) else pred.dtype
     with full_precision(pred):
         x, y = pred.to(dtype), target.to(dtype)
         shift = y.detach().mean()
