@@ -88,4 +88,6 @@ class Provenance(L.Callback):
         cfg = getattr(pl_module, "run_config", None)
         if cfg is not None:
             checkpoint["run_config"] = cfg
+        if getattr(pl_module, "warm_start", None):
+            checkpoint["warm_start"] = pl_module.warm_start
         checkpoint["hardware"] = hardware_description()

@@ -80,7 +80,7 @@ def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True,
     return module
 
 
-EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "hardware")
+EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "warm_start", "hardware")
 
 
 def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None = None, wall_seconds: float | None = None, weaknesses: list[str] | tuple = (), force: bool = False) -> tuple[Path, Path]:

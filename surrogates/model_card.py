@@ -66,6 +66,8 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
     elif hardware:
         train_line += f", trained on {hardware}"
     lines += [train_line + "."]
+    if ck.get("warm_start"):
+        lines += [f"* Warm start: {ck['warm_start']}."]
     run = ck.get("run_config") or {}
     if isinstance(run.get("trainer"), dict) and run["trainer"].get("precision"):
         lines += [f"* Precision: `{run['trainer']['precision']}`."]

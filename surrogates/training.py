@@ -40,6 +40,10 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     model: L.LightningModule = instantiate(cfg.model)
     # every checkpoint records the resolved run config (plain containers: weights_only loads it)
     model.run_config = OmegaConf.to_container(cfg, resolve=True)
+    if cfg.get("init_from"):
+        from surrogates.warm_start import warm_start
+
+        model.warm_start = warm_start(model, cfg.init_from).describe()  # resuming (ckpt_path) overwrites it
     fast = bool(cfg.trainer.get("fast_dev_run", False))
     callbacks = instantiate_group(cfg.get("callbacks"))
     loggers = [] if fast else instantiate_group(cfg.get("logger"))
