@@ -38,8 +38,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
 
     from evaluation.benchmark import _score_paths
     from evaluation.reconstruction import field_scores
-    from planning import FieldThresholds, plan, sample_starts
-    from planning.variants import condition_seed
+    from planning import FieldThresholds, condition_starts, plan
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.losses import ssim_map
 
@@ -47,7 +46,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     for i in indices:
         speed, angle = float(ds.speed[i]), float(ds.angle[i])
         truth, solid = ds.velocity[i], ds.solid
-        starts = sample_starts(solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
+        starts = condition_starts(solid, speed, angle, settings.n_starts, settings.seed)
         thr = FieldThresholds.of(truth, solid, speed)
         t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
         rows.setdefault("prediction (slice model + 3D generator + resize)", []).append(t)

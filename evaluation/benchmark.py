@@ -1,7 +1,8 @@
 """The planning benchmark per condition (docs/evaluation.md), cached per (condition, planner).
 
-For each condition: 36 seeded starts on the face x = R-1, the same for every planner; planners
-``current``, ``cfd`` and one per field source; every path scored on the ground truth. Each
+For each condition: 36 seeded starts on the face x = R-1, the same for every row; rows from the
+baseline sources (``current``, ``cfd``, the paper's A*) and the given surrogate sources
+(``evaluation/sources.py``); every path scored on the ground truth and kept in the record. Each
 (condition, planner) result is a small JSON file named by a key over everything it depends on
 (dataset, condition, starts, source fingerprint, settings), written atomically, so an
 interrupted run resumes where it stopped and gives identical tables.
@@ -20,14 +21,14 @@ from typing import Sequence
 
 import numpy as np
 
-from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts, tie_break_spread, waypoint_path_metrics
-from planning.variants import condition_seed
+from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, tie_break_spread, voxel_to_metres, waypoint_path_metrics
 from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
-BUILTIN = ("current", "cfd")
-SCORING_VERSION = 2  # 2: geometric tie-break, rasterised waypoint rows, collisions
-PAPER_ASTAR = "cfd_paper_astar"
+from .records import encode_paths
+from .sources import FIELD, TRAJECTORY, baseline_sources, file_fingerprint
+
+SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
 
 
 @dataclass(frozen=True)
@@ -44,14 +45,20 @@ class BenchmarkSettings:
     tie_break_samples: int = 5  # random tie-breaks of `current`: the noise floor of every benefit
 
 
+def all_rows(settings: BenchmarkSettings, sources: Sequence) -> list:
+    """Every row source of a run: the baselines, then the given surrogate sources."""
+    return baseline_sources(settings.paper_heuristic, settings.tie_break_samples) + list(sources)
+
+
 def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[str, str, bool]]:
-    """(name, cache fingerprint, scored on reconstruction too) for every planner of a run:
-    only field surrogates have a predicted field to score."""
-    out = [(p, p, False) for p in BUILTIN]
-    if settings.paper_heuristic:
-        out.append((PAPER_ASTAR, PAPER_ASTAR, False))
-    out += [(s.name, s.fingerprint, getattr(s, "kind", "field") == "field") for s in sources]
-    return out
+    """(name, cache fingerprint, scored on reconstruction too) for every row of a run: only
+    field surrogates have a predicted field to score."""
+    return [(s.name, s.fingerprint, s.kind == FIELD) for s in all_rows(settings, sources)]
+
+
+def _encoder_fingerprint(path: str | None) -> str | None:
+    """The FID encoder enters the cache key by content: a retrained encoder is new features."""
+    return file_fingerprint(path) if path and Path(path).is_file() else None
 
 
 def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:
@@ -66,7 +73,7 @@ def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: 
         "seed": settings.seed,
         "reconstruction": reconstruction,
         "wake_radius_m": settings.wake_radius_m,
-        "fid_encoder": settings.fid_encoder and Path(settings.fid_encoder).name,
+        "fid_encoder": _encoder_fingerprint(settings.fid_encoder) if reconstruction else None,
         "scoring": SCORING_VERSION,
         "tie_break_samples": settings.tie_break_samples if planner == "current" else 0,
     }
@@ -129,8 +136,7 @@ def _lpips(settings):
 
 
 def _score_paths(paths, truth, solid, voxel_m, speed, thresholds):
-    ms = [path_metrics(p, truth, solid, voxel_m, speed, thresholds=thresholds) for p in paths]
-    return metrics_columns(ms)
+    return metrics_columns([path_metrics(p, truth, solid, voxel_m, speed, thresholds=thresholds) for p in paths])
 
 
 def metrics_columns(ms) -> dict:
@@ -145,79 +151,64 @@ def metrics_columns(ms) -> dict:
 
 
 def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str, index: int, reconstruction: bool, only: Sequence[str] | None = None) -> list[str]:
-    """Compute every planner of condition ``index`` (those named in ``only``, when given) missing
+    """Compute every row of condition ``index`` (those named in ``only``, when given) missing
     from the cache; returns their names."""
     st = _state(settings)
     ds = st["data"]
     speed, angle = float(ds.speed[index]), float(ds.angle[index])
     cache_dir = Path(cache_dir)
-    by_name = {s.name: s for s in sources}
     todo = []
-    for name, fp, field_source in planner_keys(settings, sources):
-        if only is not None and name not in only:
+    for src in all_rows(settings, sources):
+        if only is not None and src.name not in only:
             continue
-        rec = reconstruction and field_source
-        path = cache_path(cache_dir, settings, index, speed, angle, name, fp, rec)
+        rec = reconstruction and src.kind == FIELD
+        path = cache_path(cache_dir, settings, index, speed, angle, src.name, src.fingerprint, rec)
         if not path.exists():
-            todo.append((name, path, rec))
+            todo.append((src, path, rec))
     if not todo:
         return []
     truth = ds.velocity[index]
     solid, goal, h = ds.solid, ds.goal_index, ds.voxel_m
-    starts = sample_starts(solid, settings.n_starts, seed=condition_seed(speed, angle, settings.seed))
+    starts = condition_starts(solid, speed, angle, settings.n_starts, settings.seed)
     thresholds = FieldThresholds.of(truth, solid, speed)
-    done = []
-    for name, path, rec in todo:
-        field_s = 0.0
-        method, heuristic = "exact", "admissible"
-        src = by_name.get(name)
-        if getattr(src, "kind", "field") == "trajectory":
-            _write_json(path, _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds))
-            done.append(name)
+    head = {"index": index, "speed": speed, "angle": angle, "starts": starts.tolist()}
+    for src, path, rec in todo:
+        if src.kind == TRAJECTORY:
+            _write_json(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
             continue
-        if name == "current":
-            field = current_field(truth, solid)
-        elif name in ("cfd", PAPER_ASTAR):
-            field = truth
-            if name == PAPER_ASTAR:
-                method, heuristic = "astar", "paper_mean"
-        else:
-            field, field_s = by_name[name].predict(speed, angle, ds.resolution, truth, solid)
-        res = plan(field, solid, goal, starts, h, method=method, heuristic=heuristic)
+        field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
+        res = plan(field, solid, goal, starts, h, method=src.method, heuristic=src.heuristic)
         out = {
-            "planner": name,
-            "index": index,
-            "speed": speed,
-            "angle": angle,
-            "starts": starts.tolist(),
+            "planner": src.name,
+            "kind": src.kind,
+            **head,
             "planned_cost_j": res.costs.tolist(),
             "search_seconds": res.search_seconds,
             "field_seconds": field_s,
             "queue": res.queue,
             **_score_paths(res.paths, truth, solid, h, speed, thresholds),
+            "paths": encode_paths(res.paths, solid.shape),
         }
-        if name == "current" and settings.tie_break_samples > 0:
-            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in tie_break_spread(field, solid, goal, starts, h, range(settings.tie_break_samples))]
+        if getattr(src, "tie_break_samples", 0) > 0:
+            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in tie_break_spread(field, solid, goal, starts, h, range(src.tie_break_samples))]
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
             out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
         _write_json(path, out)
-        done.append(name)
-    return done
+    return [src.name for src, _, _ in todo]
 
 
-def _trajectory_record(src, ds, index, speed, angle, starts, truth, thresholds) -> dict:
-    """A path approximator's trajectories, rasterised and scored like the planners' paths."""
-    from surrogates.path_nn import voxel_to_metres
-
-    starts_m = voxel_to_metres(starts, ds.origin_m, ds.voxel_m)
-    goal_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
-    ways, per = src.trajectories(speed, angle, starts_m, goal_m)
+def _trajectory_columns(src, ds, speed, angle, starts, truth, thresholds) -> dict:
+    """A path approximator's trajectories, rasterised into 26-connected voxel paths and scored
+    like the planners' paths; one that enters a hull voxel or leaves the domain collides."""
+    ways, per = src.trajectories(speed, angle, voxel_to_metres(starts, ds.origin_m, ds.voxel_m), voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m))
     ms = [waypoint_path_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, speed, s, ds.goal_index, thresholds=thresholds) for w, s in zip(ways, starts)]
-    out = {"planner": src.name, "index": index, "speed": speed, "angle": angle, "starts": starts.tolist(), "planned_cost_j": [float("nan")] * len(ms), "search_seconds": per * len(ms), "field_seconds": 0.0, "queue": "none", "seconds_per_trajectory": per}
-    out.update(metrics_columns(ms))
-    return out
+    cols = metrics_columns(ms)
+    # kept as scored: nodes outside the domain clipped onto its faces (as path_metrics scores them)
+    raster = [rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, s, ds.goal_index) for w, s in zip(ways, starts)]
+    kept = [np.clip(r.path, 0, np.asarray(ds.solid.shape) - 1) for r in raster]
+    return {"planned_cost_j": [float("nan")] * len(raster), "search_seconds": per * len(raster), "field_seconds": 0.0, "queue": "none", "seconds_per_trajectory": per, **cols, "paths": encode_paths(kept, ds.solid.shape)}
 
 
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
@@ -279,7 +270,7 @@ def run_benchmark(
     """
     t0 = time.perf_counter()
     recon = set(int(i) for i in reconstruction_indices)
-    field_names = [s.name for s in sources if getattr(s, "kind", "field") == "field"]
+    field_names = [s.name for s in sources if s.kind == FIELD]
     shared = [n for n, _, _ in planner_keys(settings, sources) if n not in field_names]
     groups = [shared] + [[n] for n in field_names]
     jobs = [(int(i), int(i) in recon, g) for i in indices for g in groups]

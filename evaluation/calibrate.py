@@ -25,23 +25,10 @@ from surrogates.cli import run_cli
 
 from .benchmark import BenchmarkSettings, load_records, run_benchmark
 from .bins import Bins
-from .tables import Aggregate, pct
+from .aggregate import Aggregate
+from .benefit import cfd_change
 
-# Paper, table "Performance benefit of full RANS CFD wake knowledge" (positive = CFD better for
-# energy and high-velocity cells; increase for length and turbulent cells), in %.
-PAPER = {
-    ("0.3-1.0", "0-15"): (7.3, 4.3, 19.2, 52.2),
-    ("0.3-1.0", "45-50"): (12.5, 8.5, 68.1, 37.3),
-    ("1.0-2.0", "0-15"): (7.1, 2.5, 7.7, 58.8),
-    ("1.0-2.0", "45-50"): (11.8, 8.2, 77.8, 28.6),
-    ("2.0-4.0", "0-15"): (7.1, 2.6, 29.0, 50.0),
-    ("2.0-4.0", "45-50"): (11.7, 8.4, 73.4, 25.6),
-    ("4.0-5.0", "0-15"): (7.1, 2.7, 25.2, 41.0),
-    ("4.0-5.0", "45-50"): (12.1, 8.0, 69.8, 19.2),
-}
-COLUMNS = ("energy saving", "length increase", "high-velocity cells saved", "turbulent cells increase")
-PAPER_SPEED_GROUPS = {"0.3-1.0": (0,), "1.0-2.0": (1,), "2.0-4.0": (2, 3), "4.0-5.0": (4,)}
-PAPER_ANGLE_BIN = {"0-15": 0, "45-50": 3}
+from .paper import COLUMNS, PAPER, PAPER_ANGLE_BIN, PAPER_SPEED_GROUPS
 
 
 def required_within(available: int) -> int:
@@ -55,9 +42,7 @@ def bin_changes(agg: Aggregate, si: int, ai: int) -> tuple[float, float, float, 
     m = agg.bin_mask(si, ai)
     if not m.any():
         return None
-    c = {k: agg.values("current", k, m).mean() for k in ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")}
-    d = {k: agg.values("cfd", k, m).mean() for k in c}
-    return (-pct(d["energy_j"], c["energy_j"]), pct(d["length_m"], c["length_m"]), -pct(d["high_velocity_cells"], c["high_velocity_cells"]), pct(d["turbulent_cells"], c["turbulent_cells"]))
+    return (-cfd_change(agg, "energy_j", m), cfd_change(agg, "length_m", m), -cfd_change(agg, "high_velocity_cells", m), cfd_change(agg, "turbulent_cells", m))
 
 
 def representative(agg: Aggregate) -> dict:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .tables import Aggregate
+from .aggregate import Aggregate
 
 
 def _plt():

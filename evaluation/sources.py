@@ -1,10 +1,17 @@
-"""Field sources: what supplies v to a surrogate planner (docs/evaluation.md).
+"""Row sources: what each row of the benchmark plans on (docs/evaluation.md).
 
-A source maps one condition to a velocity field (R, R, R) m/s on the planning grid and the
-seconds its generation took. ``current`` and ``cfd`` are built in; each checkpoint pair is a
-:class:`CheckpointSource`. ``TruthSource`` and ``CurrentSource`` exist to check the scoring maths
-(a surrogate that is the truth must recover exactly 100 % of the benefit, one that is the current
-field exactly 0 %).
+Every row of a report comes from a source with a ``name``, a cache ``fingerprint`` and a
+``kind``, the one place a row's kind is decided:
+
+* ``baseline``: the built-in rows (:func:`baseline_sources`): ``current`` (:class:`CurrentSource`),
+  ``cfd`` (:class:`TruthSource`, the exact optimum on the truth) and the paper's mean-drag A* on
+  the truth; never called surrogates, never scored on reconstruction.
+* ``field``: a surrogate that maps one condition to a velocity field (R, R, R) m/s on the
+  planning grid, planned on by the exact search and scored on reconstruction:
+  :class:`CheckpointSource`, and the oracles ``TruthSource(kind="field")`` / ``CurrentSource()``
+  that check the scoring maths (exactly 100 % and 0 % of the benefit).
+* ``trajectory``: a path approximator that gives waypoints, no field (:class:`PathNNSource`);
+  its rasterised trajectories can collide.
 """
 
 from __future__ import annotations
@@ -17,6 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from planning import current_field
+
+BASELINE, FIELD, TRAJECTORY = "baseline", "field", "trajectory"
+PAPER_ASTAR = "cfd_paper_astar"
 
 
 def file_fingerprint(*paths: str | Path) -> str:
@@ -37,6 +47,9 @@ class CheckpointSource:
     volume_ckpt: str
     device: str = "cpu"
     fingerprint: str = ""
+    kind: str = FIELD
+    method: str = "exact"
+    heuristic: str = "admissible"
     _pipe: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -54,22 +67,30 @@ class CheckpointSource:
         d["_pipe"] = None
         return d
 
-    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+    @property
+    def pipeline(self):
+        """The loaded :class:`surrogates.pipeline.SurrogatePipeline` (loaded on first use)."""
         if self._pipe is None:
             from surrogates.pipeline import SurrogatePipeline
 
             # held-out ranges are the point of an evaluation: the split labels say where it extrapolates
             self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True)
-        p = self._pipe.predict(speed, angle, resolution)
+        return self._pipe
+
+    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+        p = self.pipeline.predict(speed, angle, resolution)
         return p.velocity, p.total_seconds
 
 
 @dataclass
 class TruthSource:
-    """Returns the ground truth: recovers 100 % of the benefit by construction."""
+    """Returns the ground truth: recovers 100 % of the benefit by construction (``cfd``)."""
 
     name: str = "oracle_truth"
     fingerprint: str = "truth"
+    kind: str = FIELD
+    method: str = "exact"
+    heuristic: str = "admissible"
 
     def predict(self, speed, angle, resolution, truth, solid):
         t0 = time.perf_counter()
@@ -78,10 +99,16 @@ class TruthSource:
 
 @dataclass
 class CurrentSource:
-    """Returns the ``current`` field: recovers 0 % of the benefit by construction."""
+    """Returns the ``current`` field: recovers 0 % of the benefit by construction. As the
+    ``current`` baseline it also measures the noise floor: ``tie_break_samples`` random
+    tie-breaks of its equal-cost paths."""
 
     name: str = "oracle_current"
     fingerprint: str = "current"
+    kind: str = FIELD
+    method: str = "exact"
+    heuristic: str = "admissible"
+    tie_break_samples: int = 0
 
     def predict(self, speed, angle, resolution, truth, solid):
         t0 = time.perf_counter()
@@ -96,7 +123,7 @@ class PathNNSource:
     name: str
     ckpt: str
     fingerprint: str = ""
-    kind: str = "trajectory"
+    kind: str = TRAJECTORY
     _net: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -130,3 +157,11 @@ class PathNNSource:
             out = self._net(*args)
             secs = (time.perf_counter() - t0) / K
         return out.numpy().astype(np.float64), secs
+
+
+def baseline_sources(paper_heuristic: bool = False, tie_break_samples: int = 0) -> list:
+    """The built-in rows every report has: ``current``, ``cfd``, and the paper's A* on the truth."""
+    rows = [CurrentSource("current", "current", BASELINE, tie_break_samples=int(tie_break_samples)), TruthSource("cfd", "cfd", BASELINE)]
+    if paper_heuristic:
+        rows.append(TruthSource(PAPER_ASTAR, PAPER_ASTAR, BASELINE, method="astar", heuristic="paper_mean"))
+    return rows

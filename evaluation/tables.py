@@ -1,19 +1,15 @@
-"""Aggregate cached records into the paper's tables (Tables 5-10) and write CSV, Markdown, LaTeX."""
+"""The paper's tables (Tables 5-10) built from an :class:`Aggregate` of cached records."""
 
 from __future__ import annotations
 
-import csv
-import io
-import math
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from surrogates.atomic import atomic_write_text
-
-from .bins import Bins
+from .aggregate import Aggregate
+from .benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
+from .sources import PAPER_ASTAR
+from .table import Table
 
 METRICS = ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")
 METRIC_LABELS = {
@@ -23,47 +19,6 @@ METRIC_LABELS = {
     "turbulent_cells": "Turbulent cells",
     "search_seconds": "Search time (s, all starts)",
 }
-
-
-@dataclass
-class Table:
-    title: str
-    columns: list[str]
-    rows: list[list] = field(default_factory=list)
-
-    def _fmt(self, v) -> str:
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "n/a"
-            return f"{v:.4g}"
-        return str(v)
-
-    def to_csv(self) -> str:
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(self.columns)
-        for r in self.rows:
-            w.writerow([self._fmt(v) for v in r])
-        return buf.getvalue()
-
-    def to_markdown(self) -> str:
-        lines = [f"**{self.title}**", "", "| " + " | ".join(self.columns) + " |", "|" + "---|" * len(self.columns)]
-        lines += ["| " + " | ".join(self._fmt(v) for v in r) + " |" for r in self.rows]
-        return "\n".join(lines) + "\n"
-
-    def to_latex(self) -> str:
-        esc = lambda s: str(s).replace("%", r"\%").replace("_", r"\_").replace("±", r"$\pm$")  # noqa: E731
-        head = " & ".join(esc(c) for c in self.columns) + r" \\"
-        body = "\n".join(" & ".join(esc(self._fmt(v)) for v in r) + r" \\" for r in self.rows)
-        return (
-            "\\begin{table}[!ht]\n\\centering\\small\n\\begin{tabular}{" + "l" * len(self.columns) + "}\n\\toprule\n"
-            + head + "\n\\midrule\n" + body + "\n\\bottomrule\n\\end{tabular}\n\\caption{" + esc(self.title) + "}\n\\end{table}\n"
-        )
-
-    def write(self, folder: Path, stem: str) -> None:
-        folder.mkdir(parents=True, exist_ok=True)
-        for ext, text in (("csv", self.to_csv()), ("md", self.to_markdown()), ("tex", self.to_latex())):
-            atomic_write_text(folder / f"{stem}.{ext}", text)
 
 
 def trajectory_rows(records: Sequence[dict]) -> list[dict]:
@@ -95,69 +50,6 @@ def trajectory_rows(records: Sequence[dict]) -> list[dict]:
     return rows
 
 
-def write_rows_csv(rows: list[dict], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
-
-
-class Aggregate:
-    """Records indexed by planner, with per-trajectory arrays aligned across planners."""
-
-    def __init__(self, records: Sequence[dict], bins: Bins = Bins()):
-        self.bins = bins
-        by = {}
-        for r in records:
-            by.setdefault(r["planner"], {})[r["index"]] = r
-        self.planners = list(by)
-        self.by = by
-        ref = by["current"]
-        self.conditions = sorted(ref)
-        self.speed = np.array([ref[i]["speed"] for i in self.conditions])
-        self.angle = np.array([ref[i]["angle"] for i in self.conditions])
-        self.sbin = bins.speed_bin(self.speed)
-        self.abin = bins.angle_bin(self.angle)
-
-    def values(self, planner: str, metric: str, mask: np.ndarray | None = None) -> np.ndarray:
-        """(n_conditions_in_mask, n_starts) per-trajectory values, or (n,) for search_seconds."""
-        conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
-        if metric == "search_seconds":
-            return np.array([self.by[planner][c]["search_seconds"] for c in conds], float)
-        return np.array([self.by[planner][c][metric] for c in conds], float)
-
-    def valid(self, planner: str, mask: np.ndarray | None = None) -> np.ndarray:
-        """(n_conditions_in_mask, n_starts) bool: collision-free trajectories of ``planner``."""
-        conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
-        return np.array([~np.asarray(self.by[planner][c].get("collision") or [False] * len(self.by[planner][c]["starts"]), bool) for c in conds]).reshape(len(conds), -1)
-
-    def can_collide(self, planner: str) -> bool:
-        """Trajectory rows (path approximators) can collide; the planners' paths cannot."""
-        return any(r.get("queue") == "none" for r in self.by[planner].values())
-
-    def bin_mask(self, si: int | None, ai: int | None) -> np.ndarray:
-        m = (self.sbin >= 0) & (self.abin >= 0)
-        if si is not None:
-            m &= self.sbin == si
-        if ai is not None:
-            m &= self.abin == ai
-        return m
-
-    def cells(self):
-        S, A = self.bins.shape
-        for si in range(S):
-            for ai in range(A):
-                m = self.bin_mask(si, ai)
-                if m.any():
-                    yield si, ai, m
-
-
-def pct(a: float, b: float) -> float:
-    return 100.0 * (a - b) / b if b else float("nan")
-
-
 def metric_table(agg: Aggregate, metric: str) -> Table:
     """Per bin and planner: mean ± std over collision-free trajectories (with their count when a
     row can collide) and the % change against ``current`` on the same starts."""
@@ -185,75 +77,11 @@ def metric_table(agg: Aggregate, metric: str) -> Table:
     return t
 
 
-@dataclass(frozen=True)
-class Benefit:
-    value: float  # fraction; nan when undefined
-    defined: bool
-    reason: str = ""
-
-
-def benefit_recovered(current: np.ndarray, cfd: np.ndarray, surrogate: np.ndarray, noise_sigmas: float = 2.0, tie_spread: float = 0.0, lower_is_better: bool = True) -> Benefit:
-    """(M_current - M_surrogate) / (M_current - M_cfd) over paired trajectories.
-
-    Undefined when CFD does not improve on ``current`` (it is the reference of what the wake is
-    worth), when the CFD benefit is within ``noise_sigmas`` standard errors of the paired
-    differences d = M_current - M_cfd (start-sampling noise), or when it is no larger than
-    ``tie_spread``, the range of ``current``'s mean over random tie-breaks (same units).
-    """
-    sign = 1.0 if lower_is_better else -1.0
-    d = sign * (np.asarray(current, float) - np.asarray(cfd, float)).ravel()
-    ds = sign * (np.asarray(current, float) - np.asarray(surrogate, float)).ravel()
-    if d.size == 0:
-        return Benefit(float("nan"), False, "no collision-free trajectories")
-    denom = d.mean()
-    se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else 0.0
-    if denom <= 0:
-        return Benefit(float("nan"), False, f"CFD does not improve on current ({denom:.3g})")
-    if denom <= noise_sigmas * se:
-        return Benefit(float("nan"), False, f"CFD benefit {denom:.3g} within {noise_sigmas} SE ({se:.3g}) of zero")
-    if denom <= tie_spread:
-        return Benefit(float("nan"), False, f"CFD benefit {denom:.3g} within the current tie-break spread ({tie_spread:.3g})")
-    return Benefit(float(ds.mean() / denom), True)
-
-
-TIE_BREAK_COLUMNS = {"energy_j": "energy_j_tie_breaks", "high_velocity_cells": "high_velocity_cells_tie_breaks"}
-BENEFIT_METRICS = ("energy_j", "high_velocity_cells")
-
-
-def tie_break_means(agg: Aggregate, metric: str, mask: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
-    """(S,) mean of ``metric`` for ``current`` under each of its S random tie-breaks over the
-    trajectories of ``mask`` (and ``valid``, a (n, K) selection); empty when none were run."""
-    key = TIE_BREAK_COLUMNS.get(metric)
-    conds = [c for c, k in zip(agg.conditions, mask) if k]
-    if key is None or not conds or any(key not in agg.by["current"][c] for c in conds):
-        return np.zeros(0)
-    arr = np.array([agg.by["current"][c][key] for c in conds], float)  # (n, S, K)
-    if valid is not None:
-        return np.array([arr[:, s][valid].mean() for s in range(arr.shape[1])]) if valid.any() else np.zeros(0)
-    return arr.mean(axis=(0, 2))
-
-
-def bin_benefit(agg: Aggregate, planner: str, metric: str, mask: np.ndarray) -> Benefit:
-    """Benefit recovered by ``planner`` over the collision-free trajectories of ``mask``, with
-    the start-sampling and tie-break noise rules."""
-    ok = agg.valid(planner, mask)
-    cur, cfd, sur = (agg.values(p, metric, mask)[ok] for p in ("current", "cfd", planner))
-    tb = tie_break_means(agg, metric, mask, ok)
-    spread = float(np.ptp(tb)) if tb.size > 1 else 0.0
-    return benefit_recovered(cur, cfd, sur, tie_spread=spread)
-
-
-def surrogate_names(agg: Aggregate) -> list[str]:
-    from .benchmark import BUILTIN, PAPER_ASTAR
-
-    return [p for p in agg.planners if p not in BUILTIN and p != PAPER_ASTAR]
-
-
 def benefit_table(agg: Aggregate, metrics: Sequence[str] = BENEFIT_METRICS) -> Table:
     """Benefit recovered per bin, for energy and high-velocity cells only (the metrics CFD is
     meant to improve); length and turbulent cells are changes against ``current`` in their
     own tables, never ratios."""
-    surr = surrogate_names(agg)
+    surr = agg.surrogates()
     cols = ["speed", "angle"] + [f"{s} {m}" for s in surr for m in metrics]
     t = Table("Benefit recovered, (M_current - M_surrogate) / (M_current - M_cfd), % (n/a: CFD no better than current, or its benefit within start-sampling noise or the current tie-break spread)", cols)
     for si, ai, m in agg.cells():
@@ -291,7 +119,7 @@ def split_benefit_table(aggs: dict[str, Aggregate]) -> Table:
     Aggregate, e.g. held-out and training), so over-fitting shows at a glance."""
     labels = list(aggs)
     first = next(iter(aggs.values()))
-    surr = surrogate_names(first)
+    surr = first.surrogates()
     cols = ["angle"]
     for lab in labels:
         cols += [f"{lab}: conditions", f"{lab}: cfd energy saving %"]
@@ -307,7 +135,7 @@ def split_benefit_table(aggs: dict[str, Aggregate]) -> Table:
             if not m.any():
                 row += [0, float("nan")] + [float("nan")] * (2 * len(surr))
                 continue
-            row += [int(m.sum()), -pct(agg.values("cfd", "energy_j", m).mean(), agg.values("current", "energy_j", m).mean())]
+            row += [int(m.sum()), -cfd_change(agg, "energy_j", m)]
             for s in surr:
                 for met in BENEFIT_METRICS:
                     b = bin_benefit(agg, s, met, m) if s in agg.planners else Benefit(float("nan"), False)
@@ -324,14 +152,11 @@ def tie_break_table(agg: Aggregate) -> Table | None:
         if tb.size == 0:
             return None
         cur = agg.values("current", "energy_j", m).mean()
-        cfd = agg.values("cfd", "energy_j", m).mean()
-        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), int(tb.size), float(cur), float(tb.min()), float(tb.mean()), float(tb.max()), 100 * float(np.ptp(tb)) / cur, -pct(cfd, cur)])
+        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), int(tb.size), float(cur), float(tb.min()), float(tb.mean()), float(tb.max()), 100 * float(np.ptp(tb)) / cur, -cfd_change(agg, "energy_j", m)])
     return t
 
 
 def optimality_gap_table(agg: Aggregate) -> Table | None:
-    from .benchmark import PAPER_ASTAR
-
     if PAPER_ASTAR not in agg.planners:
         return None
     t = Table("Paper mean-drag A* against the exact planner on the cfd field (planned cost)", ["speed", "angle", "suboptimal / trajectories", "mean gap %", "max gap %"])

@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from .tables import Table
+from .table import Table
 
 
 def hardware_name(device: str = "cpu") -> str:
@@ -76,4 +76,26 @@ def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, st
     t.rows.append([f"exact search with geometric tie-break, {len(starts)} starts ({res[-1].queue} queue)", "cfd field", f"{R}^3", med, mn])
     pm = plan(truth, solid, goal, starts[:4], voxel_m, method="astar", heuristic="paper_mean")
     t.rows.append(["paper mean-drag A*, per start", "cfd field", f"{R}^3", float(np.median(pm.per_start_seconds)), float(pm.per_start_seconds.min())])
+    return t
+
+
+def report_timing(ds, sources, repeats: int, device: str, n_starts: int, seed: int) -> Table:
+    """The report's timing table at the condition nearest 2.5 m/s, 20 deg: every checkpoint's
+    pipeline and the search (:func:`timing_table`), and one trajectory of each path approximator."""
+    from planning import condition_starts, voxel_to_metres
+
+    from .examples import nearest_condition
+    from .sources import CheckpointSource, PathNNSource
+
+    i = nearest_condition(ds, 2.5, 20.0)
+    speed, angle = float(ds.speed[i]), float(ds.angle[i])
+    starts = condition_starts(ds.solid, speed, angle, n_starts, seed)
+    pipes = {s.name: s.pipeline for s in sources if isinstance(s, CheckpointSource)}
+    t = timing_table(pipes, ds.velocity[i], ds.solid, ds.goal_index, starts, ds.voxel_m, speed, angle, repeats, device)
+    st_m = voxel_to_metres(starts[:1], ds.origin_m, ds.voxel_m)
+    g_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
+    for s in sources:
+        if isinstance(s, PathNNSource):
+            med, mn = median_time(lambda: s.trajectories(speed, angle, st_m, g_m), repeats * 20)
+            t.rows.append(["path approximator, one trajectory (130 waypoints)", s.name, "metres (no grid)", med, mn])
     return t

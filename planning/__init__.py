@@ -4,7 +4,8 @@ from .drag import DragModel
 from .metrics import FieldThresholds, PathMetrics, energy_cost, path_metrics
 from .search import PlanningError, PlanResult, path_cost, plan, tie_break_spread
 from .waypoints import rasterize_waypoints, waypoint_path_metrics
-from .variants import N_STARTS, condition_seed, current_field, sample_starts
+from .grid import metres_to_voxel, voxel_to_metres
+from .variants import N_STARTS, condition_seed, condition_starts, current_field, sample_starts
 
 __all__ = [
     "DragModel",
@@ -14,6 +15,9 @@ __all__ = [
     "PlanningError",
     "N_STARTS",
     "condition_seed",
+    "condition_starts",
+    "metres_to_voxel",
+    "voxel_to_metres",
     "current_field",
     "energy_cost",
     "path_cost",

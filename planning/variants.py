@@ -37,3 +37,9 @@ def sample_starts(solid: np.ndarray, n: int = N_STARTS, seed: int = 0, face_inde
 def condition_seed(speed: float, angle: float, base_seed: int = 0) -> int:
     """A seed per condition, stable across runs and planners (speed in cm/s, angle in 0.1 deg)."""
     return int(base_seed) * 1_000_003 + int(round(speed * 100)) * 1009 + int(round(angle * 10))
+
+
+def condition_starts(solid: np.ndarray, speed: float, angle: float, n: int = N_STARTS, seed: int = 0) -> np.ndarray:
+    """The benchmark's (n, 3) starts of condition (``speed`` m/s, ``angle`` deg): the same for
+    every planner, every row and every run with the same ``seed`` (eval.seed)."""
+    return sample_starts(solid, n, seed=condition_seed(speed, angle, seed))

@@ -16,6 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+from .grid import metres_to_voxel
+
 import numpy as np
 
 from .drag import DragModel
@@ -55,7 +57,7 @@ def rasterize_waypoints(waypoints_m: np.ndarray, origin_m: Sequence[float], voxe
         raise ValueError(f"waypoints_m: expected shape (n, 3) metres, got {w.shape}")
     if not np.isfinite(w).all():
         raise ValueError("waypoints_m: expected finite coordinates, found NaN/inf")
-    idx = np.floor((w - np.asarray(origin_m, np.float64)) / float(voxel_m)).astype(np.int64)
+    idx = metres_to_voxel(w, origin_m, voxel_m)
     shp = np.asarray(shape, np.int64)
     left = bool(((idx < 0) | (idx >= shp)).any())
     pts = [np.asarray(start, np.int64)[None]] if start is not None else []

@@ -39,14 +39,9 @@ def resample_path(points_m: np.ndarray, n: int = N_WAYPOINTS) -> np.ndarray:
     return np.stack([np.interp(t, s, p[:, k]) for k in range(3)], axis=1)
 
 
-def voxel_to_metres(idx: np.ndarray, origin_m, voxel_m: float) -> np.ndarray:
-    return np.asarray(origin_m, float) + (np.asarray(idx, float) + 0.5) * voxel_m
-
-
 def build_path_dataset(dataset_path: str | os.PathLike, planner: str, indices, extra_starts: int = 36, seed: int = 0, n_waypoints: int = N_WAYPOINTS) -> dict[str, np.ndarray]:
     """Exact-planner trajectories for conditions ``indices``: inputs and (n, 3) waypoints (m)."""
-    from planning import current_field, plan, sample_starts
-    from planning.variants import condition_seed
+    from planning import condition_starts, current_field, plan, voxel_to_metres
 
     from .data import load_dataset
 
@@ -62,7 +57,7 @@ def build_path_dataset(dataset_path: str | os.PathLike, planner: str, indices, e
         sp, an = float(ds.speed[i]), float(ds.angle[i])
         truth = ds.velocity[int(i)]
         field = truth if planner == "cfd" else current_field(truth, ds.solid)
-        st = sample_starts(ds.solid, 36, seed=condition_seed(sp, an, 0))
+        st = condition_starts(ds.solid, sp, an)
         if extra_starts:
             pick = rng.choice(len(face), size=extra_starts, replace=False)
             st = np.concatenate([st, np.column_stack([np.full(extra_starts, R - 1), face[pick]])])

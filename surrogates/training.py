@@ -57,5 +57,6 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     if cfg.get("test", False):
         trainer.validate(model, dataloaders=datamodule.test_dataloader())
-        metrics.update({f"test/{k}": float(v) for k, v in trainer.callback_metrics.items()})
+        # the validation loop's val/<metric> keys, run on the test split: test/<metric>
+        metrics.update({"test/" + k.split("/", 1)[-1]: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("val/")})
     return metrics, objects

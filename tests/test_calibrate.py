@@ -3,7 +3,7 @@ import pytest
 
 from evaluation.bins import Bins
 from evaluation.calibrate import PAPER, calibrate, report, required_within
-from evaluation.tables import Aggregate
+from evaluation.aggregate import Aggregate
 
 
 def _records(energy_saving, hv_saved=0.5):

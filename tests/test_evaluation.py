@@ -7,7 +7,9 @@ from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
 from evaluation.bins import Bins
 from evaluation.run import evaluate
 from evaluation.sources import CurrentSource, TruthSource
-from evaluation.tables import Aggregate, benefit_recovered, benefit_table
+from evaluation.aggregate import Aggregate
+from evaluation.benefit import benefit_recovered
+from evaluation.tables import benefit_table
 from tests.hydra_utils import compose_cfg
 
 pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
@@ -82,7 +84,7 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     assert len(rows) == 11 * 36 * 5  # current, cfd, paper A*, two surrogates
     assert {r["split"] for r in rows} == {"test", "train"}
     assert sum(r["split"] == "test" for r in rows) == 36 * 5
-    assert r1["n_conditions"]["planned"] == 1 and r1["n_conditions"]["training_comparison"] == 10
+    assert r1["n_conditions"]["planned"] == 1 and r1["n_conditions"]["comparison"] == 10
     head = (report / "tables" / "headline_benefit.md").read_text()
     assert "held-out: conditions" in head and "training: conditions" in head
     ut = {r[0]: r for r in r1["tables"]["table_reconstruction_vs_utility"]}
@@ -104,7 +106,7 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
 
     # an extrapolation study compares the held-out range with the in-distribution val conditions
     r3 = evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=val"))
-    assert r3["n_conditions"]["planned"] == 1 and r3["n_conditions"]["training_comparison"] == 1
+    assert r3["n_conditions"]["planned"] == 1 and r3["n_conditions"]["comparison"] == 1
     head = (report / "tables" / "headline_benefit.md").read_text()
     assert "in-distribution (val): conditions" in head and "training: conditions" not in head
     assert "all angles" in head

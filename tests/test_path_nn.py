@@ -5,7 +5,8 @@ import torch
 
 from planning import FieldThresholds, path_metrics, plan, sample_starts, waypoint_path_metrics
 from surrogates.data import load_dataset
-from surrogates.path_nn import PathDataModule, PathNNModule, resample_path, voxel_to_metres
+from planning import voxel_to_metres
+from surrogates.path_nn import PathDataModule, PathNNModule, resample_path
 from surrogates.training import train
 from tests.conftest import run_checkpoint
 from tests.hydra_utils import compose_cfg

@@ -30,7 +30,7 @@ def test_patchgan_32_to_64_copies_matching_tensors_from_the_average(tiny_checkpo
     assert not torch.equal(after[f"generator.{k}"], before[f"generator.{k}"])
     # the block 64^3 adds has no counterpart at 32^3: still its fresh initialisation
     new = "generator.blocks.3.conv1.weight"
-    assert f"ema.module.blocks.3.conv1.weight" not in src
+    assert "ema.module.blocks.3.conv1.weight" not in src
     assert torch.equal(after[new], before[new])
     assert 0 < result.copied_parameters < result.total_parameters
     assert result.copied_tensors + result.fresh_tensors == len(after)

@@ -7,7 +7,9 @@ from typing import Sequence
 import numpy as np
 
 from .reconstruction import frechet_distance
-from .tables import Aggregate, Table, bin_benefit, surrogate_names
+from .aggregate import Aggregate
+from .benefit import bin_benefit
+from .table import Table
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
 
@@ -107,7 +109,7 @@ def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] 
     """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
     correlations) for field surrogates ``names``."""
     summaries = []
-    for s in names if names is not None else surrogate_names(agg):
+    for s in names if names is not None else agg.surrogates():
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
     cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]

@@ -1,0 +1,166 @@
+"""The report of one evaluation: tables, figures, the timing table and summary.md, from records."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import paper
+from .bins import Bins
+from .sources import FIELD
+
+CONDITION_LABELS = {
+    "test": "held-out (test and unseen) conditions",
+    "train": "TRAINING conditions (seen by the checkpoints in training: not a generalisation score)",
+    "val": "validation conditions (used for checkpoint selection in training)",
+    "all": "ALL conditions, training ones included (per-trajectory rows carry their split)",
+}
+
+
+def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:
+    from . import plots
+    from .aggregate import Aggregate
+    from .examples import example_trajectories
+    from .reconstruction_vs_utility import utility_table
+    from .table import write_rows_csv
+    from .tables import METRIC_LABELS, METRICS, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows
+
+    context = context or {}
+    ev = cfg.eval
+    bins = Bins(tuple(ev.speed_edges), tuple(ev.angle_edges))
+    plan_set = set(int(i) for i in plan_idx)
+    plan_records = [r for r in records if r["index"] in plan_set]
+    agg = Aggregate(plan_records, bins)
+    tables = {}
+    for m in METRICS + ("search_seconds",):
+        tables[f"table_{m}"] = metric_table(agg, m)
+    tables["table_benefit_recovered"] = benefit_table(agg)
+    tables["headline"] = headline_table(agg)
+    groups = {"held-out" if context.get("conditions", "test") == "test" else context.get("conditions", "selected"): agg}
+    if len(compare_idx):
+        comp_set = set(int(i) for i in compare_idx)
+        label = {"train": "training", "val": "in-distribution (val)"}[context.get("compare_split", "train")]
+        groups[label] = Aggregate([r for r in records if r["index"] in comp_set], bins)
+    if agg.surrogates():
+        tables["headline_benefit"] = split_benefit_table(groups)
+    tb = tie_break_table(agg)
+    if tb is not None:
+        tables["table_tie_break_spread"] = tb
+    gap = optimality_gap_table(agg)
+    if gap is not None:
+        tables["table_paper_astar_gap"] = gap
+    coll = collision_table(agg)
+    if coll is not None:
+        tables["table_collisions"] = coll
+    summaries = []
+    field_rows = [s.name for s in sources if s.kind == FIELD]
+    if field_rows:
+        ut, corr, summaries, per, found = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)))
+        tables["table_reconstruction_vs_utility"] = ut
+        tables["table_correlation"] = corr
+        if per is not None:
+            tables["table_correlation_per_condition"] = per
+    for stem, t in tables.items():
+        t.write(report / "tables", stem)
+    write_rows_csv(trajectory_rows(records if len(compare_idx) else plan_records), report / "trajectories.csv")
+
+    figs = report / "figures"
+    for m in ("energy_j", "length_m", "high_velocity_cells"):
+        plots.metric_maps(agg, m, METRIC_LABELS[m], figs / f"map_{m}.png")
+    if summaries:
+        plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png")
+        if len(summaries) >= 3:
+            plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation")
+    example_trajectories(ds, plan_records, sources, ev.examples, figs, plan_idx)
+    from .timing import report_timing
+
+    timing = report_timing(ds, sources, int(ev.timing_repeats), ev.device, settings.n_starts, settings.seed)
+    timing.write(report / "tables", "table_timing")
+    tables["table_timing"] = timing
+    _summary_md(report, tables, summaries, len(plan_idx), ds, paper_comparison(agg), context, len(compare_idx))
+    return {"tables": {k: v.rows for k, v in tables.items()}, "summaries": summaries}
+
+
+def paper_comparison(agg) -> str:
+    """Our headline beside the paper's (docs/evaluation.md), as Markdown."""
+    from .benefit import bin_benefit, cfd_change
+
+    lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]
+    per_angle = []
+    for ai in range(agg.bins.shape[1]):
+        m = agg.bin_mask(None, ai)
+        if m.any():
+            per_angle.append((agg.bins.angle_label(ai), -cfd_change(agg, "energy_j", m)))
+    lines.append("| cfd vs current energy saving per angle bin | " + paper.CFD_ENERGY_SAVING + " | " + ", ".join(f"{a}: {v:.1f} %" for a, v in per_angle) + " |")
+    cells = list(agg.cells())
+    def per_bin(metric):
+        return [cfd_change(agg, metric, m) for _, _, m in cells]
+    hv, ln, tu = per_bin("high_velocity_cells"), per_bin("length_m"), per_bin("turbulent_cells")
+    finite = lambda xs: [x for x in xs if np.isfinite(x)] or [float("nan")]  # noqa: E731
+    lines.append(f"| high-velocity cells, cfd vs current | {paper.CFD_HIGH_VELOCITY} | {min(finite(hv)):+.1f} % to {max(finite(hv)):+.1f} % over bins |")
+    lines.append(f"| path length, cfd vs current | {paper.CFD_LENGTH} | {min(finite(ln)):+.1f} % to {max(finite(ln)):+.1f} % |")
+    lines.append(f"| turbulent cells, cfd vs current | {paper.CFD_TURBULENT} | {min(finite(tu)):+.1f} % to {max(finite(tu)):+.1f} % |")
+    hi = agg.bin_mask(agg.bins.shape[0] - 1, agg.bins.shape[1] - 1)
+    for s in agg.surrogates():
+        if not hi.any():
+            break
+        e = bin_benefit(agg, s, "energy_j", hi)
+        h = bin_benefit(agg, s, "high_velocity_cells", hi)
+        fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else f"undefined ({b.reason})"  # noqa: E731
+        lines.append(f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, {agg.bins.angle_label(agg.bins.shape[1] - 1)} | {paper.SURROGATE_BENEFIT_HARDEST_BIN} | energy {fmt(e)}, high-velocity {fmt(h)} |")
+    return "\n".join(lines) + "\n"
+
+
+def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "", context: dict | None = None, n_compare: int = 0) -> None:
+    context = context or {}
+    chosen = context.get("conditions", "test")
+    lines = [
+        "# wakeplan evaluation report",
+        "",
+        f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
+        f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x {context.get('n_starts', 36)} seeded starts on the face x = R-1, the same starts for every planner"
+        + (f"; the side-by-side headline adds {n_compare} {'training' if context.get('compare_split', 'train') == 'train' else 'in-distribution validation (never trained on)'} conditions." if n_compare else ".")
+        + f" Measured on {context.get('hardware', 'this machine')}.",
+        "",
+        "Definitions (docs/evaluation.md in the repository has them in full): planners differ only in the field they plan on: "
+        "`current` (every traversable voxel at the volume-mean speed; equal-cost paths broken by the geometric tie-break, "
+        "closest to the straight start-goal segment), `cfd` (the ground truth: the exact optimum, no collision-free path "
+        "from the same start costs less) and one per surrogate checkpoint. Every path is scored on the ground truth: energy "
+        "= sum of drag x step length (J), length (m), high-velocity cells (path nodes at or above median + std of the true "
+        "field), turbulent cells (steps changing v by at least 0.5 % of U). Path-approximator trajectories are rasterised "
+        "into 26-connected voxel paths and scored the same way; one entering a hull voxel or leaving the domain is a "
+        "collision, counted and left out of every mean.",
+        "",
+        "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd), for energy and high-velocity cells only: 100 % "
+        "means the surrogate planned as well as knowing the true field, 0 % no better than the uniform current. It is n/a "
+        "where CFD does not improve on current, or its benefit is within 2 standard errors of the paired start-to-start "
+        + ("differences or within the spread of current over random tie-breaks." if context.get("tie_break_samples", 1) else "differences (eval.tie_break_samples=0: the tie-break spread of current was not measured, so that rule is off)."),
+        "",
+    ]
+    if ds.source.startswith("synthetic"):
+        lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
+    if chosen != "test":
+        lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
+    if comparison:
+        lines += [comparison, ""]
+    for stem in ("headline_benefit", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+        if stem in tables:
+            lines += [tables[stem].to_markdown(), ""]
+    lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")
+    if lpips_reason:
+        lines += [f"LPIPS: unavailable ({lpips_reason}).", ""]
+    if summaries and all(np.isnan(s["fd"]) for s in summaries):
+        n_rec = max((int(s.get("n_conditions", 0)) for s in summaries), default=0)
+        status = context.get("fid_status", "")
+        if status == "loaded" and n_rec < 2:
+            why = f"the Frechet distance needs at least 2 held-out reconstruction conditions, this run has {n_rec}"
+        elif status == "loaded":
+            why = "the encoder's features were not computed for every reconstruction condition"
+        else:
+            why = f"FID encoder {status}"
+        lines += [f"Frechet distance: unavailable ({why}).", ""]
+    lines += ["Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
+              "One row per trajectory, with its condition's split and collision flag: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
+    (report / "summary.md").write_text("\n".join(lines))

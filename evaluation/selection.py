@@ -1,0 +1,129 @@
+"""What an evaluation scores: the checkpoint rows, the conditions, the shard, the options."""
+
+from __future__ import annotations
+
+import glob
+from pathlib import Path
+
+import numpy as np
+from omegaconf import ListConfig
+
+from .sources import CheckpointSource, PathNNSource
+
+
+def _as_list(x) -> list[str]:
+    if x is None:
+        return []
+    if isinstance(x, (list, tuple, ListConfig)):
+        return [str(v) for v in x]
+    return [s for s in str(x).split(",") if s]
+
+
+def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[CheckpointSource]:
+    """3D checkpoints from paths or globs, each paired with the slice model; names from the
+    checkpoint's model name, made unique with the file stem when needed."""
+    from surrogates.checkpoints import read_checkpoint
+
+    paths: list[str] = []
+    for pat in _as_list(ckpt):
+        hits = sorted(glob.glob(pat))
+        if not hits:
+            raise FileNotFoundError(f"ckpt: {pat!r} matches no checkpoint file")
+        paths += [h for h in hits if h not in paths]
+    if paths and not Path(slice_ckpt).is_file():
+        raise FileNotFoundError(f"slice_ckpt: {slice_ckpt} not found; train it with python train.py model=slice2d")
+    names = []
+    for p in paths:
+        hp = read_checkpoint(p).get("hyper_parameters", {})
+        names.append(str(hp.get("name", Path(p).parent.name)))
+    # unique names that do not depend on which other checkpoints are evaluated alongside: the
+    # model name alone when it is unique, else with the file stem, and with the run folder
+    # (outputs/train/<model>/<time>/checkpoints/<stem>.ckpt) when one model has several runs
+    runs = {n: {Path(p).resolve().parent.parent for p, m in zip(paths, names) if m == n} for n in set(names)}
+    full = []
+    for p, n in zip(paths, names):
+        if names.count(n) == 1:
+            full.append(n)
+        elif len(runs[n]) == 1:
+            full.append(f"{n}_{Path(p).stem}")
+        else:
+            full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
+    return [CheckpointSource(n, slice_ckpt, p, device) for n, p in zip(full, paths)]
+
+
+def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
+    """Indices whose speed and angle lie on the given LO:HI:STEP lattices (None: all)."""
+    from surrogates.data.synthetic import parse_range
+
+    keep = np.ones(len(speed), bool)
+    if speeds:
+        keep &= np.isclose(speed[:, None], parse_range(speeds, "eval.speeds")[None, :], atol=1e-4).any(1)
+    if angles:
+        keep &= np.isclose(angle[:, None], parse_range(angles, "eval.angles")[None, :], atol=1e-4).any(1)
+    if not keep.any():
+        raise ValueError(f"eval.speeds={speeds!r}, eval.angles={angles!r}: no condition of the dataset matches")
+    return np.flatnonzero(keep)
+
+
+def parse_shard(shard: str | None, n: int) -> slice | None:
+    if not shard:
+        return None
+    try:
+        i, k = (int(v) for v in str(shard).split("/"))
+        assert 0 <= i < k
+    except Exception:
+        raise ValueError(f"eval.shard: expected 'i/n' with 0 <= i < n, got {shard!r}") from None
+    return slice(i, None, k)
+
+
+def _whole(ev, key: str, minimum: int, what: str) -> int:
+    v = ev.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ValueError(f"eval.{key}={v!r}: expected a whole number >= {minimum} ({what})")
+    return v
+
+
+def check_eval_options(ev) -> None:
+    """Options that would otherwise fail deep in numpy or the planner, or silently drop a table."""
+    _whole(ev, "n_starts", 1, "start positions per condition")
+    _whole(ev, "tie_break_samples", 0, "random tie-breaks of current; 0 drops the noise-floor table and rule")
+    _whole(ev, "n_jobs", 1, "worker processes")
+    _whole(ev, "timing_repeats", 1, "repeats of the timing runs")
+    _whole(ev, "bootstrap", 0, "bootstrap resamples")
+    for key in ("wake_radius_m", "data_range"):
+        v = ev.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise ValueError(f"eval.{key}={v!r}: expected a positive number")
+
+
+def resolve_device(device) -> str:
+    """``eval.device``: cpu, cuda, cuda:N or auto (a GPU when one is visible, else the CPU)."""
+    import torch
+
+    d = str(device)
+    if d == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if d == "cpu":
+        return d
+    if d == "cuda" or (d.startswith("cuda:") and d[5:].isdigit()):
+        if not torch.cuda.is_available():
+            raise ValueError(f"eval.device={d}: no CUDA device is visible here (torch.cuda.is_available() is False); use eval.device=cpu or auto")
+        if d != "cuda" and int(d[5:]) >= torch.cuda.device_count():
+            raise ValueError(f"eval.device={d}: only {torch.cuda.device_count()} CUDA device(s) visible")
+        return d
+    raise ValueError(f"eval.device={d!r}: expected cpu, cuda, cuda:N or auto")
+
+
+def provenances(sources) -> dict[str, list]:
+    """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
+    from .conditions import Provenance
+
+    cache: dict[str, Provenance] = {}
+    get = lambda p: cache.setdefault(str(p), Provenance.of(p))  # noqa: E731
+    out = {}
+    for s in sources:
+        if isinstance(s, CheckpointSource):
+            out[s.name] = [get(s.slice_ckpt), get(s.volume_ckpt)]
+        elif isinstance(s, PathNNSource):
+            out[s.name] = [get(s.ckpt)]
+    return out
