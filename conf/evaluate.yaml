@@ -40,8 +40,8 @@ eval:
   progress: true
   device: cpu                  # cpu, cuda, cuda:N or auto (GPU when visible); the search stays on CPU workers
   timing_repeats: 5
-  speed_edges: [0.3, 1.0, 2.0, 3.0, 4.0, 5.0]
-  angle_edges: [0, 15, 30, 45, 50]
+  speed_edges: null             # bin edges (m/s); null: the protocol's 0.3, 1, 2, 3, 4, 5 (evaluation/bins.py)
+  angle_edges: null             # bin edges (deg); null: the protocol's 0, 15, 30, 45, 50
   examples: [[2.0, 5.0], [4.0, 45.0]]   # (speed m/s, angle deg) of the trajectory figures
 
 hydra:

@@ -17,6 +17,19 @@ class Bins:
     speed_edges: tuple[float, ...] = SPEED_EDGES
     angle_edges: tuple[float, ...] = ANGLE_EDGES
 
+    @classmethod
+    def of(cls, speed_edges=None, angle_edges=None) -> "Bins":
+        """Bins from configured edges (eval.speed_edges / eval.angle_edges); None: the protocol's."""
+        def edges(v, default, key):
+            if v is None:
+                return default
+            e = tuple(float(x) for x in v)
+            if len(e) < 2 or any(b <= a for a, b in zip(e, e[1:])):
+                raise ValueError(f"eval.{key}={list(v)}: expected at least two increasing edges")
+            return e
+
+        return cls(edges(speed_edges, SPEED_EDGES, "speed_edges"), edges(angle_edges, ANGLE_EDGES, "angle_edges"))
+
     @staticmethod
     def _index(values: np.ndarray, edges) -> np.ndarray:
         e = np.asarray(edges, float)

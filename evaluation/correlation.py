@@ -7,16 +7,19 @@ the drawn conditions and then the correlation. Within one checkpoint (the per-co
 does a worse-reconstructed condition plan worse? Rank correlation across conditions between the
 metric and the energy regret against ``cfd``.
 
-Pure functions on numpy arrays; scipy does the rank statistics.
+Pure functions on numpy arrays (the Frechet distance's statistic on features); scipy does the rank
+statistics and the resampling (``evaluation.bootstrap``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 from scipy.stats import kendalltau, spearmanr
+
+from .bootstrap import bootstrap_interval
 
 METHODS = ("spearman", "kendall")
 SET_STATISTIC_BOOTSTRAP = 200  # resamples for the Frechet distance's interval
@@ -33,19 +36,6 @@ def rank_correlation(x: Sequence[float], y: Sequence[float], method: str = "spea
         return float("nan")
     f = spearmanr if method == "spearman" else kendalltau
     return float(f(x[ok], y[ok]).statistic)
-
-
-def bootstrap_interval(stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
-    """Percentile interval of ``stat(indices)`` over ``n_boot`` resamples (with replacement) of
-    ``n_units`` units; resamples where the statistic is undefined (nan) are dropped, and the
-    interval is nan when more than half are."""
-    rng = np.random.default_rng(seed)
-    vals = np.array([stat(rng.integers(0, n_units, n_units)) for _ in range(int(n_boot))], float)
-    vals = vals[np.isfinite(vals)]
-    if len(vals) < max(2, n_boot // 2):
-        return float("nan"), float("nan")
-    a = (1 - level) / 2
-    return float(np.quantile(vals, a)), float(np.quantile(vals, 1 - a))
 
 
 @dataclass(frozen=True)

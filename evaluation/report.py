@@ -29,7 +29,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
 
     context = context or {}
     ev = cfg.eval
-    bins = Bins(tuple(ev.speed_edges), tuple(ev.angle_edges))
+    bins = Bins.of(ev.get("speed_edges"), ev.get("angle_edges"))
     plan_set = set(int(i) for i in plan_idx)
     plan_records = [r for r in records if r["index"] in plan_set]
     agg = Aggregate(plan_records, bins)

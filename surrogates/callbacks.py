@@ -45,12 +45,12 @@ class PreemptionCheckpoint(L.Callback):
         # every rank must take the same decision: saving is a collective under DDP
         due = trainer.strategy.broadcast(time.monotonic() - self._last >= self.every_s)
         if due:
-            trainer.save_checkpoint(self.path)
+            trainer.save_checkpoint(self.path, weights_only=False)  # the full state: a resume needs the optimisers
             self._last = time.monotonic()
 
     def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
         if isinstance(exception, SIGTERMException):
-            trainer.save_checkpoint(self.path)
+            trainer.save_checkpoint(self.path, weights_only=False)  # the full state: a resume needs the optimisers
             log.warning("SIGTERM: saved %s at global step %d; resume with ckpt_path=%s", self.path, trainer.global_step, self.path)
 
 

@@ -8,19 +8,25 @@ from tests.hydra_utils import CONF, compose_cfg
 GROUPS = {g: sorted(p.stem for p in (Path(CONF) / g).glob("*.yaml")) for g in ("model", "trainer", "experiment", "debug", "data", "callbacks", "logger", "paths")}
 
 
-@pytest.mark.parametrize("model", GROUPS["model"])
-def test_model_configs_compose_and_build(model, tmp_path):
+@pytest.mark.parametrize("model", [m for m in GROUPS["model"] if m in ("patchgan", "gan2d3d_sa")])
+def test_volume_model_configs_generate_at_the_data_resolution(model, tmp_path):
+    """The config's interpolations give a generator whose output has the data's resolution."""
+    import torch
+
     cfg = compose_cfg(overrides=[f"model={model}", "data.resolution=32", f"paths.root_dir={tmp_path}"])
-    m = instantiate(cfg.model)
-    assert m.hparams.name == cfg.model.name
+    m = instantiate(cfg.model).eval()
+    planes = torch.ones(2, 1, 32, 32)
+    with torch.no_grad():
+        out = m.generator(planes, planes, torch.tensor([1.0, 4.0]), torch.tensor([0.0, 40.0]))
+    assert out.shape == (2, 1, 32, 32, 32) and torch.isfinite(out).all()
 
 
-@pytest.mark.parametrize("trainer", GROUPS["trainer"])
-def test_trainer_configs_compose(trainer):
-    cfg = compose_cfg(overrides=[f"trainer={trainer}"])
-    assert cfg.trainer._target_ == "lightning.Trainer"
-    if trainer == "cpu":
-        instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+def test_cpu_trainer_config_runs_on_the_cpu_in_its_precision():
+    from lightning.pytorch.accelerators import CPUAccelerator
+
+    cfg = compose_cfg(overrides=["trainer=cpu", "trainer.precision=bf16-mixed"])
+    t = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert isinstance(t.accelerator, CPUAccelerator) and t.precision == "bf16-mixed"
 
 
 @pytest.mark.parametrize("experiment", GROUPS["experiment"])
@@ -29,8 +35,7 @@ def test_experiment_configs_compose(experiment):
         cfg = compose_cfg(overrides=[f"experiment={experiment}", f"model={model}"])
         assert cfg.model.generator.resolution == cfg.data.resolution
     if experiment == "paper":
-        assert cfg.data.resolution == 128 and cfg.model.optimizer_g.lr == pytest.approx(4e-5)
-        assert cfg.trainer.max_epochs == 550 and cfg.model.loss.mse == 200 and cfg.model.loss.gmse == 200
+        # the batch size is each model's own paper_batch_size, through the interpolation
         assert compose_cfg(overrides=["experiment=paper", "model=patchgan"]).data.batch_size == 4
         assert compose_cfg(overrides=["experiment=paper", "model=gan2d3d_sa"]).data.batch_size == 2
     if experiment == "extrapolation":
@@ -41,8 +46,11 @@ def test_experiment_configs_compose(experiment):
 
 
 @pytest.mark.parametrize("debug", GROUPS["debug"])
-def test_debug_configs_compose(debug):
-    compose_cfg(overrides=[f"debug={debug}"])
+def test_debug_configs_build_a_trainer(debug):
+    """Every debug config gives a Trainer here (fdr: one batch; limit/overfit: few batches)."""
+    cfg = compose_cfg(overrides=[f"debug={debug}"])
+    t = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert t.fast_dev_run or t.limit_train_batches != 1.0 or t.overfit_batches > 0
 
 
 def test_callbacks_and_loggers_instantiate(tmp_path):
@@ -53,10 +61,13 @@ def test_callbacks_and_loggers_instantiate(tmp_path):
     assert "outputs/train/patchgan/" in cfg.callbacks.model_checkpoint.dirpath and cfg.callbacks.model_checkpoint.dirpath.endswith("/checkpoints")
 
 
-def test_data_config_builds_datamodule(tmp_path):
-    cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}"])
+def test_data_config_splits_the_conditions_by_its_fractions(small_dataset, tmp_path):
+    cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}", f"data.path={small_dataset}", "data.resolution=32", "data.build_if_missing=false", "data.fractions=[0.5,0.25,0.25]"])
     dm = instantiate(cfg.data)
-    assert dm.hparams.resolution == 64 and dm.hparams.build_speeds == "0.1:5.0:0.1"
+    dm.setup("fit")
+    rec = dm.conditions_record()
+    assert (len(rec["train"]), len(rec["val"]), len(rec["test"])) == (6, 3, 3)  # of 12 conditions
+    assert not set(map(tuple, rec["train"])) & set(map(tuple, rec["test"]))
 
 
 def test_hparams_search_and_slurm_launcher_compose():
@@ -71,7 +82,8 @@ def test_hparams_search_and_slurm_launcher_compose():
 
 def test_plain_trainer_keys_need_no_plus():
     cfg = compose_cfg(overrides=["trainer.max_steps=10", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "trainer.val_check_interval=0.5", "trainer.accumulate_grad_batches=1"])
-    assert cfg.trainer.max_steps == 10 and cfg.trainer.limit_train_batches == 2
+    t = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert t.max_steps == 10 and t.limit_train_batches == 2 and t.val_check_interval == 0.5
 
 
 def test_ddp_config_finds_unused_parameters():

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 from scipy.stats import kendalltau, spearmanr
 
-from evaluation.correlation import SweepData, across_checkpoints, bootstrap_interval, rank_correlation, within_checkpoints
+from evaluation.bootstrap import bootstrap_interval
+from evaluation.correlation import SweepData, across_checkpoints, rank_correlation, within_checkpoints
 
 
 def test_rank_correlation_matches_scipy_on_known_data(rng):
@@ -55,10 +56,17 @@ def test_bootstrap_interval_generic(rng):
     assert lo < 3.0 < hi and hi - lo < 0.3
 
 
-def test_within_checkpoint_view(rng):
-    data, _ = _sweep(rng)
-    r = within_checkpoints(data, "mse")
-    assert r.shape == (12,) and np.nanmedian(r) > 0.5  # worse-reconstructed conditions plan worse
+def test_within_checkpoint_view_pairs_each_checkpoint_with_its_own_regret(rng):
+    """Checkpoint 0's regret rises with its MSE, checkpoint 1's falls: the view must keep them
+    apart (a transposed or pooled pairing gives other signs), and set-level metrics (the Frechet
+    distance) have no per-condition value."""
+    mse = rng.uniform(0.1, 1.0, (2, 20))
+    regret = np.stack([3 * mse[0] + 1, 5 - 2 * mse[1]])
+    fd = (rng.normal(size=(2, 20, 4)), rng.normal(size=(2, 20, 4)))
+    data = SweepData(["rising", "falling"], {"mse": mse}, {"fd": fd}, {"energy_benefit": np.ones((2, 20))}, {"energy_benefit": np.ones((2, 20))}, regret)
+    assert within_checkpoints(data, "mse").tolist() == pytest.approx([1.0, -1.0])
+    assert within_checkpoints(data, "mse", "kendall").tolist() == pytest.approx([1.0, -1.0])
+    assert np.isnan(within_checkpoints(data, "fd")).all()
 
 
 @pytest.mark.slow

@@ -1,0 +1,49 @@
+"""Bootstrap intervals over independent units (conditions), one helper for every table.
+
+The resampling is :func:`scipy.stats.bootstrap`'s (units drawn with replacement, seeded); a
+statistic is any function of the drawn unit indices, so several rows scored on the same draws
+are paired. Resamples where a statistic is undefined (nan, e.g. a benefit whose CFD reference
+vanished) are dropped, and the interval is nan when more than half of them are.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Callable
+
+import numpy as np
+from scipy.stats import bootstrap
+
+
+def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+    """(..., n_boot) values of ``stat(indices)`` over ``n_boot`` resamples of ``n_units`` units
+    (``stat`` may return a scalar or an array: one value per paired statistic)."""
+    if n_units < 1 or n_boot < 1:
+        return np.full((int(max(n_boot, 0)),), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # nan statistics and degenerate draws are handled below
+        res = bootstrap(
+            (np.arange(n_units),),
+            lambda idx: np.asarray(stat(np.asarray(idx, int)), float),
+            n_resamples=int(n_boot),
+            vectorized=False,
+            paired=False,
+            method="percentile",
+            random_state=np.random.default_rng(seed),
+        )
+    return np.asarray(res.bootstrap_distribution, float)
+
+
+def percentile_interval(values: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """Percentile interval of one statistic's bootstrap values, nan-aware (see the module)."""
+    v = np.asarray(values, float).ravel()
+    ok = v[np.isfinite(v)]
+    if len(ok) < max(2, len(v) // 2):
+        return float("nan"), float("nan")
+    a = (1 - level) / 2
+    return float(np.quantile(ok, a)), float(np.quantile(ok, 1 - a))
+
+
+def bootstrap_interval(stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """Percentile interval of a scalar ``stat(indices)`` over resamples of ``n_units`` units."""
+    return percentile_interval(resample_distribution(stat, n_units, n_boot, seed), level)
