@@ -25,6 +25,8 @@ def encode_paths(paths: Sequence[np.ndarray], shape: Sequence[int]) -> dict:
 
 def decode_paths(stored: dict) -> list[np.ndarray]:
     """The inverse of :func:`encode_paths`: K arrays (n_k, 3) int64."""
+    if not stored["lengths"]:
+        return []
     deltas = np.frombuffer(zlib.decompress(base64.b64decode(stored["data"])), np.int64)
     flat = np.cumsum(deltas)
     ends = np.cumsum(stored["lengths"])

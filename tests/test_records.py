@@ -1,0 +1,69 @@
+"""Records keep their paths and their row's kind; reports read them instead of planning again."""
+
+import numpy as np
+import pytest
+
+import planning
+from evaluation.aggregate import Aggregate
+from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.records import decode_paths, encode_paths
+from evaluation.sources import BASELINE, FIELD, CurrentSource, TruthSource
+
+
+def test_paths_round_trip_exactly(rng):
+    shape = (33, 17, 20)
+    paths = [np.column_stack([rng.integers(0, s, n) for s in shape]) for n in (1, 7, 250)]
+    back = decode_paths(encode_paths(paths, shape))
+    assert len(back) == 3 and all(np.array_equal(a, b) for a, b in zip(paths, back))
+    assert decode_paths(encode_paths([], shape)) == []
+
+
+@pytest.fixture(scope="module")
+def oracle_records(small_dataset, tmp_path_factory):
+    settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=6, tie_break_samples=1)
+    sources = [TruthSource(), CurrentSource()]
+    cache = tmp_path_factory.mktemp("cache")
+    run_benchmark(settings, sources, cache, [0, 5], progress=False)
+    return settings, load_records(settings, sources, cache, [0, 5])
+
+
+def test_records_keep_the_paths_the_scores_came_from(oracle_records, small_dataset):
+    from surrogates.data import load_dataset
+
+    settings, records = oracle_records
+    ds = load_dataset(small_dataset)
+    cfd = next(r for r in records if r["planner"] == "cfd" and r["index"] == 5)
+    paths = decode_paths(cfd["paths"])
+    assert len(paths) == len(cfd["starts"]) == 6
+    for p, s, e in zip(paths, cfd["starts"], cfd["energy_j"]):
+        assert p[0].tolist() == s and p[-1].tolist() == list(ds.goal_index)
+        assert planning.path_metrics(p, ds.velocity[5], ds.solid, ds.voxel_m, float(ds.speed[5])).energy_j == pytest.approx(e, rel=1e-12)
+    # the oracle that plans on the truth took the same paths as cfd
+    oracle = next(r for r in records if r["planner"] == "oracle_truth" and r["index"] == 5)
+    assert all(np.array_equal(a, b) for a, b in zip(decode_paths(oracle["paths"]), paths))
+
+
+def test_one_notion_of_a_rows_kind(oracle_records):
+    _, records = oracle_records
+    agg = Aggregate(records)
+    assert agg.kind["current"] == agg.kind["cfd"] == BASELINE and agg.kind["oracle_truth"] == FIELD
+    assert agg.surrogates() == ["oracle_truth", "oracle_current"]
+    assert not any(agg.can_collide(p) for p in agg.planners)
+
+
+def test_example_figures_read_paths_and_never_plan(oracle_records, small_dataset, tmp_path, monkeypatch):
+    from evaluation.examples import example_trajectories
+    from surrogates.data import load_dataset
+
+    _, records = oracle_records
+    drawn = {}
+
+    def no_planning(*a, **k):
+        raise AssertionError("the report planned again")
+
+    monkeypatch.setattr(planning, "plan", no_planning)
+    monkeypatch.setattr("evaluation.plots.trajectory_figure", lambda truth, solid, paths, title, out: drawn.update(paths))
+    ds = load_dataset(small_dataset)
+    example_trajectories(ds, records, [TruthSource(), CurrentSource()], [(float(ds.speed[5]), float(ds.angle[5]))], tmp_path / "figures", among=[0, 5], n_shown=3)
+    assert set(drawn) == {"current", "cfd", "oracle_truth", "oracle_current"}
+    assert all(len(p) == 3 for p in drawn.values())
