@@ -1,4 +1,5 @@
 """The planning benchmark per condition (docs/evaluation.md), cached per (condition, planner).
+One concept over 300 lines: computing and caching the (condition, row) records.
 
 For each condition: 36 seeded starts on the face x = R-1, the same for every row; rows from the
 baseline sources (``current``, ``cfd``, the paper's A*) and the given surrogate sources

@@ -1,4 +1,6 @@
 """numba kernels of the planner: Dijkstra over reversed edges and A*, on a padded flat grid.
+One concept over 300 lines: the search's compiled inner loops, kept together because they share
+the padded-grid layout and the heap.
 
 The grid is padded by one solid voxel on every side, so neighbour indices never leave the array
 and the inner loop needs no bounds checks. An 8-ary indexed heap with decrease-key holds the open

@@ -1,4 +1,5 @@
 """Lightning modules: GAN training orchestration only; the maths lives in networks and losses.
+One concept over 300 lines: the GAN training loop shared by the slice and volume models.
 
 Manual optimisation per batch: generator step (adversarial + reconstruction terms), then
 discriminator step on ``fake.detach()`` with the lazy R1 penalty every ``r1_every`` batches,

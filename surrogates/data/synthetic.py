@@ -1,6 +1,7 @@
 """Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (docs/synthetic_wakes.md).
 
-A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes. The model is a sum of
+A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes. One concept over 300
+lines: the analytic wake model, term by term. The model is a sum of
 classical analytic flows, each documented with formulas and sources in ``docs/synthetic_wakes.md``:
 
 1. Free stream ``d = (cos theta, sin theta, 0)`` in the hull frame (water flows bow to stern, the
