@@ -15,6 +15,9 @@ fid_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # Frechet distance
 path_nn:                       # reference rows (python train.py experiment=path_nn); null leaves one out
   current_nn: ${paths.checkpoint_dir}/current_nn/model.ckpt
   cfd_nn: ${paths.checkpoint_dir}/cfd_nn/model.ckpt
+ensemble: {}                   # name -> {ckpt: [paths or globs], latents: 1, seed: 0, combine: [expected_energy,
+                               # mean_field, risk_q90]}: rows <name>.<combine> (docs/evaluation.md), e.g.
+                               # '+ensemble.snap5.ckpt=[outputs/train/patchgan/<run>/checkpoints/epoch000{7..11}*.ckpt]'
 
 eval:
   run_name: default
@@ -29,7 +32,7 @@ eval:
   compare_split: train         # which conditions go beside the held-out ones: train, or val (the
                                # in-distribution conditions of an extrapolation study, data.holdout_*)
   compare_max: null            # at most this many of them, thinned evenly (null: all)
-  bootstrap: 1000              # resamples of conditions for the correlation intervals
+  bootstrap: 1000              # resamples for every interval: benefit (conditions and starts, paired) and correlations
   tie_break_samples: 5         # random tie-breaks of `current`: the noise floor of benefit recovered
   wake_radius_m: 10.0
   data_range: 1.0

@@ -190,6 +190,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             **_score_paths(res.paths, truth, solid, h, speed, thresholds),
             "paths": encode_paths(res.paths, solid.shape),
         }
+        if hasattr(src, "record_extras"):  # ensembles: the chosen paths' energy on every member
+            out.update(src.record_extras(res.paths, speed, angle, ds.resolution, h))
         if getattr(src, "tie_break_samples", 0) > 0:
             sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in tie_break_spread(field, solid, goal, starts, h, range(src.tie_break_samples))]
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
@@ -273,7 +275,12 @@ def run_benchmark(
     recon = set(int(i) for i in reconstruction_indices)
     field_names = [s.name for s in sources if s.kind == FIELD]
     shared = [n for n, _, _ in planner_keys(settings, sources) if n not in field_names]
-    groups = [shared] + [[n] for n in field_names]
+    # one job per field source; the rows of one ensemble share a job (members predicted once)
+    by_group: dict[str, list[str]] = {}
+    for s in sources:
+        if s.kind == FIELD:
+            by_group.setdefault(getattr(s, "group", "") or s.name, []).append(s.name)
+    groups = [shared] + list(by_group.values())
     jobs = [(int(i), int(i) in recon, g) for i in indices for g in groups]
     computed = 0
     bar = None

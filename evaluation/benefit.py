@@ -54,24 +54,80 @@ TIE_BREAK_COLUMNS = {"energy_j": "energy_j_tie_breaks", "high_velocity_cells": "
 BENEFIT_METRICS = ("energy_j", "high_velocity_cells")
 
 
-def tie_break_means(agg: Aggregate, metric: str, mask: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+def tie_break_means(agg: Aggregate, metric: str, mask: np.ndarray) -> np.ndarray:
     """(S,) mean of ``metric`` for ``current`` under each of its S random tie-breaks over the
-    trajectories of ``mask`` (and ``valid``, a (n, K) selection); empty when none were run."""
+    trajectories of ``mask``; empty when none were run."""
+    arr = tie_break_array(agg, metric, mask)
+    return np.zeros(0) if arr is None else arr.mean(axis=(0, 2))
+
+
+def tie_break_array(agg: Aggregate, metric: str, mask: np.ndarray) -> np.ndarray | None:
+    """(n, S, K) ``metric`` of ``current`` under its S random tie-breaks, or None when not run."""
     key = TIE_BREAK_COLUMNS.get(metric)
     conds = [c for c, k in zip(agg.conditions, mask) if k]
     if key is None or not conds or any(key not in agg.by["current"][c] for c in conds):
-        return np.zeros(0)
-    arr = np.array([agg.by["current"][c][key] for c in conds], float)  # (n, S, K)
-    if valid is not None:
-        return np.array([arr[:, s][valid].mean() for s in range(arr.shape[1])]) if valid.any() else np.zeros(0)
-    return arr.mean(axis=(0, 2))
+        return None
+    return np.array([agg.by["current"][c][key] for c in conds], float)
+
+
+@dataclass(frozen=True)
+class BenefitArrays:
+    """One row's per-trajectory arrays over the conditions of a mask, for resampling.
+
+    cur, cfd, sur: (n, K) ``metric`` of current, cfd and the row on the same starts; ok: (n, K)
+    collision-free trajectories of the row; tie: (n, S, K) current's random tie-breaks or None.
+    """
+
+    cur: np.ndarray
+    cfd: np.ndarray
+    sur: np.ndarray
+    ok: np.ndarray
+    tie: np.ndarray | None
+
+    @classmethod
+    def of(cls, agg: Aggregate, planner: str, metric: str, mask: np.ndarray) -> "BenefitArrays":
+        vals = [agg.values(p, metric, mask) for p in ("current", "cfd", planner)]
+        return cls(*vals, agg.valid(planner, mask), tie_break_array(agg, metric, mask))
+
+    def benefit(self, conditions: np.ndarray | None = None, starts: np.ndarray | None = None) -> Benefit:
+        """Benefit recovered on all conditions, or on the drawn ``conditions`` (m,) and, per drawn
+        condition, the drawn ``starts`` (m, K) (a resample)."""
+        cur, cfd, sur, ok, tie = self.cur, self.cfd, self.sur, self.ok, self.tie
+        if conditions is not None:
+            rows = np.asarray(conditions)[:, None]
+            cols = np.asarray(starts) if starts is not None else np.arange(cur.shape[1])[None]
+            cur, cfd, sur, ok = cur[rows, cols], cfd[rows, cols], sur[rows, cols], ok[rows, cols]
+            tie = None if tie is None else tie.transpose(0, 2, 1)[rows, cols].transpose(0, 2, 1)
+        spread = 0.0
+        if tie is not None and tie.shape[1] > 1 and ok.any():
+            spread = float(np.ptp([tie[:, s][ok].mean() for s in range(tie.shape[1])]))
+        return benefit_recovered(cur[ok], cfd[ok], sur[ok], tie_spread=spread)
 
 
 def bin_benefit(agg: Aggregate, planner: str, metric: str, mask: np.ndarray) -> Benefit:
     """Benefit recovered by ``planner`` over the collision-free trajectories of ``mask``, with
     the start-sampling and tie-break noise rules."""
-    ok = agg.valid(planner, mask)
-    cur, cfd, sur = (agg.values(p, metric, mask)[ok] for p in ("current", "cfd", planner))
-    tb = tie_break_means(agg, metric, mask, ok)
-    spread = float(np.ptp(tb)) if tb.size > 1 else 0.0
-    return benefit_recovered(cur, cfd, sur, tie_spread=spread)
+    return BenefitArrays.of(agg, planner, metric, mask).benefit()
+
+
+def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+    """(len(arrays), n_boot) bootstrap values of each row's benefit recovered (%, nan where
+    undefined), paired: every resample draws the same conditions, and within each drawn
+    condition the same starts, for every row (and so for ``current`` and ``cfd``)."""
+    import zlib
+
+    from .bootstrap import resample_distribution
+
+    n, K = arrays[0].cur.shape
+
+    def stat(idx):
+        # the starts' draw is a function of the conditions' draw: the same for every row
+        rng = np.random.default_rng(zlib.crc32(np.asarray(idx, np.int64).tobytes()))
+        starts = rng.integers(0, K, (len(idx), K))
+        out = []
+        for a in arrays:
+            b = a.benefit(idx, starts)
+            out.append(100 * b.value if b.defined else np.nan)
+        return np.array(out)
+
+    return resample_distribution(stat, n, n_boot, seed).reshape(len(arrays), -1)

@@ -45,6 +45,19 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         groups[label] = Aggregate([r for r in records if r["index"] in comp_set], bins)
     if agg.surrogates():
         tables["headline_benefit"] = split_benefit_table(groups)
+        from .headline import headline_interval_table, paired_difference_table
+
+        first = next(iter(groups))
+        n_boot = int(ev.get("bootstrap", 1000))
+        tables["headline_intervals"] = headline_interval_table(agg, first, n_boot)
+        paired = paired_difference_table(agg, first, n_boot)
+        if paired is not None:
+            tables["table_paired_differences"] = paired
+        from .uncertainty import uncertainty_table
+
+        unc = uncertainty_table(agg, first, n_boot)
+        if unc is not None:
+            tables["table_ensemble_uncertainty"] = unc
     tb = tie_break_table(agg)
     if tb is not None:
         tables["table_tie_break_spread"] = tb
@@ -145,7 +158,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_benefit", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

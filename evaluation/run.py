@@ -41,6 +41,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
     sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device)
+    from .ensembles import ensemble_sources
+
+    sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device)
     field_sources = list(sources)
     for name, path in (cfg.get("path_nn") or {}).items():
         if path:

@@ -126,4 +126,6 @@ def provenances(sources) -> dict[str, list]:
             out[s.name] = [get(s.slice_ckpt), get(s.volume_ckpt)]
         elif isinstance(s, PathNNSource):
             out[s.name] = [get(s.ckpt)]
+        elif hasattr(s, "volume_ckpts"):  # an ensemble: every member's conditions count
+            out[s.name] = [get(s.slice_ckpt)] + [get(p) for p in s.volume_ckpts]
     return out

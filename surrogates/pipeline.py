@@ -4,7 +4,8 @@
 -> times U -> m/s -> trilinear resize to the planning grid.
 
 3D models are trained on true slices and, here, fed the slice model's slices, as in the paper.
-The latent is zero (the generator's mode), so a prediction is deterministic.
+The latent is zero (the generator's mode) unless a latent seed is given, so a prediction is
+deterministic either way.
 """
 
 from __future__ import annotations
@@ -128,7 +129,10 @@ class SurrogatePipeline:
                 rng.check(float(speed), float(angle), self._where)
 
     @torch.no_grad()
-    def predict(self, speed: float, angle: float, resolution: int | None = None) -> Prediction:
+    def predict(self, speed: float, angle: float, resolution: int | None = None, latent_seed: int | None = None) -> Prediction:
+        """The field at (``speed`` m/s, ``angle`` deg), (R, R, R) m/s at ``resolution`` (the
+        model's own when None). ``latent_seed``: None uses the zero latent (the generator's
+        mode, deterministic); an int draws both generators' z ~ N(0, I) from that seed."""
         self.check_condition(speed, angle)
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2):
             raise ValueError(f"{self._where}: resolution {resolution!r}: expected a whole number of voxels per edge >= 2 (e.g. 64 or 128), or None for the model's own")
@@ -138,12 +142,19 @@ class SurrogatePipeline:
         a = torch.tensor([float(angle)], device=dev)
         _sync(dev)
         t0 = time.perf_counter()
-        planes = self.slice_net(s, a, torch.zeros(1, self.slice_net.latent_dim, device=dev))
+        gen = None if latent_seed is None else torch.Generator().manual_seed(int(latent_seed))
+
+        def latent(dim):
+            if gen is None:
+                return torch.zeros(1, dim, device=dev)
+            return torch.randn(1, dim, generator=gen).to(dev)
+
+        planes = self.slice_net(s, a, latent(self.slice_net.latent_dim))
         if planes.shape[-1] != self.resolution:
             planes = F.interpolate(planes, size=(self.resolution,) * 2, mode="bilinear", align_corners=False)
         _sync(dev)
         t1 = time.perf_counter()
-        vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, torch.zeros(1, self.volume_net.latent_dim, device=dev))
+        vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, latent(self.volume_net.latent_dim))
         vol = (vol * float(speed)).clamp_min(0.0)
         _sync(dev)
         t2 = time.perf_counter()

@@ -1,0 +1,162 @@
+"""Ensemble rows: several checkpoints and/or latent samples, combined into the field planned on.
+
+An ensemble has M members: every (checkpoint, latent) pair of its checkpoints (a list or glob:
+the last epochs of one run, a snapshot ensemble; or several seeds, a deep ensemble) and its K
+latent samples per checkpoint (K = 1: the zero latent; K > 1: z ~ N(0, I), seeded). Each
+member field v_m is (R, R, R) m/s on the planning grid. One ensemble gives three rows:
+
+* ``<name>.expected_energy``: planned on sqrt(mean_m v_m^2). Entering a voxel costs
+  0.5 rho C_D A v^2 x step length, linear in v^2, so a path's energy on that field is exactly
+  the mean of its energies on the members: the exact search minimises the members' mean path
+  energy (``docs/evaluation.md``, tested against brute force).
+* ``<name>.mean_field``: planned on mean_m v_m (the per-voxel mean of the members' speed
+  magnitudes; our fields are magnitudes, so this is the vector-wise mean Yoo et al. warn
+  against, up to direction).
+* ``<name>.risk_q90``: risk-averse, planned on sqrt(q90_m v_m^2), the per-voxel 90th
+  percentile of the members' v^2: a voxel is as expensive as its bad case.
+
+Every record of an ensemble row also keeps each chosen path's energy on every member
+(``member_energy_j``, (M, K) J), the spread the uncertainty table compares with regret.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planning import energy_cost
+
+from .sources import FIELD, file_fingerprint
+
+COMBINES = ("expected_energy", "mean_field", "risk_q90")
+RISK_QUANTILE = 0.9
+
+_MEMBER_CACHE: dict = {}  # (ensemble fingerprint, speed, angle, R) -> (fields, seconds): one entry
+
+
+def combine_members(fields: np.ndarray, how: str) -> np.ndarray:
+    """(M, R, R, R) member fields (m/s) -> the (R, R, R) float32 field a row plans on."""
+    f = np.asarray(fields, np.float64)
+    if how == "expected_energy":
+        out = np.sqrt((f * f).mean(0))
+    elif how == "mean_field":
+        out = f.mean(0)
+    elif how == "risk_q90":
+        out = np.sqrt(np.quantile(f * f, RISK_QUANTILE, axis=0))
+    else:
+        raise ValueError(f"ensemble combine: expected one of {COMBINES}, got {how!r}")
+    return out.astype(np.float32)
+
+
+def expand_checkpoints(patterns, where: str) -> list[str]:
+    """Paths and globs -> the sorted, de-duplicated checkpoint files; none found is an error."""
+    pats = [patterns] if isinstance(patterns, str) else list(patterns or [])
+    out: list[str] = []
+    for p in pats:
+        hits = sorted(glob.glob(str(p)))
+        if not hits:
+            raise FileNotFoundError(f"{where}: {p!r} matches no checkpoint file")
+        out += [h for h in hits if h not in out]
+    if not out:
+        raise ValueError(f"{where}: expected at least one checkpoint (a list of paths or globs)")
+    return out
+
+
+@dataclass
+class EnsembleSource:
+    """One row of an ensemble (see the module): ``combine`` says which."""
+
+    name: str
+    slice_ckpt: str
+    volume_ckpts: tuple[str, ...]
+    latents: int = 1
+    seed: int = 0
+    combine: str = "expected_energy"
+    device: str = "cpu"
+    group: str = ""  # rows of one ensemble share a job, so members are predicted once
+    fingerprint: str = ""
+    kind: str = FIELD
+    method: str = "exact"
+    heuristic: str = "admissible"
+    _pipes: list = field(default_factory=list, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.combine not in COMBINES:
+            raise ValueError(f"ensemble.{self.group or self.name}.combine: expected some of {list(COMBINES)}, got {self.combine!r}")
+        if isinstance(self.latents, bool) or not isinstance(self.latents, int) or self.latents < 1:
+            raise ValueError(f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole number >= 1 (1: the zero latent)")
+        for p in (self.slice_ckpt, *self.volume_ckpts):
+            if not Path(p).is_file():
+                raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
+        if not self.fingerprint:
+            device = "" if str(self.device) == "cpu" else f"-{str(self.device).replace(':', '')}-fp32"
+            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device])
+            self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
+            self.fingerprint = f"{self.members_fingerprint}-{self.combine}"
+        else:
+            self.members_fingerprint = self.fingerprint.rsplit("-", 1)[0]
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_pipes"] = []
+        return d
+
+    @property
+    def n_members(self) -> int:
+        return len(self.volume_ckpts) * self.latents
+
+    def _latent_seeds(self) -> list[int | None]:
+        return [None] if self.latents == 1 else [self.seed * 1_000_003 + j for j in range(self.latents)]
+
+    def member_fields(self, speed: float, angle: float, resolution: int) -> tuple[np.ndarray, float]:
+        """(M, R, R, R) float32 member fields (m/s) and the seconds they took; the last
+        condition's are reused by the ensemble's other rows."""
+        key = (self.members_fingerprint, round(float(speed), 4), round(float(angle), 4), int(resolution))
+        if key in _MEMBER_CACHE:
+            return _MEMBER_CACHE[key]
+        if not self._pipes:
+            from surrogates.pipeline import SurrogatePipeline
+
+            self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True) for p in self.volume_ckpts]
+        t0 = time.perf_counter()
+        fields = np.stack([pipe.predict(speed, angle, resolution, latent_seed=z).velocity for pipe in self._pipes for z in self._latent_seeds()])
+        out = (fields, time.perf_counter() - t0)
+        _MEMBER_CACHE.clear()
+        _MEMBER_CACHE[key] = out
+        return out
+
+    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+        fields, secs = self.member_fields(speed, angle, resolution)
+        t0 = time.perf_counter()
+        return combine_members(fields, self.combine), secs + time.perf_counter() - t0
+
+    def record_extras(self, paths, speed: float, angle: float, resolution: int, voxel_m: float) -> dict:
+        """Each chosen path's energy on every member field: (M, K) J."""
+        fields, _ = self.member_fields(speed, angle, resolution)
+        return {"member_energy_j": [[energy_cost(p, f, voxel_m) for p in paths] for f in fields], "n_members": int(len(fields))}
+
+
+def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu") -> list[EnsembleSource]:
+    """``ensemble`` config -> rows: ``{name: {ckpt: [paths or globs], latents: 1, seed: 0,
+    combine: [expected_energy, mean_field, risk_q90]}}``; each (name, combine) is a row."""
+    rows: list[EnsembleSource] = []
+    for name, e in (spec or {}).items():
+        if e is None:
+            continue
+        where = f"ensemble.{name}"
+        if not hasattr(e, "get") or e.get("ckpt") is None:
+            raise ValueError(f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)")
+        unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine"}
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine")
+        ckpts = expand_checkpoints(e.get("ckpt"), f"{where}.ckpt")
+        combines = e.get("combine") or list(COMBINES)
+        combines = [combines] if isinstance(combines, str) else list(combines)
+        for how in combines:
+            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), int(e.get("latents", 1)), int(e.get("seed", 0)), str(how), device, group=str(name)))
+    return rows

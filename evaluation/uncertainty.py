@@ -1,0 +1,54 @@
+"""Does an ensemble know where it is unsure? Its spread against its regret on the truth.
+
+For every trajectory of an ensemble row: the spread of the chosen path's energy over the M
+members (width of the members' 90 % range, q05 to q95, as % of their mean) and its regret (true
+energy minus the ``cfd`` energy from the same start, as % of the latter). Spearman's rho
+between the two over trajectories and over conditions (condition means), and the coverage: the
+share of trajectories whose true energy lies inside the members' 90 % range.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .aggregate import Aggregate
+from .bootstrap import bootstrap_interval
+from .correlation import rank_correlation
+from .table import Table
+
+RANGE = (0.05, 0.95)
+
+
+def spread_and_regret(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> dict[str, np.ndarray] | None:
+    """(n, K) arrays of an ensemble row: spread %, regret %, and whether the truth is covered."""
+    conds = [c for c, k in zip(agg.conditions, mask if mask is not None else np.ones(len(agg.conditions), bool)) if k]
+    recs = [agg.by[planner][c] for c in conds]
+    if not recs or any("member_energy_j" not in r for r in recs):
+        return None
+    members = np.array([r["member_energy_j"] for r in recs], float)  # (n, M, K)
+    lo, hi = np.quantile(members, RANGE[0], axis=1), np.quantile(members, RANGE[1], axis=1)
+    true = np.array([r["energy_j"] for r in recs], float)
+    cfd = np.array([agg.by["cfd"][c]["energy_j"] for c in conds], float)
+    return {
+        "spread": 100 * (hi - lo) / members.mean(1),
+        "regret": 100 * (true - cfd) / cfd,
+        "covered": (true >= lo) & (true <= hi),
+        "members": np.full(len(recs), members.shape[1]),
+    }
+
+
+def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0) -> Table | None:
+    rows = [p for p in agg.surrogates() if spread_and_regret(agg, p) is not None]
+    if not rows:
+        return None
+    t = Table(
+        f"Ensemble spread against regret on {label} conditions: spread = width of the members' 90 % range of the chosen path's energy (% of their mean); regret = true energy above cfd's from the same start (%); Spearman with a 95 % interval over conditions ({n_boot} resamples); coverage = true energy inside the members' 90 % range",
+        ["row", "members", "trajectories", "Spearman, trajectories", "Spearman, conditions", "95 % interval (conditions)", "coverage %", "mean spread %", "mean regret %"],
+    )
+    for p in rows:
+        d = spread_and_regret(agg, p)
+        cs, cr = d["spread"].mean(1), d["regret"].mean(1)
+        rho_c = rank_correlation(cs, cr)
+        lo, hi = bootstrap_interval(lambda idx: rank_correlation(cs[idx], cr[idx]), len(cs), n_boot, seed=seed) if np.isfinite(rho_c) else (np.nan, np.nan)
+        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), rho_c, f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
+    return t
