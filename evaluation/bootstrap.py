@@ -47,3 +47,25 @@ def percentile_interval(values: np.ndarray, level: float = 0.95) -> tuple[float,
 def bootstrap_interval(stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
     """Percentile interval of a scalar ``stat(indices)`` over resamples of ``n_units`` units."""
     return percentile_interval(resample_distribution(stat, n_units, n_boot, seed), level)
+
+
+def hierarchical_draws(stat: Callable[[np.ndarray, np.ndarray], object], groups, n_units: int, n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+    """(..., n_boot) values of ``stat(members, units)`` where each resample draws groups with
+    replacement, then members within each drawn group with replacement, and ``n_units``
+    independent units (conditions) with replacement.
+
+    For statistics over checkpoints that are not independent (the epochs of one training run):
+    ``groups`` (N,) labels each member with its run, so a run counts once however many of its
+    checkpoints there are. scipy has no nested resampling; this is the one place it is written.
+    """
+    labels = np.asarray(groups)
+    uniq = list(dict.fromkeys(labels.tolist()))
+    members_of = [np.flatnonzero(labels == g) for g in uniq]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(int(n_boot)):
+        picked = rng.integers(0, len(uniq), len(uniq))
+        members = np.concatenate([rng.choice(members_of[g], len(members_of[g]), replace=True) for g in picked])
+        units = rng.integers(0, n_units, n_units)
+        out.append(np.asarray(stat(members, units), float))
+    return np.moveaxis(np.array(out), 0, -1)

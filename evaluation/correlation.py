@@ -69,6 +69,7 @@ class SweepData:
     gain: dict[str, np.ndarray]
     cfd_gain: dict[str, np.ndarray]
     regret: np.ndarray
+    runs: list[str] | None = None  # (N,) the training run of each checkpoint, for nested resampling
 
     @property
     def n_conditions(self) -> int:
@@ -103,6 +104,22 @@ def across_checkpoints(data: SweepData, metric: str, utility: str, method: str =
     n = min(n_boot, SET_STATISTIC_BOOTSTRAP) if metric in data.features else n_boot
     lo, hi = bootstrap_interval(stat, data.n_conditions, n, seed=seed) if np.isfinite(value) else (float("nan"), float("nan"))
     return Correlation(metric, utility, method, value, lo, hi, len(data.names), data.n_conditions)
+
+
+def run_resampled(data: SweepData, metrics: Sequence[str], utility: str, method: str = "spearman", n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+    """(len(metrics), n_boot) rank correlations of each metric with ``utility`` under nested
+    resampling (runs, checkpoints within runs, conditions), paired across metrics: the same draws
+    for every metric, so differences between metrics have honest intervals. Set statistics (the
+    Frechet distance) are left out (nan)."""
+    from .bootstrap import hierarchical_draws
+
+    runs = data.runs or list(data.names)
+
+    def stat(members, units):
+        u = data.utility_values(utility, units)[members]
+        return [np.nan if k in data.features else rank_correlation(np.nanmean(data.recon[k][:, units], axis=1)[members], u, method) for k in metrics]
+
+    return hierarchical_draws(stat, runs, data.n_conditions, n_boot, seed).reshape(len(metrics), -1)
 
 
 def within_checkpoints(data: SweepData, metric: str, method: str = "spearman") -> np.ndarray:

@@ -49,7 +49,7 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
 UTILITY_METRICS = {"energy_benefit": "energy_j", "high_velocity_benefit": "high_velocity_cells"}
 
 
-def sweep_data(records: Sequence[dict], names: Sequence[str]) -> "SweepData | None":
+def sweep_data(records: Sequence[dict], names: Sequence[str], runs: dict[str, str] | None = None) -> "SweepData | None":
     """Per-condition arrays of the held-out conditions every checkpoint was reconstructed and
     planned on; None when there is none."""
     from .correlation import SweepData
@@ -75,26 +75,56 @@ def sweep_data(records: Sequence[dict], names: Sequence[str]) -> "SweepData | No
         gain[u] = np.array([(cur - np.array([by[(n, i)][met] for i in conds], float)).sum(1) for n in names])
     e_cfd = np.array([np.mean(by[("cfd", i)]["energy_j"]) for i in conds])
     regret = np.array([[100 * (np.mean(by[(n, i)]["energy_j"]) / e - 1) for i, e in zip(conds, e_cfd)] for n in names])
-    return SweepData(list(names), recon, features, gain, cfd_gain, regret)
+    return SweepData(list(names), recon, features, gain, cfd_gain, regret, [str((runs or {}).get(n, n)) for n in names])
 
 
-def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, Table, list]:
-    """(across-checkpoint table, per-condition table, correlations) of a sweep."""
-    from .correlation import across_checkpoints, within_checkpoints
+def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_boot: int) -> Table | None:
+    """|rho| of the strongest metric minus |rho| of each other, energy benefit, with intervals
+    from the same nested draws (runs, checkpoints within runs, conditions)."""
+    from .bootstrap import percentile_interval
+    from .correlation import rank_correlation
+
+    point = {k: rank_correlation(data.metric_values(k), data.utility_values("energy_benefit")) for k in metrics if k not in data.features}
+    point = {k: v for k, v in point.items() if np.isfinite(v)}
+    if len(point) < 2:
+        return None
+    best = max(point, key=lambda k: abs(point[k]))
+    bi = list(metrics).index(best)
+    t = Table(
+        f"Which reconstruction metric tracks energy benefit best? |Spearman| of {best} minus |Spearman| of each other metric, across checkpoints, 95 % interval over {n_boot} nested resamples (runs, checkpoints within runs, conditions; the same draws for both metrics)",
+        ["metric A", "metric B", "|rho A| - |rho B|", "95 % interval", "A beyond noise"],
+    )
+    for k, v in point.items():
+        if k == best:
+            continue
+        lo, hi = percentile_interval(np.abs(draws[bi]) - np.abs(draws[list(metrics).index(k)]))
+        t.rows.append([best, k, abs(point[best]) - abs(v), f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", "yes" if np.isfinite(lo) and lo > 0 else "no"])
+    return t
+
+
+def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, Table, list, Table | None]:
+    """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a sweep."""
+    from .bootstrap import percentile_interval
+    from .correlation import across_checkpoints, run_resampled, within_checkpoints
 
     metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
     corr = Table(
         f"Rank correlation across checkpoints between reconstruction (held-out conditions) and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
-        ["reconstruction metric", "utility", "Spearman", "Spearman 95 % interval", "Kendall", "Kendall 95 % interval", "checkpoints", "conditions"],
+        ["reconstruction metric", "utility", "Spearman", "Spearman 95 % interval", "Spearman 95 % interval, runs resampled", "Kendall", "Kendall 95 % interval", "checkpoints", "runs", "conditions"],
     )
     found = []
-    for k in metrics:
+    n_runs = len(set(data.runs or data.names))
+    nested = {u: run_resampled(data, metrics, u, "spearman", n_boot, seed) for u in UTILITY_METRICS}
+    pct = lambda d: percentile_interval(d)  # noqa: E731
+    for i, k in enumerate(metrics):
         for u in UTILITY_METRICS:
             sp = across_checkpoints(data, k, u, "spearman", n_boot, seed)
             kd = across_checkpoints(data, k, u, "kendall", n_boot, seed)
             found += [sp, kd]
             iv = lambda c: f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"  # noqa: E731
-            corr.rows.append([k, u, sp.value, iv(sp), kd.value, iv(kd), sp.n_checkpoints, sp.n_conditions])
+            lo, hi = pct(nested[u][i])
+            corr.rows.append([k, u, sp.value, iv(sp), f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", kd.value, iv(kd), sp.n_checkpoints, n_runs, sp.n_conditions])
+    differences = metric_difference_table(data, metrics, nested["energy_benefit"], n_boot)
     per = Table("Per-condition view: Spearman across conditions, within each checkpoint, between the condition's reconstruction metric and its energy regret against cfd (% above the optimum); median and range over checkpoints", ["reconstruction metric", "median", "min", "max", "checkpoints", "conditions"])
     for k in metrics:
         if k in data.features:
@@ -102,10 +132,10 @@ def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, 
         r = within_checkpoints(data, k)
         ok = r[np.isfinite(r)]
         per.rows.append([k, float(np.median(ok)) if ok.size else float("nan"), float(ok.min()) if ok.size else float("nan"), float(ok.max()) if ok.size else float("nan"), int(ok.size), data.n_conditions])
-    return corr, per, found
+    return corr, per, found, differences
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000) -> tuple[Table, Table, list[dict], Table | None, list]:
+def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None) -> tuple[Table, Table, list[dict], Table | None, list]:
     """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
     correlations) for field surrogates ``names``."""
     summaries = []
@@ -116,9 +146,9 @@ def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] 
     t = Table("Reconstruction (held-out conditions, v / U) against planning utility (benefit recovered, all held-out bins)", cols)
     for r in summaries:
         t.rows.append([r["checkpoint"], r["mse"], r["psnr"], r["ssim"], r["fd"], r["lpips"], r["wake_mse"], r["energy_benefit"], r["high_velocity_benefit"]])
-    data = sweep_data(records, [r["checkpoint"] for r in summaries])
+    data = sweep_data(records, [r["checkpoint"] for r in summaries], runs)
     if data is None:
         corr = Table("Rank correlation across checkpoints: no held-out condition with reconstruction scores", ["reconstruction metric", "utility", "Spearman"])
-        return t, corr, summaries, None, []
-    corr, per, found = correlation_tables(data, n_boot)
-    return t, corr, summaries, per, found
+        return t, corr, summaries, None, [], None
+    corr, per, found, diff = correlation_tables(data, n_boot)
+    return t, corr, summaries, per, found, diff

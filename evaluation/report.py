@@ -19,6 +19,18 @@ CONDITION_LABELS = {
 }
 
 
+def training_runs(sources) -> dict[str, str]:
+    """{row: its training run}: a checkpoint under a run's ``checkpoints/`` folder belongs to that
+    run (outputs/train/<model>/<run id>/checkpoints/); any other file, and an ensemble, is its own."""
+    out = {}
+    for s in sources:
+        p = getattr(s, "volume_ckpt", None)
+        if p:
+            parent = Path(p).resolve().parent
+            out[s.name] = str(parent.parent) if parent.name == "checkpoints" else str(Path(p).resolve())
+    return out
+
+
 def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:
     from . import plots
     from .aggregate import Aggregate
@@ -70,7 +82,9 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     summaries = []
     field_rows = [s.name for s in sources if s.kind == FIELD]
     if field_rows:
-        ut, corr, summaries, per, found = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)))
+        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)), training_runs(sources))
+        if diff is not None:
+            tables["table_metric_differences"] = diff
         tables["table_reconstruction_vs_utility"] = ut
         tables["table_correlation"] = corr
         if per is not None:
@@ -158,7 +172,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

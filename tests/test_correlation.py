@@ -97,3 +97,23 @@ def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
     assert sp[6] == 4 and sp[7] == 3  # 4 checkpoints, 3 held-out conditions
     assert np.isfinite(sp[2]) and np.isfinite(sp[4])
     assert list((tmp_path / "sweep").rglob("correlation/mse_vs_energy_benefit.png"))
+
+
+def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng):
+    """Three runs of six near-identical checkpoints each: over conditions alone the correlation
+    looks certain; resampling runs (and checkpoints within them) shows three points are few."""
+    from evaluation.bootstrap import percentile_interval
+    from evaluation.correlation import run_resampled
+
+    data, _ = _sweep(rng, n_ckpt=3, n_cond=30)
+    rep = lambda a: np.repeat(a, 6, axis=0) * (1 + 1e-3 * rng.normal(size=(18, a.shape[1])))  # noqa: E731
+    data = SweepData([f"c{i}" for i in range(18)], {k: rep(v) for k, v in data.recon.items()}, {}, {k: rep(v) for k, v in data.gain.items()}, {k: np.repeat(v, 6, 0) for k, v in data.cfd_gain.items()}, rep(data.regret), [f"run{i // 6}" for i in range(18)])
+    naive = across_checkpoints(data, "mse", "energy_benefit", n_boot=300)
+    data.recon["mse_x2"] = 2 * data.recon["mse"]
+    draws = run_resampled(data, ["mse", "mse_x2"], "energy_benefit", n_boot=300)
+    lo, hi = percentile_interval(draws[0])
+    assert naive.value < -0.7 and (naive.high - naive.low) < 0.3
+    assert (hi - lo) > 2 * (naive.high - naive.low)
+    # paired: the same draws for both metrics, so a rescaled copy of a metric agrees on every draw
+    ok = np.isfinite(draws).all(0)
+    assert np.allclose(np.abs(draws[0][ok]), np.abs(draws[1][ok]))
