@@ -1,5 +1,9 @@
 """Training and inference benchmark: python benchmarks/training.py [--steps 20]
 
+At 128^3: ``--resolutions 128 --no-forward --steps 3 --memory-budget-gb 16 --checkpointing both``
+runs each configuration in its own process within 16 GB, prints its batches/min and peak RSS,
+and skips (with the allocator's message) one that would not fit.
+
 Prints batches/min at 32^3 and 64^3 (``--resolutions``), batch 4, fp32 and bf16-mixed, for each 3D model (real Lightning fit
 loop: G step, D step, lazy R1 every 4 batches, clipping), and forward time and peak memory at
 128^3 for both 3D generators (fresh subprocess each, so peak RSS belongs to that forward alone).
@@ -65,9 +69,9 @@ class ChannelsLast(L.Callback):
         batch["volume"] = batch["volume"].contiguous(memory_format=torch.channels_last_3d)
 
 
-def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str, channels_last: bool = False) -> float:
+def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str, channels_last: bool = False, checkpointing: bool = False) -> float:
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("train", overrides=[f"model={model_name}", f"data.resolution={R}"])
+        cfg = compose("train", overrides=[f"model={model_name}", f"data.resolution={R}", f"model.generator.checkpoint_activations={checkpointing}"])
     torch.manual_seed(0)
     model = instantiate(cfg.model)
     timer = BatchTimer(warmup)
@@ -76,6 +80,45 @@ def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int
     trainer.fit(model, train_dataloaders=DataLoader(batches(R, B, steps + warmup), batch_size=None))
     t = np.asarray(timer.times[warmup:])
     return 60.0 / float(np.median(t))
+
+
+def _status_kb(key: str) -> int:
+    return int(open("/proc/self/status").read().split(key + ":")[1].split()[0])
+
+
+def run_one(spec: str, steps: int, warmup: int, accelerator: str, budget_gb: float) -> None:
+    """Child process: one training configuration under an address-space limit of the memory
+    it had at start plus ``budget_gb``; prints a JSON line (batches/min and peak RSS, or why
+    it did not fit). An allocation past the limit fails inside torch, so nothing is killed."""
+    import json
+    import resource
+
+    model, R, B, prec, ck = spec.split(",")
+    if budget_gb > 0:
+        limit = _status_kb("VmSize") * 1024 + int(budget_gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    try:
+        spm = steps_per_minute(model, int(R), int(B), prec, steps, warmup, accelerator, checkpointing=ck == "1")
+        print(json.dumps({"batches_per_min": spm, "peak_gb": _status_kb("VmHWM") / 2**20}))
+    except (RuntimeError, MemoryError) as exc:  # the allocator refuses past the limit
+        print(json.dumps({"skipped": f"would not fit in {budget_gb:g} GB ({str(exc).splitlines()[0][:120]})", "peak_gb": _status_kb("VmHWM") / 2**20}))
+
+
+def measured(model: str, R: int, B: int, prec: str, checkpointing: bool, steps: int, warmup: int, gpu: bool, budget_gb: float) -> str:
+    """One configuration in a fresh process (its own peak memory), as a printable line."""
+    import json
+
+    spec = f"{model},{R},{B},{prec},{int(checkpointing)}"
+    cmd = [sys.executable, __file__, "--one", spec, "--steps", str(steps), "--warmup", str(warmup), "--memory-budget-gb", str(budget_gb)] + (["--gpu"] if gpu else [])
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
+    what = f"train {model:10s} {R}^3 batch {B} {prec:10s} checkpointing {'on ' if checkpointing else 'off'}"
+    if not lines:
+        return f"{what}: failed (exit {res.returncode}): {res.stderr.strip().splitlines()[-1] if res.stderr.strip() else ''}"
+    r = json.loads(lines[-1])
+    if "skipped" in r:
+        return f"{what}: skipped, {r['skipped']}; peak RSS {r['peak_gb']:.1f} GB before it stopped"
+    return f"{what}: {r['batches_per_min']:6.2f} batches/min, peak RSS {r['peak_gb']:.1f} GB (budget {budget_gb:g} GB)"
 
 
 def loader_ms_per_batch(R: int, B: int, n: int) -> float:
@@ -126,15 +169,28 @@ def main() -> None:
     ap.add_argument("--no-forward", action="store_true", help="skip the 128^3 forward timing")
     ap.add_argument("--channels-last", action="store_true", help="also time channels-last-3d memory order at 64^3 bf16, beside the default, alternating")
     ap.add_argument("--loader", action="store_true", help="time the real HDF5 training loader per batch at 64^3")
+    ap.add_argument("--memory-budget-gb", type=float, default=0.0, help="run each training configuration in its own process within this much memory (GB), report its peak RSS, and skip one that would not fit instead of being killed (0: in this process, no limit)")
+    ap.add_argument("--checkpointing", choices=("off", "on", "both"), default="off", help="activation checkpointing of the 3D generators' blocks and attention")
+    ap.add_argument("--models", default="patchgan,gan2d3d_sa")
+    ap.add_argument("--precisions", default="32-true,bf16-mixed")
+    ap.add_argument("--batch", type=int, default=4)
+    ap.add_argument("--one", default="", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.one:
+        return run_one(a.one, a.steps, a.warmup, "gpu" if a.gpu else "cpu", a.memory_budget_gb)
     acc = "gpu" if a.gpu else "cpu"
     dev = "cuda" if a.gpu else "cpu"
     print(f"device: {torch.cuda.get_device_name() if a.gpu else 'CPU'}, torch {torch.__version__}, {torch.get_num_threads()} threads")
+    cks = {"off": (False,), "on": (True,), "both": (False, True)}[a.checkpointing]
     for R in (int(r) for r in a.resolutions.split(",") if r):
-        for m in ("patchgan", "gan2d3d_sa"):
-            for prec in ("32-true", "bf16-mixed"):
-                spm = steps_per_minute(m, R, 4, prec, a.steps, a.warmup, acc)
-                print(f"train {m:10s} {R}^3 batch 4 {prec:10s}: {spm:6.1f} batches/min (median of {a.steps} batches), an epoch of 110 batches {110 / spm:.1f} min")
+        for m in a.models.split(","):
+            for prec in a.precisions.split(","):
+                for ck in cks:
+                    if a.memory_budget_gb > 0 or ck:
+                        print(measured(m, R, a.batch, prec, ck, a.steps, a.warmup, a.gpu, a.memory_budget_gb), flush=True)
+                        continue
+                    spm = steps_per_minute(m, R, a.batch, prec, a.steps, a.warmup, acc)
+                    print(f"train {m:10s} {R}^3 batch {a.batch} {prec:10s}: {spm:6.1f} batches/min (median of {a.steps} batches), an epoch of 110 batches {110 / spm:.1f} min")
     base = torch.get_num_threads()
     for n in (int(t) for t in a.threads.split(",") if t):
         torch.set_num_threads(n)

@@ -71,3 +71,22 @@ def test_gan2d3d_forward_at_128_under_3gb():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     extra_mb = float(res.stdout.split()[-1])
     assert extra_mb < 3 * 1024, f"2D3DGAN-SA forward at 128^3 took {extra_mb:.0f} MB over the model"
+
+
+@pytest.mark.parametrize("model", ["patchgan", "gan2d3d_sa"])
+def test_activation_checkpointing_gives_the_same_gradients(model):
+    """Recomputing the blocks in backward trades time for memory, not maths."""
+    from hydra.utils import instantiate
+
+    from tests.hydra_utils import compose_cfg
+
+    grads = []
+    for ck in (False, True):
+        cfg = compose_cfg(overrides=[f"model={model}", "data.resolution=32", f"model.generator.checkpoint_activations={ck}"])
+        torch.manual_seed(0)
+        G = instantiate(cfg.model).generator.train()
+        torch.manual_seed(1)
+        h, v, z = torch.rand(2, 1, 32, 32), torch.rand(2, 1, 32, 32), torch.randn(2, 128)
+        G(h, v, torch.tensor([1.0, 3.0]), torch.tensor([0.0, 40.0]), z).square().mean().backward()
+        grads.append(torch.cat([p.grad.flatten() for p in G.parameters() if p.grad is not None]))
+    assert grads[0].numel() == grads[1].numel() and torch.allclose(grads[0], grads[1], rtol=1e-5, atol=1e-7)

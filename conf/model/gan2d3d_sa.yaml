@@ -14,6 +14,7 @@ generator:
   lift_channels: 64
   min_channels: 8
   attention_heads: 1
+  checkpoint_activations: false   # true: recompute activations in backward (128^3 in 16 GB; slower)
 discriminator:
   _target_: surrogates.networks.gan2d3d.Gan2D3DDiscriminator
   resolution: ${data.resolution}

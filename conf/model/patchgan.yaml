@@ -20,6 +20,7 @@ generator:
   film_blocks: 3
   cross_attention: true
   attention_heads: 4
+  checkpoint_activations: false   # true: recompute activations in backward (128^3 in 16 GB; slower)
 discriminator:
   _target_: surrogates.networks.patchgan.PatchDiscriminator3D
   resolution: ${data.resolution}

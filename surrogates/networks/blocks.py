@@ -171,6 +171,16 @@ class SliceEncoder(nn.Module):
         return self.vector(m), m
 
 
+def maybe_checkpoint(enabled: bool, fn, *args):
+    """``fn(*args)``, its activations recomputed in backward instead of kept when ``enabled`` and
+    gradients are being recorded (activation checkpointing: memory for time, the same maths)."""
+    if enabled and torch.is_grad_enabled():
+        from torch.utils.checkpoint import checkpoint
+
+        return checkpoint(fn, *args, use_reentrant=False)
+    return fn(*args)
+
+
 def n_upsamplings(resolution: int, start: int = 4) -> int:
     n = math.log2(resolution / start)
     if resolution % start or abs(n - round(n)) > 1e-9 or n < 1:

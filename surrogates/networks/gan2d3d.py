@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .blocks import CrossAttention, ConditionEmbedding, FiLM, SelfAttention, SliceEncoder, UpBlock, groups_for, n_upsamplings
+from .blocks import CrossAttention, ConditionEmbedding, FiLM, SelfAttention, SliceEncoder, UpBlock, groups_for, maybe_checkpoint, n_upsamplings
 from .patchgan import PatchDiscriminator3D
 
 
@@ -28,8 +28,12 @@ class Gan2D3DGenerator(nn.Module):
         lift_channels: int = 64,
         min_channels: int = 8,
         attention_heads: int = 1,
+        checkpoint_activations: bool = False,
     ):
         super().__init__()
+        # recompute the upsampling blocks and the 3D attention in backward: at 128^3, batch 4,
+        # training then fits in 16 GB (benchmarks/training.py --resolutions 128)
+        self.checkpoint_activations = bool(checkpoint_activations)
         n_upsamplings(resolution)
         self.resolution, self.latent_dim = resolution, latent_dim
         m = resolution // 8
@@ -62,10 +66,11 @@ class Gan2D3DGenerator(nn.Module):
         x = self.lift_h(mh2).unsqueeze(-1) + self.lift_v(mv2).unsqueeze(-2)  # (B, C, m, m, m)
         e = self.embed(speed, angle)
         x = self.film(x, torch.cat([e, z], 1))
+        ck = self.checkpoint_activations and self.training
         for k, blk in enumerate(self.blocks):
-            x = blk(x, e)
+            x = maybe_checkpoint(ck, blk, x, e)
             if k == 0:
-                x = self.attention(x)
+                x = maybe_checkpoint(ck, self.attention, x)
         return 1.0 + self.out(x)
 
 

@@ -21,6 +21,7 @@ from .blocks import (
     SliceEncoder,
     UpBlock,
     groups_for,
+    maybe_checkpoint,
     maybe_sn,
     n_upsamplings,
     normalise_condition,
@@ -44,8 +45,10 @@ class PatchGANGenerator(nn.Module):
         film_blocks: int = 3,
         cross_attention: bool = True,
         attention_heads: int = 4,
+        checkpoint_activations: bool = False,
     ):
         super().__init__()
+        self.checkpoint_activations = bool(checkpoint_activations)  # recompute blocks in backward
         self.resolution, self.latent_dim, self.base_channels = resolution, latent_dim, base_channels
         n = n_upsamplings(resolution)
         tok = min(token_map_size, max(4, resolution // 4))
@@ -77,10 +80,11 @@ class PatchGANGenerator(nn.Module):
         e = self.embed(speed, angle)
         x = self.widen(self.project(torch.cat([vh, vv, e, z], 1)).view(B, self.start_channels, 4, 4, 4))
         tokens = torch.cat([mh.flatten(2), mv.flatten(2)], 2).transpose(1, 2)
+        ck = self.checkpoint_activations and self.training
         for k, blk in enumerate(self.blocks):
-            x = blk(x, e)
+            x = maybe_checkpoint(ck, blk, x, e)
             if self.cross is not None and k == self.attention_after:
-                x = self.cross(x, tokens)
+                x = maybe_checkpoint(ck, self.cross, x, tokens)
         return 1.0 + self.out(x)
 
 
