@@ -2,8 +2,8 @@ _target_: lightning.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: cpu
 devices: 1
-precision: 32-true      # bf16-mixed also works on CPU
-max_epochs: 10
+precision: bf16-mixed   # the shipped models' precision: about 4x fp32's speed on this CPU, SSIM/GMSE filters kept in fp32 (trainer.precision=32-true for full precision)
+max_epochs: 12          # the shipped PatchGAN recipe (docs/findings.md); every epoch's checkpoint is kept by experiment=sweep_study
 min_epochs: 1
 max_steps: -1           # optimiser steps: a GAN makes two per batch (G and D)
 limit_train_batches: null
