@@ -44,6 +44,7 @@ class BenchmarkSettings:
     lpips_net: str = "alex"
     torch_threads: int = 1
     tie_break_samples: int = 5  # random tie-breaks of `current`: the noise floor of every benefit
+    device: str = "cpu"  # reconstruction scores (SSIM, Frechet features, LPIPS) run here; the search stays on the CPU
 
 
 def all_rows(settings: BenchmarkSettings, sources: Sequence) -> list:
@@ -123,7 +124,7 @@ def _fid_features(settings):
         from surrogates.checkpoints import load_module
         from surrogates.fid_encoder import FIDFeatures
 
-        st["fid"] = FIDFeatures(load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder)
+        st["fid"] = FIDFeatures(load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder.to(settings.device))
     return st["fid"]
 
 
@@ -133,6 +134,8 @@ def _lpips(settings):
         from .reconstruction import load_lpips
 
         st["lpips"], st["lpips_reason"] = load_lpips(settings.lpips_net)
+        if st["lpips"] is not None:
+            st["lpips"] = st["lpips"].to(settings.device)
     return st["lpips"]
 
 
@@ -220,9 +223,9 @@ def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
     from .reconstruction import field_scores, fid_feature_vectors, lpips_values, masked_pair
 
     wake = cached_wake_region_mask(R, float(angle), float(settings.wake_radius_m), float(domain_m))
-    scores = field_scores(pred, truth, solid, wake, settings.data_range)
+    scores = field_scores(pred, truth, solid, wake, settings.data_range, settings.device)
     out: dict = {"recon": asdict(scores)}
-    pairs = masked_pair(pred, truth, solid, wake)
+    pairs = masked_pair(pred, truth, solid, wake, settings.device)
     feats = _fid_features(settings)
     out["fid_features"] = fid_feature_vectors(feats, pairs) if feats is not None else None
     lp = _lpips(settings)

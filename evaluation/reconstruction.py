@@ -39,12 +39,14 @@ class FieldScores:
 
 
 @torch.no_grad()
-def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0) -> FieldScores:
-    """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks."""
-    p = torch.from_numpy(np.asarray(pred, np.float32))[None, None]
-    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None]
-    free = torch.from_numpy(~np.asarray(solid, bool))
-    wk = torch.from_numpy(np.asarray(wake, bool)) & free
+def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0, device: str = "cpu") -> FieldScores:
+    """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks; computed on ``device``
+    (a GPU gives the same scores to fp32 rounding, TF32 kept off by the evaluation)."""
+    dev = torch.device(device)
+    p = torch.from_numpy(np.asarray(pred, np.float32))[None, None].to(dev)
+    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None].to(dev)
+    free = torch.from_numpy(~np.asarray(solid, bool)).to(dev)
+    wk = torch.from_numpy(np.array(wake, bool)).to(dev) & free
     # Hull voxels carry no prediction target; give both fields the truth there.
     p = torch.where(free, p, t)
     pf, tf = p[0, 0][free], t[0, 0][free]
@@ -77,12 +79,13 @@ def mid_slices(v: torch.Tensor) -> torch.Tensor:
     return torch.cat([v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]], 0)
 
 
-def masked_pair(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
-    """(pred, truth) as (1, 1, R, R, R) tensors over the whole volume and over the wake region
-    (outside it both set to the freestream, 1); hull voxels take the truth in both."""
-    p = torch.from_numpy(np.where(solid, truth, pred).astype(np.float32))[None, None]
-    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None]
-    w = torch.from_numpy(np.asarray(wake, bool))[None, None]
+def masked_pair(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, device: str = "cpu") -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
+    """(pred, truth) as (1, 1, R, R, R) tensors on ``device`` over the whole volume and over the
+    wake region (outside it both set to the freestream, 1); hull voxels take the truth in both."""
+    dev = torch.device(device)
+    p = torch.from_numpy(np.where(solid, truth, pred).astype(np.float32))[None, None].to(dev)
+    t = torch.from_numpy(np.asarray(truth, np.float32))[None, None].to(dev)
+    w = torch.from_numpy(np.array(wake, bool))[None, None].to(dev)
     return {"all": (p, t), "wake": (torch.where(w, p, 1.0), torch.where(w, t, 1.0))}
 
 

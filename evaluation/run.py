@@ -65,6 +65,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         fid_encoder=fid,
         lpips_net=str(ev.lpips_net),
         tie_break_samples=int(ev.tie_break_samples),
+        device=str(ev.device),
     )
     # which conditions each checkpoint has seen: the headline is on those none of them saw
     provs = provenances(sources)

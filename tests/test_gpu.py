@@ -41,3 +41,20 @@ def test_pipeline_on_cuda_matches_the_cpu(tiny_checkpoints):
     # the cached CPU module was not moved by the GPU pipeline
     again = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True)
     assert not next(again.volume_net.parameters()).is_cuda
+
+
+def test_reconstruction_scores_on_cuda_match_the_cpu(rng):
+    import numpy as np
+
+    from evaluation.reconstruction import field_scores
+
+    truth = (1 + 0.05 * rng.standard_normal((48, 48, 48))).astype(np.float32)
+    pred = truth + 0.02 * rng.standard_normal(truth.shape).astype(np.float32)
+    solid = np.zeros(truth.shape, bool)
+    solid[20:28, 20:28, 20:28] = True
+    wake = np.zeros(truth.shape, bool)
+    wake[28:, 16:32, 16:32] = True
+    cpu = field_scores(pred, truth, solid, wake)
+    gpu = field_scores(pred, truth, solid, wake, device="cuda")
+    for k, v in vars(cpu).items():
+        assert getattr(gpu, k) == pytest.approx(v, rel=1e-4, abs=1e-5), k

@@ -67,3 +67,22 @@ def test_example_figures_read_paths_and_never_plan(oracle_records, small_dataset
     example_trajectories(ds, records, [TruthSource(), CurrentSource()], [(float(ds.speed[5]), float(ds.angle[5]))], tmp_path / "figures", among=[0, 5], n_shown=3)
     assert set(drawn) == {"current", "cfd", "oracle_truth", "oracle_current"}
     assert all(len(p) == 3 for p in drawn.values())
+
+
+def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_dataset, tmp_path):
+    """eval.device=auto on a machine without CUDA resolves to the CPU, and the scores computed
+    there are the default path's, to the bit."""
+    import torch
+
+    from evaluation.reconstruction import field_scores
+    from evaluation.selection import resolve_device
+    from surrogates.data import load_dataset
+
+    if not torch.cuda.is_available():
+        assert resolve_device("auto") == "cpu"
+    ds = load_dataset(small_dataset)
+    truth = ds.velocity[3] / ds.speed[3]
+    pred = truth * 1.01
+    wake = np.zeros(truth.shape, bool)
+    wake[20:] = True
+    assert field_scores(pred, truth, ds.solid, wake) == field_scores(pred, truth, ds.solid, wake, device=resolve_device("cpu"))
