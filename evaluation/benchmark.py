@@ -11,6 +11,7 @@ interrupted run resumes where it stopped and gives identical tables.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -60,7 +61,16 @@ def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[s
 
 def _encoder_fingerprint(path: str | None) -> str | None:
     """The FID encoder enters the cache key by content: a retrained encoder is new features."""
-    return file_fingerprint(path) if path and Path(path).is_file() else None
+    if not path or not Path(path).is_file():
+        return None
+    st = Path(path).stat()
+    return _content_fingerprint(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _content_fingerprint(path: str, mtime_ns: int, size: int) -> str:
+    """Hashed once per file version (the key changes when the file is rewritten)."""
+    return file_fingerprint(path)
 
 
 def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:

@@ -86,3 +86,21 @@ def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_d
     wake = np.zeros(truth.shape, bool)
     wake[20:] = True
     assert field_scores(pred, truth, ds.solid, wake) == field_scores(pred, truth, ds.solid, wake, device=resolve_device("cpu"))
+
+
+def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_dataset, tmp_path):
+    import os
+
+    from evaluation.benchmark import cache_path
+
+    enc = tmp_path / "fid" / "model.ckpt"
+    enc.parent.mkdir()
+    enc.write_bytes(b"encoder one")
+    settings = BenchmarkSettings(dataset=str(small_dataset), fid_encoder=str(enc))
+    key = lambda: cache_path(tmp_path, settings, 3, 2.0, 20.0, "patchgan", "abc", True)  # noqa: E731
+    first = key()
+    enc.write_bytes(b"encoder two, retrained")
+    os.utime(enc, ns=(1, 10**18))
+    assert key() != first
+    # planning-only records do not depend on the encoder at all
+    assert cache_path(tmp_path, settings, 3, 2.0, 20.0, "cfd", "cfd", False) == cache_path(tmp_path, BenchmarkSettings(dataset=str(small_dataset)), 3, 2.0, 20.0, "cfd", "cfd", False)
