@@ -8,7 +8,7 @@ import torch
 from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
-SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus candidates such as patchgan/averaged.ckpt
+SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
 EXPECTED = {"slice2d", "patchgan", "gan2d3d_sa", "fid_encoder", "current_nn", "cfd_nn"}
 
 
