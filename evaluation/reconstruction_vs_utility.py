@@ -91,8 +91,8 @@ def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_b
     best = max(point, key=lambda k: abs(point[k]))
     bi = list(metrics).index(best)
     t = Table(
-        f"Which reconstruction metric tracks energy benefit best? |Spearman| of {best} minus |Spearman| of each other metric, across checkpoints, 95 % interval over {n_boot} nested resamples (runs, checkpoints within runs, conditions; the same draws for both metrics)",
-        ["metric A", "metric B", "|rho A| - |rho B|", "95 % interval", "A beyond noise"],
+        f"Which reconstruction metric tracks energy benefit best? abs(Spearman) of {best} minus abs(Spearman) of each other metric, across checkpoints, 95 % interval over {n_boot} nested resamples (runs, checkpoints within runs, conditions; the same draws for both metrics)",
+        ["metric A", "metric B", "abs(rho A) - abs(rho B)", "95 % interval", "A beyond noise"],
     )
     for k, v in point.items():
         if k == best:
