@@ -1,6 +1,5 @@
 """Benefit intervals: paired bootstrap over conditions and starts."""
 
-import numpy as np
 import pytest
 
 from evaluation.aggregate import Aggregate
