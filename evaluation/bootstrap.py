@@ -20,6 +20,9 @@ def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_
     (``stat`` may return a scalar or an array: one value per paired statistic)."""
     if n_units < 1 or n_boot < 1:
         return np.full((int(max(n_boot, 0)),), np.nan)
+    if n_units == 1:  # every draw is the one unit (scipy needs two); the spread is zero, honestly
+        v = np.asarray(stat(np.zeros(1, int)), float)
+        return np.repeat(v[..., None], int(n_boot), axis=-1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # nan statistics and degenerate draws are handled below
         res = bootstrap(

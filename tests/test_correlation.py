@@ -117,3 +117,10 @@ def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng
     # paired: the same draws for both metrics, so a rescaled copy of a metric agrees on every draw
     ok = np.isfinite(draws).all(0)
     assert np.allclose(np.abs(draws[0][ok]), np.abs(draws[1][ok]))
+
+
+def test_one_unit_gives_a_degenerate_interval_not_an_error():
+    from evaluation.bootstrap import bootstrap_interval, resample_distribution
+
+    assert resample_distribution(lambda idx: [1.0, 2.0], 1, 5).shape == (2, 5)
+    assert bootstrap_interval(lambda idx: 3.0, 1, 10) == (3.0, 3.0)
