@@ -94,8 +94,11 @@ def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
     rows = {(r[0], r[1]): r for r in out["tables"]["table_correlation"]}
     assert len(out["summaries"]) == 4
     sp = rows[("mse", "energy_benefit")]
-    assert sp[6] == 4 and sp[7] == 3  # 4 checkpoints, 3 held-out conditions
-    assert np.isfinite(sp[2]) and np.isfinite(sp[4])
+    out_cols = ["metric", "utility", "spearman", "sp_iv", "sp_iv_runs", "kendall", "kd_iv", "checkpoints", "runs", "conditions"]
+    col = {c: i for i, c in enumerate(out_cols)}
+    assert len(sp) == len(out_cols)
+    assert sp[col["checkpoints"]] == 4 and sp[col["runs"]] == 2 and sp[col["conditions"]] == 3  # 2 runs of 2 epochs, 3 held-out conditions
+    assert np.isfinite(sp[col["spearman"]]) and np.isfinite(sp[col["kendall"]])
     assert list((tmp_path / "sweep").rglob("correlation/mse_vs_energy_benefit.png"))
 
 
