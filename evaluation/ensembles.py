@@ -31,7 +31,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from .sources import FIELD, file_fingerprint
+from .sources import FIELD, device_suffix, file_fingerprint
 
 COMBINES = ("expected_energy", "mean_field", "risk_q90")
 RISK_QUANTILE = 0.9
@@ -94,8 +94,7 @@ class EnsembleSource:
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
         if not self.fingerprint:
-            device = "" if str(self.device) == "cpu" else f"-{str(self.device).replace(':', '')}-fp32"
-            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device])
+            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device)])
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
             self.fingerprint = f"{self.members_fingerprint}-{self.combine}"
         else:

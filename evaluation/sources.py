@@ -38,6 +38,12 @@ def file_fingerprint(*paths: str | Path) -> str:
     return h.hexdigest()[:12]
 
 
+def device_suffix(device) -> str:
+    """A GPU's kernels give other low bits than the CPU's: results of the two never share a cache
+    entry (CPU keys stay as they always were)."""
+    return "" if str(device) == "cpu" else f"-{str(device).replace(':', '')}-fp32"
+
+
 @dataclass
 class CheckpointSource:
     """The hierarchical pipeline of a slice-model and a 3D-model checkpoint."""
@@ -57,10 +63,7 @@ class CheckpointSource:
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
         if not self.fingerprint:
-            # a GPU's kernels give other low bits than the CPU's: results of the two never share a
-            # cache entry (CPU keys stay as they always were)
-            device = "" if str(self.device) == "cpu" else f"-{str(self.device).replace(':', '')}-fp32"
-            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device)
 
     def __getstate__(self):
         d = self.__dict__.copy()
