@@ -23,7 +23,7 @@ from typing import Sequence
 
 import numpy as np
 
-from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, tie_break_spread, voxel_to_metres, waypoint_path_metrics
+from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, voxel_to_metres, waypoint_path_metrics
 from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
@@ -191,7 +191,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             _write_json(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
             continue
         field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
-        res = plan(field, solid, goal, starts, h, method=src.method, heuristic=src.heuristic)
+        seeds = range(getattr(src, "tie_break_samples", 0))  # current's noise floor, from its own search
+        res = plan(field, solid, goal, starts, h, method=src.method, heuristic=src.heuristic, tie_break_seeds=seeds)
         out = {
             "planner": src.name,
             "kind": src.kind,
@@ -206,7 +207,7 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
         if hasattr(src, "record_extras"):  # ensembles: the chosen paths' energy on every member
             out.update(src.record_extras(res.paths, speed, angle, ds.resolution, h))
         if getattr(src, "tie_break_samples", 0) > 0:
-            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in tie_break_spread(field, solid, goal, starts, h, range(src.tie_break_samples))]
+            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in res.tie_break_paths]
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:

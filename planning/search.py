@@ -35,7 +35,9 @@ class PlanResult:
 
     paths: K arrays (L_k, 3) int voxel indices, start first, goal last; costs: (K,) J on the
     field planned on; search_seconds: wall time of the search alone (s); expanded: nodes taken
-    off the open set (summed over starts for A*); method, heuristic, queue: what ran.
+    off the open set (summed over starts for A*); method, heuristic, queue: what ran;
+    tie_break_paths: one list of K random optimal paths per seed of ``tie_break_seeds`` (from
+    the same search; empty unless asked for).
     """
 
     paths: list[np.ndarray]
@@ -46,6 +48,7 @@ class PlanResult:
     heuristic: str | None = None
     queue: str = "heap"
     per_start_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tie_break_paths: list[list[np.ndarray]] = field(default_factory=list)
 
 
 class PaddedGrid:
@@ -124,6 +127,7 @@ def plan(
     queue: str = "auto",
     tie_break: str = "geometric",
     tie_seed: int = 0,
+    tie_break_seeds: Sequence[int] = (),
 ) -> PlanResult:
     """Minimum-energy paths from each start to ``goal``.
 
@@ -140,6 +144,8 @@ def plan(
     closest to the straight start-goal segment (least summed squared distance of its voxels
     from it), ``"random"`` a random optimal path (seeded by ``tie_seed``), ``"parent"`` whatever
     the search's queue order left. Only the field planned on and the geometry decide.
+    ``tie_break_seeds`` (exact method) also returns, from the same search, one set of random
+    optimal paths per seed (what :func:`tie_break_spread` gives, without searching again).
     """
     if method not in METHODS:
         raise PlanningError(f"method: expected one of {METHODS}, got {method!r}")
@@ -158,7 +164,8 @@ def plan(
         _check_reachable(costs, st)
         paths = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len)
         secs = time.perf_counter() - t0
-        return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used)
+        spread = [_extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, "random", int(seed), max_len) for seed in tie_break_seeds]
+        return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used, tie_break_paths=spread)
 
     free_force = drag.force(v[~s])
     h_per_m = float(free_force.min() if heuristic == "admissible" else free_force.mean())

@@ -195,3 +195,20 @@ def test_tie_breaks_keep_the_optimum_and_the_geometric_one_hugs_the_line():
     assert np.array_equal(again.paths[0], geo.paths[0])  # deterministic, and the default
     with pytest.raises(PlanningError, match="tie_break"):
         plan(v, solid, goal, [start], 1.0, tie_break="luck")
+
+
+def test_tie_break_paths_from_the_planning_search_equal_tie_break_spread():
+    """One search serves the plan and its random tie-breaks: the same paths as searching again."""
+    from planning import plan, tie_break_spread
+
+    rng = np.random.default_rng(3)
+    v = np.ones((14, 12, 10))
+    v[4:9, 3:8, 2:6] = 1.0 + rng.uniform(0, 0.2, (5, 5, 4))
+    solid = np.zeros(v.shape, bool)
+    solid[6:8, 5:7, 0:4] = True
+    starts = [(13, 1, 1), (13, 10, 8), (13, 6, 5)]
+    r = plan(v, solid, (0, 6, 5), starts, 2.0, tie_break_seeds=[0, 1, 2])
+    again = tie_break_spread(v, solid, (0, 6, 5), starts, 2.0, [0, 1, 2])
+    assert len(r.tie_break_paths) == 3
+    assert all(np.array_equal(a, b) for s1, s2 in zip(r.tie_break_paths, again) for a, b in zip(s1, s2))
+    assert plan(v, solid, (0, 6, 5), starts, 2.0).tie_break_paths == []
