@@ -123,7 +123,8 @@ class EnsembleSource:
 
             self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True) for p in self.volume_ckpts]
         t0 = time.perf_counter()
-        fields = np.stack([pipe.predict(speed, angle, resolution, latent_seed=z).velocity for pipe in self._pipes for z in self._latent_seeds()])
+        # the latent samples of one checkpoint go through its generators as one batch
+        fields = np.concatenate([pipe.predict_many(speed, angle, resolution, self._latent_seeds())[0] for pipe in self._pipes])
         out = (fields, time.perf_counter() - t0)
         _MEMBER_CACHE.clear()
         _MEMBER_CACHE[key] = out

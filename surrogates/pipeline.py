@@ -128,41 +128,56 @@ class SurrogatePipeline:
             if rng is not None:
                 rng.check(float(speed), float(angle), self._where)
 
-    @torch.no_grad()
     def predict(self, speed: float, angle: float, resolution: int | None = None, latent_seed: int | None = None) -> Prediction:
         """The field at (``speed`` m/s, ``angle`` deg), (R, R, R) m/s at ``resolution`` (the
         model's own when None). ``latent_seed``: None uses the zero latent (the generator's
         mode, deterministic); an int draws both generators' z ~ N(0, I) from that seed."""
+        fields, times = self.predict_many(speed, angle, resolution, [latent_seed])
+        return Prediction(fields[0], *times)
+
+    @torch.no_grad()
+    def predict_many(self, speed: float, angle: float, resolution: int | None = None, latent_seeds=(None,)) -> tuple[np.ndarray, tuple[float, float, float]]:
+        """K fields of one condition in one batched call of each generator, one per entry of
+        ``latent_seeds`` (as :meth:`predict`): (K, R, R, R) m/s float32 and the (slice, volume,
+        resize) seconds of the whole batch."""
         self.check_condition(speed, angle)
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2):
             raise ValueError(f"{self._where}: resolution {resolution!r}: expected a whole number of voxels per edge >= 2 (e.g. 64 or 128), or None for the model's own")
+        seeds = list(latent_seeds)
+        if not seeds:
+            raise ValueError(f"{self._where}: latent_seeds: expected at least one entry (None: the zero latent)")
+        K = len(seeds)
         speed, angle = float(speed), float(angle)
         dev = self.device
-        s = torch.tensor([float(speed)], device=dev)
-        a = torch.tensor([float(angle)], device=dev)
+        s = torch.full((K,), speed, device=dev)
+        a = torch.full((K,), angle, device=dev)
+        # each seed draws its slice latent, then its volume latent, as a single prediction would
+        zs, zv = [], []
+        for seed in seeds:
+            if seed is None:
+                zs.append(torch.zeros(1, self.slice_net.latent_dim))
+                zv.append(torch.zeros(1, self.volume_net.latent_dim))
+            else:
+                gen = torch.Generator().manual_seed(int(seed))
+                zs.append(torch.randn(1, self.slice_net.latent_dim, generator=gen))
+                zv.append(torch.randn(1, self.volume_net.latent_dim, generator=gen))
+        z_slice, z_volume = torch.cat(zs).to(dev), torch.cat(zv).to(dev)
         _sync(dev)
         t0 = time.perf_counter()
-        gen = None if latent_seed is None else torch.Generator().manual_seed(int(latent_seed))
-
-        def latent(dim):
-            if gen is None:
-                return torch.zeros(1, dim, device=dev)
-            return torch.randn(1, dim, generator=gen).to(dev)
-
-        planes = self.slice_net(s, a, latent(self.slice_net.latent_dim))
+        planes = self.slice_net(s, a, z_slice)
         if planes.shape[-1] != self.resolution:
             planes = F.interpolate(planes, size=(self.resolution,) * 2, mode="bilinear", align_corners=False)
         _sync(dev)
         t1 = time.perf_counter()
-        vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, latent(self.volume_net.latent_dim))
-        vol = (vol * float(speed)).clamp_min(0.0)
+        vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, z_volume)
+        vol = (vol * speed).clamp_min(0.0)
         _sync(dev)
         t2 = time.perf_counter()
         if resolution is not None and int(resolution) != vol.shape[-1]:
             vol = F.interpolate(vol, size=(int(resolution),) * 3, mode="trilinear", align_corners=False)
-        out = vol[0, 0].float().cpu().numpy()
+        out = vol[:, 0].float().cpu().numpy()
         t3 = time.perf_counter()
-        return Prediction(out, t1 - t0, t2 - t1, t3 - t2)
+        return out, (t1 - t0, t2 - t1, t3 - t2)
 
 
 @functools.lru_cache(maxsize=16)

@@ -84,3 +84,15 @@ def test_unsafe_checkpoint_refused(tmp_path):
         pickle.dump({"state_dict": Evil()}, fh)
     with pytest.raises(CheckpointError, match="weights_only"):
         load_module(bad)
+
+
+def test_latent_samples_in_one_batch_match_one_at_a_time(tiny_checkpoints):
+    from surrogates.pipeline import SurrogatePipeline
+
+    pipe = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
+    seeds = [None, 3, 4]
+    batch, _ = pipe.predict_many(2.0, 20.0, 32, seeds)
+    one = np.stack([pipe.predict(2.0, 20.0, 32, latent_seed=z).velocity for z in seeds])
+    assert batch.shape == (3, 32, 32, 32)
+    np.testing.assert_allclose(batch, one, rtol=1e-4, atol=1e-5)
+    assert not np.allclose(batch[1], batch[2])  # different seeds, different fields
