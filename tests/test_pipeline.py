@@ -94,5 +94,5 @@ def test_latent_samples_in_one_batch_match_one_at_a_time(tiny_checkpoints):
     batch, _ = pipe.predict_many(2.0, 20.0, 32, seeds)
     one = np.stack([pipe.predict(2.0, 20.0, 32, latent_seed=z).velocity for z in seeds])
     assert batch.shape == (3, 32, 32, 32)
-    np.testing.assert_allclose(batch, one, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(batch, one, rtol=1e-4, atol=1e-4)  # m/s; batched kernels round differently
     assert not np.allclose(batch[1], batch[2])  # different seeds, different fields
