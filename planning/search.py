@@ -248,10 +248,7 @@ def tie_break_spread(
     Returns ``[paths for seed in seeds]``; each is a list of K (L, 3) voxel paths, all of the
     optimal cost on ``velocity``.
     """
-    v, s, goal, st, grid, force, blocked, lengths, g, targets, max_len = _prepare(velocity, solid, goal, starts, voxel_m, drag)
-    dist, parent, _, _ = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "auto")
-    _check_reachable(dist[targets], st)
-    return [_extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, "random", int(seed), max_len) for seed in seeds]
+    return plan(velocity, solid, goal, starts, voxel_m, drag=drag, tie_break_seeds=seeds).tie_break_paths
 
 
 def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:
