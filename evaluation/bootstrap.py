@@ -47,6 +47,11 @@ def percentile_interval(values: np.ndarray, level: float = 0.95) -> tuple[float,
     return float(np.quantile(ok, a)), float(np.quantile(ok, 1 - a))
 
 
+def interval_text(lo: float, hi: float, digits: int = 2) -> str:
+    """``[lo, hi]`` with signs, as every report table prints an interval; ``n/a`` when undefined."""
+    return f"[{lo:+.{digits}f}, {hi:+.{digits}f}]" if np.isfinite(lo) else "n/a"
+
+
 def bootstrap_interval(stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
     """Percentile interval of a scalar ``stat(indices)`` over resamples of ``n_units`` units."""
     return percentile_interval(resample_distribution(stat, n_units, n_boot, seed), level)

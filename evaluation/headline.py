@@ -14,7 +14,7 @@ import numpy as np
 
 from .aggregate import Aggregate
 from .benefit import BenefitArrays, benefit_draws
-from .bootstrap import percentile_interval
+from .bootstrap import interval_text, percentile_interval
 from .sources import TRAJECTORY
 from .table import Table
 
@@ -87,5 +87,5 @@ def paired_difference_table(agg: Aggregate, label: str, n_boot: int = 1000, seed
     )
     for i, j in pairs:
         lo, hi = percentile_interval(draws[i] - draws[j])
-        t.rows.append([rows[i], rows[j], float(values[i] - values[j]), f"[{lo:+.1f}, {hi:+.1f}]" if np.isfinite(lo) else "n/a", "yes" if np.isfinite(lo) and (lo > 0 or hi < 0) else "no"])
+        t.rows.append([rows[i], rows[j], float(values[i] - values[j]), interval_text(lo, hi, 1), "yes" if np.isfinite(lo) and (lo > 0 or hi < 0) else "no"])
     return t

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .aggregate import Aggregate
+from .bootstrap import interval_text
 
 
 def _plt():
@@ -113,7 +114,7 @@ def correlation_scatters(summaries: list[dict], correlations: list, folder: Path
                 ax.annotate(r["checkpoint"], (xi, yi), fontsize=6)
         ax.set_xlabel(f"{c.metric} (held-out conditions)")
         ax.set_ylabel(f"{c.utility.replace('_', ' ')} recovered (%)")
-        iv = f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"
+        iv = interval_text(c.low, c.high)
         ax.set_title(f"Spearman {c.value:+.2f}, 95 % interval {iv}\n{c.n_checkpoints} checkpoints, {c.n_conditions} conditions", fontsize=9)
         out = folder / f"{c.metric}_vs_{c.utility}.png"
         fig.savefig(out, dpi=80)

@@ -9,6 +9,7 @@ import numpy as np
 from .reconstruction import frechet_distance
 from .aggregate import Aggregate
 from .benefit import bin_benefit
+from .bootstrap import interval_text, percentile_interval
 from .table import Table
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
@@ -81,7 +82,6 @@ def sweep_data(records: Sequence[dict], names: Sequence[str], runs: dict[str, st
 def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_boot: int) -> Table | None:
     """|rho| of the strongest metric minus |rho| of each other, energy benefit, with intervals
     from the same nested draws (runs, checkpoints within runs, conditions)."""
-    from .bootstrap import percentile_interval
     from .correlation import rank_correlation
 
     point = {k: rank_correlation(data.metric_values(k), data.utility_values("energy_benefit")) for k in metrics if k not in data.features}
@@ -98,13 +98,12 @@ def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_b
         if k == best:
             continue
         lo, hi = percentile_interval(np.abs(draws[bi]) - np.abs(draws[list(metrics).index(k)]))
-        t.rows.append([best, k, abs(point[best]) - abs(v), f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", "yes" if np.isfinite(lo) and lo > 0 else "no"])
+        t.rows.append([best, k, abs(point[best]) - abs(v), interval_text(lo, hi), "yes" if np.isfinite(lo) and lo > 0 else "no"])
     return t
 
 
 def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, Table, list, Table | None]:
     """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a sweep."""
-    from .bootstrap import percentile_interval
     from .correlation import across_checkpoints, run_resampled, within_checkpoints
 
     metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
@@ -115,15 +114,13 @@ def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, 
     found = []
     n_runs = len(set(data.runs or data.names))
     nested = {u: run_resampled(data, metrics, u, "spearman", n_boot, seed) for u in UTILITY_METRICS}
-    pct = lambda d: percentile_interval(d)  # noqa: E731
     for i, k in enumerate(metrics):
         for u in UTILITY_METRICS:
             sp = across_checkpoints(data, k, u, "spearman", n_boot, seed)
             kd = across_checkpoints(data, k, u, "kendall", n_boot, seed)
             found += [sp, kd]
-            iv = lambda c: f"[{c.low:+.2f}, {c.high:+.2f}]" if np.isfinite(c.low) else "n/a"  # noqa: E731
-            lo, hi = pct(nested[u][i])
-            corr.rows.append([k, u, sp.value, iv(sp), f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", kd.value, iv(kd), sp.n_checkpoints, n_runs, sp.n_conditions])
+            lo, hi = percentile_interval(nested[u][i])
+            corr.rows.append([k, u, sp.value, interval_text(sp.low, sp.high), interval_text(lo, hi), kd.value, interval_text(kd.low, kd.high), sp.n_checkpoints, n_runs, sp.n_conditions])
     differences = metric_difference_table(data, metrics, nested["energy_benefit"], n_boot)
     per = Table("Per-condition view: Spearman across conditions, within each checkpoint, between the condition's reconstruction metric and its energy regret against cfd (% above the optimum); median and range over checkpoints", ["reconstruction metric", "median", "min", "max", "checkpoints", "conditions"])
     for k in metrics:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aggregate import Aggregate
-from .bootstrap import bootstrap_interval
+from .bootstrap import bootstrap_interval, interval_text
 from .correlation import rank_correlation
 from .table import Table
 
@@ -50,5 +50,5 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
         cs, cr = d["spread"].mean(1), d["regret"].mean(1)
         rho_c = rank_correlation(cs, cr)
         lo, hi = bootstrap_interval(lambda idx: rank_correlation(cs[idx], cr[idx]), len(cs), n_boot, seed=seed) if np.isfinite(rho_c) else (np.nan, np.nan)
-        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), rho_c, f"[{lo:+.2f}, {hi:+.2f}]" if np.isfinite(lo) else "n/a", 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
+        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), rho_c, interval_text(lo, hi), 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
     return t
