@@ -38,15 +38,14 @@ def spread_and_regret(agg: Aggregate, planner: str, mask: np.ndarray | None = No
 
 
 def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0) -> Table | None:
-    rows = [p for p in agg.surrogates() if spread_and_regret(agg, p) is not None]
-    if not rows:
+    found = {p: d for p in agg.surrogates() if (d := spread_and_regret(agg, p)) is not None}
+    if not found:
         return None
     t = Table(
         f"Ensemble spread against regret on {label} conditions: spread = width of the members' 90 % range of the chosen path's energy (% of their mean); regret = true energy above cfd's from the same start (%); Spearman with a 95 % interval over conditions ({n_boot} resamples); coverage = true energy inside the members' 90 % range",
         ["row", "members", "trajectories", "Spearman, trajectories", "Spearman, conditions", "95 % interval (conditions)", "coverage %", "mean spread %", "mean regret %"],
     )
-    for p in rows:
-        d = spread_and_regret(agg, p)
+    for p, d in found.items():
         cs, cr = d["spread"].mean(1), d["regret"].mean(1)
         rho_c = rank_correlation(cs, cr)
         lo, hi = bootstrap_interval(lambda idx: rank_correlation(cs[idx], cr[idx]), len(cs), n_boot, seed=seed) if np.isfinite(rho_c) else (np.nan, np.nan)
