@@ -149,99 +149,128 @@ def reverse_dijkstra(force, blocked, offsets, lengths, goal, targets):
     return dist, parent, expanded
 
 
+BUCKET_CHUNK = 4096  # entries per chunk of the bucket queue's pool
+
+
 @njit(cache=True)
-def reverse_buckets(force, blocked, offsets, lengths, goal, targets, delta, n_buckets):
+def reverse_buckets(force, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 
     Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
     every node in the lowest non-empty bucket already has its final cost (any cheaper route would
     pass through a queued node at least ``delta`` cheaper, in an earlier bucket, and those are
-    empty), so a bucket is settled in any fixed order and the result is exact. Buckets are doubly
-    linked lists indexed per node, giving O(1) push, pop and decrease-key; ``n_buckets`` >
-    max edge cost / delta + 1 slots are reused cyclically. The caller picks this queue only when
-    the drag range is narrow enough that few buckets are scanned empty. Same returns as
-    :func:`reverse_dijkstra`.
+    empty), so a bucket is settled in any fixed order and the result is exact. ``n_buckets`` (a
+    power of two) > max edge cost / delta + 1 slots are reused cyclically; a relaxation never
+    lands in the bucket being settled (it adds at least ``delta``).
+
+    Lazy deletion: an improved node is pushed again and its stale entries are skipped when popped,
+    so a push is one sequential write and nothing is unlinked (1.8 pushes per node at 128^3). Each
+    bucket is a stack of fixed-size chunks (``chunk`` entries, ``BUCKET_CHUNK`` in use) drawn
+    from one pool of ``n_chunks``; a spent chunk goes back to the pool. One float64 array carries the whole node
+    state, so a neighbour costs one load: +inf unseen, the tentative cost (> 0) while queued,
+    minus the final cost once settled, -inf blocked; a relaxation ``nd < work[w]`` is then false
+    for settled and blocked nodes without a separate test. Against the previous doubly linked
+    buckets this is 1.5x faster at 128^3 (``benchmarks/planner.py``).
+
+    Returns (dist, parent, expanded, overflow) as :func:`reverse_dijkstra` plus ``overflow``: True
+    when the pool ran out of chunks (the result is then incomplete; call again with more).
     """
     P = force.shape[0]
-    dist = np.full(P, INF)
+    C = chunk
+    mask = n_buckets - 1
+    work = np.full(P, INF)
     parent = np.full(P, -1, np.int32)
-    state = np.zeros(P, np.int8)  # 0 unseen, 1 queued, 2 settled or blocked
     for n in range(P):
         if blocked[n]:
-            state[n] = 2
-    nxt = np.empty(P, np.int32)
-    prv = np.empty(P, np.int32)
-    slot_of = np.empty(P, np.int32)
-    head = np.full(n_buckets, -1, np.int32)
+            work[n] = -INF
+    pool = np.empty(n_chunks * C, np.int32)
+    link = np.empty(n_chunks, np.int32)  # the chunk below this one in its bucket, or the next free one
+    for c in range(n_chunks - 1):
+        link[c] = c + 1
+    link[n_chunks - 1] = -1
+    free = 0
+    top = np.full(n_buckets, -1, np.int32)  # each bucket's top chunk (-1: empty)
+    fill = np.zeros(n_buckets, np.int32)  # entries in that top chunk; chunks below it are full
     inv = 1.0 / delta
     is_target = np.zeros(P, np.uint8)
     uniq = np.unique(targets)
     for t in uniq:
         is_target[t] = 1
     remaining = uniq.shape[0]
-    dist[goal] = 0.0
-    head[0] = goal
-    nxt[goal] = -1
-    prv[goal] = -1
-    slot_of[goal] = 0
-    state[goal] = 1
-    queued = 1
+    work[goal] = 0.0
+    top[0] = free
+    free = link[free]
+    link[top[0]] = -1
+    pool[top[0] * C] = goal
+    fill[0] = 1
     current = 0
+    empty_run = 0
     expanded = 0
+    overflow = False
+    done = False
     nnb = offsets.shape[0]
     offs = offsets.astype(np.int32)
-    while queued > 0:
-        slot = current % n_buckets
-        u = head[slot]
-        if u == -1:
-            current += 1
+    while empty_run < n_buckets and not done:
+        slot = current & mask
+        current += 1
+        if top[slot] == -1:
+            empty_run += 1
             continue
-        q = nxt[u]
-        head[slot] = q
-        if q != -1:
-            prv[q] = -1
-        queued -= 1
-        state[u] = 2
-        du = dist[u]
-        expanded += 1
-        if is_target[u]:
-            remaining -= 1
-            if remaining == 0:
+        empty_run = 0
+        while top[slot] != -1:
+            c = top[slot]
+            base = c * C
+            f = fill[slot]
+            while f > 0:
+                f -= 1
+                u = pool[base + f]
+                du = work[u]
+                if not du > 0.0 and u != goal:  # a stale entry: settled earlier
+                    continue
+                work[u] = -du
+                expanded += 1
+                if is_target[u]:
+                    remaining -= 1
+                    if remaining == 0:
+                        done = True
+                        break
+                fu = force[u]
+                for k in range(nnb):
+                    w = u + offs[k]
+                    nd = du + fu * lengths[k]
+                    if nd < work[w]:
+                        work[w] = nd
+                        parent[w] = u
+                        s2 = np.int64(nd * inv) & mask
+                        t2 = top[s2]
+                        f2 = fill[s2]
+                        if t2 == -1 or f2 == C:
+                            if free == -1:
+                                overflow = True
+                                done = True
+                                break
+                            nc = free
+                            free = link[nc]
+                            link[nc] = t2
+                            top[s2] = nc
+                            t2 = nc
+                            f2 = 0
+                        pool[t2 * C + f2] = w
+                        fill[s2] = f2 + 1
+                if done:
+                    break
+            if done:
                 break
-        fu = force[u]
-        for k in range(nnb):
-            w = u + offs[k]
-            sw = state[w]
-            if sw == 2:
-                continue
-            nd = du + fu * lengths[k]
-            if nd < dist[w]:
-                if sw == 1:  # decrease-key: unlink from its bucket
-                    a = prv[w]
-                    b = nxt[w]
-                    if a != -1:
-                        nxt[a] = b
-                    else:
-                        head[slot_of[w]] = b
-                    if b != -1:
-                        prv[b] = a
-                else:
-                    state[w] = 1
-                    queued += 1
-                s2 = np.int64(nd * inv) % n_buckets
-                dist[w] = nd
-                parent[w] = u
-                slot_of[w] = s2
-                h = head[s2]
-                nxt[w] = h
-                prv[w] = -1
-                if h != -1:
-                    prv[h] = w
-                head[s2] = w
+            below = link[c]
+            link[c] = free
+            free = c
+            top[slot] = below
+            fill[slot] = C if below != -1 else 0
+    dist = np.empty(P)
     for n in range(P):  # report only settled costs, as the heap search does
-        if state[n] != 2 or blocked[n]:
-            dist[n] = INF
-    return dist, parent, expanded
+        x = work[n]
+        dist[n] = -x if (x <= 0.0 and x > -INF) else INF
+    return dist, parent, expanded, overflow
 
 
 @njit(cache=True)

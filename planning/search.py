@@ -206,13 +206,19 @@ def _prepare(velocity, solid, goal, starts, voxel_m, drag):
     return v, s, goal, st, grid, force, blocked, lengths, g, targets, int(np.prod(v.shape)) + 1
 
 
-def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue):
+def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK):
     buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, shape, force=queue == "buckets")
     if buckets is None:
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
-    dist, parent, expanded = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, *buckets)
-    return dist, parent, expanded, "buckets"
+    delta, n_buckets = buckets
+    # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
+    n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
+    while True:
+        dist, parent, expanded, overflow = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk)
+        if not overflow:
+            return dist, parent, expanded, "buckets"
+        n_chunks *= 2
 
 
 def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len) -> list[np.ndarray]:
@@ -269,8 +275,8 @@ def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool
     if not force and 3 * max(shape) * fmax / fmin > np.prod(shape):
         return None
     delta = fmin * float(lengths.min()) * (1.0 - 1e-9)  # margin keeps rounding out of bucket edges
-    n_buckets = int(np.ceil(fmax * float(lengths.max()) / delta)) + 2
-    return delta, n_buckets
+    needed = int(np.ceil(fmax * float(lengths.max()) / delta)) + 2
+    return delta, 1 << (needed - 1).bit_length()  # a power of two: the slot is a mask, not a division
 
 
 def _check_reachable(costs, starts):

@@ -212,3 +212,25 @@ def test_tie_break_paths_from_the_planning_search_equal_tie_break_spread():
     assert len(r.tie_break_paths) == 3
     assert all(np.array_equal(a, b) for s1, s2 in zip(r.tie_break_paths, again) for a, b in zip(s1, s2))
     assert plan(v, solid, (0, 6, 5), starts, 2.0).tie_break_paths == []
+
+
+def test_bucket_pool_overflow_is_detected_and_retried():
+    """A bucket queue whose chunk pool is too small says so, and the search retries with a
+    larger pool to the heap's exact costs."""
+    from planning import kernels
+    from planning.search import DragModel, _prepare, _reverse_search, choose_queue
+
+    rng = np.random.default_rng(3)
+    v, solid, goal, starts = random_case(rng, 40)
+    _, _, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, DragModel())
+    delta, n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
+    assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
+    *_, overflow = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4)
+    assert overflow, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
+    heap, *_ = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "heap")
+    dist, _, expanded, used = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "buckets", n_chunks=n_buckets + 1, chunk=4)
+    assert used == "buckets" and expanded > 0
+    np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
+    both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled
+    assert both.sum() > 0.9 * np.isfinite(heap).sum()
+    np.testing.assert_allclose(dist[both], heap[both], rtol=1e-12)
