@@ -10,7 +10,8 @@ C x baselines + N x C x per-checkpoint, divided by ``eval.n_jobs``.
 
 Then the stages of one (checkpoint, condition) job, each timed alone (median of the conditions),
 with the paths they replaced timed beside them in the same run: torchmetrics' dense-kernel 3D
-SSIM (what ``field_scores`` called before) against ``surrogates.losses.ssim_map``, and the wake
+SSIM (what ``field_scores`` called before) against ``surrogates.losses.ssim_map`` with its in-place torch filters (the path a gradient
+takes) and with the fused numba filters evaluation uses, and the wake
 mask computed per job against the per-worker cache.
 """
 
@@ -58,7 +59,9 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         q = torch.from_numpy(np.asarray(truth, np.float32) / speed)[None, None]
         with torch.no_grad():
             rows.setdefault("reconstruction SSIM, torchmetrics 3D dense kernel (before)", []).append(_t(structural_similarity_index_measure, p, q, data_range=1.0, return_full_image=True)[0])
-            rows.setdefault("reconstruction SSIM, separable ssim_map (after)", []).append(_t(ssim_map, p, q)[0])
+            with torch.enable_grad():  # an input that wants a gradient takes the in-place torch filters
+                rows.setdefault("reconstruction SSIM, separable ssim_map, torch in-place filters (before)", []).append(_t(ssim_map, p.clone().requires_grad_(True), q)[0])
+            rows.setdefault("reconstruction SSIM, separable ssim_map, fused numba filters (after)", []).append(_t(ssim_map, p, q)[0])
         rows.setdefault("all reconstruction scores (field_scores)", []).append(_t(field_scores, field / speed, np.asarray(truth) / speed, solid, wake)[0])
         t, res = _t(plan, field, solid, ds.goal_index, starts, ds.voxel_m)
         rows.setdefault(f"exact search ({settings.n_starts} starts)", []).append(t)
@@ -111,7 +114,9 @@ def main() -> None:
         for name, secs, _ in stages:
             print(f"| {name} | {secs:.3f} |")
         d = dict((n, s) for n, s, _ in stages)
-        print(f"SSIM after / before: {d['reconstruction SSIM, separable ssim_map (after)'] / d['reconstruction SSIM, torchmetrics 3D dense kernel (before)']:.3f}; "
+        after = d["reconstruction SSIM, separable ssim_map, fused numba filters (after)"]
+        print(f"SSIM after / torchmetrics: {after / d['reconstruction SSIM, torchmetrics 3D dense kernel (before)']:.3f}; "
+              f"after / torch in-place separable: {after / d['reconstruction SSIM, separable ssim_map, torch in-place filters (before)']:.3f}; "
               f"wake mask after / before: {d['wake-region mask, per-worker cache (after)'] / max(d['wake-region mask, per job (before)'], 1e-9):.4f}\n")
 
 

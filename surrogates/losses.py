@@ -126,6 +126,13 @@ def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], 
     taps = tuple(float(v) for v in kernel.detach().cpu()) if torch.is_tensor(kernel) else tuple(float(v) for v in kernel)
     dims = x.dim() - 2
     r = len(taps) // 2
+    if padding == "reflect" and dims == 3 and x.device.type == "cpu" and x.dtype == torch.float32 and not (torch.is_grad_enabled() and x.requires_grad):
+        # no gradient wanted on a CPU: one fused pass per axis (surrogates.separable), 7x faster
+        from .separable import filter3d
+
+        B, C = x.shape[:2]
+        out = filter3d(x.detach().reshape(B * C, *x.shape[2:]).numpy(), np.asarray(taps))
+        return torch.from_numpy(out).reshape(x.shape)
     y = x
     if padding == "reflect":
         B, C = x.shape[:2]

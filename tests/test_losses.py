@@ -160,6 +160,23 @@ def test_separable_filter_matches_dense_convolution_and_its_gradient(dims):
     assert torch.autograd.gradcheck(lambda t: L.separable_filter(t, k), (x,))
 
 
+def test_cpu_forward_filter_equals_the_autograd_path():
+    """Without a gradient on a CPU, 3D fp32 filtering takes the fused numba passes
+    (surrogates.separable): the same numbers as the in-place torch path, edges included
+    (axes of 6 to 19 samples, an 11-tap window reflected at both ends)."""
+    from surrogates.separable import filter3d
+
+    x = torch.rand(2, 3, 6, 13, 19)
+    k = L.gaussian_kernel1d(1.5, 5, dtype=torch.float64)
+    torch_path = L.separable_filter(x.clone().requires_grad_(True), k).detach()
+    with torch.no_grad():
+        fast = L.separable_filter(x, k)
+    assert torch.allclose(fast, torch_path, atol=2e-7, rtol=0)
+    assert not torch.equal(fast, x)
+    with pytest.raises(ValueError, match="longer than 5"):
+        filter3d(np.zeros((1, 5, 8, 8), np.float32), k.numpy())
+
+
 def test_ssim_matches_torchmetrics_in_float64_and_stays_within_1e4_in_fp32(rng):
     """Fields of v / U sit near 1: the moments about the mean keep fp32 at the float64 value,
     where torchmetrics' own fp32 3D SSIM cancels to an error above 1e-3."""
