@@ -162,9 +162,10 @@ def plan(
         dist, parent, expanded, used = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, queue)
         costs = dist[targets]
         _check_reachable(costs, st)
-        paths = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len)
-        secs = time.perf_counter() - t0
-        spread = [_extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, "random", int(seed), max_len) for seed in tie_break_seeds]
+        t1 = time.perf_counter()
+        paths, spread = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len)
+        # the spread's paths come from the same DAGs; its share of the time is not the search's
+        secs = t1 - t0 + (time.perf_counter() - t1) / (1 + len(tie_break_seeds))
         return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used, tie_break_paths=spread)
 
     free_force = drag.force(v[~s])
@@ -221,21 +222,40 @@ def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue, n_c
         n_chunks *= 2
 
 
-def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, max_len) -> list[np.ndarray]:
-    if tie_break == "parent":
-        return [grid.unflat(kernels.follow(parent, int(t), g, max_len)) for t in targets]
+def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
+    """The chosen path of every start under ``tie_break``, and one random optimal path of every
+    start per seed of ``seeds``: (K paths, [K paths per seed]). Each start's tight DAG is built
+    once for all of its weightings (``kernels.tie_break_paths``)."""
     P = dist.shape[0]
-    rand_w = np.random.default_rng(tie_seed).random(P) if tie_break == "random" else np.empty(0)
+    seeds = list(seeds)
+    random_seeds = ([tie_seed] if tie_break == "random" else []) + [int(s) for s in seeds]
+    rand_ws = np.empty((len(random_seeds), P)) if random_seeds else np.empty((0, P))
+    for i, seed in enumerate(random_seeds):
+        rand_ws[i] = np.random.default_rng(seed).random(P)
+    geometric = tie_break == "geometric"
     stamp = np.zeros(P, np.int32)
-    stack, nodes, choice = (np.empty(P, np.int64) for _ in range(3))
-    score = np.empty(P, np.float64)
-    paths = []
+    stack, nodes = np.empty(P, np.int64), np.empty(P, np.int64)
+    local = np.empty(P, np.int32)
+    main: list[np.ndarray] = []
+    spread: list[list[np.ndarray]] = [[] for _ in seeds]
     for n, t in enumerate(targets):
-        nodes_k = kernels.tie_break_path(dist, force, blocked, grid.offsets, lengths, int(t), g, grid.strides, rand_w, TIE_REL_TOL, stamp, n + 1, stack, nodes, score, choice)
-        if nodes_k[-1] != g:  # zero-drag voxels broke the tight DAG: keep the search's own path
-            nodes_k = kernels.follow(parent, int(t), g, max_len)
-        paths.append(grid.unflat(nodes_k))
-    return paths
+        fallback = None
+        paths = []
+        pieces: list = []
+        if geometric or random_seeds:
+            coords, lens, reached = kernels.tie_break_paths(dist, force, blocked, grid.offsets, lengths, int(t), g, grid.strides, rand_ws, geometric, TIE_REL_TOL, stamp, n + 1, stack, nodes, local)
+            pieces = list(zip(np.split(coords, np.cumsum(lens)[:-1]), reached))
+        for piece, ok in pieces:
+            if not ok:  # zero-drag voxels broke the tight DAG: keep the search's own path
+                fallback = fallback if fallback is not None else grid.unflat(kernels.follow(parent, int(t), g, max_len))
+                piece = fallback
+            paths.append(piece)
+        if tie_break == "parent":
+            paths.insert(0, grid.unflat(kernels.follow(parent, int(t), g, max_len)))
+        main.append(paths[0])
+        for i in range(len(seeds)):
+            spread[i].append(paths[1 + i])
+    return main, spread
 
 
 def tie_break_spread(
