@@ -159,7 +159,7 @@ def plan(
 
     if method == "exact":
         t0 = time.perf_counter()
-        dist, parent, expanded, used = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, queue)
+        dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue)
         costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()
@@ -207,16 +207,23 @@ def _prepare(velocity, solid, goal, starts, voxel_m, drag):
     return v, s, goal, st, grid, force, blocked, lengths, g, targets, int(np.prod(v.shape)) + 1
 
 
-def _reverse_search(grid, force, blocked, lengths, g, targets, shape, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK):
-    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, shape, force=queue == "buckets")
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK):
+    """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
+    velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
+    forms (``_prepare``)."""
+    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets")
     if buckets is None:
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
     delta, n_buckets = buckets
+    # the bucket search computes the drag from the field in its own float dtype (the same bits
+    # as DragModel.force) and marks targets by sign, so it gets its own padded copy
+    dtype = velocity.dtype if velocity.dtype in (np.float32, np.float64) else np.float64
+    vel = grid.pad(np.where(solid, 0, velocity).astype(dtype, copy=False), 0)
     # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     while True:
-        dist, parent, expanded, overflow = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk)
+        dist, parent, expanded, overflow = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk)
         if not overflow:
             return dist, parent, expanded, "buckets"
         n_chunks *= 2

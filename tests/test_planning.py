@@ -222,15 +222,32 @@ def test_bucket_pool_overflow_is_detected_and_retried():
 
     rng = np.random.default_rng(3)
     v, solid, goal, starts = random_case(rng, 40)
-    _, _, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, DragModel())
+    drag = DragModel()
+    _, _, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, drag)
     delta, n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
     assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
-    *_, overflow = kernels.reverse_buckets(force, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4)
+    vel = grid.pad(np.where(solid, 0, v), 0.0)
+    *_, overflow = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4)
     assert overflow, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
-    heap, *_ = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "heap")
-    dist, _, expanded, used = _reverse_search(grid, force, blocked, lengths, g, targets, v.shape, "buckets", n_chunks=n_buckets + 1, chunk=4)
+    heap, *_ = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
+    dist, _, expanded, used = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4)
     assert used == "buckets" and expanded > 0
     np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
     both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled
     assert both.sum() > 0.9 * np.isfinite(heap).sum()
     np.testing.assert_allclose(dist[both], heap[both], rtol=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.float16])
+def test_bucket_search_computes_the_drag_bit_for_bit(dtype):
+    """The bucket search derives the drag from the field in its own dtype, as DragModel.force
+    does: the same costs to the last bit as the heap on the precomputed float64 force, and the
+    caller's field is left as it was (targets are marked by sign inside the search)."""
+    rng = np.random.default_rng(5)
+    v, solid, goal, starts = random_case(rng, 20)
+    v = rng.uniform(1.0, 2.5, v.shape).astype(dtype)
+    before = v.copy()
+    b = plan(v, solid, goal, starts, 0.7, queue="buckets")
+    h = plan(v, solid, goal, starts, 0.7, queue="heap")
+    np.testing.assert_array_equal(b.costs, h.costs)
+    np.testing.assert_array_equal(v, before)
