@@ -128,6 +128,7 @@ def plan(
     tie_break: str = "geometric",
     tie_seed: int = 0,
     tie_break_seeds: Sequence[int] = (),
+    reuse_uniform: bool = True,
 ) -> PlanResult:
     """Minimum-energy paths from each start to ``goal``.
 
@@ -146,6 +147,11 @@ def plan(
     the search's queue order left. Only the field planned on and the geometry decide.
     ``tie_break_seeds`` (exact method) also returns, from the same search, one set of random
     optimal paths per seed (what :func:`tie_break_spread` gives, without searching again).
+
+    A field with one velocity on every traversable voxel (the ``current`` planner's) is solved
+    from one unit-velocity search per (solid, goal, voxel_m, drag), kept for the process
+    (``reuse_uniform=False`` searches afresh): the same paths, costs equal to rounding (tested);
+    ``search_seconds`` is then the extraction's alone.
     """
     if method not in METHODS:
         raise PlanningError(f"method: expected one of {METHODS}, got {method!r}")
@@ -159,8 +165,15 @@ def plan(
 
     if method == "exact":
         t0 = time.perf_counter()
-        dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue)
-        costs = dist[targets]
+        uniform = _uniform_value(v, s) if reuse_uniform and queue != "heap" else None
+        if uniform is not None:
+            # the cost-to-go of a uniform field is the drag times that of the unit field, and
+            # its optimal paths are the unit field's: one search per geometry serves them all
+            force, dist, parent, expanded, used = _unit_search(grid, s, goal, float(voxel_m), drag)
+            costs = dist[targets] * (float(drag.force(np.float64(uniform))) / float(force[g]))
+        else:
+            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue)
+            costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()
         paths, spread = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len)
@@ -205,6 +218,39 @@ def _prepare(velocity, solid, goal, starts, voxel_m, drag):
     g = int(grid.flat(goal)[0])
     targets = grid.flat(st)
     return v, s, goal, st, grid, force, blocked, lengths, g, targets, int(np.prod(v.shape)) + 1
+
+
+def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
+    """The velocity (m/s) shared by every traversable voxel, or None when they differ or it is 0."""
+    free = v[~s]
+    if free.size == 0:
+        return None
+    lo, hi = free.min(), free.max()
+    return float(lo) if lo == hi and lo > 0 else None
+
+
+_UNIT_SEARCHES: dict = {}  # (solid digest, goal, voxel_m, drag) -> the unit field's full search
+
+
+def _unit_search(grid, solid, goal, voxel_m, drag):
+    """The reverse search of the unit-velocity field over every node (no early exit), cached for
+    the process (the two newest geometries): (force, dist, parent, expanded, queue)."""
+    import hashlib
+
+    key = (hashlib.sha1(np.packbits(solid).tobytes()).hexdigest(), solid.shape, tuple(goal), voxel_m, float(drag.factor))
+    hit = _UNIT_SEARCHES.get(key)
+    if hit is None:
+        unit = np.where(solid, 0.0, 1.0)
+        force = grid.pad(drag.force(unit), 0.0)
+        blocked = grid.pad(solid.astype(np.uint8), np.uint8(1))
+        lengths = grid.unit_lengths * voxel_m
+        g = int(grid.flat(goal)[0])
+        dist, parent, expanded, used = _reverse_search(grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto")
+        hit = (force, dist, parent, expanded, used)
+        while len(_UNIT_SEARCHES) >= 2:
+            _UNIT_SEARCHES.pop(next(iter(_UNIT_SEARCHES)))
+        _UNIT_SEARCHES[key] = hit
+    return hit
 
 
 def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK):

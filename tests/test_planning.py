@@ -251,3 +251,26 @@ def test_bucket_search_computes_the_drag_bit_for_bit(dtype):
     h = plan(v, solid, goal, starts, 0.7, queue="heap")
     np.testing.assert_array_equal(b.costs, h.costs)
     np.testing.assert_array_equal(v, before)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_uniform_fields_reuse_one_unit_search(seed):
+    """A uniform field (the current planner's) is solved from the unit field's cached search:
+    the same paths, random tie-breaks included, and the same costs as a fresh search."""
+    from planning import search
+
+    rng = np.random.default_rng(seed)
+    _, solid, goal, starts = random_case(rng, int(rng.integers(10, 22)))
+    search._UNIT_SEARCHES.clear()
+    for value in (0.7, 1.9):
+        v = np.where(solid, 0.0, value).astype(np.float32)
+        reused = plan(v, solid, goal, starts, 1.3, tie_break_seeds=[3, 4])
+        fresh = plan(v, solid, goal, starts, 1.3, tie_break_seeds=[3, 4], reuse_uniform=False)
+        np.testing.assert_allclose(reused.costs, fresh.costs, rtol=1e-12)
+        for a, b in zip(reused.paths + sum(reused.tie_break_paths, []), fresh.paths + sum(fresh.tie_break_paths, [])):
+            np.testing.assert_array_equal(a, b)
+        check_paths(reused, v, solid, goal, starts, 1.3)
+    assert len(search._UNIT_SEARCHES) == 1, "both values shared one search of this geometry"
+    v[tuple(goal)] = 0.8  # no longer uniform (every path enters the goal): searched afresh
+    assert plan(v, solid, goal, starts, 1.3).costs[0] != pytest.approx(reused.costs[0])
+    assert len(search._UNIT_SEARCHES) == 1
