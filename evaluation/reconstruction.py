@@ -4,7 +4,7 @@ Pure functions on (R, R, R) arrays of v / U. MSE and PSNR come from torchmetrics
 definition (11-tap Gaussian window, sigma 1.5, reflect padding, mean over every voxel) computed by
 ``surrogates.losses.ssim_map``: separable, and with the moments taken about the mean so that fp32
 matches the float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on
-fields near 1, and takes 3.2 s at 128^3 against about 0.5 s). Each score is reported over the whole
+fields near 1, and takes 3.1 s at 128^3 against 0.05 s for the fused CPU path here). Each score is reported over the whole
 traversable volume and over the wake region (``surrogates.data.regions``), because global scores
 hide wake-core errors. The Frechet distance needs many conditions: features
 are computed per condition (:func:`fid_feature_vectors`) and combined by :func:`frechet_distance`.

@@ -116,6 +116,12 @@ class _ValidFilter1d(torch.autograd.Function):
         return gx, None, None
 
 
+def _fused_cpu_path(*xs: torch.Tensor) -> bool:
+    """Volumes on a CPU that no gradient will flow through: the numba passes of
+    ``surrogates.separable`` serve them (the same numbers, several times faster)."""
+    return all(x.dim() == 5 and x.device.type == "cpu" and not (torch.is_grad_enabled() and x.requires_grad) for x in xs)
+
+
 def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], padding: str = "reflect") -> torch.Tensor:
     """Convolve every channel of x (B, C, *spatial) with ``kernel`` (K,) along each spatial axis.
 
@@ -126,7 +132,7 @@ def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], 
     taps = tuple(float(v) for v in kernel.detach().cpu()) if torch.is_tensor(kernel) else tuple(float(v) for v in kernel)
     dims = x.dim() - 2
     r = len(taps) // 2
-    if padding == "reflect" and dims == 3 and x.device.type == "cpu" and x.dtype == torch.float32 and not (torch.is_grad_enabled() and x.requires_grad):
+    if padding == "reflect" and dims == 3 and x.dtype == torch.float32 and _fused_cpu_path(x):
         # no gradient wanted on a CPU: one fused pass per axis (surrogates.separable), 7x faster
         from .separable import filter3d
 
@@ -183,6 +189,13 @@ def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, 
     """
     c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
     dtype = torch.float32 if pred.dtype in (torch.float16, torch.bfloat16) else pred.dtype
+    if _fused_cpu_path(pred, target) and dtype == torch.float32:
+        from .separable import ssim_map3d
+
+        kern = gaussian_kernel1d(sigma, kernel_size // 2, dtype=torch.float64).numpy()
+        B, C = pred.shape[:2]
+        p, t = pred.detach().float().reshape(B * C, *pred.shape[2:]).numpy(), target.detach().float().reshape(B * C, *pred.shape[2:]).numpy()
+        return torch.from_numpy(np.stack([ssim_map3d(p[i], t[i], kern, c1, c2) for i in range(B * C)])).reshape(pred.shape)
     with full_precision(pred):
         x, y = pred.to(dtype), target.to(dtype)
         shift = y.detach().mean()

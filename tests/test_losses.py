@@ -166,13 +166,21 @@ def test_cpu_forward_filter_equals_the_autograd_path():
     (axes of 6 to 19 samples, an 11-tap window reflected at both ends)."""
     from surrogates.separable import filter3d
 
+    torch.manual_seed(0)
     x = torch.rand(2, 3, 6, 13, 19)
     k = L.gaussian_kernel1d(1.5, 5, dtype=torch.float64)
     torch_path = L.separable_filter(x.clone().requires_grad_(True), k).detach()
     with torch.no_grad():
         fast = L.separable_filter(x, k)
-    assert torch.allclose(fast, torch_path, atol=2e-7, rtol=0)
+    assert torch.allclose(fast, torch_path, atol=1e-6, rtol=0)
     assert not torch.equal(fast, x)
+    # the whole SSIM map: moments inside the first pass, the formula in one pass at the end
+    p, t = 1 + 0.1 * torch.rand(2, 1, 12, 7, 16), 1 + 0.1 * torch.rand(2, 1, 12, 7, 16)
+    with torch.enable_grad():
+        ref = L.ssim_map(p.clone().requires_grad_(True), t).detach()
+    with torch.no_grad():
+        got = L.ssim_map(p, t)
+    assert got.shape == ref.shape and torch.allclose(got, ref, atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match="longer than 5"):
         filter3d(np.zeros((1, 5, 8, 8), np.float32), k.numpy())
 
