@@ -253,7 +253,7 @@ def _unit_search(grid, solid, goal, voxel_m, drag):
     return hit
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK):
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
     forms (``_prepare``)."""
@@ -268,11 +268,15 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
     vel = grid.pad(np.where(solid, 0, velocity).astype(dtype, copy=False), 0)
     # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
+    scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:
-        dist, parent, expanded, overflow = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk)
-        if not overflow:
+        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch)
+        if status == 0:
             return dist, parent, expanded, "buckets"
-        n_chunks *= 2
+        if status == 1:
+            n_chunks *= 2
+        else:
+            scratch *= 2
 
 
 def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:

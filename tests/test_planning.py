@@ -215,8 +215,8 @@ def test_tie_break_paths_from_the_planning_search_equal_tie_break_spread():
 
 
 def test_bucket_pool_overflow_is_detected_and_retried():
-    """A bucket queue whose chunk pool is too small says so, and the search retries with a
-    larger pool to the heap's exact costs."""
+    """A bucket queue whose chunk pool or drain buffer is too small says so, and the search
+    retries with larger ones to the heap's exact costs."""
     from planning import kernels
     from planning.search import DragModel, _prepare, _reverse_search, choose_queue
 
@@ -227,10 +227,12 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     delta, n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
     assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
     vel = grid.pad(np.where(solid, 0, v), 0.0)
-    *_, overflow = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4)
-    assert overflow, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
+    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4, int(grid.strides[1]), force.size)
+    assert status == 1, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
+    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8)
+    assert status == 2, "a bucket of a 40^3 search holds more than 8 entries"
     heap, *_ = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
-    dist, _, expanded, used = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4)
+    dist, _, expanded, used = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8)
     assert used == "buckets" and expanded > 0
     np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
     both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled
