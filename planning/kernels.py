@@ -252,22 +252,27 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
             break
         top[slot] = -1
         fill[slot] = 0
-        # settled in order of grid row (counting sort): neighbouring pops share cache lines
-        for i in range(nrows):
-            counts[i] = 0
+        # settled in order of grid row (counting sort): neighbouring pops share cache lines; a
+        # bucket much smaller than the row count (wide drag ranges: thousands of thin buckets)
+        # is not worth the count table's pass and is settled as drained
+        order = scratch
+        if 4 * n >= nrows:
+            for i in range(nrows):
+                counts[i] = 0
+            for i in range(n):
+                counts[scratch[i] // row] += 1
+            acc = 0
+            for i in range(nrows):
+                cc = counts[i]
+                counts[i] = acc
+                acc += cc
+            for i in range(n):
+                pl = scratch[i] // row
+                srt[counts[pl]] = scratch[i]
+                counts[pl] += 1
+            order = srt
         for i in range(n):
-            counts[scratch[i] // row] += 1
-        acc = 0
-        for i in range(nrows):
-            cc = counts[i]
-            counts[i] = acc
-            acc += cc
-        for i in range(n):
-            pl = scratch[i] // row
-            srt[counts[pl]] = scratch[i]
-            counts[pl] += 1
-        for i in range(n):
-            u = np.uint64(srt[i])
+            u = np.uint64(order[i])
             du = work[u]
             if not du > 0.0 and u != ugoal:
                 continue
