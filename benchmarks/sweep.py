@@ -13,6 +13,16 @@ with the paths they replaced timed beside them in the same run: torchmetrics' de
 SSIM (what ``field_scores`` called before) against ``surrogates.losses.ssim_map`` with its in-place torch filters (the path a gradient
 takes) and with the fused numba filters evaluation uses, and the wake
 mask computed per job against the per-worker cache.
+
+Paths that no longer exist, recorded with their commit (this script, this 2-core Intel Xeon, 3
+conditions, a training run on the other core):
+
+| at commit | 64^3 job | 64^3 baselines | 128^3 job | 128^3 baselines | 128^3 exact search | 128^3 SSIM |
+|---|---|---|---|---|---|---|
+| c157e0c (the issue's profile, idle) | 0.78 s | - | 4.68 s | 2.0 s | 0.57 s | 3.22 s (torchmetrics) |
+| ed175a6 | 0.35 s | 0.18 s | 1.57 s | 1.66 s | 0.53 s | 0.30 s (in-place torch) |
+
+``benchmarks/planner.py`` times the search on its own against scipy's Dijkstra.
 """
 
 from __future__ import annotations
