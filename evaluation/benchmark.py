@@ -28,7 +28,7 @@ from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
 from .records import encode_paths
-from .sources import FIELD, TRAJECTORY, baseline_sources, file_fingerprint
+from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources, file_fingerprint
 
 SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
 
@@ -277,6 +277,7 @@ def run_benchmark(
     reconstruction_indices: Sequence[int] = (),
     n_jobs: int = 1,
     progress: bool = True,
+    comparison_indices: Sequence[int] = (),
 ) -> dict:
     """Fill the cache for ``indices``; returns counts and wall time.
 
@@ -284,6 +285,8 @@ def run_benchmark(
     ``cfd``, the paper's A*, the trajectory rows) once per condition, shared by every checkpoint,
     and each field checkpoint apart, so a sweep of many checkpoints runs in parallel over
     (checkpoint, condition) pairs. Jobs whose results are all cached cost nothing.
+    ``comparison_indices``: conditions scored only for the side-by-side headline; the rows it
+    never reads there (:data:`COMPARISON_SKIPS`) are not computed for them.
     """
     t0 = time.perf_counter()
     recon = set(int(i) for i in reconstruction_indices)
@@ -295,7 +298,8 @@ def run_benchmark(
         if s.kind == FIELD:
             by_group.setdefault(getattr(s, "group", "") or s.name, []).append(s.name)
     groups = [shared] + list(by_group.values())
-    jobs = [(int(i), int(i) in recon, g) for i in indices for g in groups]
+    comparison = set(int(i) for i in comparison_indices)
+    jobs = [(int(i), int(i) in recon, _needed(g, int(i) in comparison)) for i in indices for g in groups]
     computed = 0
     bar = None
     if progress:
@@ -321,16 +325,29 @@ def run_benchmark(
     return {"conditions": len(indices), "jobs": len(jobs), "computed": computed, "seconds": time.perf_counter() - t0}
 
 
-def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = ()) -> list[dict]:
-    """Every cached record for ``indices``; raises if one is missing (run the benchmark first)."""
+# Rows a comparison condition (side-by-side headline only) never reads: the paper's A* feeds the
+# optimality-gap table, which is on the held-out conditions alone (0.1 s per condition at 128^3).
+COMPARISON_SKIPS = frozenset({PAPER_ASTAR})
+
+
+def _needed(group: list[str], comparison: bool) -> list[str]:
+    return [n for n in group if n not in COMPARISON_SKIPS] if comparison else group
+
+
+def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = (), comparison_indices: Sequence[int] = ()) -> list[dict]:
+    """Every cached record for ``indices`` (without :data:`COMPARISON_SKIPS` on
+    ``comparison_indices``); raises if one is missing (run the benchmark first)."""
     from surrogates.data import load_dataset
 
     ds = load_dataset(settings.dataset)
     recon = set(int(i) for i in reconstruction_indices)
+    comparison = set(int(i) for i in comparison_indices)
     out = []
     for i in indices:
         i = int(i)
         for name, fp, field_source in planner_keys(settings, sources):
+            if i in comparison and name in COMPARISON_SKIPS:
+                continue
             rec = i in recon and field_source
             p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
             if not p.exists():

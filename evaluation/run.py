@@ -98,7 +98,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     shard = parse_shard(ev.get("shard"), len(all_idx))
     todo = all_idx[shard] if shard else all_idx
     log.info("evaluating %d conditions (%d %s, %d " + compare_split + " for comparison, %d reconstruction) with planners current, cfd%s", len(todo), len(plan_idx), chosen, len(compare_idx), len(recon_idx), "".join(f", {s.name}" for s in sources))
-    stats = run_benchmark(settings, sources, cache, todo, recon_idx, n_jobs=int(ev.n_jobs), progress=bool(ev.progress))
+    comparison_only = np.setdiff1d(compare_idx, np.union1d(plan_idx, recon_idx)).astype(int)
+    stats = run_benchmark(settings, sources, cache, todo, recon_idx, n_jobs=int(ev.n_jobs), progress=bool(ev.progress), comparison_indices=comparison_only)
     result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources], "conditions": chosen, "n_conditions": {"planned": len(plan_idx), "comparison": len(compare_idx), "comparison_split": compare_split, "reconstruction": len(recon_idx)}}
     if shard:
         print(f"shard {ev.shard}: {len(todo)} conditions cached under {cache}; run again without eval.shard to write the tables")
@@ -109,7 +110,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
         label = f"{len(sources)}_rows_{hashlib.sha1(label.encode()).hexdigest()[:8]}"
     report = run_dir / "report" / label
-    records = load_records(settings, sources, cache, all_idx, recon_idx)
+    records = load_records(settings, sources, cache, all_idx, recon_idx, comparison_only)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
     context = {"conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}

@@ -81,7 +81,10 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     rows = list(csv.DictReader(open(report / "trajectories.csv")))
     # the tiny checkpoints train on 10 of the 12 conditions, validate on 1 and hold 1 out: the
     # tables are on the held-out one, the side-by-side headline adds the 10 training ones
-    assert len(rows) == 11 * 36 * 5  # current, cfd, paper A*, two surrogates
+    # held out: current, cfd, paper A*, two surrogates; training: the same without the paper A*
+    # (its gap table is on the held-out conditions alone)
+    assert len(rows) == 36 * 5 + 10 * 36 * 4
+    assert {r["split"] for r in rows if r["planner"] == "cfd_paper_astar"} == {"test"}
     assert {r["split"] for r in rows} == {"test", "train"}
     assert sum(r["split"] == "test" for r in rows) == 36 * 5
     assert r1["n_conditions"]["planned"] == 1 and r1["n_conditions"]["comparison"] == 10
@@ -148,3 +151,23 @@ def test_parallel_jobs_match_serial(small_dataset, tmp_path):
     b = load_records(settings, [], tmp_path / "b", idx)
     strip = lambda r: {k: v for k, v in r.items() if k not in ("search_seconds", "field_seconds")}  # noqa: E731
     assert [strip(r) for r in a] == [strip(r) for r in b]
+
+
+def test_comparison_conditions_skip_the_paper_astar(small_dataset, tmp_path):
+    """A condition scored only for the side-by-side headline gets no paper-A* row (its gap table
+    is on the held-out conditions); the held-out ones keep it, and loading asks for neither more
+    nor less."""
+    from evaluation.benchmark import COMPARISON_SKIPS
+    from evaluation.sources import PAPER_ASTAR
+
+    assert PAPER_ASTAR in COMPARISON_SKIPS
+    settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=6, paper_heuristic=True, tie_break_samples=1)
+    held_out, comparison = [0, 5], [7, 11]
+    run_benchmark(settings, [], tmp_path, held_out + comparison, progress=False, comparison_indices=comparison)
+    recs = load_records(settings, [], tmp_path, held_out + comparison, comparison_indices=comparison)
+    rows = {(r["index"], r["planner"]) for r in recs}
+    assert {(i, PAPER_ASTAR) for i in held_out} <= rows
+    assert not {(i, PAPER_ASTAR) for i in comparison} & rows
+    assert {(i, "cfd") for i in comparison} <= rows and {(i, "current") for i in comparison} <= rows
+    with pytest.raises(FileNotFoundError, match=PAPER_ASTAR):
+        load_records(settings, [], tmp_path, held_out + comparison)
