@@ -42,6 +42,8 @@ eval:
   shard: null                  # "i/n": compute only every n-th condition from i (cluster sharding)
   progress: true
   device: cpu                  # cpu, cuda, cuda:N or auto (GPU when visible); the search stays on CPU workers
+  precision: "32"              # "32" or bf16-mixed: the generators under bf16 autocast (faster on CPUs with
+                               # AMX or GPUs; other fields, so other rows: docs/evaluation.md)
   timing_repeats: 5
   speed_edges: null             # bin edges (m/s); null: the protocol's 0.3, 1, 2, 3, 4, 5 (evaluation/bins.py)
   angle_edges: null             # bin edges (deg); null: the protocol's 0, 15, 30, 45, 50

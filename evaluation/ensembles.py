@@ -31,7 +31,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from .sources import FIELD, device_suffix, file_fingerprint
+from .sources import FIELD, device_suffix, file_fingerprint, precision_suffix
 
 COMBINES = ("expected_energy", "mean_field", "risk_q90")
 RISK_QUANTILE = 0.9
@@ -83,6 +83,7 @@ class EnsembleSource:
     kind: str = FIELD
     method: str = "exact"
     heuristic: str = "admissible"
+    precision: str = "32"  # as CheckpointSource.precision (eval.precision)
     _pipes: list = field(default_factory=list, repr=False, compare=False)
 
     def __post_init__(self):
@@ -94,7 +95,7 @@ class EnsembleSource:
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
         if not self.fingerprint:
-            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device)])
+            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision)])
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
             self.fingerprint = f"{self.members_fingerprint}-{self.combine}"
         else:
@@ -121,7 +122,7 @@ class EnsembleSource:
         if not self._pipes:
             from surrogates.pipeline import SurrogatePipeline
 
-            self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True) for p in self.volume_ckpts]
+            self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True, precision=self.precision) for p in self.volume_ckpts]
         t0 = time.perf_counter()
         # the latent samples of one checkpoint go through its generators as one batch
         fields = np.concatenate([pipe.predict_many(speed, angle, resolution, self._latent_seeds())[0] for pipe in self._pipes])
@@ -141,7 +142,7 @@ class EnsembleSource:
         return {"member_energy_j": [[energy_cost(p, f, voxel_m) for p in paths] for f in fields], "n_members": int(len(fields))}
 
 
-def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu") -> list[EnsembleSource]:
+def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str = "32") -> list[EnsembleSource]:
     """``ensemble`` config -> rows: ``{name: {ckpt: [paths or globs], latents: 1, seed: 0,
     combine: [expected_energy, mean_field, risk_q90]}}``; each (name, combine) is a row."""
     rows: list[EnsembleSource] = []
@@ -158,5 +159,5 @@ def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu") -> list[Ensembl
         combines = e.get("combine") or list(COMBINES)
         combines = [combines] if isinstance(combines, str) else list(combines)
         for how in combines:
-            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), int(e.get("latents", 1)), int(e.get("seed", 0)), str(how), device, group=str(name)))
+            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), int(e.get("latents", 1)), int(e.get("seed", 0)), str(how), device, group=str(name), precision=precision))
     return rows

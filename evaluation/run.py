@@ -40,10 +40,10 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     if cfg.get("build_if_missing", True):
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
-    sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device)
+    sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
     from .ensembles import ensemble_sources
 
-    sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device)
+    sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
     field_sources = list(sources)
     for name, path in (cfg.get("path_nn") or {}).items():
         if path:

@@ -19,7 +19,7 @@ def _as_list(x) -> list[str]:
     return [s for s in str(x).split(",") if s]
 
 
-def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[CheckpointSource]:
+def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: str = "32") -> list[CheckpointSource]:
     """3D checkpoints from paths or globs, each paired with the slice model; names from the
     checkpoint's model name, made unique with the file stem when needed."""
     from surrogates.checkpoints import read_checkpoint
@@ -48,7 +48,7 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu") -> list[Check
             full.append(f"{n}_{Path(p).stem}")
         else:
             full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
-    return [CheckpointSource(n, slice_ckpt, p, device) for n, p in zip(full, paths)]
+    return [CheckpointSource(n, slice_ckpt, p, device, precision=precision) for n, p in zip(full, paths)]
 
 
 def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
@@ -94,6 +94,8 @@ def check_eval_options(ev) -> None:
         v = ev.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
             raise ValueError(f"eval.{key}={v!r}: expected a positive number")
+    if str(ev.get("precision", "32")) not in ("32", "bf16-mixed"):
+        raise ValueError(f"eval.precision={ev.get('precision')!r}: expected \"32\" or bf16-mixed")
 
 
 def resolve_device(device) -> str:

@@ -44,6 +44,12 @@ def device_suffix(device) -> str:
     return "" if str(device) == "cpu" else f"-{str(device).replace(':', '')}-fp32"
 
 
+def precision_suffix(precision: str) -> str:
+    """bf16 predictions are other fields: they never share a cache entry with fp32 ones (fp32
+    keys stay as they always were)."""
+    return "" if str(precision) == "32" else f"-{precision}"
+
+
 @dataclass
 class CheckpointSource:
     """The hierarchical pipeline of a slice-model and a 3D-model checkpoint."""
@@ -56,6 +62,7 @@ class CheckpointSource:
     kind: str = FIELD
     method: str = "exact"
     heuristic: str = "admissible"
+    precision: str = "32"  # "bf16-mixed": the generators under bf16 autocast (eval.precision)
     _pipe: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -63,7 +70,7 @@ class CheckpointSource:
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
         if not self.fingerprint:
-            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device)
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device) + precision_suffix(self.precision)
 
     def __getstate__(self):
         d = self.__dict__.copy()
@@ -77,7 +84,7 @@ class CheckpointSource:
             from surrogates.pipeline import SurrogatePipeline
 
             # held-out ranges are the point of an evaluation: the split labels say where it extrapolates
-            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True)
+            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True, precision=self.precision)
         return self._pipe
 
     def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:

@@ -36,6 +36,9 @@ class Prediction:
         return self.slice_seconds + self.volume_seconds + self.resize_seconds
 
 
+PRECISIONS = ("32", "bf16-mixed")
+
+
 def _sync(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)
@@ -91,9 +94,14 @@ class SurrogatePipeline:
     ``allow_extrapolation=True``.
     """
 
-    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False):
+    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32"):
         from .checkpoints import check_kind
 
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision: expected one of {PRECISIONS}, got {precision!r}")
+        # "bf16-mixed": both generators under bf16 autocast (3.4x faster on a CPU with AMX, 64^3
+        # here; fields differ from fp32 by 0.0015 m/s on average, 0.19 at most): opt-in only
+        self.precision = precision
         self.device = torch.device(device)
         self.slice_module = _cached_module(str(slice_ckpt))
         self.volume_module = _cached_module(str(volume_ckpt))
@@ -164,12 +172,14 @@ class SurrogatePipeline:
         z_slice, z_volume = torch.cat(zs).to(dev), torch.cat(zv).to(dev)
         _sync(dev)
         t0 = time.perf_counter()
-        planes = self.slice_net(s, a, z_slice)
+        with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
+            planes = self.slice_net(s, a, z_slice).float()
         if planes.shape[-1] != self.resolution:
             planes = F.interpolate(planes, size=(self.resolution,) * 2, mode="bilinear", align_corners=False)
         _sync(dev)
         t1 = time.perf_counter()
-        vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, z_volume)
+        with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
+            vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, z_volume).float()
         vol = (vol * speed).clamp_min(0.0)
         _sync(dev)
         t2 = time.perf_counter()

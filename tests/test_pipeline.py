@@ -96,3 +96,21 @@ def test_latent_samples_in_one_batch_match_one_at_a_time(tiny_checkpoints):
     assert batch.shape == (3, 32, 32, 32)
     np.testing.assert_allclose(batch, one, rtol=1e-4, atol=1e-4)  # m/s; batched kernels round differently
     assert not np.allclose(batch[1], batch[2])  # different seeds, different fields
+
+
+def test_bf16_precision_is_opt_in_close_and_its_own_row(tiny_checkpoints):
+    """eval.precision=bf16-mixed runs both generators under bf16 autocast: a nearby field, not
+    the fp32 one, so its rows never share the fp32 rows' cache entries."""
+    from evaluation.sources import CheckpointSource
+
+    fp32 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
+    bf16 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True, precision="bf16-mixed")
+    a, b = fp32.predict(2.0, 20.0).velocity, bf16.predict(2.0, 20.0).velocity
+    assert b.dtype == np.float32 and b.shape == a.shape
+    assert not np.array_equal(a, b)
+    assert np.abs(a - b).mean() < 0.02 * np.abs(a).mean()  # m/s: bf16 keeps 8 mantissa bits
+    with pytest.raises(ValueError, match="precision"):
+        SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], precision="fp16")
+    s32 = CheckpointSource("p", tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"])
+    s16 = CheckpointSource("p", tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], precision="bf16-mixed")
+    assert s16.fingerprint == s32.fingerprint + "-bf16-mixed"
