@@ -42,6 +42,22 @@ def _t(fn, *args, **kw):
     return time.perf_counter() - t0, out
 
 
+def batched_generators(pipe, speeds, angles) -> float:
+    """Seconds per condition when the slice model and the 3D generator take all the conditions in
+    one call (zero latents; what batching predictions across conditions would save)."""
+    import torch
+
+    K = len(speeds)
+    s, a = torch.tensor(speeds, dtype=torch.float32), torch.tensor(angles, dtype=torch.float32)
+    with torch.no_grad():
+        t0 = time.perf_counter()
+        planes = pipe.slice_net(s, a, torch.zeros(K, pipe.slice_net.latent_dim))
+        if planes.shape[-1] != pipe.resolution:
+            planes = torch.nn.functional.interpolate(planes, size=(pipe.resolution,) * 2, mode="bilinear", align_corners=False)
+        pipe.volume_net(planes[:, :1], planes[:, 1:], s, a, torch.zeros(K, pipe.volume_net.latent_dim))
+        return (time.perf_counter() - t0) / K
+
+
 def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     import numpy as np
     import torch
@@ -76,6 +92,10 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         t, res = _t(plan, field, solid, ds.goal_index, starts, ds.voxel_m)
         rows.setdefault(f"exact search ({settings.n_starts} starts)", []).append(t)
         rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(_t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0])
+    speeds, angles = [float(ds.speed[i]) for i in indices], [float(ds.angle[i]) for i in indices]
+    one = statistics.median(_t(src.pipeline.predict, sp, an)[0] for sp, an in zip(speeds, angles))
+    rows[f"generators, one condition per call (at {src.pipeline.resolution}^3)"] = [one]
+    rows[f"generators, {len(indices)} conditions in one call, per condition"] = [batched_generators(src.pipeline, speeds, angles)]
     return [(k, statistics.median(v), "") for k, v in rows.items()]
 
 

@@ -99,8 +99,9 @@ class SurrogatePipeline:
 
         if precision not in PRECISIONS:
             raise ValueError(f"precision: expected one of {PRECISIONS}, got {precision!r}")
-        # "bf16-mixed": both generators under bf16 autocast (3.4x faster on a CPU with AMX, 64^3
-        # here; fields differ from fp32 by 0.0015 m/s on average, 0.19 at most): opt-in only
+        # "bf16-mixed": both generators under bf16 autocast (2.4-2.7x faster prediction on this
+        # CPU with AMX at 64^3; fields differ from fp32 by 0.0015 v / U on average, 0.19 at most):
+        # opt-in only (docs/evaluation.md)
         self.precision = precision
         self.device = torch.device(device)
         self.slice_module = _cached_module(str(slice_ckpt))
