@@ -93,9 +93,11 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         rows.setdefault(f"exact search ({settings.n_starts} starts)", []).append(t)
         rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(_t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0])
     speeds, angles = [float(ds.speed[i]) for i in indices], [float(ds.angle[i]) for i in indices]
-    one = statistics.median(_t(src.pipeline.predict, sp, an)[0] for sp, an in zip(speeds, angles))
-    rows[f"generators, one condition per call (at {src.pipeline.resolution}^3)"] = [one]
-    rows[f"generators, {len(indices)} conditions in one call, per condition"] = [batched_generators(src.pipeline, speeds, angles)]
+    batched_generators(src.pipeline, speeds, angles)  # warm-up at this batch size
+    for _ in range(2):  # interleaved, the same calls but for the batch
+        one = statistics.median(batched_generators(src.pipeline, [sp], [an]) for sp, an in zip(speeds, angles))
+        rows.setdefault(f"generators, one condition per call (at {src.pipeline.resolution}^3)", []).append(one)
+        rows.setdefault(f"generators, {len(indices)} conditions in one call, per condition", []).append(batched_generators(src.pipeline, speeds, angles))
     return [(k, statistics.median(v), "") for k, v in rows.items()]
 
 
