@@ -2,7 +2,8 @@
 
 from .drag import DragModel
 from .metrics import FieldThresholds, PathMetrics, energy_cost, path_metrics
-from .search import PlanningError, PlanResult, path_cost, plan, tie_break_spread
+from .errors import PlanningError
+from .search import PlanResult, path_cost, plan, tie_break_spread
 from .waypoints import rasterize_waypoints, waypoint_path_metrics
 from .grid import metres_to_voxel, voxel_to_metres
 from .variants import N_STARTS, condition_seed, condition_starts, current_field, sample_starts

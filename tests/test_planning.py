@@ -218,7 +218,8 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     """A bucket queue whose chunk pool or drain buffer is too small says so, and the search
     retries with larger ones to the heap's exact costs."""
     from planning import kernels
-    from planning.search import DragModel, _prepare, _reverse_search, choose_queue
+    from planning.exact import _reverse_search, choose_queue
+    from planning.search import DragModel, _prepare
 
     rng = np.random.default_rng(3)
     v, solid, goal, starts = random_case(rng, 40)
@@ -259,7 +260,7 @@ def test_bucket_search_computes_the_drag_bit_for_bit(dtype):
 def test_uniform_fields_reuse_one_unit_search(seed):
     """A uniform field (the current planner's) is solved from the unit field's cached search:
     the same paths, random tie-breaks included, and the same costs as a fresh search."""
-    from planning import search
+    from planning import exact as search  # the unit-field cache lives beside the exact search
 
     rng = np.random.default_rng(seed)
     _, solid, goal, starts = random_case(rng, int(rng.integers(10, 22)))

@@ -1,0 +1,131 @@
+"""The exact method's search and path extraction (``plan(method="exact")``): the reverse search
+on the queue :func:`choose_queue` picks, the unit-field search shared by uniform fields, and the
+tie-broken optimal paths read off the cost-to-go. Padded flat arrays as ``planning.search``
+builds them (``PaddedGrid``, ``_prepare``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernels
+from .errors import PlanningError
+
+TIE_REL_TOL = 1e-12  # relative cost slack within which two lattice paths count as equal
+
+
+def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
+    """The velocity (m/s) shared by every traversable voxel, or None when they differ or it is 0."""
+    free = v[~s]
+    if free.size == 0:
+        return None
+    lo, hi = free.min(), free.max()
+    return float(lo) if lo == hi and lo > 0 else None
+
+
+_UNIT_SEARCHES: dict = {}  # (solid digest, goal, voxel_m, drag) -> the unit field's full search
+
+
+def _unit_search(grid, solid, goal, voxel_m, drag):
+    """The reverse search of the unit-velocity field over every node (no early exit), cached for
+    the process (the two newest geometries): (force, dist, parent, expanded, queue)."""
+    import hashlib
+
+    key = (hashlib.sha1(np.packbits(solid).tobytes()).hexdigest(), solid.shape, tuple(goal), voxel_m, float(drag.factor))
+    hit = _UNIT_SEARCHES.get(key)
+    if hit is None:
+        unit = np.where(solid, 0.0, 1.0)
+        force = grid.pad(drag.force(unit), 0.0)
+        blocked = grid.pad(solid.astype(np.uint8), np.uint8(1))
+        lengths = grid.unit_lengths * voxel_m
+        g = int(grid.flat(goal)[0])
+        dist, parent, expanded, used = _reverse_search(grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto")
+        hit = (force, dist, parent, expanded, used)
+        while len(_UNIT_SEARCHES) >= 2:
+            _UNIT_SEARCHES.pop(next(iter(_UNIT_SEARCHES)))
+        _UNIT_SEARCHES[key] = hit
+    return hit
+
+
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None):
+    """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
+    velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
+    forms (``_prepare``)."""
+    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets")
+    if buckets is None:
+        dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
+        return dist, parent, expanded, "heap"
+    delta, n_buckets = buckets
+    # the bucket search computes the drag from the field in its own float dtype (the same bits
+    # as DragModel.force) and marks targets by sign, so it gets its own padded copy
+    dtype = velocity.dtype if velocity.dtype in (np.float32, np.float64) else np.float64
+    vel = grid.pad(np.where(solid, 0, velocity).astype(dtype, copy=False), 0)
+    # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
+    n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
+    scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
+    while True:
+        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch)
+        if status == 0:
+            return dist, parent, expanded, "buckets"
+        if status == 1:
+            n_chunks *= 2
+        else:
+            scratch *= 2
+
+
+def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
+    """The chosen path of every start under ``tie_break``, and one random optimal path of every
+    start per seed of ``seeds``: (K paths, [K paths per seed]). Each start's tight DAG is built
+    once for all of its weightings (``kernels.tie_break_paths``)."""
+    P = dist.shape[0]
+    seeds = list(seeds)
+    random_seeds = ([tie_seed] if tie_break == "random" else []) + [int(s) for s in seeds]
+    rand_ws = np.empty((len(random_seeds), P)) if random_seeds else np.empty((0, P))
+    for i, seed in enumerate(random_seeds):
+        rand_ws[i] = np.random.default_rng(seed).random(P)
+    geometric = tie_break == "geometric"
+    stamp = np.zeros(P, np.int32)
+    stack, nodes = np.empty(P, np.int64), np.empty(P, np.int64)
+    local = np.empty(P, np.int32)
+    main: list[np.ndarray] = []
+    spread: list[list[np.ndarray]] = [[] for _ in seeds]
+    for n, t in enumerate(targets):
+        fallback = None
+        paths = []
+        pieces: list = []
+        if geometric or random_seeds:
+            coords, lens, reached = kernels.tie_break_paths(dist, force, blocked, grid.offsets, lengths, int(t), g, grid.strides, rand_ws, geometric, TIE_REL_TOL, stamp, n + 1, stack, nodes, local)
+            pieces = list(zip(np.split(coords, np.cumsum(lens)[:-1]), reached))
+        for piece, ok in pieces:
+            if not ok:  # zero-drag voxels broke the tight DAG: keep the search's own path
+                fallback = fallback if fallback is not None else grid.unflat(kernels.follow(parent, int(t), g, max_len))
+                piece = fallback
+            paths.append(piece)
+        if tie_break == "parent":
+            paths.insert(0, grid.unflat(kernels.follow(parent, int(t), g, max_len)))
+        main.append(paths[0])
+        for i in range(len(seeds)):
+            spread[i].append(paths[1 + i])
+    return main, spread
+
+
+def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:
+    """Bucket width and count for the exact search's bucket queue, or None for the heap.
+
+    Buckets are exact for any field with positive drag (see ``kernels.reverse_buckets``) but scan
+    up to (largest path cost / bucket width) slots; that is bounded by about
+    3 R x max(F_D) / min(F_D), so buckets are used while that stays under the node count and the
+    8-ary heap otherwise (near-zero velocities, e.g. stagnation cells of a predicted field).
+    ``force=True`` skips that budget; zero drag anywhere always needs the heap.
+    """
+    fmin = float(free_force.min())
+    fmax = float(free_force.max())
+    if not fmin > 0:
+        if force:
+            raise PlanningError("queue: 'buckets' needs positive velocity on every traversable voxel; use 'heap'")
+        return None
+    if not force and 3 * max(shape) * fmax / fmin > np.prod(shape):
+        return None
+    delta = fmin * float(lengths.min()) * (1.0 - 1e-9)  # margin keeps rounding out of bucket edges
+    needed = int(np.ceil(fmax * float(lengths.max()) / delta)) + 2
+    return delta, 1 << (needed - 1).bit_length()  # a power of two: the slot is a mask, not a division
