@@ -28,6 +28,7 @@ from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
 from .records import encode_paths
+from .workers import end_with_parent
 from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources, file_fingerprint
 
 SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
@@ -243,30 +244,6 @@ def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
     out["lpips"] = lpips_values(lp, pairs) if lp is not None else None
     out["lpips_reason"] = _state(settings)["lpips_reason"]
     return out
-
-
-def end_with_parent(parent_pid: int) -> None:
-    """Worker initializer: a worker dies with its parent, even after ``kill -9`` (Linux: the
-    kernel's parent-death signal; elsewhere a thread that polls the parent pid)."""
-    import signal
-    import sys
-    import threading
-
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() != parent_pid:  # the parent died before the signal was armed
-        os._exit(1)
-
-    def watch():
-        while True:
-            time.sleep(2.0)
-            if os.getppid() != parent_pid:
-                os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="end-with-parent").start()
 
 
 def run_benchmark(
