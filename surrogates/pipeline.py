@@ -175,8 +175,10 @@ class SurrogatePipeline:
         t0 = time.perf_counter()
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
             planes = self.slice_net(s, a, z_slice).float()
-        if planes.shape[-1] != self.resolution:
-            planes = F.interpolate(planes, size=(self.resolution,) * 2, mode="bilinear", align_corners=False)
+        # a grown generator reads its planes at its base resolution (surrogates.networks.grown)
+        plane_res = int(getattr(self.volume_net, "slice_resolution", self.resolution))
+        if planes.shape[-1] != plane_res:
+            planes = F.interpolate(planes, size=(plane_res,) * 2, mode="bilinear", align_corners=False)
         _sync(dev)
         t1 = time.perf_counter()
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):

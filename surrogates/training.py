@@ -36,6 +36,12 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
 def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     """Fit (and optionally test) the configured model; returns (metrics, objects)."""
     L.seed_everything(cfg.seed, workers=True)
+    from surrogates.hardware import training_precision
+
+    precision, warning = training_precision(cfg.trainer.get("precision"), cfg.trainer.get("accelerator", "auto"), bool(cfg.get("allow_slow_bf16", False)))
+    if warning:
+        log.warning(warning)
+        cfg.trainer.precision = precision  # before run_config: the checkpoint and card record what ran
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     model: L.LightningModule = instantiate(cfg.model)
     # every checkpoint records the resolved run config (plain containers: weights_only loads it)

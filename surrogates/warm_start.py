@@ -5,7 +5,9 @@ agree is copied, the rest keep their fresh initialisation. For the PatchGAN gene
 128^3 carries over the projection, the FiLM embedding, the first four upsampling blocks and the
 output head; the extra 64 -> 128 block, the cross-attention (it moves to R/4) and the slice
 encoders' first layers start fresh. The averaged generator of the source, when it has one, is
-the start for both the generator and its average (the weights that were evaluated).
+the start for both the generator and its average (the weights that were evaluated). A grown
+generator (``surrogates.networks.grown``) takes the whole source generator as its ``base``, so
+before its first step it is the source model resized.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from .checkpoints import CheckpointError, check_kind, read_checkpoint
 log = logging.getLogger(__name__)
 
 EMA_PREFIX = "ema.module."
+GROWN_PREFIX = "generator.base."
+# generator kinds that grow from another: their base takes that kind's weights
+GROWS = {"surrogates.networks.grown.GrownPatchGANGenerator": "surrogates.networks.patchgan.PatchGANGenerator"}
 
 
 @dataclass(frozen=True)
@@ -64,7 +69,7 @@ def warm_start(model: nn.Module, path: str | Path) -> WarmStart:
     check_kind(path, ckpt.get("module_class"), type(model).__name__, "init_from")
     theirs = ((ckpt.get("hyper_parameters") or {}).get("generator") or {}).get("_target_")
     ours = (getattr(model, "hparams", {}).get("generator") or {}).get("_target_")
-    if theirs and ours and theirs != ours:
+    if theirs and ours and theirs != ours and GROWS.get(ours) != theirs:
         raise CheckpointError(f"init_from={path}: its generator is {theirs}, this model's is {ours}")
     src, from_average = source_tensors(state)
     own = model.state_dict()
@@ -72,6 +77,9 @@ def warm_start(model: nn.Module, path: str | Path) -> WarmStart:
     for k, v in own.items():
         key = f"generator.{k[len(EMA_PREFIX):]}" if k.startswith(EMA_PREFIX) else k
         s = src.get(key)
+        if s is None and key.startswith(GROWN_PREFIX):
+            # a grown generator's base (surrogates.networks.grown) is the source's whole generator
+            s = src.get("generator." + key[len(GROWN_PREFIX):])
         if s is not None and s.shape == v.shape and s.dtype == v.dtype:
             targets[k] = s
     if not any(k.startswith("generator.") for k in targets):

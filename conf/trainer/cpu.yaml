@@ -2,7 +2,7 @@ _target_: lightning.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: cpu
 devices: 1
-precision: bf16-mixed   # the shipped models' precision: about 4x fp32's speed on this CPU, SSIM/GMSE filters kept in fp32 (trainer.precision=32-true for full precision)
+precision: bf16-mixed   # the shipped models' precision: about 4x fp32's speed on a CPU with AMX; on one without native bf16 (AVX2) train() switches to 32-true with a warning (surrogates/hardware.py)
 max_epochs: 12          # the shipped PatchGAN recipe (docs/findings.md); every epoch's checkpoint is kept by experiment=sweep_study
 min_epochs: 1
 max_steps: -1           # optimiser steps: a GAN makes two per batch (G and D)

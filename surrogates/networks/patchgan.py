@@ -72,6 +72,10 @@ class PatchGANGenerator(nn.Module):
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
         """horizontal, vertical: (B, 1, R, R) v / U; speed (B,) m/s; angle (B,) deg."""
+        return 1.0 + self.out(self.features(horizontal, vertical, speed, angle, z))
+
+    def features(self, horizontal, vertical, speed, angle, z=None):
+        """The last upsampling block's output, (B, C, R, R, R), before the output head."""
         B = speed.shape[0]
         if z is None:
             z = torch.randn(B, self.latent_dim, device=speed.device, dtype=horizontal.dtype)
@@ -85,7 +89,7 @@ class PatchGANGenerator(nn.Module):
             x = maybe_checkpoint(ck, blk, x, e)
             if self.cross is not None and k == self.attention_after:
                 x = maybe_checkpoint(ck, self.cross, x, tokens)
-        return 1.0 + self.out(x)
+        return x
 
 
 class PatchDiscriminator3D(nn.Module):

@@ -1,0 +1,78 @@
+"""The grown generator (64 -> 128 progressive growing): it starts as its base resized, and only
+its head learns unless the base is unfrozen."""
+
+import torch
+import torch.nn.functional as F
+from hydra.utils import instantiate
+
+from surrogates.checkpoints import load_module
+from surrogates.warm_start import warm_start
+from tests.hydra_utils import compose_cfg
+
+
+def _grown(base_resolution=32, extra=()):
+    cfg = compose_cfg(overrides=["model=patchgan_grown", f"data.resolution={2 * base_resolution}", f"model.generator.base_resolution={base_resolution}", *extra])
+    torch.manual_seed(3)
+    return instantiate(cfg.model)
+
+
+def _inputs(res, batch=2):
+    g = torch.Generator().manual_seed(5)
+    h = 1 + 0.2 * torch.rand(batch, 1, res, res, generator=g)
+    v = 1 + 0.2 * torch.rand(batch, 1, res, res, generator=g)
+    return h, v, torch.tensor([1.5, 3.0][:batch]), torch.tensor([10.0, 40.0][:batch]), torch.zeros(batch, 128)
+
+
+def test_before_any_step_the_grown_model_is_its_warm_start_resized(tiny_checkpoints):
+    model = _grown()
+    result = warm_start(model, tiny_checkpoints["patchgan"])
+    assert result.from_average and 0 < result.copied_parameters < result.total_parameters
+    base = load_module(tiny_checkpoints["patchgan"]).inference_generator().eval()
+    grown = model.inference_generator().eval()
+    h, v, s, a, z = _inputs(32)
+    with torch.no_grad():
+        resized = F.interpolate(base(h, v, s, a, z), size=(64,) * 3, mode="trilinear", align_corners=False)
+        out_half = grown(h, v, s, a, z)  # planes at the base resolution (the pipeline)
+        # planes at the full resolution (training data) are area-averaged first: the nearest
+        # upsampling of the same planes averages back to them exactly
+        up = lambda x: F.interpolate(x, scale_factor=2, mode="nearest")  # noqa: E731
+        out_full = grown(up(h), up(v), s, a, z)
+    assert out_half.shape == (2, 1, 64, 64, 64)
+    torch.testing.assert_close(out_half, resized, atol=1e-5, rtol=0)
+    torch.testing.assert_close(out_full, resized, atol=1e-5, rtol=0)
+    # and the base's own values differ from a fresh generator's: the copy took place
+    fresh = _grown().generator
+    with torch.no_grad():
+        assert (fresh(h, v, s, a, z) - out_half).abs().max() > 1e-3
+
+
+def test_a_frozen_base_gets_no_gradient_and_the_head_learns():
+    model = _grown()
+    gen = model.generator
+    h, v, s, a, z = _inputs(64)
+    target = 1 + 0.1 * torch.rand(2, 1, 64, 64, 64, generator=torch.Generator().manual_seed(2))
+    opt = torch.optim.Adam([p for p in gen.parameters() if p.requires_grad], lr=1e-3)
+    base_before = {k: p.clone() for k, p in gen.base.named_parameters()}
+    losses = []
+    for _ in range(8):
+        opt.zero_grad()
+        loss = F.mse_loss(gen(h, v, s, a, z), target)
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+    assert all(p.grad is None for p in gen.base.parameters())
+    assert all(torch.equal(p, base_before[k]) for k, p in gen.base.named_parameters())
+    assert losses[-1] < losses[0]
+    # unfrozen, the base learns too
+    unfrozen = _grown(extra=["model.generator.train_base=true"]).generator
+    F.mse_loss(unfrozen(h, v, s, a, z), target).backward()
+    assert unfrozen.base.widen.weight.grad is not None and unfrozen.base.widen.weight.grad.abs().sum() > 0
+
+
+def test_a_base_of_the_wrong_size_is_refused():
+    import pytest
+
+    from surrogates.networks.grown import GrownPatchGANGenerator
+
+    with pytest.raises(ValueError, match="resolution = 2 x base_resolution"):
+        GrownPatchGANGenerator(resolution=64, base_resolution=16)
