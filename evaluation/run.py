@@ -37,6 +37,11 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     ev = cfg.eval
     check_eval_options(ev)
     ev.device = resolve_device(ev.get("device", "cpu"))
+    from surrogates.hardware import eval_precision
+
+    ev.precision, warning = eval_precision(ev.get("precision", "32"), ev.device)
+    if warning:
+        log.warning(warning)
     if cfg.get("build_if_missing", True):
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
