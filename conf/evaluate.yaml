@@ -31,7 +31,8 @@ eval:
   compare_train: true          # also score a comparison set (compare_split), for the side-by-side headline only
   compare_split: train         # which conditions go beside the held-out ones: train, or val (the
                                # in-distribution conditions of an extrapolation study, data.holdout_*)
-  compare_max: null            # at most this many of them, thinned evenly (null: all)
+  compare_max: 110             # at most this many of them, thinned evenly over the condition grid (a quarter of
+                               # the default 440 training conditions; null: all)
   bootstrap: 1000              # resamples for every interval: benefit (conditions and starts, paired) and correlations
   tie_break_samples: 5         # random tie-breaks of `current`: the noise floor of benefit recovered
   wake_radius_m: 10.0
