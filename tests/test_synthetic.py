@@ -132,3 +132,19 @@ def test_cell_average_keeps_coarse_and_fine_grids_consistent():
     b2 = b.reshape(64, 2, 64, 2, 64, 2).mean(axis=(1, 3, 5))
     sl = np.s_[38:60, 28:44, 26:38]  # behind the stern, around the deflected wake
     assert np.abs(a[sl] - b2[sl]).mean() < 2e-3 * 2.0
+
+
+def test_a_parallel_build_writes_the_same_file_contents(tmp_path):
+    from surrogates.data import load_dataset
+    from surrogates.data.build import build_synthetic
+
+    one, _ = build_synthetic(tmp_path / "one.h5", 32, "1:3:1", "0:40:20", workers=1)
+    two, _ = build_synthetic(tmp_path / "two.h5", 32, "1:3:1", "0:40:20", workers=2)
+    a, b = load_dataset(one), load_dataset(two)
+    assert a.n_conditions == b.n_conditions == 9
+    np.testing.assert_array_equal(a.speed, b.speed)
+    np.testing.assert_array_equal(a.angle, b.angle)
+    for i in range(a.n_conditions):
+        np.testing.assert_array_equal(a.velocity[i], b.velocity[i])
+    with pytest.raises(ValueError, match="workers=0"):
+        build_synthetic(tmp_path / "bad.h5", 32, "1:3:1", "0:40:20", workers=0)

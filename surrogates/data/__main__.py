@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from ..cli import run_cli
-from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, summarise
+from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, default_workers, summarise
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,6 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--speeds", default=DEFAULT_SPEEDS, help="LO:HI:STEP m/s, inclusive")
     s.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
     s.add_argument("--dtype", choices=("float16", "float32"), default="float16")
+    s.add_argument("--workers", type=int, default=default_workers(), help="processes (default: 2 where there are 2 cores)")
 
     w = sub.add_parser("import-wakeset", help="import WAKESET Fluent CSV exports")
     w.add_argument("root")
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(a) -> int:
     if a.cmd == "synth":
-        path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True)
+        path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True, workers=a.workers)
         print(f"wrote {path} in {secs:.1f} s")
         print(summarise(path).text())
     elif a.cmd == "import-wakeset":
@@ -75,7 +76,7 @@ def _run(a) -> int:
         from pathlib import Path
 
         if not Path(a.out).exists():
-            path, secs = build_synthetic(a.out, a.resolution, progress=True)
+            path, secs = build_synthetic(a.out, a.resolution, progress=True, workers=default_workers())
             print(f"built {path} in {secs:.1f} s")
         print(summarise(a.out).text())
     elif a.cmd == "vtk":

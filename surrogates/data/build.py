@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import os
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .dataset import DatasetHeader, load_dataset, write_dataset
-from .synthetic import SOURCE_TAG, WakeParameters, condition_grid, synthesize_many, _AngleCache
+from .synthetic import SOURCE_TAG, WakeParameters, condition_grid, synthesize_many, _AngleCache, _make_field
 from .geometry import Grid, HullGeometry
 from dataclasses import asdict
 
@@ -27,8 +28,14 @@ def build_synthetic(
     dtype: str = "float16",
     params: WakeParameters = WakeParameters(),
     progress: bool = False,
+    workers: int = 1,
 ) -> tuple[Path, float]:
-    """Write the synthetic dataset for every (speed, angle) pair; returns (path, seconds)."""
+    """Write the synthetic dataset for every (speed, angle) pair; returns (path, seconds).
+
+    ``workers`` > 1 synthesises the angles in that many processes (the same fields, bit for bit:
+    each is a pure function of its condition); the file is written by this process."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers={workers!r}: expected a whole number >= 1")
     t0 = time.perf_counter()
     sp, an = condition_grid(speeds, angles)
     hull = HullGeometry()
@@ -43,13 +50,40 @@ def build_synthetic(
         source=SOURCE_TAG,
         metadata={"generator": SOURCE_TAG, "parameters": asdict(params), "hull": asdict(hull)},
     )
-    gen = ((i, f.speed, f.angle, f.velocity) for i, f in synthesize_many(sp, an, resolution, hull=hull, params=params))
+    if workers > 1 and len(np.unique(an)) > 1:
+        gen = _synthesize_parallel(sp, an, int(resolution), hull, params, dtype, workers)
+    else:
+        gen = ((i, f.speed, f.angle, f.velocity) for i, f in synthesize_many(sp, an, resolution, hull=hull, params=params))
     if progress:
         from tqdm import tqdm
 
         gen = tqdm(gen, total=len(sp), desc=f"synth {resolution}^3", unit="cond")
     path = write_dataset(out, header, gen, len(sp), dtype=dtype)
     return path, time.perf_counter() - t0
+
+
+def _angle_group(resolution: int, hull: HullGeometry, params: WakeParameters, dtype: str, items: list) -> list:
+    """The fields of one angle's conditions, ``items`` = [(index, speed, angle)], in ``dtype``."""
+    cache = _AngleCache(Grid(resolution), hull, params)
+    return [(i, s, a, _make_field(cache, s, a).velocity.astype(dtype)) for i, s, a in items]
+
+
+def _synthesize_parallel(sp, an, resolution, hull, params, dtype, workers):
+    """(index, speed, angle, velocity) for every condition, one angle per task across
+    ``workers`` spawned processes, yielded as each angle finishes in angle order."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    groups = [[(int(i), float(sp[i]), float(an[i])) for i in np.flatnonzero(an == a)] for a in np.unique(an)]
+    with ProcessPoolExecutor(max_workers=min(workers, len(groups)), mp_context=mp.get_context("spawn")) as pool:
+        futures = deque(pool.submit(_angle_group, resolution, hull, params, dtype, g) for g in groups)
+        while futures:  # popped, so each angle's volumes are freed once written
+            yield from futures.popleft().result()
+
+
+def default_workers() -> int:
+    """Processes for building a dataset: two where the machine has them."""
+    return max(1, min(2, os.cpu_count() or 1))
 
 
 @dataclass
@@ -137,5 +171,6 @@ def ensure_synthetic(path: str | Path, resolution: int = 64, **kw) -> Path:
         aside = path.with_name(f"{path.stem}.{old}{path.suffix}")
         print(f"{path}: made by {old}, the generator is now {SOURCE_TAG}; moved to {aside} and rebuilding", flush=True)
         os.replace(path, aside)
+    kw.setdefault("workers", default_workers())
     build_synthetic(path, resolution, progress=True, **kw)
     return path
