@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, plan, sample_starts
 from planning.reference import csgraph
-from surrogates.data.synthetic import synthesize
+from surrogates.data.sampling import synthesize
 
 
 COMPILE_SNIPPET = """

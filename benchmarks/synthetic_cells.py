@@ -14,7 +14,10 @@ import time
 import numpy as np
 
 import surrogates.data.synthetic as synthetic
-from surrogates.data.synthetic import Grid, HullGeometry, WakeParameters, _AngleCache, parse_range
+from surrogates.data.geometry import Grid, HullGeometry
+from surrogates.data.ranges import parse_range
+from surrogates.data.sampling import _AngleCache
+from surrogates.data.synthetic import WakeParameters
 
 
 def build(resolution: int, angles: np.ndarray, tolerance: float) -> tuple[float, list[np.ndarray]]:

@@ -26,7 +26,7 @@ from hydra.utils import instantiate
 from torch.utils.data import DataLoader
 
 from surrogates.data.slices import axis_slices
-from surrogates.data.synthetic import synthesize_many
+from surrogates.data.sampling import synthesize_many
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 

@@ -53,7 +53,7 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: st
 
 def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
     """Indices whose speed and angle lie on the given LO:HI:STEP lattices (None: all)."""
-    from surrogates.data.synthetic import parse_range
+    from surrogates.data.ranges import parse_range
 
     keep = np.ones(len(speed), bool)
     if speeds:

@@ -3,7 +3,9 @@ import pytest
 
 from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
 from surrogates.data.slices import axis_slices
-from surrogates.data.synthetic import condition_grid, synthesize, velocity_at, reynolds_factor, WakeParameters
+from surrogates.data.ranges import condition_grid
+from surrogates.data.sampling import synthesize
+from surrogates.data.synthetic import velocity_at, reynolds_factor, WakeParameters
 
 HULL = HullGeometry()
 

@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from .dataset import DatasetHeader, load_dataset, write_dataset
-from .synthetic import SOURCE_TAG, WakeParameters, condition_grid, synthesize_many, _AngleCache, _make_field
+from .ranges import condition_grid
+from .sampling import _AngleCache, _make_field, synthesize_many
+from .synthetic import SOURCE_TAG, WakeParameters
 from .geometry import Grid, HullGeometry
 from dataclasses import asdict
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 
 from .slices import axis_slices
-from .synthetic import SOURCE_TAG, synthesize
+from .sampling import synthesize
+from .synthetic import SOURCE_TAG
 
 
 def slice_figure(out: str | Path, resolution: int = 128, speed: float = 2.0, angles=(0.0, 20.0, 40.0)) -> Path:

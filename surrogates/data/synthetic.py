@@ -1,7 +1,7 @@
 """Deterministic synthetic XLUUV wakes: (U, theta) -> velocity magnitude field (docs/synthetic_wakes.md).
 
-A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes. One concept over 300
-lines: the analytic wake model, term by term. The model is a sum of
+A stand-in for RANS, labelled ``synthetic-wake-v3`` in every file it writes: the analytic wake
+model, term by term (sampling it on a grid is ``sampling.py``). The model is a sum of
 classical analytic flows, each documented with formulas and sources in ``docs/synthetic_wakes.md``:
 
 1. Free stream ``d = (cos theta, sin theta, 0)`` in the hull frame (water flows bow to stern, the
@@ -25,11 +25,11 @@ depends on U only through Re.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .geometry import DOMAIN_M, Grid, HullGeometry, goal_voxel, voxelise_hull
+from .geometry import HullGeometry
 
 SOURCE_TAG = "synthetic-wake-v3"  # v3: cell averages; calibrated at 64^3 and 128^3 (docs)
 SPEED_RANGE = (0.1, 5.0)  # m/s, the paper's operating range
@@ -245,168 +245,5 @@ def velocity_at(
     return speed * np.sqrt(np.einsum("ij,ij->i", u, u))
 
 
-class _AngleCache:
-    """Per-angle flow components on one grid: the normalised field depends on U only via Re.
-
-    With ``params.cell_sample_m > 0`` each voxel holds the average of the velocity vector over
-    ``n^3`` sub-points (``n = ceil(voxel / cell_sample_m)``), as a finite-volume solution is a
-    cell average, so fine features (the propeller race, the hull's shoulders) reach coarse grids
-    in proportion to the volume they fill instead of vanishing between voxel centres.
-    Sub-points inside hull material are left out of the average; in the bay cavity the vector is
-    scaled by ``bay_cavity_speed``.
-    """
-
-    def __init__(self, grid: Grid, hull: HullGeometry, params: WakeParameters):
-        self.grid, self.hull, self.params = grid, hull, params
-        self.points = grid.points().reshape(-1, 3)
-        self.solid = voxelise_hull(grid, hull)
-        self.goal = goal_voxel(grid, self.solid, hull)
-        self.in_bay = hull.inside_bay(self.points).reshape((grid.resolution,) * 3) & ~self.solid
-        self._angle = None
-
-    def samples_per_axis(self) -> int:
-        h = self.params.cell_sample_m
-        return 1 if h <= 0 else max(1, int(np.ceil(self.grid.voxel_m / h - 1e-9)))
-
-    def _components(self, angle: float):
-        base, deficit = flow_components(self.points, angle, self.hull, self.params)
-        n = self.samples_per_axis()
-        f = self.params.bay_cavity_speed
-        if n == 1:
-            bay = self.in_bay.reshape(-1)
-            base[bay] *= f
-            deficit[bay] *= f
-            return base, deficit
-        # Average where the flow differs from the free stream (or might, next to the hull); in
-        # the far field a voxel's average equals its centre value to within REFINE_TOLERANCE.
-        from scipy.ndimage import binary_dilation
-
-        g, R = self.grid, self.grid.resolution
-        d = np.array([np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle)), 0.0])
-        busy = (np.abs(base - d).max(1) + np.abs(deficit) > REFINE_TOLERANCE).reshape(R, R, R)
-        cube = np.ones((3, 3, 3), bool)
-        busy = binary_dilation(busy, cube) | binary_dilation(self.solid | self.in_bay, cube, iterations=2)
-        todo = np.flatnonzero(busy)
-        offs = (np.arange(n) + 0.5) / n - 0.5
-        sub = np.stack(np.meshgrid(offs, offs, offs, indexing="ij"), -1).reshape(-1, 3) * g.voxel_m
-        step = max(1, 2_000_000 // n**3)
-        for c0 in range(0, len(todo), step):
-            idx = todo[c0 : c0 + step]
-            pts = (self.points[idx][:, None, :] + sub[None]).reshape(-1, 3)
-            b, dfc = flow_components(pts, angle, self.hull, self.params)
-            fluid = ~self.hull.inside_hull(pts)
-            scale = np.where(self.hull.inside_bay(pts), f, 1.0) * fluid
-            w = fluid.reshape(-1, n**3).sum(1).astype(float)
-            w[w == 0] = 1.0
-            base[idx] = (b * scale[:, None]).reshape(-1, n**3, 3).sum(1) / w[:, None]
-            deficit[idx] = (dfc * scale).reshape(-1, n**3).sum(1) / w
-        return base, deficit
-
-    def field(self, speed: float, angle: float) -> np.ndarray:
-        if self._angle != angle:
-            self._base, self._deficit = self._components(angle)
-            self._angle = angle
-        d = np.array([np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle)), 0.0])
-        u = self._base - (reynolds_factor(speed, self.hull, self.params) * self._deficit)[:, None] * d
-        R = self.grid.resolution
-        v = (speed * np.sqrt(np.einsum("ij,ij->i", u, u))).reshape(R, R, R).astype(np.float32)
-        v[self.solid] = 0.0
-        return v
-
-
-def synthesize(
-    speed: float,
-    angle: float,
-    resolution: int = 64,
-    *,
-    hull: HullGeometry = HullGeometry(),
-    params: WakeParameters = WakeParameters(),
-) -> SyntheticField:
-    """Synthetic wake for one condition: ``speed`` m/s, ``angle`` deg, on an R^3 grid.
-
-    >>> f = synthesize(2.0, 20.0, resolution=32)
-    >>> f.velocity.shape, f.velocity.dtype
-    ((32, 32, 32), dtype('float32'))
-    """
-    check_condition(speed, angle)
-    grid = Grid(int(resolution))
-    cache = _AngleCache(grid, hull, params)
-    return _make_field(cache, float(speed), float(angle))
-
-
-def _make_field(cache: _AngleCache, speed: float, angle: float) -> SyntheticField:
-    g = cache.grid
-    return SyntheticField(
-        speed=speed,
-        angle=angle,
-        velocity=cache.field(speed, angle),
-        solid=cache.solid,
-        goal_index=cache.goal,
-        voxel_m=g.voxel_m,
-        domain_m=tuple(g.domain_m),
-        origin_m=tuple(g.origin_m),
-        parameters=asdict(cache.params),
-    )
-
-
-def synthesize_many(speeds, angles, resolution: int = 64, *, hull=HullGeometry(), params=WakeParameters()):
-    """Yield a :class:`SyntheticField` per (speed, angle) pair, reusing per-angle work.
-
-    Pairs are visited grouped by angle, in the order given within each angle group.
-    """
-    speeds = np.asarray(speeds, float)
-    angles = np.asarray(angles, float)
-    for s, a in zip(speeds, angles):
-        check_condition(s, a)
-    cache = _AngleCache(Grid(int(resolution)), hull, params)
-    for idx in np.argsort(angles, kind="stable"):
-        yield int(idx), _make_field(cache, float(speeds[idx]), float(angles[idx]))
-
-
-def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple[np.ndarray, np.ndarray]:
-    """All (speed, angle) pairs of two inclusive ``LO:HI:STEP`` ranges, speed-major order."""
-    s = parse_range(speeds, "speeds")
-    a = parse_range(angles, "angles")
-    ss, aa = np.meshgrid(s, a, indexing="ij")
-    return ss.ravel().astype(np.float32), aa.ravel().astype(np.float32)
-
-
-def parse_range(text: str, name: str) -> np.ndarray:
-    """Parse an inclusive ``LO:HI:STEP`` range, a comma list ``A,B,C`` or a single value into a
-    rounded array."""
-    if isinstance(text, int) and not isinstance(text, bool) and text > 60:
-        raise ValueError(f"--{name}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
-    seq = not isinstance(text, (str, bytes, int, float)) and hasattr(text, "__iter__")
-    if seq or "," in str(text):
-        items = list(text) if seq else str(text).split(",")
-        try:
-            return np.round(np.array([float(v) for v in items]), 6)
-        except ValueError:
-            raise ValueError(f"--{name}: expected a comma list of numbers, got {text!r}") from None
-    parts = str(text).split(":")
-    try:
-        vals = [float(v) for v in parts]
-    except ValueError:
-        raise ValueError(f"--{name}: expected LO:HI:STEP numbers, got {text!r}") from None
-    if len(vals) == 1:
-        return np.array(vals)
-    if len(vals) != 3 or vals[2] <= 0 or vals[1] < vals[0]:
-        raise ValueError(f"--{name}: expected LO:HI:STEP with STEP > 0 and HI >= LO, got {text!r}")
-    lo, hi, step = vals
-    n = int(np.floor((hi - lo) / step + 1e-6)) + 1
-    return np.round(lo + step * np.arange(n), 6)
-
-
-__all__ = [
-    "DOMAIN_M",
-    "SOURCE_TAG",
-    "SPEED_RANGE",
-    "ANGLE_RANGE",
-    "WakeParameters",
-    "SyntheticField",
-    "synthesize",
-    "synthesize_many",
-    "velocity_at",
-    "condition_grid",
-    "check_condition",
-]
+# Sampling on a grid: surrogates/data/sampling.py (synthesize, synthesize_many); condition ranges:
+# surrogates/data/ranges.py (condition_grid, parse_range).

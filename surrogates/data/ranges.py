@@ -1,0 +1,40 @@
+"""Condition ranges: ``LO:HI:STEP`` and comma lists of speeds (m/s) and angles (deg)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple[np.ndarray, np.ndarray]:
+    """All (speed, angle) pairs of two inclusive ``LO:HI:STEP`` ranges, speed-major order."""
+    s = parse_range(speeds, "speeds")
+    a = parse_range(angles, "angles")
+    ss, aa = np.meshgrid(s, a, indexing="ij")
+    return ss.ravel().astype(np.float32), aa.ravel().astype(np.float32)
+
+
+def parse_range(text: str, name: str) -> np.ndarray:
+    """Parse an inclusive ``LO:HI:STEP`` range, a comma list ``A,B,C`` or a single value into a
+    rounded array."""
+    if isinstance(text, int) and not isinstance(text, bool) and text > 60:
+        raise ValueError(f"--{name}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
+    seq = not isinstance(text, (str, bytes, int, float)) and hasattr(text, "__iter__")
+    if seq or "," in str(text):
+        items = list(text) if seq else str(text).split(",")
+        try:
+            return np.round(np.array([float(v) for v in items]), 6)
+        except ValueError:
+            raise ValueError(f"--{name}: expected a comma list of numbers, got {text!r}") from None
+    parts = str(text).split(":")
+    try:
+        vals = [float(v) for v in parts]
+    except ValueError:
+        raise ValueError(f"--{name}: expected LO:HI:STEP numbers, got {text!r}") from None
+    if len(vals) == 1:
+        return np.array(vals)
+    if len(vals) != 3 or vals[2] <= 0 or vals[1] < vals[0]:
+        raise ValueError(f"--{name}: expected LO:HI:STEP with STEP > 0 and HI >= LO, got {text!r}")
+    lo, hi, step = vals
+    n = int(np.floor((hi - lo) / step + 1e-6)) + 1
+    return np.round(lo + step * np.arange(n), 6)
+
