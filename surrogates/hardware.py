@@ -11,10 +11,6 @@ a CPU, with a warning, unless ``allow_slow_bf16=true``.
 
 from __future__ import annotations
 
-import logging
-
-log = logging.getLogger(__name__)
-
 BF16_PRECISIONS = ("bf16-mixed", "bf16-true", "bf16")
 
 

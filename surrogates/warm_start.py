@@ -24,9 +24,6 @@ from .checkpoints import CheckpointError, check_kind, read_checkpoint
 log = logging.getLogger(__name__)
 
 EMA_PREFIX = "ema.module."
-GROWN_PREFIX = "generator.base."
-# generator kinds that grow from another: their base takes that kind's weights
-GROWS = {"surrogates.networks.grown.GrownPatchGANGenerator": "surrogates.networks.patchgan.PatchGANGenerator"}
 
 
 @dataclass(frozen=True)
@@ -69,7 +66,10 @@ def warm_start(model: nn.Module, path: str | Path) -> WarmStart:
     check_kind(path, ckpt.get("module_class"), type(model).__name__, "init_from")
     theirs = ((ckpt.get("hyper_parameters") or {}).get("generator") or {}).get("_target_")
     ours = (getattr(model, "hparams", {}).get("generator") or {}).get("_target_")
-    if theirs and ours and theirs != ours and GROWS.get(ours) != theirs:
+    # a generator grown from another kind (surrogates.networks.grown) says so, and where its base sits
+    gen = getattr(model, "generator", None)
+    grown = f"generator.{gen.base_prefix}" if getattr(gen, "base_prefix", None) else None
+    if theirs and ours and theirs != ours and getattr(gen, "grows_from", None) != theirs:
         raise CheckpointError(f"init_from={path}: its generator is {theirs}, this model's is {ours}")
     src, from_average = source_tensors(state)
     own = model.state_dict()
@@ -77,9 +77,8 @@ def warm_start(model: nn.Module, path: str | Path) -> WarmStart:
     for k, v in own.items():
         key = f"generator.{k[len(EMA_PREFIX):]}" if k.startswith(EMA_PREFIX) else k
         s = src.get(key)
-        if s is None and key.startswith(GROWN_PREFIX):
-            # a grown generator's base (surrogates.networks.grown) is the source's whole generator
-            s = src.get("generator." + key[len(GROWN_PREFIX):])
+        if s is None and grown and key.startswith(grown):  # the base is the source's whole generator
+            s = src.get("generator." + key[len(grown):])
         if s is not None and s.shape == v.shape and s.dtype == v.dtype:
             targets[k] = s
     if not any(k.startswith("generator.") for k in targets):

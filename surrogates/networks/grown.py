@@ -30,6 +30,9 @@ from .patchgan import PatchGANGenerator
 
 
 class GrownPatchGANGenerator(nn.Module):
+    grows_from = "surrogates.networks.patchgan.PatchGANGenerator"  # what init_from may fill the base from
+    base_prefix = "base."
+
     def __init__(self, resolution: int = 128, base_resolution: int = 64, head_channels: int = 8, train_base: bool = False, **base_kwargs):
         super().__init__()
         if resolution != 2 * base_resolution:
@@ -65,7 +68,5 @@ class GrownPatchGANGenerator(nn.Module):
         with grad:
             f = self.base.features(self._to_base(horizontal), self._to_base(vertical), speed, angle, z)
             coarse = self.base.out(f)
-        size = (self.resolution,) * 3
-        up_f = F.interpolate(f, size=size, mode="trilinear", align_corners=False)
-        up_c = F.interpolate(coarse, size=size, mode="trilinear", align_corners=False)
-        return 1.0 + up_c + self.head(torch.cat([up_f, up_c], 1))
+        up = F.interpolate(torch.cat([f, coarse], 1), size=(self.resolution,) * 3, mode="trilinear", align_corners=False)
+        return 1.0 + up[:, -1:] + self.head(up)
