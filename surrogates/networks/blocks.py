@@ -14,6 +14,8 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.parametrizations import spectral_norm
 
+from .conv import Conv3d
+
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
 ANGLE_SCALE = 30.0  # deg
 
@@ -126,7 +128,7 @@ class UpBlock(nn.Module):
 
     def __init__(self, cin: int, cout: int, dims: int = 3, embed_dim: int | None = None):
         super().__init__()
-        Conv = nn.Conv3d if dims == 3 else nn.Conv2d
+        Conv = Conv3d if dims == 3 else nn.Conv2d
         self.dims = dims
         self.conv1 = Conv(cin, cout, 3, padding=1)
         self.norm1 = nn.GroupNorm(groups_for(cout), cout)

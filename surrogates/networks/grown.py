@@ -25,6 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .conv import Conv3d
 from .blocks import groups_for
 from .patchgan import PatchGANGenerator
 
@@ -46,10 +47,10 @@ class GrownPatchGANGenerator(nn.Module):
             self.base.requires_grad_(False)
         c = self.base.out[-1].in_channels
         self.head = nn.Sequential(
-            nn.Conv3d(c + 1, head_channels, 3, padding=1),
+            Conv3d(c + 1, head_channels, 3, padding=1),
             nn.GroupNorm(groups_for(head_channels), head_channels),
             nn.SiLU(),
-            nn.Conv3d(head_channels, 1, 3, padding=1),
+            Conv3d(head_channels, 1, 3, padding=1),
         )
         nn.init.zeros_(self.head[-1].weight)
         nn.init.zeros_(self.head[-1].bias)

@@ -1,0 +1,73 @@
+"""A 3D convolution that takes oneDNN, in the channels-last layout, on a CPU for a batch of one.
+
+ATen chooses between oneDNN and its reference ``slow_conv3d`` with a rule written for images: a
+float32 batch of one goes to the reference kernel unless batch x channels x depth x height is over
+20480 (``ConvParams::use_mkldnn`` in ``aten/src/ATen/native/Convolution.cpp``). Prediction runs one
+condition at a time, so every volume at 32^3 and below of the generators took the slow kernel,
+and the 64^3 ones ran on oneDNN in the channels-first layout, half as fast as channels-last.
+Measured on this project's 2-core AMD EPYC (AVX2), 2 threads, 3x3x3 kernels, batch 1:
+
+| convolution | ATen's choice | oneDNN | oneDNN, channels-last |
+|---|---|---|---|
+| 16 -> 8 channels, 32^3 | 47.8 ms (reference) | 3.2 ms | 1.5 ms |
+| 8 -> 8 channels, 64^3 | 18.7 ms (oneDNN) | 16.2 ms | 7.4 ms |
+| 8 -> 1 channel, 64^3 | 16.8 ms (oneDNN) | 15.9 ms | 7.5 ms |
+
+Outputs agree to 1e-4 on values of order 10 (summation order). The output is copied back to the
+channels-first layout: the channels-last GroupNorm kernel that would read it next sums in a way
+that lost precision (shipped PatchGAN at 64^3: its last GroupNorm off by 1.6e-2 at values of 86,
+the predicted field by 6e-3 m/s, against 1.2e-5 m/s channels-first; both against float64).
+Only inference takes the direct call: with a gradient (training) ATen's dispatch is kept, and
+batches of two or more take oneDNN there already. :func:`aten_dispatch` turns the direct call
+off, for before/after timings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import torch
+from torch import nn
+
+_DIRECT = [True]
+
+
+@contextlib.contextmanager
+def aten_dispatch():
+    """Within this block, :class:`Conv3d` leaves every call to ATen's own choice of kernel."""
+    _DIRECT.append(False)
+    try:
+        yield
+    finally:
+        _DIRECT.pop()
+
+
+def _takes_onednn(x: torch.Tensor, weight: torch.Tensor) -> bool:
+    """Whether to call oneDNN directly: float32 on a CPU, a batch of one, no gradient and no
+    autocast (whose casts happen in ``conv3d``'s dispatch, which a direct call would bypass)."""
+    return (
+        _DIRECT[-1]
+        and x.device.type == "cpu"
+        and x.dtype == torch.float32
+        and weight.dtype == torch.float32
+        and x.dim() == 5
+        and x.shape[0] == 1
+        and not torch.is_grad_enabled()
+        and not torch.is_autocast_enabled("cpu")
+        and torch.backends.mkldnn.is_available()
+        and torch.backends.mkldnn.enabled
+    )
+
+
+class Conv3d(nn.Conv3d):
+    """``nn.Conv3d`` with the same parameters and state-dict keys. In float32 inference on a
+    CPU, a batch of one runs on oneDNN in the channels-last layout and returns channels-first
+    (module docstring). (B, C, D, H, W) in and out."""
+
+    def _conv_forward(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+        if self.padding_mode == "zeros" and not isinstance(self.padding, str) and _takes_onednn(input, weight):
+            cl = torch.channels_last_3d
+            return torch.ops.aten.mkldnn_convolution(
+                input.contiguous(memory_format=cl), weight.contiguous(memory_format=cl), bias, list(self.padding), list(self.stride), list(self.dilation), self.groups
+            ).contiguous()
+        return super()._conv_forward(input, weight, bias)
