@@ -19,6 +19,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, plan, sample_starts
+from evaluation.workers import retain_freed_memory
 from planning.reference import csgraph
 from surrogates.data.sampling import synthesize
 
@@ -65,7 +66,11 @@ def main() -> None:
     G = csgraph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag, reverse=True)
     build = time.perf_counter() - t0
     g = int(np.ravel_multi_index(f.goal_index, f.velocity.shape))
+    fresh_t = []
     for _ in range(a.repeat):  # interleaved so both see the same machine state
+        retain_freed_memory(False)  # glibc's default: every large work array faulted in afresh
+        fresh_t.append(plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m).search_seconds)
+        retain_freed_memory(True)  # as evaluate.py's workers run
         r = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)
         exact_t.append(r.search_seconds)
         rh = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m, queue="heap")
@@ -78,6 +83,7 @@ def main() -> None:
     te, ts, th = float(np.median(exact_t)), float(np.median(scipy_t)), float(np.median(heap_t))
     assert np.array_equal(rh.costs, r.costs), "heap and bucket queues disagree"
     print(f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    print(f"exact, freed memory returned to the kernel (glibc default thresholds): {float(np.median(fresh_t)):.3f} s median; retained / returned = {te / float(np.median(fresh_t)):.2f}")
     print(f"exact with the 8-ary indexed heap: {th:.3f} s median; heap/{r.queue} = {th / te:.2f}x; same costs")
     print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")
 

@@ -68,6 +68,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     from planning import FieldThresholds, condition_starts, plan
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.losses import ssim_map
+    from surrogates.networks.conv import aten_dispatch
 
     rows: dict[str, list[float]] = {}
     for i in indices:
@@ -75,8 +76,10 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         truth, solid = ds.velocity[i], ds.solid
         starts = condition_starts(solid, speed, angle, settings.n_starts, settings.seed)
         thr = FieldThresholds.of(truth, solid, speed)
+        with aten_dispatch():
+            rows.setdefault("prediction, ATen's choice of convolution kernel (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
         t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
-        rows.setdefault("prediction (slice model + 3D generator + resize)", []).append(t)
+        rows.setdefault("prediction (slice model + 3D generator + resize), oneDNN for a batch of one (after)", []).append(t)
         rows.setdefault("wake-region mask, per job (before)", []).append(_t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
         cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
         rows.setdefault("wake-region mask, per-worker cache (after)", []).append(_t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
@@ -105,6 +108,7 @@ def main() -> None:
     from evaluation.benchmark import BenchmarkSettings, run_condition
     from evaluation.sources import CheckpointSource
     from evaluation.timing import hardware_name
+    from evaluation.workers import retain_freed_memory
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 
@@ -123,17 +127,23 @@ def main() -> None:
         idx = [7, 260, 512][: a.conditions]
         with tempfile.TemporaryDirectory() as tmp:
             run_condition(settings, [src], tmp, idx[0], True)  # warm-up: numba, models, FID encoder
-        base, per = [], []
-        with tempfile.TemporaryDirectory() as tmp:
-            for i in idx:
-                t0 = time.perf_counter()
-                run_condition(settings, [src], tmp, i, True, only=["current", "cfd", "cfd_paper_astar"])
-                t1 = time.perf_counter()
-                run_condition(settings, [src], tmp, i, True, only=["swept"])
-                t2 = time.perf_counter()
-                base.append(t1 - t0)
-                per.append(t2 - t1)
-        b, p = sum(base) / len(base), sum(per) / len(per)
+        timed = {}
+        for retained in (False, True):  # glibc's default thresholds (before), then as evaluate.py runs
+            retain_freed_memory(retained)
+            base, per = [], []
+            with tempfile.TemporaryDirectory() as tmp:
+                for i in idx:
+                    t0 = time.perf_counter()
+                    run_condition(settings, [src], tmp, i, True, only=["current", "cfd", "cfd_paper_astar"])
+                    t1 = time.perf_counter()
+                    run_condition(settings, [src], tmp, i, True, only=["swept"])
+                    t2 = time.perf_counter()
+                    base.append(t1 - t0)
+                    per.append(t2 - t1)
+            timed[retained] = (sum(base) / len(base), sum(per) / len(per))
+        (b0, p0), (b, p) = timed[False], timed[True]
+        print(f"{R}^3, freed memory returned to the kernel (glibc default, before): baselines {b0:.2f} s, one checkpoint {p0:.2f} s; "
+              f"retained (after): {b:.2f} s, {p:.2f} s; after / before {b / b0:.2f}, {p / p0:.2f}")
         print(f"{R}^3 planning grid: baselines {b:.2f} s per condition (shared), one checkpoint {p:.2f} s per (checkpoint, condition); "
               f"ratio {p / b:.2f}; 20 checkpoints x 55 conditions on 2 jobs ~ {(55 * b + 20 * 55 * p) / 2 / 60:.1f} min")
         ds = load_dataset(data)

@@ -28,7 +28,7 @@ from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
 from .records import encode_paths
-from .workers import end_with_parent
+from .workers import retain_freed_memory, start_worker
 from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources, file_fingerprint
 
 SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
@@ -284,6 +284,7 @@ def run_benchmark(
 
         bar = tqdm(total=len(jobs), desc="(condition, rows) jobs", unit="job")
     if n_jobs <= 1:
+        retain_freed_memory()
         for i, r, g in jobs:
             computed += len(run_condition(settings, sources, str(cache_dir), i, r, g))
             if bar:
@@ -291,7 +292,7 @@ def run_benchmark(
     else:
         import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=end_with_parent, initargs=(os.getpid(),)) as ex:
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=start_worker, initargs=(os.getpid(),)) as ex:
             futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r, g) for i, r, g in jobs]
             for f in futs:
                 computed += len(f.result())
