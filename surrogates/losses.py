@@ -75,8 +75,22 @@ def full_precision(x: torch.Tensor):
 
 
 # --- pixel losses --------------------------------------------------------------------------------
-def mse(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    return F.mse_loss(pred, target)
+def mse(pred: torch.Tensor, target: torch.Tensor, under_weight: float = 0.0) -> torch.Tensor:
+    """Mean squared error; with ``under_weight`` > 0, voxels predicted slower than the truth
+    count (1 + under_weight) times (:func:`under_weights`)."""
+    if under_weight <= 0:
+        return F.mse_loss(pred, target)
+    return (under_weights(pred, target, under_weight) * (pred - target) ** 2).mean()
+
+
+def under_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float) -> torch.Tensor:
+    """1 + ``under_weight`` where ``pred`` < ``target``, 1 elsewhere; same shape, no gradient.
+
+    Drag goes as v^2, so a voxel predicted too slow looks cheaper to the energy planner than it
+    is and the search routes through it, while one predicted too fast is merely avoided: an
+    asymmetric error for an asymmetric harm (docs/findings.md, the grown 128^3 model).
+    """
+    return 1.0 + under_weight * (pred.detach() < target).to(pred.dtype)
 
 
 def gaussian_kernel1d(sigma: float, radius: int | None = None, device=None, dtype=torch.float32) -> torch.Tensor:
@@ -171,8 +185,11 @@ def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, e
     return w.to(target.dtype)
 
 
-def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-    """Gradient-weighted MSE: mean of weights x (pred - target)^2."""
+def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0) -> torch.Tensor:
+    """Gradient-weighted MSE: mean of weights x (pred - target)^2, times :func:`under_weights`
+    when ``under_weight`` > 0."""
+    if under_weight > 0:
+        weights = weights * under_weights(pred, target, under_weight)
     return (weights * (pred - target) ** 2).mean()
 
 

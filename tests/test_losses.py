@@ -204,3 +204,18 @@ def test_wake_masks_on_device_equal_the_region_rule():
     m = L.wake_masks(angles, 32, 10.0)
     for i, a in enumerate(angles.tolist()):
         assert torch.equal(m[i, 0].bool(), torch.from_numpy(wake_region_mask(32, a, 10.0)))
+
+
+def test_under_weight_counts_too_slow_voxels_more():
+    from surrogates import losses as Lf
+
+    t = torch.ones(1, 1, 4, 4, 4)
+    slow, fast = t - 0.1, t + 0.1
+    assert torch.allclose(Lf.mse(slow, t, under_weight=3.0), 4 * Lf.mse(slow, t))
+    assert torch.allclose(Lf.mse(fast, t, under_weight=3.0), Lf.mse(fast, t))
+    w = Lf.gmse_weights(t + torch.linspace(0, 1, 64).view(1, 1, 4, 4, 4))
+    assert torch.allclose(Lf.gmse(slow, t, w, under_weight=3.0), 4 * Lf.gmse(slow, t, w))
+    half = torch.where(torch.arange(64).view(1, 1, 4, 4, 4) < 32, slow, fast).requires_grad_(True)
+    Lf.mse(half, t, under_weight=3.0).backward()
+    g = half.grad.flatten()
+    assert torch.allclose(g[:32], 4 * -g[32:])  # the too-slow half pulls four times harder
