@@ -1,4 +1,4 @@
-"""surrogates.networks.conv.Conv3d: oneDNN for a batch of one in inference, nothing else changed."""
+"""surrogates.networks.conv.Conv3d: oneDNN, channels-last, in CPU inference; nothing else changed."""
 
 from pathlib import Path
 
@@ -26,10 +26,11 @@ def _kernels(fn) -> set[str]:
     return {e.key for e in prof.key_averages()}
 
 
+@pytest.mark.parametrize("batch", [1, 3])
 @pytest.mark.parametrize("cin,cout,k,kw,r", [(16, 8, 3, {"padding": 1}, 32), (8, 1, 3, {"padding": 1}, 24), (5, 16, 4, {"stride": 2, "padding": 1}, 32), (16, 8, 1, {}, 16)])
-def test_inference_matches_nn_conv3d_and_avoids_the_reference_kernel(cin, cout, k, kw, r):
+def test_inference_matches_nn_conv3d_and_avoids_the_reference_kernel(cin, cout, k, kw, r, batch):
     ref, ours = _pair(cin, cout, k, **kw)
-    x = torch.randn(1, cin, r, r, r)
+    x = torch.randn(batch, cin, r, r, r)
     with torch.no_grad():
         want = nn.functional.conv3d(x.double(), ref.weight.double(), ref.bias.double(), **kw)
         got = ours(x)

@@ -1,4 +1,4 @@
-"""A 3D convolution that takes oneDNN, in the channels-last layout, on a CPU for a batch of one.
+"""A 3D convolution that takes oneDNN, in the channels-last layout, for inference on a CPU.
 
 ATen chooses between oneDNN and its reference ``slow_conv3d`` with a rule written for images: a
 float32 batch of one goes to the reference kernel unless batch x channels x depth x height is over
@@ -17,9 +17,11 @@ Outputs agree to 1e-4 on values of order 10 (summation order). The output is cop
 channels-first layout: the channels-last GroupNorm kernel that would read it next sums in a way
 that lost precision (shipped PatchGAN at 64^3: its last GroupNorm off by 1.6e-2 at values of 86,
 the predicted field by 6e-3 m/s, against 1.2e-5 m/s channels-first; both against float64).
-Only inference takes the direct call: with a gradient (training) ATen's dispatch is kept, and
-batches of two or more take oneDNN there already. :func:`aten_dispatch` turns the direct call
-off, for before/after timings.
+Larger batches, which ATen sends to oneDNN channels-first, gain too: the shipped PatchGAN's 3D
+generator per condition, batch 1 / 3 / 5, 0.079 / 0.109 / 0.132 s with only batches of one
+taken directly, 0.077 / 0.076 / 0.116 s with every batch (ensemble members and latents are
+predicted in one call). Only inference takes the direct call: with a gradient (training) ATen's
+dispatch is kept. :func:`aten_dispatch` turns the direct call off, for before/after timings.
 """
 
 from __future__ import annotations
@@ -43,15 +45,14 @@ def aten_dispatch():
 
 
 def _takes_onednn(x: torch.Tensor, weight: torch.Tensor) -> bool:
-    """Whether to call oneDNN directly: float32 on a CPU, a batch of one, no gradient and no
-    autocast (whose casts happen in ``conv3d``'s dispatch, which a direct call would bypass)."""
+    """Whether to call oneDNN directly: float32 on a CPU, no gradient and no autocast (whose
+    casts happen in ``conv3d``'s dispatch, which a direct call would bypass)."""
     return (
         _DIRECT[-1]
         and x.device.type == "cpu"
         and x.dtype == torch.float32
         and weight.dtype == torch.float32
         and x.dim() == 5
-        and x.shape[0] == 1
         and not torch.is_grad_enabled()
         and not torch.is_autocast_enabled("cpu")
         and torch.backends.mkldnn.is_available()
@@ -61,8 +62,8 @@ def _takes_onednn(x: torch.Tensor, weight: torch.Tensor) -> bool:
 
 class Conv3d(nn.Conv3d):
     """``nn.Conv3d`` with the same parameters and state-dict keys. In float32 inference on a
-    CPU, a batch of one runs on oneDNN in the channels-last layout and returns channels-first
-    (module docstring). (B, C, D, H, W) in and out."""
+    CPU it runs on oneDNN in the channels-last layout and returns channels-first (module
+    docstring). (B, C, D, H, W) in and out."""
 
     def _conv_forward(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
         if self.padding_mode == "zeros" and not isinstance(self.padding, str) and _takes_onednn(input, weight):
