@@ -113,21 +113,43 @@ def bin_benefit(agg: Aggregate, planner: str, metric: str, mask: np.ndarray) -> 
 def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0) -> np.ndarray:
     """(len(arrays), n_boot) bootstrap values of each row's benefit recovered (%, nan where
     undefined), paired: every resample draws the same conditions, and within each drawn
-    condition the same starts, for every row (and so for ``current`` and ``cfd``)."""
+    condition the same starts, for every row (and so for ``current`` and ``cfd``).
+
+    All resamples at once (:func:`batched_benefit`): the same values as :meth:`BenefitArrays.benefit`
+    per resample to summation order (tested), 115 000 calls of it took 23 s of a 19-checkpoint
+    report."""
     import zlib
 
     from .bootstrap import resample_distribution
 
     n, K = arrays[0].cur.shape
 
-    def stat(idx):
+    def stat(idx):  # idx (B, n): B resamples of the conditions
         # the starts' draw is a function of the conditions' draw: the same for every row
-        rng = np.random.default_rng(zlib.crc32(np.asarray(idx, np.int64).tobytes()))
-        starts = rng.integers(0, K, (len(idx), K))
-        out = []
-        for a in arrays:
-            b = a.benefit(idx, starts)
-            out.append(100 * b.value if b.defined else np.nan)
-        return np.array(out)
+        starts = np.stack([np.random.default_rng(zlib.crc32(np.asarray(r, np.int64).tobytes())).integers(0, K, (len(r), K)) for r in idx])
+        return np.stack([100 * batched_benefit(a, idx, starts) for a in arrays])
 
-    return resample_distribution(stat, n, n_boot, seed).reshape(len(arrays), -1)
+    return resample_distribution(stat, n, n_boot, seed, vectorized=True).reshape(len(arrays), -1)
+
+
+def batched_benefit(a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray, noise_sigmas: float = 2.0) -> np.ndarray:
+    """(B,) benefit recovered (fraction, nan where undefined) of B resamples at once: drawn
+    ``conditions`` (B, m) and, per drawn condition, drawn ``starts`` (B, m, K); the rules of
+    :func:`benefit_recovered` (lower is better) with :meth:`BenefitArrays.benefit`'s tie spread."""
+    rows = np.asarray(conditions)[..., None]
+    cols = np.asarray(starts)
+    ok = a.ok[rows, cols]
+    n_ok = ok.sum((1, 2))
+    safe_n = np.maximum(n_ok, 1)
+    d = np.where(ok, a.cur[rows, cols] - a.cfd[rows, cols], 0.0)
+    ds = np.where(ok, a.cur[rows, cols] - a.sur[rows, cols], 0.0)
+    denom = d.sum((1, 2)) / safe_n
+    var = np.where(ok, (d - denom[:, None, None]) ** 2, 0.0).sum((1, 2)) / np.maximum(n_ok - 1, 1)
+    se = np.where(n_ok > 1, np.sqrt(var) / np.sqrt(safe_n), 0.0)
+    spread = np.zeros(len(n_ok))
+    if a.tie is not None and a.tie.shape[1] > 1:
+        tie = a.tie[rows, :, cols]  # (B, m, K, S)
+        means = np.where(ok[..., None], tie, 0.0).sum((1, 2)) / safe_n[:, None]
+        spread = np.where(n_ok > 0, np.ptp(means, axis=1), 0.0)
+    defined = (n_ok > 0) & (denom > 0) & (denom > noise_sigmas * se) & (denom > spread)
+    return np.where(defined, ds.sum((1, 2)) / safe_n / np.where(defined, denom, 1.0), np.nan)

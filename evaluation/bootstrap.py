@@ -15,21 +15,35 @@ import numpy as np
 from scipy.stats import bootstrap
 
 
-def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_boot: int = 1000, seed: int = 0, vectorized: bool = False) -> np.ndarray:
     """(..., n_boot) values of ``stat(indices)`` over ``n_boot`` resamples of ``n_units`` units
-    (``stat`` may return a scalar or an array: one value per paired statistic)."""
+    (``stat`` may return a scalar or an array: one value per paired statistic).
+
+    ``vectorized``: ``stat`` takes every resample at once, (B, n_units) indices, and returns
+    (..., B); the same draws as one call per resample (scipy draws them alike either way)."""
     if n_units < 1 or n_boot < 1:
         return np.full((int(max(n_boot, 0)),), np.nan)
     if n_units == 1:  # every draw is the one unit (scipy needs two); the spread is zero, honestly
-        v = np.asarray(stat(np.zeros(1, int)), float)
+        idx = np.zeros((1, 1) if vectorized else 1, int)
+        v = np.asarray(stat(idx), float)
+        v = v[..., 0] if vectorized else v
         return np.repeat(v[..., None], int(n_boot), axis=-1)
+    if vectorized:
+        def call(idx, axis=-1):
+            idx = np.asarray(idx, int)
+            if idx.ndim == 1:  # scipy's own call on the sample itself
+                return np.asarray(stat(idx[None]), float)[..., 0]
+            return np.asarray(stat(idx.reshape(-1, n_units)), float)
+    else:
+        def call(idx):
+            return np.asarray(stat(np.asarray(idx, int)), float)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # nan statistics and degenerate draws are handled below
         res = bootstrap(
             (np.arange(n_units),),
-            lambda idx: np.asarray(stat(np.asarray(idx, int)), float),
+            call,
             n_resamples=int(n_boot),
-            vectorized=False,
+            vectorized=vectorized,
             paired=False,
             method="percentile",
             random_state=np.random.default_rng(seed),

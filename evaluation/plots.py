@@ -35,7 +35,12 @@ def metric_maps(agg: Aggregate, metric: str, label: str, out: Path) -> Path:
     """Rows: value, difference and % against current; columns: planners."""
     plt = _plt()
     planners = agg.planners
-    fig, axes = plt.subplots(3, len(planners), figsize=(3.2 * len(planners), 8.4), constrained_layout=True, squeeze=False)
+    # constrained layout solves for every axis and colorbar together: 8 s of a 21-column sweep
+    # figure on a CPU of this project's CI class; wide figures take fixed margins instead
+    wide = len(planners) > 8
+    fig, axes = plt.subplots(3, len(planners), figsize=(3.2 * len(planners), 8.4), constrained_layout=not wide, squeeze=False)
+    if wide:
+        fig.subplots_adjust(left=0.02, right=0.99, bottom=0.06, top=0.96, wspace=0.55, hspace=0.4)
     _, _, base = condition_grid(agg, "current", metric)
     for c, p in enumerate(planners):
         s, a, Z = condition_grid(agg, p, metric)

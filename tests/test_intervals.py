@@ -34,3 +34,26 @@ def test_interval_contains_the_known_share_and_the_paired_sign_is_right(rng):
     lo, hi = (float(x) for x in g_h[3].strip("[]").split(","))
     assert 0 < lo < 40 < hi
     assert pairs[("good", "good_too")][4] == "no"  # equal shares: the interval spans 0
+
+
+@pytest.mark.parametrize("with_ties", [False, True])
+def test_batched_benefit_matches_one_resample_at_a_time(rng, with_ties):
+    import numpy as np
+
+    from evaluation.benefit import BenefitArrays, batched_benefit
+
+    n, K, S = 30, 12, 4
+    cur = rng.normal(100, 5, (n, K))
+    saving = rng.normal(0.3, 3, (n, K))  # small and noisy: some resamples are undefined
+    arr = BenefitArrays(
+        cur=cur, cfd=cur - saving, sur=cur - 0.7 * saving + rng.normal(0, 1, (n, K)), ok=rng.random((n, K)) > 0.2,
+        tie=(cur[:, None, :] + rng.normal(0, 2.0, (n, S, K))) if with_ties else None,
+    )
+    B = 200
+    idx = rng.integers(0, n, (B, n))
+    starts = rng.integers(0, K, (B, n, K))
+    got = batched_benefit(arr, idx, starts)
+    want = np.array([(lambda b: b.value if b.defined else np.nan)(arr.benefit(idx[i], starts[i])) for i in range(B)])
+    assert np.isnan(want).any() and np.isfinite(want).any()  # both kinds of resample occur
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12)
