@@ -22,6 +22,12 @@ conditions, a training run on the other core):
 | c157e0c (the issue's profile, idle) | 0.78 s | - | 4.68 s | 2.0 s | 0.57 s | 3.22 s (torchmetrics) |
 | ed175a6 | 0.35 s | 0.18 s | 1.57 s | 1.66 s | 0.53 s | 0.30 s (in-place torch) |
 
+and on the 2-core AMD EPYC (AVX2) of 2026-12-18, idle:
+
+| at commit | 64^3 job | 64^3 baselines | 128^3 job | 128^3 baselines | 128^3 exact search | 128^3 SSIM |
+|---|---|---|---|---|---|---|
+| de24c47 (before oneDNN for a batch of one, index gathers, the retained allocator) | 0.34 s | 0.10 s | 0.95 s | 0.72 s | 0.44 s | 0.053 s (fused numba) |
+
 ``benchmarks/planner.py`` times the search on its own against scipy's Dijkstra.
 """
 

@@ -75,22 +75,27 @@ def full_precision(x: torch.Tensor):
 
 
 # --- pixel losses --------------------------------------------------------------------------------
-def mse(pred: torch.Tensor, target: torch.Tensor, under_weight: float = 0.0) -> torch.Tensor:
-    """Mean squared error; with ``under_weight`` > 0, voxels predicted slower than the truth
-    count (1 + under_weight) times (:func:`under_weights`)."""
-    if under_weight <= 0:
+def mse(pred: torch.Tensor, target: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0) -> torch.Tensor:
+    """Mean squared error; voxels predicted slower than the truth count (1 + ``under_weight``)
+    times, faster ones (1 + ``over_weight``) times (:func:`sided_weights`)."""
+    if under_weight <= 0 and over_weight <= 0:
         return F.mse_loss(pred, target)
-    return (under_weights(pred, target, under_weight) * (pred - target) ** 2).mean()
+    return (sided_weights(pred, target, under_weight, over_weight) * (pred - target) ** 2).mean()
 
 
-def under_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float) -> torch.Tensor:
-    """1 + ``under_weight`` where ``pred`` < ``target``, 1 elsewhere; same shape, no gradient.
+def sided_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float, over_weight: float = 0.0) -> torch.Tensor:
+    """1 + ``under_weight`` where ``pred`` < ``target``, 1 + ``over_weight`` where ``pred`` >
+    ``target``, 1 where equal; same shape, no gradient.
 
-    Drag goes as v^2, so a voxel predicted too slow looks cheaper to the energy planner than it
-    is and the search routes through it, while one predicted too fast is merely avoided: an
-    asymmetric error for an asymmetric harm (docs/findings.md, the grown 128^3 model).
+    The planner's errors are not symmetric: a wake predicted too fast hides the slow water the
+    energy-optimal path uses, a voxel predicted too slow invites the search through it. Measured
+    on the grown 128^3 PatchGAN (docs/findings.md): weighting too-slow voxels (under_weight=3)
+    pushed the wake too fast (74 % of wake voxels > 0.02 U too fast after 110 steps, against 31 %
+    for the resized model) and cost 33 points of validation benefit.
     """
-    return 1.0 + under_weight * (pred.detach() < target).to(pred.dtype)
+    slow = (pred.detach() < target).to(pred.dtype)
+    fast = (pred.detach() > target).to(pred.dtype)
+    return 1.0 + under_weight * slow + over_weight * fast
 
 
 def gaussian_kernel1d(sigma: float, radius: int | None = None, device=None, dtype=torch.float32) -> torch.Tensor:
@@ -185,11 +190,11 @@ def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, e
     return w.to(target.dtype)
 
 
-def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0) -> torch.Tensor:
-    """Gradient-weighted MSE: mean of weights x (pred - target)^2, times :func:`under_weights`
-    when ``under_weight`` > 0."""
-    if under_weight > 0:
-        weights = weights * under_weights(pred, target, under_weight)
+def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0) -> torch.Tensor:
+    """Gradient-weighted MSE: mean of weights x (pred - target)^2, times :func:`sided_weights`
+    when either side's weight is > 0."""
+    if under_weight > 0 or over_weight > 0:
+        weights = weights * sided_weights(pred, target, under_weight, over_weight)
     return (weights * (pred - target) ** 2).mean()
 
 

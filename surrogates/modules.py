@@ -36,6 +36,7 @@ DEFAULT_LOSS = {
     "gmse_gamma": 0.5,
     "wake_weight": 0.0,
     "under_weight": 0.0,
+    "over_weight": 0.0,
     "wake_radius_m": 10.0,
     "vgg_weights": None,
 }
@@ -98,7 +99,7 @@ class GANModule(L.LightningModule):
         unknown = set(loss) - set(DEFAULT_LOSS)
         if unknown:
             raise ValueError(f"model.loss: unknown term(s) {sorted(unknown)}; expected some of {sorted(DEFAULT_LOSS)}")
-        for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m"):
+        for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m"):
             v = loss[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"model.loss.{k}={v!r}: expected a finite number >= 0")
@@ -177,13 +178,13 @@ class GANModule(L.LightningModule):
         if w["adversarial"] > 0:
             terms["adversarial"] = Lf.hinge_g(self.discriminator(fake, batch["speed"], batch["angle"]))
         if w["mse"] > 0:
-            terms["mse"] = Lf.mse(fake, real, w["under_weight"])
+            terms["mse"] = Lf.mse(fake, real, w["under_weight"], w["over_weight"])
         if w["gmse"] > 0:
             extra = None
             if w["wake_weight"] > 0:
                 extra = Lf.wake_masks(batch["angle"], real.shape[-1], w["wake_radius_m"], self.hparams.domain_m, dims=self.dims)
             weights = Lf.gmse_weights(real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"])
-            terms["gmse"] = Lf.gmse(fake, real, weights, w["under_weight"])
+            terms["gmse"] = Lf.gmse(fake, real, weights, w["under_weight"], w["over_weight"])
         if w["ssim"] > 0:
             terms["ssim"] = Lf.ssim_loss(fake, real, self.hparams.data_range)
         if w["perceptual"] > 0 and self.perceptual_active:

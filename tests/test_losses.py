@@ -219,3 +219,5 @@ def test_under_weight_counts_too_slow_voxels_more():
     Lf.mse(half, t, under_weight=3.0).backward()
     g = half.grad.flatten()
     assert torch.allclose(g[:32], 4 * -g[32:])  # the too-slow half pulls four times harder
+    assert torch.allclose(Lf.mse(fast, t, over_weight=2.0), 3 * Lf.mse(fast, t))
+    assert torch.allclose(Lf.mse(slow, t, over_weight=2.0), Lf.mse(slow, t))

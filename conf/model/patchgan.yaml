@@ -39,7 +39,8 @@ loss:
   gmse_sigma: 1.0      # voxels
   gmse_gamma: 0.5
   wake_weight: 4.0     # extra GMSE weight inside the wake region (planning-relevant; the shipped recipe, docs/findings.md)
-  under_weight: 0.0    # extra MSE/GMSE weight where the prediction is slower than the truth (drag ~ v^2: looks cheap to the planner)
+  under_weight: 0.0    # extra MSE/GMSE weight where the prediction is slower than the truth
+  over_weight: 0.0     # ... and where it is faster (a wake predicted too fast hides the water the planner uses)
   wake_radius_m: 10.0
   vgg_weights: null
 r1_gamma: 1.0
