@@ -85,7 +85,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         with aten_dispatch():
             rows.setdefault("prediction, ATen's choice of convolution kernel (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
         t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
-        rows.setdefault("prediction (slice model + 3D generator + resize), oneDNN for a batch of one (after)", []).append(t)
+        rows.setdefault("prediction (slice model + 3D generator + resize), oneDNN channels-last (after)", []).append(t)
         rows.setdefault("wake-region mask, per job (before)", []).append(_t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
         cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
         rows.setdefault("wake-region mask, per-worker cache (after)", []).append(_t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
