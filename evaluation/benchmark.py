@@ -284,7 +284,7 @@ def run_benchmark(
 
         bar = tqdm(total=len(jobs), desc="(condition, rows) jobs", unit="job")
     if n_jobs <= 1:
-        retain_freed_memory()
+        retain_freed_memory()  # process-wide, as in the workers: the caller's process keeps its peak memory
         for i, r, g in jobs:
             computed += len(run_condition(settings, sources, str(cache_dir), i, r, g))
             if bar:
