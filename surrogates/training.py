@@ -33,6 +33,18 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
         raise CheckpointError(f"ckpt_path={ckpt_path}: a checkpoint of model={theirs}, but this run trains model={name}; pass model={theirs} to resume it")
 
 
+def give_solid_mask(model, datamodule) -> None:
+    """Networks that need the grid's solid mask (``set_solid``: the grown generator's masked
+    resize) get the training set's, the averaged copy included; it is saved with their weights."""
+    from surrogates.data import load_dataset
+
+    datamodule.prepare_data()
+    solid = load_dataset(datamodule.hparams.path).solid
+    for m in model.modules():
+        if hasattr(m, "set_solid"):
+            m.set_solid(solid)
+
+
 def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     """Fit (and optionally test) the configured model; returns (metrics, objects)."""
     L.seed_everything(cfg.seed, workers=True)
@@ -44,6 +56,8 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
         cfg.trainer.precision = precision  # before run_config: the checkpoint and card record what ran
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     model: L.LightningModule = instantiate(cfg.model)
+    if any(hasattr(m, "set_solid") for m in model.modules()):
+        give_solid_mask(model, datamodule)
     # every checkpoint records the resolved run config (plain containers: weights_only loads it)
     model.run_config = OmegaConf.to_container(cfg, resolve=True)
     if cfg.get("init_from"):

@@ -76,3 +76,59 @@ def test_a_base_of_the_wrong_size_is_refused():
 
     with pytest.raises(ValueError, match="resolution = 2 x base_resolution"):
         GrownPatchGANGenerator(resolution=64, base_resolution=16)
+
+
+def test_the_masked_resize_keeps_the_solid_voxels_out_of_the_fluid_ones(tiny_checkpoints):
+    """All fluid, it is the plain resize; with a solid voxel, the fluid voxels beside it keep the
+    fluid field's values instead of being pulled towards the solid's zero; the mask is saved."""
+    plain = _grown()
+    masked = _grown(extra=["model.generator.masked_resize=true"])
+    for m in (plain, masked):
+        warm_start(m, tiny_checkpoints["patchgan"])
+    gp, gm = plain.inference_generator().eval(), masked.inference_generator().eval()
+    h, v, s, a, z = _inputs(32)
+    with torch.no_grad():
+        torch.testing.assert_close(gm(h, v, s, a, z), gp(h, v, s, a, z), atol=1e-5, rtol=0)
+        solid = torch.zeros(64, 64, 64, dtype=torch.bool)
+        solid[30, 30, 30] = True  # one R^3 voxel: its whole R/2 voxel (15, 15, 15) is solid
+        for m in masked.modules():
+            if hasattr(m, "set_solid"):
+                m.set_solid(solid)
+        assert gm.fluid[0, 0].sum() == 32**3 - 1 and gm.fluid[0, 0, 15, 15, 15] == 0
+        # the base's field with its solid voxel at zero, as the base is trained to predict there
+        base = gm.base
+        coarse = 1 + base.out(base.features(h, v, s, a, z))
+        coarse[:, :, 15, 15, 15] = 0.0
+        fluid = gm.fluid
+        up = lambda x: F.interpolate(x, size=(64,) * 3, mode="trilinear", align_corners=False)  # noqa: E731
+        expect = up(coarse * fluid) / up(fluid)
+        pulled = up(coarse)
+    assert (expect[:, :, 29:33, 29:33, 29:33] - pulled[:, :, 29:33, 29:33, 29:33]).abs().max() > 0.05
+    with torch.no_grad():
+        out = gm(h, v, s, a, z)
+    near = (slice(None), slice(None), slice(29, 33), slice(29, 33), slice(29, 33))
+    torch.testing.assert_close(out[near], expect[near], atol=1e-5, rtol=0)
+    # the mask travels with the weights
+    again = _grown(extra=["model.generator.masked_resize=true"])
+    again.load_state_dict(masked.state_dict())
+    assert torch.equal(again.inference_generator().fluid, gm.fluid)
+    import pytest
+
+    with pytest.raises(ValueError, match=r"expected \(64, 64, 64\)"):
+        gm.set_solid(torch.zeros(32, 32, 32, dtype=torch.bool))
+
+
+def test_training_gives_the_masked_resize_the_dataset_solid_mask(small_dataset):
+    """``train()``'s step before fitting: the generator and its averaged copy both get the
+    training set's mask at the base resolution."""
+    from surrogates.data import load_dataset
+    from surrogates.networks.grown import base_fluid
+    from surrogates.training import give_solid_mask
+
+    cfg = compose_cfg(overrides=["model=patchgan_grown", "data.resolution=32", "model.generator.base_resolution=16", "model.generator.masked_resize=true", f"data.path={small_dataset}", "data.build_if_missing=false"])
+    model, datamodule = instantiate(cfg.model), instantiate(cfg.data)
+    give_solid_mask(model, datamodule)
+    expect = base_fluid(load_dataset(small_dataset).solid)
+    assert expect.shape == (1, 1, 16, 16, 16) and 0 < int((expect == 0).sum()) < 16**3
+    assert torch.equal(model.generator.fluid, expect)
+    assert torch.equal(model.inference_generator().fluid, expect)

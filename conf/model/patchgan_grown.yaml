@@ -12,5 +12,6 @@ generator:
   base_resolution: 64
   head_channels: 8
   train_base: false
+  masked_resize: false   # true: resize the base's field without its solid voxels (the mask is saved with the weights)
 loss:
   adversarial: 0.0   # a fresh 128^3 discriminator wins and wrecks the wake (docs/findings.md, native 128^3)

@@ -15,6 +15,14 @@ without recording gradients, so a 128^3 step costs the head's convolutions, not 
 
 The base's tensors are named ``base.*``; ``init_from`` (``surrogates.warm_start``) fills them from
 an R/2 PatchGAN checkpoint's ``generator.*``.
+
+``masked_resize=True`` resizes the base's field without its solid voxels (normalised
+interpolation: ``up(v * fluid) / up(fluid)``, plain ``up(v)`` where no fluid voxel is near). An R/2
+voxel is solid when any of its eight R^3 voxels is (the 64^3 synthetic set's rule), so the thin
+hull fills eight times its volume at R/2, and a plain resize drags the fluid voxels around it, the
+bay's approach included, towards the solid's zero (docs/findings.md, "the resize itself"). The
+mask is a buffer, ``fluid`` (1, 1, R/2, R/2, R/2), saved with the weights: training fills it from
+the dataset's solid mask (:meth:`set_solid`); until then it is all fluid, and the resize plain.
 """
 
 from __future__ import annotations
@@ -30,17 +38,35 @@ from .blocks import groups_for
 from .patchgan import PatchGANGenerator
 
 
+def base_fluid(solid: torch.Tensor) -> torch.Tensor:
+    """(R, R, R) bool solid mask -> (1, 1, R/2, R/2, R/2) float fluid mask at R/2: a voxel is solid
+    when any of its eight R^3 voxels is (the rule the 64^3 synthetic set's voxelisation gives)."""
+    return 1.0 - F.max_pool3d(torch.as_tensor(solid, dtype=torch.float32)[None, None], 2)
+
+
+def masked_upsample(x: torch.Tensor, fluid: torch.Tensor, size: int) -> torch.Tensor:
+    """Trilinear resize of (B, C, r, r, r) to ``size``^3 without the solid voxels: ``up(x * fluid)
+    / up(fluid)``, and plain ``up(x)`` where no fluid voxel contributes. fluid: (1, 1, r, r, r)."""
+    up = lambda t: F.interpolate(t, size=(size,) * 3, mode="trilinear", align_corners=False)  # noqa: E731
+    fluid = fluid.to(x.dtype)
+    weight = up(fluid)
+    return torch.where(weight > 1e-6, up(x * fluid) / weight.clamp_min(1e-6), up(x))
+
+
 class GrownPatchGANGenerator(nn.Module):
     grows_from = "surrogates.networks.patchgan.PatchGANGenerator"  # what init_from may fill the base from
     base_prefix = "base."
 
-    def __init__(self, resolution: int = 128, base_resolution: int = 64, head_channels: int = 8, train_base: bool = False, **base_kwargs):
+    def __init__(self, resolution: int = 128, base_resolution: int = 64, head_channels: int = 8, train_base: bool = False, masked_resize: bool = False, **base_kwargs):
         super().__init__()
         if resolution != 2 * base_resolution:
             raise ValueError(f"resolution {resolution}, base_resolution {base_resolution}: expected resolution = 2 x base_resolution (one growing step)")
         self.resolution, self.base_resolution = int(resolution), int(base_resolution)
         self.slice_resolution = self.base_resolution  # the pipeline feeds planes at this size
         self.train_base = bool(train_base)
+        self.masked_resize = bool(masked_resize)
+        if self.masked_resize:
+            self.register_buffer("fluid", torch.ones((1, 1) + (self.base_resolution,) * 3))
         self.base = PatchGANGenerator(resolution=base_resolution, **base_kwargs)
         self.latent_dim = self.base.latent_dim
         if not self.train_base:
@@ -54,6 +80,18 @@ class GrownPatchGANGenerator(nn.Module):
         )
         nn.init.zeros_(self.head[-1].weight)
         nn.init.zeros_(self.head[-1].bias)
+
+    def set_solid(self, solid) -> None:
+        """Fill :attr:`fluid` from the (R, R, R) bool solid mask of the R^3 grid (no-op without
+        ``masked_resize``)."""
+        if not self.masked_resize:
+            return
+        if tuple(solid.shape) != (self.resolution,) * 3:
+            raise ValueError(f"solid mask of shape {tuple(solid.shape)}: expected ({self.resolution}, {self.resolution}, {self.resolution}), the grown generator's grid")
+        self.fluid.copy_(base_fluid(solid))
+
+    def _up(self, x: torch.Tensor) -> torch.Tensor:
+        return F.interpolate(x, size=(self.resolution,) * 3, mode="trilinear", align_corners=False)
 
     def _to_base(self, s: torch.Tensor) -> torch.Tensor:
         if s.shape[-1] == self.base_resolution:
@@ -69,5 +107,8 @@ class GrownPatchGANGenerator(nn.Module):
         with grad:
             f = self.base.features(self._to_base(horizontal), self._to_base(vertical), speed, angle, z)
             coarse = self.base.out(f)
-        up = F.interpolate(torch.cat([f, coarse], 1), size=(self.resolution,) * 3, mode="trilinear", align_corners=False)
+        up = self._up(torch.cat([f, coarse], 1))
+        if self.masked_resize:
+            # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
+            up = torch.cat([up[:, :-1], masked_upsample(coarse, self.fluid, self.resolution)], 1)
         return 1.0 + up[:, -1:] + self.head(up)
