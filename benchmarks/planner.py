@@ -1,6 +1,7 @@
 """Planner benchmark at 128^3 on a synthetic wake: python benchmarks/planner.py [--resolution R]
 
-Prints: exact all-starts search time (auto queue, and the 8-ary heap); scipy.sparse.csgraph.dijkstra solve time on the same graph
+Prints: exact all-starts search time (auto queue, and the 8-ary heap; the bucket queue's A* on
+the x-plane bound against the plain search it replaced, ``planning.exact.PLANE_BOUND_WEIGHT`` = 0); scipy.sparse.csgraph.dijkstra solve time on the same graph
 (graph build timed apart) and the ratio; numba compile time cold and from cache (fresh
 subprocesses); the paper's mean-drag A* per start, its suboptimal starts and gap; admissible A*.
 All times are wall seconds on this machine, measured in one process, median of --repeat runs.
@@ -18,7 +19,7 @@ import time
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from planning import DragModel, plan, sample_starts
+from planning import DragModel, exact, plan, sample_starts
 from evaluation.workers import retain_freed_memory
 from planning.reference import csgraph
 from surrogates.data.sampling import synthesize
@@ -66,13 +67,18 @@ def main() -> None:
     G = csgraph(f.velocity.astype(np.float64), f.solid, f.voxel_m, drag, reverse=True)
     build = time.perf_counter() - t0
     g = int(np.ravel_multi_index(f.goal_index, f.velocity.shape))
-    fresh_t = []
+    fresh_t, plain_t = [], []
+    weight = exact.PLANE_BOUND_WEIGHT
     for _ in range(a.repeat):  # interleaved so both see the same machine state
         retain_freed_memory(False)  # glibc's default: every large work array faulted in afresh
         fresh_t.append(plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m).search_seconds)
         retain_freed_memory(True)  # as evaluate.py's workers run
         r = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)
         exact_t.append(r.search_seconds)
+        exact.PLANE_BOUND_WEIGHT = 0.0  # the plain search (before)
+        rp = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m)
+        exact.PLANE_BOUND_WEIGHT = weight
+        plain_t.append(rp.search_seconds)
         rh = plan(f.velocity, f.solid, f.goal_index, starts, f.voxel_m, queue="heap")
         heap_t.append(rh.search_seconds)
         t0 = time.perf_counter()
@@ -82,7 +88,10 @@ def main() -> None:
     err = float(np.max(np.abs(ref - r.costs) / ref))
     te, ts, th = float(np.median(exact_t)), float(np.median(scipy_t)), float(np.median(heap_t))
     assert np.array_equal(rh.costs, r.costs), "heap and bucket queues disagree"
+    assert np.allclose(rp.costs, r.costs, rtol=1e-12, atol=0) and all(np.array_equal(p, q) for p, q in zip(rp.paths, r.paths)), "the plane bound changed a result"
     print(f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    tp = float(np.median(plain_t))
+    print(f"exact without the x-plane bound (plain Dijkstra order, before): {tp:.3f} s median (min {min(plain_t):.3f}), {rp.expanded} nodes settled; bound / plain = {te / tp:.2f} (same costs and paths)")
     print(f"exact, freed memory returned to the kernel (glibc default thresholds): {float(np.median(fresh_t)):.3f} s median; retained / returned = {te / float(np.median(fresh_t)):.2f}")
     print(f"exact with the 8-ary indexed heap: {th:.3f} s median; heap/{r.queue} = {th / te:.2f}x; same costs")
     print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")

@@ -12,6 +12,10 @@ from . import kernels
 from .errors import PlanningError
 
 TIE_REL_TOL = 1e-12  # relative cost slack within which two lattice paths count as equal
+# The bucket search's A* bound is this fraction of the x-plane bound (:func:`plane_heuristic`):
+# the rest keeps every reduced edge cost at least (1 - weight) x the smallest edge cost, the
+# bucket width. 0 is the plain search (benchmarks time both).
+PLANE_BOUND_WEIGHT = 0.9
 
 
 def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
@@ -47,15 +51,49 @@ def _unit_search(grid, solid, goal, voxel_m, drag):
     return hit
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None):
+def plane_heuristic(grid, force, blocked, lengths, targets, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """A consistent lower bound on the reverse search's cost from a node to the nearest target,
+    by x plane: (P0,) float64 over the padded planes, and the plane step (26,) of each
+    neighbour offset.
+
+    A reverse edge u -> w costs force[u] x length (the drag where the AUV arrives, forward). A
+    route from a node in plane p < the lowest target plane x0 to a target crosses every plane
+    boundary between, leaving each of planes p .. x0 - 1 once along an edge of length at least
+    one voxel edge, so it costs at least the sum of their smallest traversable drag x that edge;
+    likewise above the highest target plane; 0 between. For an edge u -> w the bound falls by at
+    most force[u] x length, so it is consistent, and A* on it settles only nodes that can be on a
+    target's optimal path (about half the grid for starts on the x = R-1 face, measured) with the
+    same costs. ``weight`` scales it (:data:`PLANE_BOUND_WEIGHT`)."""
+    P0 = grid.padded[0]
+    dplane = np.rint(grid.offsets / grid.strides[0]).astype(np.int64)
+    hplane = np.zeros(P0)
+    if weight <= 0 or targets.size == 0:
+        return hplane, dplane
+    free_force = np.where(blocked == 0, force, np.inf).reshape(P0, -1).min(axis=1)
+    step = np.where(np.isfinite(free_force), free_force, 0.0) * float(lengths.min())
+    tplanes = np.asarray(targets, np.int64) // int(grid.strides[0])
+    lo, hi = int(tplanes.min()), int(tplanes.max())
+    hplane[:lo] = np.cumsum(step[:lo][::-1])[::-1]
+    hplane[hi + 1 :] = np.cumsum(step[hi + 1 :])
+    return weight * hplane, dplane
+
+
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
-    forms (``_prepare``)."""
-    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets")
+    forms (``_prepare``). The bucket queue runs A* on :func:`plane_heuristic` when there are
+    targets (``bound_weight``: None for :data:`PLANE_BOUND_WEIGHT`, 0 for the plain search); with
+    none it searches every node."""
+    weight = PLANE_BOUND_WEIGHT if bound_weight is None else float(bound_weight)
+    if not 0 <= weight < 1:
+        raise ValueError(f"bound_weight {weight}: expected a number in [0, 1)")
+    weight = weight if len(targets) else 0.0
+    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets", bound_weight=weight)
     if buckets is None:
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
     delta, n_buckets = buckets
+    hplane, dplane = plane_heuristic(grid, force, blocked, lengths, targets, weight)
     # the bucket search computes the drag from the field in its own float dtype (the same bits
     # as DragModel.force) and marks targets by sign, so it gets its own padded copy
     dtype = velocity.dtype if velocity.dtype in (np.float32, np.float64) else np.float64
@@ -64,7 +102,7 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:
-        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch)
+        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane)
         if status == 0:
             return dist, parent, expanded, "buckets"
         if status == 1:
@@ -109,14 +147,17 @@ def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_
     return main, spread
 
 
-def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False) -> tuple[float, int] | None:
+def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False, bound_weight: float = 0.0) -> tuple[float, int] | None:
     """Bucket width and count for the exact search's bucket queue, or None for the heap.
 
     Buckets are exact for any field with positive drag (see ``kernels.reverse_buckets``) but scan
     up to (largest path cost / bucket width) slots; that is bounded by about
     3 R x max(F_D) / min(F_D), so buckets are used while that stays under the node count and the
     8-ary heap otherwise (near-zero velocities, e.g. stagnation cells of a predicted field).
-    ``force=True`` skips that budget; zero drag anywhere always needs the heap.
+    ``force=True`` skips that budget; zero drag anywhere always needs the heap. With the A* bound
+    at ``bound_weight`` (:func:`plane_heuristic`) the reduced edge costs reach down to (1 -
+    weight) x the smallest edge cost and up to (1 + weight) x the largest: the width and count
+    follow (the budget stays the plain search's: the bound only removes nodes).
     """
     fmin = float(free_force.min())
     fmax = float(free_force.max())
@@ -126,6 +167,6 @@ def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool
         return None
     if not force and 3 * max(shape) * fmax / fmin > np.prod(shape):
         return None
-    delta = fmin * float(lengths.min()) * (1.0 - 1e-9)  # margin keeps rounding out of bucket edges
-    needed = int(np.ceil(fmax * float(lengths.max()) / delta)) + 2
+    delta = fmin * float(lengths.min()) * (1.0 - 1e-9) * (1.0 - bound_weight)  # margin keeps rounding out of bucket edges
+    needed = int(np.ceil(fmax * float(lengths.max()) * (1.0 + bound_weight) / delta)) + 2
     return delta, 1 << (needed - 1).bit_length()  # a power of two: the slot is a mask, not a division

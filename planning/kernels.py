@@ -153,7 +153,7 @@ BUCKET_CHUNK = 4096  # entries per chunk of the bucket queue's pool
 
 
 @njit(cache=True)
-def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size):
+def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 
     Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
@@ -182,6 +182,18 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     (``row``: the flat stride of one row; a counting sort), so that consecutive pops share cache
     lines (another 10-15 % at 128^3).
 
+    A* in the same queue: a node waits in the bucket of its cost plus ``hplane[its padded x
+    plane]`` (``plane``: the flat stride of one x plane; ``dplane[k]``: the plane step of
+    neighbour offset k), a consistent lower bound on its cost to the nearest target
+    (:func:`planning.exact.plane_heuristic`), so nodes that cannot be on a target's optimal path
+    are never settled. With a consistent bound the reduced edge costs (cost + h(w) - h(u)) are
+    non-negative, and the label-setting rule holds for ``delta`` no larger than the smallest of
+    them; the caller scales the bound so that this is a fixed fraction of the smallest edge
+    cost. Every node of an optimal path to a target then lies at least ``delta`` lower than the
+    target in key, in an earlier bucket, so it is settled before the search stops, with its final
+    cost: the tight optimal DAG of every target (the tie-breaks) is complete. ``hplane`` all zero
+    is the plain search.
+
     Returns (dist, parent, expanded, status) as :func:`reverse_dijkstra` plus ``status``: 0 done;
     1 the pool ran out of chunks (call again with more); 2 a bucket held more entries than
     ``scratch_size`` (call again with more). The result is incomplete unless status is 0.
@@ -208,12 +220,13 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
         velocity[t] = -velocity[t]
     remaining = uniq.shape[0]
     work[goal] = 0.0
-    top[0] = free
+    current = np.int64(hplane[np.int64(goal) // plane] * inv)  # the goal's key: its bound alone
+    s0 = current & mask
+    top[s0] = free
     free = link[free]
-    link[top[0]] = -1
-    pool[top[0] * C] = goal
-    fill[0] = 1
-    current = 0
+    link[top[s0]] = -1
+    pool[top[s0] * C] = goal
+    fill[s0] = 1
     empty_run = 0
     expanded = 0
     status = 0
@@ -286,13 +299,14 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
                     done = True
                     break
             fu = factor * vu * vu
+            xu = np.int64(u) // plane
             for k in range(nnb):
                 w = np.uint64(np.int64(u) + offs[k])
                 nd = du + fu * lengths[k]
                 if nd < work[w]:
                     work[w] = nd
                     parent[w] = np.int32(u)
-                    s2 = np.int64(nd * inv) & mask
+                    s2 = np.int64((nd + hplane[xu + dplane[k]]) * inv) & mask
                     t2 = top[s2]
                     f2 = fill[s2]
                     if t2 == -1 or f2 == C:

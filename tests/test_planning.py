@@ -228,16 +228,18 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     delta, n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
     assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
     vel = grid.pad(np.where(solid, 0, v), 0.0)
-    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4, int(grid.strides[1]), force.size)
+    plain = (np.zeros(grid.padded[0]), int(grid.strides[0]), np.rint(grid.offsets / grid.strides[0]).astype(np.int64))
+    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4, int(grid.strides[1]), force.size, *plain)
     assert status == 1, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
-    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8)
+    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8, *plain)
     assert status == 2, "a bucket of a 40^3 search holds more than 8 entries"
     heap, *_ = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
     dist, _, expanded, used = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8)
     assert used == "buckets" and expanded > 0
     np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
     both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled
-    assert both.sum() > 0.9 * np.isfinite(heap).sum()
+    assert both.sum() > 0.3 * np.isfinite(heap).sum()
+    np.testing.assert_allclose(dist[both], heap[both], rtol=1e-12)
     np.testing.assert_allclose(dist[both], heap[both], rtol=1e-12)
 
 
@@ -277,3 +279,39 @@ def test_uniform_fields_reuse_one_unit_search(seed):
     v[tuple(goal)] = 0.8  # no longer uniform (every path enters the goal): searched afresh
     assert plan(v, solid, goal, starts, 1.3).costs[0] != pytest.approx(reused.costs[0])
     assert len(search._UNIT_SEARCHES) == 1
+
+
+@pytest.mark.parametrize("field", ["smooth", "quantised", "uniform", "two_faces"])
+def test_the_plane_bound_changes_nothing_but_the_nodes_settled(field, monkeypatch):
+    """A* on the x-plane bound (the bucket search's default) against the plain search, starts on
+    the far face as the benchmark's: the same costs, the same geometric and random tie-broken
+    paths (uniform and quantised fields tie everywhere), and fewer nodes settled."""
+    from planning import exact
+
+    rng = np.random.default_rng(11)
+    R = 40
+    x, y, z = np.meshgrid(*(np.linspace(-1, 1, R),) * 3, indexing="ij")
+    v = 1.5 - 0.9 * np.exp(-((y - 0.3 * x) ** 2 + z**2) / 0.1) + 0.2 * np.sin(3 * x)  # a deflected wake
+    if field == "quantised":
+        v = np.round(v * 4) / 4
+    if field == "uniform":
+        v = np.full_like(v, 1.3)
+    solid = np.zeros((R, R, R), bool)
+    solid[14:18, 18:22, 18:22] = True
+    goal = (13, 20, 20)
+    starts = np.column_stack([np.full(12, R - 1), rng.integers(0, R, 12), rng.integers(0, R, 12)])
+    if field == "two_faces":
+        starts[:4, 0] = 0
+    kw = dict(tie_break="geometric", tie_break_seeds=(1, 2), reuse_uniform=False)
+    monkeypatch.setattr(exact, "PLANE_BOUND_WEIGHT", 0.0)
+    plain = plan(v, solid, goal, starts, 1.0, **kw)
+    monkeypatch.setattr(exact, "PLANE_BOUND_WEIGHT", 0.9)
+    bound = plan(v, solid, goal, starts, 1.0, **kw)
+    assert plain.queue == bound.queue == "buckets"
+    np.testing.assert_allclose(bound.costs, plain.costs, rtol=1e-12)
+    for a, b in zip(bound.paths, plain.paths):
+        np.testing.assert_array_equal(a, b)
+    for sa, sb in zip(bound.tie_break_paths, plain.tie_break_paths):
+        for a, b in zip(sa, sb):
+            np.testing.assert_array_equal(a, b)
+    assert bound.expanded < plain.expanded  # how many fewer depends on the field: benchmarks/planner.py
