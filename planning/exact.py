@@ -16,6 +16,7 @@ TIE_REL_TOL = 1e-12  # relative cost slack within which two lattice paths count 
 # the rest keeps every reduced edge cost at least (1 - weight) x the smallest edge cost, the
 # bucket width. 0 is the plain search (benchmarks time both).
 PLANE_BOUND_WEIGHT = 0.9
+LIGHT_FRACTION = 1e-3  # the bucket queue while at most this share of the voxels are light (choose_queue)
 
 
 def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
@@ -89,10 +90,14 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
         raise ValueError(f"bound_weight {weight}: expected a number in [0, 1)")
     weight = weight if len(targets) else 0.0
     buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets", bound_weight=weight)
+    if buckets is not None and len(targets) and not (force[targets] > 0).all():
+        if queue == "buckets":
+            raise PlanningError("queue: 'buckets' needs positive velocity at every start (they are marked by its sign); use 'heap'")
+        buckets = None
     if buckets is None:
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
-    delta, n_buckets = buckets
+    delta, n_buckets, light_force = buckets
     hplane, dplane = plane_heuristic(grid, force, blocked, lengths, targets, weight)
     # the bucket search computes the drag from the field in its own float dtype (the same bits
     # as DragModel.force) and marks targets by sign, so it gets its own padded copy
@@ -102,7 +107,7 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:
-        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane)
+        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane, light_force)
         if status == 0:
             return dist, parent, expanded, "buckets"
         if status == 1:
@@ -147,26 +152,34 @@ def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_
     return main, spread
 
 
-def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False, bound_weight: float = 0.0) -> tuple[float, int] | None:
-    """Bucket width and count for the exact search's bucket queue, or None for the heap.
+def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False, bound_weight: float = 0.0) -> tuple[float, int, float] | None:
+    """Bucket width, bucket count and light-node drag for the exact search's bucket queue, or
+    None for the heap.
 
-    Buckets are exact for any field with positive drag (see ``kernels.reverse_buckets``) but scan
-    up to (largest path cost / bucket width) slots; that is bounded by about
-    3 R x max(F_D) / min(F_D), so buckets are used while that stays under the node count and the
-    8-ary heap otherwise (near-zero velocities, e.g. stagnation cells of a predicted field).
-    ``force=True`` skips that budget; zero drag anywhere always needs the heap. With the A* bound
-    at ``bound_weight`` (:func:`plane_heuristic`) the reduced edge costs reach down to (1 -
-    weight) x the smallest edge cost and up to (1 + weight) x the largest: the width and count
+    Buckets are exact for any field (see ``kernels.reverse_buckets``) but scan up to (largest
+    path cost / bucket width) slots, about 3 R x max(F_D) / (the width's drag). The width's drag
+    is the smallest drag, raised where needed to max(F_D) x 3 R / (node count) so that the scan
+    stays under the node count; voxels below it (stagnation cells of a predicted field, drag 0
+    included) are *light* and relaxed again within their bucket. While under
+    :data:`LIGHT_FRACTION` of the voxels are light the buckets are used, the 8-ary heap
+    otherwise (``force=True`` takes the buckets regardless). With the A* bound at
+    ``bound_weight`` (:func:`plane_heuristic`) the reduced edge costs reach down to (1 - weight)
+    x the smallest non-light edge cost and up to (1 + weight) x the largest: the width and count
     follow (the budget stays the plain search's: the bound only removes nodes).
     """
-    fmin = float(free_force.min())
     fmax = float(free_force.max())
-    if not fmin > 0:
+    if not fmax > 0:
         if force:
-            raise PlanningError("queue: 'buckets' needs positive velocity on every traversable voxel; use 'heap'")
+            raise PlanningError("queue: 'buckets' needs positive velocity somewhere in the field; use 'heap'")
         return None
-    if not force and 3 * max(shape) * fmax / fmin > np.prod(shape):
-        return None
+    floor = fmax * 3 * max(shape) / float(np.prod(shape))
+    fmin = float(free_force.min())
+    light_force = 0.0
+    if fmin < floor:
+        light_force = floor
+        if not force and np.count_nonzero(free_force < floor) > LIGHT_FRACTION * free_force.size:
+            return None
+        fmin = floor
     delta = fmin * float(lengths.min()) * (1.0 - 1e-9) * (1.0 - bound_weight)  # margin keeps rounding out of bucket edges
     needed = int(np.ceil(fmax * float(lengths.max()) * (1.0 + bound_weight) / delta)) + 2
-    return delta, 1 << (needed - 1).bit_length()  # a power of two: the slot is a mask, not a division
+    return delta, 1 << (needed - 1).bit_length(), light_force  # a power of two: the slot is a mask, not a division

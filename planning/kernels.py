@@ -153,7 +153,7 @@ BUCKET_CHUNK = 4096  # entries per chunk of the bucket queue's pool
 
 
 @njit(cache=True)
-def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane):
+def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane, light_force):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 
     Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
@@ -175,7 +175,7 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     The drag force is computed per settled node from ``velocity`` (P,) in the field's own float
     dtype, as ``DragModel.force`` does (``factor`` x v x v in float64, so the same bits), which
     halves the bytes read per node for float32 fields; targets are marked by the sign of their
-    velocity (positive on every traversable voxel, or the caller takes the heap), restored on
+    velocity (positive on every target, or the caller takes the heap), restored on
     return, so settling a node reads nothing else. Node ids are unsigned in the inner loop:
     numba then skips its negative-index wraparound on every neighbour (13 % at 128^3). A bucket
     is drained into ``scratch_size`` slots and settled in order of its nodes' grid rows
@@ -189,10 +189,18 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     are never settled. With a consistent bound the reduced edge costs (cost + h(w) - h(u)) are
     non-negative, and the label-setting rule holds for ``delta`` no larger than the smallest of
     them; the caller scales the bound so that this is a fixed fraction of the smallest edge
-    cost. Every node of an optimal path to a target then lies at least ``delta`` lower than the
-    target in key, in an earlier bucket, so it is settled before the search stops, with its final
-    cost: the tight optimal DAG of every target (the tie-breaks) is complete. ``hplane`` all zero
-    is the plain search.
+    cost. ``hplane`` all zero is the plain search.
+
+    Light nodes (delta-stepping's light edges, Meyer and Sanders 2003): a few voxels of a
+    predicted field are near-still or still (zero drag), and a bucket width below their edge
+    costs would leave thousands of empty buckets to scan. Nodes whose drag is under
+    ``light_force`` (0: none) may relax a neighbour into the bucket being settled; such a
+    neighbour, queued or already settled in this bucket, is (re)queued there and the bucket is
+    drained again until it stays empty, so every node of a bucket has its final cost when the
+    bucket is done. The search stops once the bucket that settled the last target is done.
+    Every node of an optimal path to a target then lies in that bucket or an earlier one, so it
+    is settled, with its final cost: the tight optimal DAG of every target (the tie-breaks) is
+    complete.
 
     Returns (dist, parent, expanded, status) as :func:`reverse_dijkstra` plus ``status``: 0 done;
     1 the pool ran out of chunks (call again with more); 2 a bucket held more entries than
@@ -240,8 +248,10 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     counts = np.zeros(nrows, np.int64)
     while empty_run < n_buckets and not done and status == 0:
         slot = current & mask
-        current += 1
         if top[slot] == -1:
+            if remaining == 0 and uniq.shape[0] > 0:
+                break  # the bucket that settled the last target is complete (none: every node)
+            current += 1
             empty_run += 1
             continue
         empty_run = 0
@@ -292,18 +302,20 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
             work[u] = -du
             expanded += 1
             vu = np.float64(velocity[u])
-            if vu < 0.0:
+            if vu < 0.0:  # a target, settled for the first time: counted once
                 vu = -vu
+                velocity[u] = velocity[u] * -1
                 remaining -= 1
-                if remaining == 0:
-                    done = True
-                    break
             fu = factor * vu * vu
+            light = fu < light_force
             xu = np.int64(u) // plane
             for k in range(nnb):
                 w = np.uint64(np.int64(u) + offs[k])
                 nd = du + fu * lengths[k]
-                if nd < work[w]:
+                ww = work[w]
+                if light and ww < 0.0 and ww > -INF:
+                    ww = -ww  # settled in this bucket, perhaps too high: a light edge may lower it
+                if nd < ww:
                     work[w] = nd
                     parent[w] = np.int32(u)
                     s2 = np.int64((nd + hplane[xu + dplane[k]]) * inv) & mask
@@ -325,7 +337,8 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
             if done:
                 break
     for t in uniq:
-        velocity[t] = -velocity[t]
+        if velocity[t] < 0.0:  # never settled (an incomplete search): unmarked here
+            velocity[t] = -velocity[t]
     dist = np.empty(P)
     for n in range(P):  # report only settled costs, as the heap search does
         x = work[n]

@@ -84,10 +84,17 @@ def test_auto_queue_choice():
     narrow = plan(np.full((R, R, R), 2.0), solid, (0, 0, 0), [(15, 15, 15)], 1.0)
     assert narrow.queue == "buckets"
     v = np.full((R, R, R), 2.0)
-    v[8, 8, 8] = 0.0  # zero drag: buckets would have zero width
+    v[8, 8, 8] = 0.0  # zero drag: one light voxel, relaxed again within its bucket
+    light = plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0)
+    assert light.queue == "buckets"
+    np.testing.assert_allclose(light.costs, plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="heap").costs, rtol=1e-12)
+    v[:2] = 0.01  # an eighth of the grid near-still: too many light voxels for the buckets
     assert plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0).queue == "heap"
+    v[15, 15, 15] = 0.0  # a still start cannot be marked by its velocity's sign
     with pytest.raises(PlanningError, match="buckets"):
         plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="buckets")
+    with pytest.raises(PlanningError, match="buckets"):
+        plan(np.zeros((R, R, R)), solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="buckets")
 
 
 @pytest.mark.parametrize("queue", ["heap", "buckets"])
@@ -225,10 +232,10 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     v, solid, goal, starts = random_case(rng, 40)
     drag = DragModel()
     _, _, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, drag)
-    delta, n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
+    delta, n_buckets, light_force = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
     assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
     vel = grid.pad(np.where(solid, 0, v), 0.0)
-    plain = (np.zeros(grid.padded[0]), int(grid.strides[0]), np.rint(grid.offsets / grid.strides[0]).astype(np.int64))
+    plain = (np.zeros(grid.padded[0]), int(grid.strides[0]), np.rint(grid.offsets / grid.strides[0]).astype(np.int64), light_force)
     *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4, int(grid.strides[1]), force.size, *plain)
     assert status == 1, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
     *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8, *plain)
@@ -315,3 +322,66 @@ def test_the_plane_bound_changes_nothing_but_the_nodes_settled(field, monkeypatc
         for a, b in zip(sa, sb):
             np.testing.assert_array_equal(a, b)
     assert bound.expanded < plain.expanded  # how many fewer depends on the field: benchmarks/planner.py
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_light_voxels_keep_the_bucket_search_exact(seed):
+    """A predicted field's few still or near-still voxels (drag 0 included) and fast outliers:
+    the bucket queue takes them as light voxels instead of falling back to the heap, and gives
+    the heap's costs and the same tie-broken paths; still pockets on the routes make the
+    within-bucket relaxation happen."""
+    rng = np.random.default_rng(seed)
+    R = 32
+    x, y, z = np.meshgrid(*(np.linspace(-1, 1, R),) * 3, indexing="ij")
+    v = 1.5 - 0.9 * np.exp(-((y - 0.3 * x) ** 2 + z**2) / 0.1)
+    v = np.round(v * 8) / 8  # exact ties everywhere
+    solid = np.zeros((R, R, R), bool)
+    solid[10:13, 14:18, 14:18] = True
+    goal = (9, 16, 16)
+    for _ in range(5):  # still pockets next to the goal and along the wake
+        c = rng.integers([8, 12, 12], [24, 20, 20])
+        v[c[0] : c[0] + 2, c[1] : c[1] + 2, c[2]] = rng.choice([0.0, 1e-3, 0.02])
+    v[0, :2, :2] = 0.0  # the corner artefact of the shipped model
+    v[20, 5, 5] = 8.0  # and a fast outlier
+    solid[goal] = False
+    starts = np.column_stack([np.full(10, R - 1), rng.integers(0, R, 10), rng.integers(0, R, 10)])
+    kw = dict(tie_break="geometric", tie_break_seeds=(4,))
+    buckets = plan(v, solid, goal, starts, 1.0, **kw)
+    heap = plan(v, solid, goal, starts, 1.0, queue="heap", **kw)
+    assert buckets.queue == "buckets"
+    np.testing.assert_allclose(buckets.costs, heap.costs, rtol=1e-12)
+    for a, b in zip(buckets.paths, heap.paths):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(buckets.tie_break_paths[0], heap.tie_break_paths[0]):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_mostly_light_voxels_forced_onto_buckets_still_give_every_final_cost():
+    """With a 60 m/s outlier nearly every voxel is light and the buckets are wide: nodes settled
+    early in a bucket are improved again within it. Every node the search settles has the heap's
+    cost (without the re-opening some were 9-29 % too high, measured), and the paths agree."""
+    from planning.exact import _reverse_search
+    from planning.search import DragModel, _prepare
+
+    rng = np.random.default_rng(0)
+    R = 32
+    x, y, z = np.meshgrid(*(np.linspace(-1, 1, R),) * 3, indexing="ij")
+    v = np.round((1.5 - 0.9 * np.exp(-((y - 0.3 * x) ** 2 + z**2) / 0.1)) * 8) / 8
+    v[0, :2, :2] = 0.0
+    v[20, 5, 5] = 60.0
+    solid = np.zeros((R, R, R), bool)
+    solid[10:13, 14:18, 14:18] = True
+    goal = (9, 16, 16)
+    starts = np.column_stack([np.full(10, R - 1), rng.integers(0, R, 10), rng.integers(0, R, 10)])
+    drag = DragModel()
+    _, s, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, drag)
+    heap, *_ = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "heap")
+    dist, _, _, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "buckets")
+    assert used == "buckets"
+    both = np.isfinite(dist) & np.isfinite(heap)
+    assert both.sum() > 0.5 * np.isfinite(heap).sum()
+    np.testing.assert_allclose(dist[both], heap[both], rtol=1e-12)
+    a = plan(v, solid, goal, starts, 1.0, queue="buckets")
+    b = plan(v, solid, goal, starts, 1.0, queue="heap")
+    for p, q in zip(a.paths, b.paths):
+        np.testing.assert_array_equal(p, q)
