@@ -71,7 +71,10 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
 
     from evaluation.benchmark import _score_paths
     from evaluation.reconstruction import field_scores
-    from planning import FieldThresholds, condition_starts, plan
+    from planning import DragModel, FieldThresholds, condition_starts, exact, plan
+
+    def drag_force(field, solid):
+        return DragModel().force(field[~solid])
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.losses import ssim_map
     from surrogates.networks.conv import aten_dispatch
@@ -98,8 +101,16 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
                 rows.setdefault("reconstruction SSIM, separable ssim_map, torch in-place filters (before)", []).append(_t(ssim_map, p.clone().requires_grad_(True), q)[0])
             rows.setdefault("reconstruction SSIM, separable ssim_map, fused numba filters (after)", []).append(_t(ssim_map, p, q)[0])
         rows.setdefault("all reconstruction scores (field_scores)", []).append(_t(field_scores, field / speed, np.asarray(truth) / speed, solid, wake)[0])
+        # before 0a88472 a predicted field's still voxels sent its search to the heap, and before
+        # 7714071 the bucket search was plain Dijkstra: both timed here on the same field
+        weight = exact.PLANE_BOUND_WEIGHT
+        exact.PLANE_BOUND_WEIGHT = 0.0
+        light = exact.choose_queue(drag_force(field, solid), np.array([1.0, 3**0.5]), field.shape)
+        old_queue = "buckets" if light is not None and light[2] == 0 else "heap"
+        rows.setdefault(f"exact search ({settings.n_starts} starts), plain Dijkstra, heap when a voxel is still (before)", []).append(_t(plan, field, solid, ds.goal_index, starts, ds.voxel_m, queue=old_queue)[0])
+        exact.PLANE_BOUND_WEIGHT = weight
         t, res = _t(plan, field, solid, ds.goal_index, starts, ds.voxel_m)
-        rows.setdefault(f"exact search ({settings.n_starts} starts)", []).append(t)
+        rows.setdefault(f"exact search ({settings.n_starts} starts), A* on the x-plane bound, light voxels in the buckets (after)", []).append(t)
         rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(_t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0])
     speeds, angles = [float(ds.speed[i]) for i in indices], [float(ds.angle[i]) for i in indices]
     batched_generators(src.pipeline, speeds, angles)  # warm-up at this batch size

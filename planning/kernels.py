@@ -307,15 +307,19 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
                 velocity[u] = velocity[u] * -1
                 remaining -= 1
             fu = factor * vu * vu
-            light = fu < light_force
+            if fu < light_force:
+                # a light node may lower neighbours already settled in this bucket: they are
+                # queued again (at their old cost, lowered by the relaxation below)
+                for k in range(nnb):
+                    w = np.uint64(np.int64(u) + offs[k])
+                    ww = work[w]
+                    if ww < 0.0 and ww > -INF and du + fu * lengths[k] < -ww:
+                        work[w] = -ww
             xu = np.int64(u) // plane
             for k in range(nnb):
                 w = np.uint64(np.int64(u) + offs[k])
                 nd = du + fu * lengths[k]
-                ww = work[w]
-                if light and ww < 0.0 and ww > -INF:
-                    ww = -ww  # settled in this bucket, perhaps too high: a light edge may lower it
-                if nd < ww:
+                if nd < work[w]:
                     work[w] = nd
                     parent[w] = np.int32(u)
                     s2 = np.int64((nd + hplane[xu + dplane[k]]) * inv) & mask
