@@ -1,7 +1,10 @@
 """Planner benchmark at 128^3 on a synthetic wake: python benchmarks/planner.py [--resolution R]
 
 Prints: exact all-starts search time (auto queue, and the 8-ary heap; the bucket queue's A* on
-the x-plane bound against the plain search it replaced, ``planning.exact.PLANE_BOUND_WEIGHT`` = 0); scipy.sparse.csgraph.dijkstra solve time on the same graph
+the x-plane bound against the same kernel without it, ``planning.exact.PLANE_BOUND_WEIGHT`` = 0,
+which settles the nodes the plain Dijkstra did but is not the kernel of before: that one, at
+4096bea, loaded beside today's in one process, took 1.07x the bounded search's time, median of 21
+interleaved paired calls, 128^3 truth, 2-core AMD EPYC); scipy.sparse.csgraph.dijkstra solve time on the same graph
 (graph build timed apart) and the ratio; numba compile time cold and from cache (fresh
 subprocesses); the paper's mean-drag A* per start, its suboptimal starts and gap; admissible A*.
 All times are wall seconds on this machine, measured in one process, median of --repeat runs.
@@ -91,7 +94,7 @@ def main() -> None:
     assert np.allclose(rp.costs, r.costs, rtol=1e-12, atol=0) and all(np.array_equal(p, q) for p, q in zip(rp.paths, r.paths)), "the plane bound changed a result"
     print(f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
     tp = float(np.median(plain_t))
-    print(f"exact without the x-plane bound (plain Dijkstra order, before): {tp:.3f} s median (min {min(plain_t):.3f}), {rp.expanded} nodes settled; bound / plain = {te / tp:.2f} (same costs and paths)")
+    print(f"exact without the x-plane bound (PLANE_BOUND_WEIGHT=0, plain Dijkstra order): {tp:.3f} s median (min {min(plain_t):.3f}), {rp.expanded} nodes settled; bound / plain = {te / tp:.2f} (same costs and paths)")
     print(f"exact, freed memory returned to the kernel (glibc default thresholds): {float(np.median(fresh_t)):.3f} s median; retained / returned = {te / float(np.median(fresh_t)):.2f}")
     print(f"exact with the 8-ary indexed heap: {th:.3f} s median; heap/{r.queue} = {th / te:.2f}x; same costs")
     print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")
