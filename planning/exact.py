@@ -63,7 +63,7 @@ def plane_heuristic(grid, force, blocked, lengths, targets, weight: float) -> tu
     one voxel edge, so it costs at least the sum of their smallest traversable drag x that edge;
     likewise above the highest target plane; 0 between. For an edge u -> w the bound falls by at
     most force[u] x length, so it is consistent, and A* on it settles only nodes that can be on a
-    target's optimal path (about half the grid for starts on the x = R-1 face, measured) with the
+    target's optimal path (60 % of the grid at 128^3 for starts on the x = R-1 face, measured) with the
     same costs. ``weight`` scales it (:data:`PLANE_BOUND_WEIGHT`)."""
     P0 = grid.padded[0]
     dplane = np.rint(grid.offsets / grid.strides[0]).astype(np.int64)
