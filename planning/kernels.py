@@ -304,7 +304,7 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
             vu = np.float64(velocity[u])
             if vu < 0.0:  # a target, settled for the first time: counted once
                 vu = -vu
-                velocity[u] = velocity[u] * -1
+                velocity[u] = -velocity[u]
                 remaining -= 1
             fu = factor * vu * vu
             if fu < light_force:

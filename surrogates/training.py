@@ -34,15 +34,17 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
 
 
 def give_solid_mask(model, datamodule) -> None:
-    """Networks that need the grid's solid mask (``set_solid``: the grown generator's masked
+    """Networks that need the grid's solid mask (``wants_solid``: the grown generator's masked
     resize) get the training set's, the averaged copy included; it is saved with their weights."""
     from surrogates.data import load_dataset
 
+    wanting = [m for m in model.modules() if getattr(m, "wants_solid", False)]
+    if not wanting:
+        return
     datamodule.prepare_data()
     solid = load_dataset(datamodule.hparams.path).solid
-    for m in model.modules():
-        if hasattr(m, "set_solid"):
-            m.set_solid(solid)
+    for m in wanting:
+        m.set_solid(solid)
 
 
 def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -56,8 +58,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
         cfg.trainer.precision = precision  # before run_config: the checkpoint and card record what ran
     datamodule: L.LightningDataModule = instantiate(cfg.data)
     model: L.LightningModule = instantiate(cfg.model)
-    if any(hasattr(m, "set_solid") for m in model.modules()):
-        give_solid_mask(model, datamodule)
+    give_solid_mask(model, datamodule)
     # every checkpoint records the resolved run config (plain containers: weights_only loads it)
     model.run_config = OmegaConf.to_container(cfg, resolve=True)
     if cfg.get("init_from"):

@@ -81,6 +81,11 @@ class GrownPatchGANGenerator(nn.Module):
         nn.init.zeros_(self.head[-1].weight)
         nn.init.zeros_(self.head[-1].bias)
 
+    @property
+    def wants_solid(self) -> bool:
+        """Whether training must give it the grid's solid mask (:meth:`set_solid`)."""
+        return self.masked_resize
+
     def set_solid(self, solid) -> None:
         """Fill :attr:`fluid` from the (R, R, R) bool solid mask of the R^3 grid (no-op without
         ``masked_resize``)."""
@@ -107,8 +112,7 @@ class GrownPatchGANGenerator(nn.Module):
         with grad:
             f = self.base.features(self._to_base(horizontal), self._to_base(vertical), speed, angle, z)
             coarse = self.base.out(f)
-        up = self._up(torch.cat([f, coarse], 1))
-        if self.masked_resize:
-            # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
-            up = torch.cat([up[:, :-1], masked_upsample(coarse, self.fluid, self.resolution)], 1)
-        return 1.0 + up[:, -1:] + self.head(up)
+        # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
+        coarse_up = masked_upsample(coarse, self.fluid, self.resolution) if self.masked_resize else self._up(coarse)
+        up = torch.cat([self._up(f), coarse_up], 1)
+        return 1.0 + coarse_up + self.head(up)
