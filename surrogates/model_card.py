@@ -83,12 +83,19 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
         last, val_rows = last_metrics(metrics_csv)
         vals = {k: v for k, v in last.items() if k.startswith("val/")}
         # a checkpoint picked from the middle of a run is described by its own epoch's row
-        mine = [r for r in val_rows if r.get("epoch") not in ("", None) and int(float(r["epoch"])) == int(ck.get("epoch", -1))]
+        same_epoch = [r for r in val_rows if r.get("epoch") not in ("", None) and int(float(r["epoch"])) == int(ck.get("epoch", -1))]
+        # a checkpoint saved mid-epoch (every_n_train_steps) precedes its epoch's validation:
+        # that row describes later weights (logged steps count batches from 0)
+        seen = ck.get("batches_seen")
+        mine = [r for r in same_epoch if seen is None or r.get("step") in ("", None) or int(float(r["step"])) < int(seen)]
         if mine:
             vals = {k: float(v) for k, v in mine[-1].items() if k.startswith("val/") and v not in ("", None)}
-        title = f"## Validation at epoch {ck.get('epoch')} (validation conditions, never trained on; v / U)" if mine else "## Validation (last logged; validation conditions, never trained on; v / U)"
-        lines += ["", title, ""]
-        lines += ["| " + " | ".join(vals) + " |", "|" + "---|" * len(vals), "| " + " | ".join(f"{v:.4g}" for v in vals.values()) + " |"]
+        if same_epoch and not mine:
+            lines += ["", "## Validation: none ran at this checkpoint", "", f"It was saved after {seen} batches, inside epoch {ck.get('epoch')} and before that epoch's validation; the curve below describes the run's other weights."]
+        else:
+            title = f"## Validation at epoch {ck.get('epoch')} (validation conditions, never trained on; v / U)" if mine else "## Validation (last logged; validation conditions, never trained on; v / U)"
+            lines += ["", title, ""]
+            lines += ["| " + " | ".join(vals) + " |", "|" + "---|" * len(vals), "| " + " | ".join(f"{v:.4g}" for v in vals.values()) + " |"]
         if val_rows:
             keys = [k for k in val_rows[0] if k.startswith("val/")]
             lines += ["", "Curve (per validation epoch):", "", "| epoch | logged step (batches) | " + " | ".join(keys) + " |", "|---|---|" + "---|" * len(keys)]

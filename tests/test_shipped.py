@@ -9,7 +9,7 @@ from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
 SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
-EXPECTED = {"slice2d", "patchgan", "gan2d3d_sa", "fid_encoder", "current_nn", "cfd_nn"}
+EXPECTED = {"slice2d", "patchgan", "patchgan_grown", "gan2d3d_sa", "fid_encoder", "current_nn", "cfd_nn"}
 
 
 def test_every_model_is_shipped_under_100_mb():
@@ -33,10 +33,11 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
         if name == "slice2d":
             out = m.inference_generator()(torch.tensor([2.0]), torch.tensor([20.0]))
             assert out.shape[:2] == (1, 2)
-        elif name in ("patchgan", "gan2d3d_sa"):
+        elif name in ("patchgan", "patchgan_grown", "gan2d3d_sa"):
             R = m.hparams.resolution
             s = torch.ones(1, 1, R, R)
-            assert m.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0])).shape == (1, 1, R, R, R)
+            out = m.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]))
+            assert out.shape == (1, 1, R, R, R) and torch.isfinite(out).all()
         elif name == "fid_encoder":
             R = m.hparams.resolution
             assert m.encoder(torch.ones(2, 1, R, R, R)).shape == (2, m.hparams.num_features)
@@ -52,11 +53,48 @@ def test_card_of_a_mid_run_checkpoint_quotes_its_own_epoch(tiny_checkpoints, tmp
     from surrogates.checkpoints import export_checkpoint
 
     metrics = tmp_path / "metrics.csv"
-    metrics.write_text("epoch,step,train/g,val/mse,val/psnr,val/ssim\n0,9,1.0,,,\n0,9,,0.0123,19.1,0.51\n1,19,,0.0045,23.5,0.77\n")
+    metrics.write_text("epoch,step,train/g,val/mse,val/psnr,val/ssim\n0,1,1.0,,,\n0,1,,0.0123,19.1,0.51\n1,3,,0.0045,23.5,0.77\n")  # 2 batches per epoch
     _, card_path = export_checkpoint(Path(tiny_checkpoints["patchgan"]), tmp_path / "ship" / "model.ckpt", metrics)
     card = card_path.read_text()
     assert read_checkpoint(tmp_path / "ship" / "model.ckpt")["epoch"] == 0
     assert "## Validation at epoch 0" in card
     section = card.split("## Validation at epoch 0")[1].split("Curve")[0]
     assert "19.1" in section and "23.5" not in section
-    assert "| 0 (this checkpoint) | 9 |" in card and "| 1 | 19 |" in card
+    assert "| 0 (this checkpoint) | 1 |" in card and "| 1 | 3 |" in card
+
+
+def test_card_of_a_checkpoint_saved_before_its_epochs_validation_claims_no_row(tiny_checkpoints, tmp_path):
+    """A checkpoint saved every N steps, inside an epoch and before that epoch's validation, is
+    not described by the validation row logged after it (those are later weights)."""
+    from surrogates.checkpoints import export_checkpoint
+
+    ck = read_checkpoint(Path(tiny_checkpoints["patchgan"]))
+    ck["epoch"], ck["batches_seen"] = 0, 22  # validation of epoch 0 logged at batch 54
+    src = tmp_path / "run" / "checkpoints" / "epoch0000-step000022.ckpt"
+    src.parent.mkdir(parents=True)
+    torch.save(ck, src)
+    metrics = tmp_path / "metrics.csv"
+    metrics.write_text("epoch,step,val/mse,val/psnr,val/ssim\n0,54,0.0123,19.1,0.51\n1,109,0.0045,23.5,0.77\n")
+    _, card_path = export_checkpoint(src, tmp_path / "ship" / "model.ckpt", metrics)
+    card = card_path.read_text()
+    assert "## Validation: none ran at this checkpoint" in card and "after 22 batches, inside epoch 0" in card
+    assert "(this checkpoint)" not in card and "| 0 | 54 |" in card
+    ck["batches_seen"] = 55  # saved at the epoch's end: the row is its own
+    torch.save(ck, src)
+    _, card_path = export_checkpoint(src, tmp_path / "ship" / "model.ckpt", metrics, force=True)
+    card = card_path.read_text()
+    assert "## Validation at epoch 0" in card and "| 0 (this checkpoint) | 54 |" in card
+
+
+def test_the_128_ensemble_config_names_shipped_members():
+    """`+ensemble=patchgan128` (make demo's 128^3 row) composes to shipped checkpoints: the
+    resized 64^3 PatchGAN and the grown one whose solid mask came with its weights."""
+    from evaluation.ensembles import ensemble_sources
+    from tests.hydra_utils import compose_cfg
+
+    cfg = compose_cfg("evaluate", ["resolution=128", "+ensemble=patchgan128", f"paths.checkpoint_dir={ROOT}"])
+    (row,) = ensemble_sources(cfg.ensemble, cfg.slice_ckpt)
+    assert row.name == "patchgan128.risk_q90" and row.combine == "risk_q90"
+    assert [Path(p).parent.name for p in row.volume_ckpts] == ["patchgan", "patchgan_grown"]
+    grown = load_module(row.volume_ckpts[1]).inference_generator()
+    assert grown.masked_resize and 0 < float(grown.fluid.float().mean()) < 1
