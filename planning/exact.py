@@ -52,7 +52,7 @@ def _unit_search(grid, solid, goal, voxel_m, drag):
     return hit
 
 
-def plane_heuristic(grid, force, blocked, lengths, targets, weight: float) -> tuple[np.ndarray, np.ndarray]:
+def plane_heuristic(grid, force, blocked, lengths, targets, weight: float, plane_min: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A consistent lower bound on the reverse search's cost from a node to the nearest target,
     by x plane: (P0,) float64 over the padded planes, and the plane step (26,) of each
     neighbour offset.
@@ -64,13 +64,15 @@ def plane_heuristic(grid, force, blocked, lengths, targets, weight: float) -> tu
     likewise above the highest target plane; 0 between. For an edge u -> w the bound falls by at
     most force[u] x length, so it is consistent, and A* on it settles only nodes that can be on a
     target's optimal path (60 % of the grid at 128^3 for starts on the x = R-1 face, measured) with the
-    same costs. ``weight`` scales it (:data:`PLANE_BOUND_WEIGHT`)."""
+    same costs. ``weight`` scales it (:data:`PLANE_BOUND_WEIGHT`). ``plane_min``: the smallest
+    traversable drag of every padded plane (+inf where none), when already at hand
+    (:func:`planning.kernels.free_force_stats`)."""
     P0 = grid.padded[0]
     dplane = np.rint(grid.offsets / grid.strides[0]).astype(np.int64)
     hplane = np.zeros(P0)
     if weight <= 0 or targets.size == 0:
         return hplane, dplane
-    free_force = np.where(blocked == 0, force, np.inf).reshape(P0, -1).min(axis=1)
+    free_force = np.where(blocked == 0, force, np.inf).reshape(P0, -1).min(axis=1) if plane_min is None else plane_min
     step = np.where(np.isfinite(free_force), free_force, 0.0) * float(lengths.min())
     tplanes = np.asarray(targets, np.int64) // int(grid.strides[0])
     lo, hi = int(tplanes.min()), int(tplanes.max())
@@ -79,17 +81,23 @@ def plane_heuristic(grid, force, blocked, lengths, targets, weight: float) -> tu
     return weight * hplane, dplane
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None):
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None, stats=None):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
     forms (``_prepare``). The bucket queue runs A* on :func:`plane_heuristic` when there are
     targets (``bound_weight``: None for :data:`PLANE_BOUND_WEIGHT`, 0 for the plain search); with
-    none it searches every node."""
+    none it searches every node. ``stats``: :func:`planning.kernels.free_force_stats` of
+    (force, blocked), when the caller has it."""
     weight = PLANE_BOUND_WEIGHT if bound_weight is None else float(bound_weight)
     if not 0 <= weight < 1:
         raise ValueError(f"bound_weight {weight}: expected a number in [0, 1)")
     weight = weight if len(targets) else 0.0
-    buckets = None if queue == "heap" else choose_queue(force[blocked == 0], lengths, velocity.shape, force=queue == "buckets", bound_weight=weight)
+    if stats is None and queue != "heap":
+        stats = kernels.free_force_stats(force, blocked, int(grid.strides[0]))
+    buckets = None
+    if queue != "heap":
+        fmin, fmax, n_free, plane_min = stats
+        buckets = _queue_from_stats(fmin, fmax, n_free, lambda floor: kernels.count_free_below(force, blocked, floor), lengths, velocity.shape, queue == "buckets", weight)
     if buckets is not None and len(targets) and not (force[targets] > 0).all():
         if queue == "buckets":
             raise PlanningError("queue: 'buckets' needs positive velocity at every start (they are marked by its sign); use 'heap'")
@@ -98,11 +106,15 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
     delta, n_buckets, light_force = buckets
-    hplane, dplane = plane_heuristic(grid, force, blocked, lengths, targets, weight)
+    hplane, dplane = plane_heuristic(grid, force, blocked, lengths, targets, weight, plane_min)
     # the bucket search computes the drag from the field in its own float dtype (the same bits
     # as DragModel.force) and marks targets by sign, so it gets its own padded copy
     dtype = velocity.dtype if velocity.dtype in (np.float32, np.float64) else np.float64
-    vel = grid.pad(np.where(solid, 0, velocity).astype(dtype, copy=False), 0)
+    padded = np.zeros(grid.padded, dtype)
+    inner = padded[1:-1, 1:-1, 1:-1]
+    inner[...] = velocity
+    inner[solid] = 0
+    vel = padded.ravel()
     # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
@@ -167,17 +179,26 @@ def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool
     x the smallest non-light edge cost and up to (1 + weight) x the largest: the width and count
     follow (the budget stays the plain search's: the bound only removes nodes).
     """
-    fmax = float(free_force.max())
+    free_force = np.asarray(free_force, np.float64)
+    fmin, fmax = (float(free_force.min()), float(free_force.max())) if free_force.size else (np.inf, -np.inf)
+    return _queue_from_stats(fmin, fmax, free_force.size, lambda floor: int(np.count_nonzero(free_force < floor)), lengths, shape, force, bound_weight)
+
+
+def _queue_from_stats(fmin: float, fmax: float, n_free: int, count_below, lengths: np.ndarray, shape, force: bool, bound_weight: float) -> tuple[float, int, float] | None:
+    """:func:`choose_queue` from the free drag's smallest and largest value (N), the free voxel
+    count and ``count_below(floor)``, the number of free voxels under a drag (called only when
+    some are)."""
+    fmax = float(fmax)
     if not fmax > 0:
         if force:
             raise PlanningError("queue: 'buckets' needs positive velocity somewhere in the field; use 'heap'")
         return None
     floor = fmax * 3 * max(shape) / float(np.prod(shape))
-    fmin = float(free_force.min())
+    fmin = float(fmin)
     light_force = 0.0
     if fmin < floor:
         light_force = floor
-        if not force and np.count_nonzero(free_force < floor) > LIGHT_FRACTION * free_force.size:
+        if not force and count_below(floor) > LIGHT_FRACTION * n_free:
             return None
         fmin = floor
     delta = fmin * float(lengths.min()) * (1.0 - 1e-9) * (1.0 - bound_weight)  # margin keeps rounding out of bucket edges

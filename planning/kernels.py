@@ -153,6 +153,43 @@ BUCKET_CHUNK = 4096  # entries per chunk of the bucket queue's pool
 
 
 @njit(cache=True)
+def free_force_stats(force, blocked, plane):
+    """One pass over the padded flat drag ``force`` (P,) N where ``blocked`` is 0: (smallest,
+    largest, count, (P // plane,) smallest per x plane). Empty planes and an empty grid give
+    +inf minima (and -inf as the largest). What :func:`planning.exact.choose_queue`, the plane
+    bound and the uniform-field test each read, without a masked copy of the grid apiece."""
+    P0 = force.shape[0] // plane
+    pmin = np.full(P0, INF)
+    fmin = INF
+    fmax = -INF
+    n = 0
+    for p in range(P0):
+        m = INF
+        for i in range(p * plane, (p + 1) * plane):
+            if blocked[i] == 0:
+                f = force[i]
+                if f < m:
+                    m = f
+                if f > fmax:
+                    fmax = f
+                n += 1
+        pmin[p] = m
+        if m < fmin:
+            fmin = m
+    return fmin, fmax, n, pmin
+
+
+@njit(cache=True)
+def count_free_below(force, blocked, floor):
+    """How many unblocked nodes of ``force`` (P,) are below ``floor`` (N)."""
+    n = 0
+    for i in range(force.shape[0]):
+        if blocked[i] == 0 and force[i] < floor:
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane, light_force):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 

@@ -162,14 +162,16 @@ def plan(
 
     if method == "exact":
         t0 = time.perf_counter()
-        uniform = _uniform_value(v, s) if reuse_uniform and queue != "heap" else None
+        stats = kernels.free_force_stats(force, blocked, int(grid.strides[0])) if queue != "heap" else None
+        # a uniform field has one drag: only then is the velocity itself compared
+        uniform = _uniform_value(v, s) if reuse_uniform and queue != "heap" and stats[0] == stats[1] else None
         if uniform is not None:
             # the cost-to-go of a uniform field is the drag times that of the unit field, and
             # its optimal paths are the unit field's: one search per geometry serves them all
             force, dist, parent, expanded, used = _unit_search(grid, s, goal, float(voxel_m), drag)
             costs = dist[targets] * (float(drag.force(np.float64(uniform))) / float(force[g]))
         else:
-            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue)
+            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)
             costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()

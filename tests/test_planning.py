@@ -385,3 +385,20 @@ def test_mostly_light_voxels_forced_onto_buckets_still_give_every_final_cost():
     b = plan(v, solid, goal, starts, 1.0, queue="heap")
     for p, q in zip(a.paths, b.paths):
         np.testing.assert_array_equal(p, q)
+
+
+def test_free_force_stats_are_numpys_masked_reductions():
+    """The one-pass statistics the queue choice, the plane bound and the uniform test share
+    equal the masked numpy reductions they replace, empty planes included."""
+    from planning import kernels
+
+    rng = np.random.default_rng(5)
+    force = rng.random(6 * 50)
+    blocked = (rng.random(300) < 0.3).astype(np.uint8)
+    blocked[50:100] = 1  # plane 1 has no traversable node
+    fmin, fmax, n, pmin = kernels.free_force_stats(force, blocked, 50)
+    free = force[blocked == 0]
+    assert (fmin, fmax, n) == (free.min(), free.max(), free.size)
+    assert np.array_equal(pmin, np.where(blocked == 0, force, np.inf).reshape(6, -1).min(axis=1))
+    assert np.isinf(pmin[1])
+    assert kernels.count_free_below(force, blocked, 0.5) == np.count_nonzero(free < 0.5)
