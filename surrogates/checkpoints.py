@@ -105,11 +105,13 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     if dst.resolve() == src.resolve():
         raise CheckpointError(f"--to {dst}: the destination is the source file")
     ckpt = read_checkpoint(src)
-    module_from_checkpoint(ckpt, src)  # a source that would not rebuild (or would run code) stops here
+    rebuilt = module_from_checkpoint(ckpt, src)  # a source that would not rebuild (or would run code) stops here
     card = dst.with_name(card_name(dst))
     if dst.exists() and not force:
         raise FileExistsError(f"--to {dst}: already exists (with {card.name}); pass --force to replace both")
     keep = {k: ckpt[k] for k in EXPORT_KEYS if k in ckpt}
+    own = rebuilt.state_dict().keys()  # what the model holds: weights it dropped on load are not shipped
+    keep["state_dict"] = {k: v for k, v in ckpt["state_dict"].items() if k in own}
     if "conditions" not in keep and "datamodule_hyper_parameters" in keep:
         keep["conditions"] = checkpoint_conditions(src, ckpt)
     created = [p for p in [dst.parent, *dst.parent.parents] if not p.exists()]

@@ -130,7 +130,8 @@ class GANModule(L.LightningModule):
             }
         )
         self.generator = instantiate_safe(self.hparams.generator)
-        self.discriminator = instantiate_safe(self.hparams.discriminator)
+        # no adversarial term, no discriminator: it would never train, and would ship as dead weight
+        self.discriminator = instantiate_safe(self.hparams.discriminator) if loss["adversarial"] > 0 else None
         self.ema = AveragedModel(self.generator, multi_avg_fn=ema_multi_avg_fn(ema_decay, ema_rampup)) if ema_decay else None
         if self.ema is not None:
             self.ema.requires_grad_(False)  # updated in place, never by an optimiser
@@ -212,7 +213,8 @@ class GANModule(L.LightningModule):
         return getattr(getattr(trainer, "precision_plugin", None), "scaler", None) if trainer is not None else None
 
     def training_step(self, batch: dict, batch_idx: int) -> None:
-        opt_g, opt_d = self.optimizers()
+        opts = self.optimizers()  # one optimiser alone comes back bare, not in a list
+        opt_g, opt_d = opts if self.discriminator is not None else (opts, None)
         hp = self.hparams
         real = self.target(batch)
 
@@ -305,6 +307,8 @@ class GANModule(L.LightningModule):
     def configure_optimizers(self):
         hp = self.hparams
         opt_g = instantiate_safe(hp.optimizer_g, partial=True)(self.generator.parameters())
+        if self.discriminator is None:
+            return opt_g
         opt_d = instantiate_safe(hp.optimizer_d, partial=True)(self.discriminator.parameters())
         return [opt_g, opt_d]
 
@@ -315,6 +319,13 @@ class GANModule(L.LightningModule):
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         self.batches_seen = int(checkpoint.get("batches_seen", 0))
+
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        """As ``nn.Module``'s; a model without an adversarial term drops the untrained
+        discriminator weights that checkpoints written before it had no discriminator carry."""
+        if self.discriminator is None:
+            state_dict = {k: v for k, v in state_dict.items() if not k.startswith("discriminator.")}
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
 
 class SliceGAN(GANModule):

@@ -98,3 +98,23 @@ def test_the_128_ensemble_config_names_shipped_members():
     assert [Path(p).parent.name for p in row.volume_ckpts] == ["patchgan", "patchgan_grown"]
     grown = load_module(row.volume_ckpts[1]).inference_generator()
     assert grown.masked_resize and 0 < float(grown.fluid.float().mean()) < 1
+
+
+def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoints, tmp_path):
+    """No adversarial term: the module builds no discriminator, a checkpoint that still carries
+    one loads, and its export leaves those weights out, the generator's untouched."""
+    from surrogates.checkpoints import export_checkpoint
+
+    ck = read_checkpoint(Path(tiny_checkpoints["patchgan"]))
+    ck["hyper_parameters"]["loss"] = {**ck["hyper_parameters"]["loss"], "adversarial": 0.0}
+    assert any(k.startswith("discriminator.") for k in ck["state_dict"])
+    src = tmp_path / "run" / "checkpoints" / "last.ckpt"
+    src.parent.mkdir(parents=True)
+    torch.save(ck, src)
+    assert load_module(src).discriminator is None
+    weights, _ = export_checkpoint(src, tmp_path / "ship" / "model.ckpt")
+    shipped = read_checkpoint(weights)["state_dict"]
+    assert not any(k.startswith("discriminator.") for k in shipped)
+    assert shipped.keys() == {k for k in ck["state_dict"] if not k.startswith("discriminator.")}
+    assert all(torch.equal(shipped[k], ck["state_dict"][k]) for k in shipped)
+    assert weights.stat().st_size < src.stat().st_size
