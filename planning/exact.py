@@ -52,7 +52,7 @@ def _unit_search(grid, solid, goal, voxel_m, drag):
     return hit
 
 
-def plane_heuristic(grid, force, blocked, lengths, targets, weight: float, plane_min: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def plane_heuristic(grid, lengths, targets, weight: float, plane_min: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A consistent lower bound on the reverse search's cost from a node to the nearest target,
     by x plane: (P0,) float64 over the padded planes, and the plane step (26,) of each
     neighbour offset.
@@ -65,15 +65,13 @@ def plane_heuristic(grid, force, blocked, lengths, targets, weight: float, plane
     most force[u] x length, so it is consistent, and A* on it settles only nodes that can be on a
     target's optimal path (60 % of the grid at 128^3 for starts on the x = R-1 face, measured) with the
     same costs. ``weight`` scales it (:data:`PLANE_BOUND_WEIGHT`). ``plane_min``: the smallest
-    traversable drag of every padded plane (+inf where none), when already at hand
-    (:func:`planning.kernels.free_force_stats`)."""
+    traversable drag of every padded plane (+inf where none; :func:`planning.kernels.free_force_stats`)."""
     P0 = grid.padded[0]
     dplane = np.rint(grid.offsets / grid.strides[0]).astype(np.int64)
     hplane = np.zeros(P0)
     if weight <= 0 or targets.size == 0:
         return hplane, dplane
-    free_force = np.where(blocked == 0, force, np.inf).reshape(P0, -1).min(axis=1) if plane_min is None else plane_min
-    step = np.where(np.isfinite(free_force), free_force, 0.0) * float(lengths.min())
+    step = np.where(np.isfinite(plane_min), plane_min, 0.0) * float(lengths.min())
     tplanes = np.asarray(targets, np.int64) // int(grid.strides[0])
     lo, hi = int(tplanes.min()), int(tplanes.max())
     hplane[:lo] = np.cumsum(step[:lo][::-1])[::-1]
@@ -106,7 +104,7 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
         return dist, parent, expanded, "heap"
     delta, n_buckets, light_force = buckets
-    hplane, dplane = plane_heuristic(grid, force, blocked, lengths, targets, weight, plane_min)
+    hplane, dplane = plane_heuristic(grid, lengths, targets, weight, plane_min)
     # the bucket search computes the drag from the field in its own float dtype (the same bits
     # as DragModel.force) and marks targets by sign, so it gets its own padded copy
     dtype = velocity.dtype if velocity.dtype in (np.float32, np.float64) else np.float64
