@@ -77,6 +77,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         return DragModel().force(field[~solid])
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.losses import ssim_map
+    from surrogates.networks.channels_last import per_convolution_layout
     from surrogates.networks.conv import aten_dispatch
 
     rows: dict[str, list[float]] = {}
@@ -87,8 +88,10 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         thr = FieldThresholds.of(truth, solid, speed)
         with aten_dispatch():
             rows.setdefault("prediction, ATen's choice of convolution kernel (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
+        with per_convolution_layout():
+            rows.setdefault("prediction, oneDNN channels-last per convolution, converted back after each (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
         t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
-        rows.setdefault("prediction (slice model + 3D generator + resize), oneDNN channels-last (after)", []).append(t)
+        rows.setdefault("prediction (slice model + 3D generator + resize), whole blocks channels-last on oneDNN (after)", []).append(t)
         rows.setdefault("wake-region mask, per job (before)", []).append(_t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
         cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
         rows.setdefault("wake-region mask, per-worker cache (after)", []).append(_t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])

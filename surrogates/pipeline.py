@@ -20,6 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from .checkpoints import load_module
+from .networks.channels_last import resize_trilinear
 
 
 @dataclass
@@ -187,7 +188,7 @@ class SurrogatePipeline:
         _sync(dev)
         t2 = time.perf_counter()
         if resolution is not None and int(resolution) != vol.shape[-1]:
-            vol = F.interpolate(vol, size=(int(resolution),) * 3, mode="trilinear", align_corners=False)
+            vol = resize_trilinear(vol, int(resolution))
         out = vol[:, 0].float().cpu().numpy()
         t3 = time.perf_counter()
         return out, (t1 - t0, t2 - t1, t3 - t2)

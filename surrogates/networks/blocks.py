@@ -14,6 +14,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.parametrizations import spectral_norm
 
+from .channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_channels_last, conv_channels_last, group_norm_channels_last, group_norm_coefficients, scale_shift
 from .conv import Conv3d
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
@@ -138,12 +139,37 @@ class UpBlock(nn.Module):
         self.film = FiLM(embed_dim, cout) if embed_dim else None
 
     def forward(self, x: torch.Tensor, e: torch.Tensor | None = None) -> torch.Tensor:
+        if self.dims == 3 and block_takes_channels_last(x, self.conv1.weight):
+            return self._forward_channels_last(x, e).contiguous()
         x = F.interpolate(x, scale_factor=2, mode="nearest")
         h = F.silu(self.norm1(self.conv1(x)))
         h = self.norm2(self.conv2(h))
         if self.film is not None:
             h = self.film(h, e)
         return F.silu(h + self.skip(x))
+
+    def _forward_channels_last(self, x: torch.Tensor, e: torch.Tensor | None) -> torch.Tensor:
+        """The same maths in float32 CPU inference, channels-last throughout
+        (:mod:`surrogates.networks.channels_last`); the second norm and FiLM fold into one
+        per-channel scale and shift."""
+        x = F.interpolate(x.contiguous(memory_format=CHANNELS_LAST), scale_factor=2, mode="nearest")
+        h = F.silu(group_norm_channels_last(conv_channels_last(self.conv1, x), self.norm1), inplace=True)
+        h = conv_channels_last(self.conv2, h)
+        scale, shift = group_norm_coefficients(h, self.norm2)
+        if self.film is not None:
+            gamma, beta = (u.double() for u in self.film.proj(e).chunk(2, dim=1))
+            scale, shift = scale * (1 + gamma), shift * (1 + gamma) + beta
+        skip = x if isinstance(self.skip, nn.Identity) else conv_channels_last(self.skip, x)
+        return F.silu(scale_shift(h, scale, shift).add_(skip), inplace=True)
+
+
+class OutputHead(ChannelsLastSequential):
+    """GroupNorm, SiLU, then a 3x3x3 convolution to ``cout`` channels: a generator's last layers,
+    (B, C, D, H, W) -> (B, cout, D, H, W). State-dict keys ``0.*`` (norm) and ``2.*`` (conv), as
+    the ``nn.Sequential`` it replaced."""
+
+    def __init__(self, channels: int, cout: int = 1):
+        super().__init__(nn.GroupNorm(groups_for(channels), channels), nn.SiLU(), Conv3d(channels, cout, 3, padding=1))
 
 
 class SliceEncoder(nn.Module):

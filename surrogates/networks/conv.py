@@ -28,15 +28,15 @@ from __future__ import annotations
 
 import contextlib
 
-import torch
 from torch import nn
 
-_DIRECT = [True]
+from .channels_last import _DIRECT, conv_channels_last, takes_channels_last
 
 
 @contextlib.contextmanager
 def aten_dispatch():
-    """Within this block, :class:`Conv3d` leaves every call to ATen's own choice of kernel."""
+    """Within this block, :class:`Conv3d` leaves every call to ATen's own choice of kernel, and the
+    blocks of :mod:`surrogates.networks.channels_last` run their plain forward."""
     _DIRECT.append(False)
     try:
         yield
@@ -44,31 +44,12 @@ def aten_dispatch():
         _DIRECT.pop()
 
 
-def _takes_onednn(x: torch.Tensor, weight: torch.Tensor) -> bool:
-    """Whether to call oneDNN directly: float32 on a CPU, no gradient and no autocast (whose
-    casts happen in ``conv3d``'s dispatch, which a direct call would bypass)."""
-    return (
-        _DIRECT[-1]
-        and x.device.type == "cpu"
-        and x.dtype == torch.float32
-        and weight.dtype == torch.float32
-        and x.dim() == 5
-        and not torch.is_grad_enabled()
-        and not torch.is_autocast_enabled("cpu")
-        and torch.backends.mkldnn.is_available()
-        and torch.backends.mkldnn.enabled
-    )
-
-
 class Conv3d(nn.Conv3d):
     """``nn.Conv3d`` with the same parameters and state-dict keys. In float32 inference on a
     CPU it runs on oneDNN in the channels-last layout and returns channels-first (module
     docstring). (B, C, D, H, W) in and out."""
 
-    def _conv_forward(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
-        if self.padding_mode == "zeros" and not isinstance(self.padding, str) and _takes_onednn(input, weight):
-            cl = torch.channels_last_3d
-            return torch.ops.aten.mkldnn_convolution(
-                input.contiguous(memory_format=cl), weight.contiguous(memory_format=cl), bias, list(self.padding), list(self.stride), list(self.dilation), self.groups
-            ).contiguous()
+    def _conv_forward(self, input, weight, bias):
+        if self.padding_mode == "zeros" and not isinstance(self.padding, str) and takes_channels_last(input, weight):
+            return conv_channels_last(self, input).contiguous()
         return super()._conv_forward(input, weight, bias)

@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from .conv import Conv3d
-from .blocks import CrossAttention, ConditionEmbedding, FiLM, SelfAttention, SliceEncoder, UpBlock, groups_for, maybe_checkpoint, n_upsamplings
+from .blocks import CrossAttention, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, groups_for, maybe_checkpoint, n_upsamplings
 from .patchgan import PatchDiscriminator3D
 
 
@@ -52,7 +52,7 @@ class Gan2D3DGenerator(nn.Module):
         chans = [max(min_channels, lift_channels >> k) for k in range(4)]
         self.blocks = nn.ModuleList(UpBlock(chans[k], chans[k + 1], dims=3, embed_dim=embed_dim) for k in range(3))
         self.attention = SelfAttention(chans[1], heads=attention_heads)  # after block 0: R/4
-        self.out = nn.Sequential(nn.GroupNorm(groups_for(chans[-1]), chans[-1]), nn.SiLU(), Conv3d(chans[-1], 1, 3, padding=1))
+        self.out = OutputHead(chans[-1])
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
         """horizontal, vertical: (B, 1, R, R) v / U; speed (B,) m/s; angle (B,) deg."""

@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .channels_last import ChannelsLastSequential, block_takes_channels_last, resize_trilinear, upsample2_channels_last
 from .conv import Conv3d
 from .blocks import groups_for
 from .patchgan import PatchGANGenerator
@@ -47,10 +48,9 @@ def base_fluid(solid: torch.Tensor) -> torch.Tensor:
 def masked_upsample(x: torch.Tensor, fluid: torch.Tensor, size: int) -> torch.Tensor:
     """Trilinear resize of (B, C, r, r, r) to ``size``^3 without the solid voxels: ``up(x * fluid)
     / up(fluid)``, and plain ``up(x)`` where no fluid voxel contributes. fluid: (1, 1, r, r, r)."""
-    up = lambda t: F.interpolate(t, size=(size,) * 3, mode="trilinear", align_corners=False)  # noqa: E731
     fluid = fluid.to(x.dtype)
-    weight = up(fluid)
-    return torch.where(weight > 1e-6, up(x * fluid) / weight.clamp_min(1e-6), up(x))
+    weight = resize_trilinear(fluid, size)
+    return torch.where(weight > 1e-6, resize_trilinear(x * fluid, size) / weight.clamp_min(1e-6), resize_trilinear(x, size))
 
 
 class GrownPatchGANGenerator(nn.Module):
@@ -72,7 +72,7 @@ class GrownPatchGANGenerator(nn.Module):
         if not self.train_base:
             self.base.requires_grad_(False)
         c = self.base.out[-1].in_channels
-        self.head = nn.Sequential(
+        self.head = ChannelsLastSequential(
             Conv3d(c + 1, head_channels, 3, padding=1),
             nn.GroupNorm(groups_for(head_channels), head_channels),
             nn.SiLU(),
@@ -96,7 +96,7 @@ class GrownPatchGANGenerator(nn.Module):
         self.fluid.copy_(base_fluid(solid))
 
     def _up(self, x: torch.Tensor) -> torch.Tensor:
-        return F.interpolate(x, size=(self.resolution,) * 3, mode="trilinear", align_corners=False)
+        return resize_trilinear(x, self.resolution)
 
     def _to_base(self, s: torch.Tensor) -> torch.Tensor:
         if s.shape[-1] == self.base_resolution:
@@ -114,5 +114,8 @@ class GrownPatchGANGenerator(nn.Module):
             coarse = self.base.out(f)
         # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
         coarse_up = masked_upsample(coarse, self.fluid, self.resolution) if self.masked_resize else self._up(coarse)
-        up = torch.cat([self._up(f), coarse_up], 1)
+        if block_takes_channels_last(f, self.head[0].weight) and self.resolution == 2 * f.shape[-1]:
+            up = upsample2_channels_last([f], append=coarse_up)  # the head's input, already channels-last
+        else:
+            up = torch.cat([self._up(f), coarse_up], 1)
         return 1.0 + coarse_up + self.head(up)

@@ -18,6 +18,7 @@ from .conv import Conv3d
 from .blocks import (
     ConditionEmbedding,
     CrossAttention,
+    OutputHead,
     SelfAttention,
     SliceEncoder,
     UpBlock,
@@ -69,7 +70,7 @@ class PatchGANGenerator(nn.Module):
         # block k outputs 4 * 2^(k+1); cross-attention where that equals R/4
         self.attention_after = max(0, n - 3)
         self.cross = CrossAttention(chans[self.attention_after + 1], self.enc_h.channels, attention_heads) if cross_attention else None
-        self.out = nn.Sequential(nn.GroupNorm(groups_for(chans[-1]), chans[-1]), nn.SiLU(), Conv3d(chans[-1], 1, 3, padding=1))
+        self.out = OutputHead(chans[-1])
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
         """horizontal, vertical: (B, 1, R, R) v / U; speed (B,) m/s; angle (B,) deg."""

@@ -1,0 +1,237 @@
+"""Float32 CPU inference of the 3D generators' blocks in the channels-last layout.
+
+:class:`~surrogates.networks.conv.Conv3d` runs oneDNN in the channels-last layout, but alone it
+converts every input to that layout and every output back, because ATen's channels-last
+GroupNorm loses precision (below). At 64^3 the shipped PatchGAN spent a fifth of its prediction
+in those copies (cProfile, 2-core AMD EPYC, one thread). Here a whole upsampling block, or an
+output head, stays channels-last from its input to its output:
+
+* convolutions take oneDNN directly, channels-last in and out (:func:`conv_channels_last`);
+* GroupNorm's statistics come from one numba pass over the channels-last volume, accumulated in
+  float64 about a per-channel shift (:func:`group_norm_coefficients`), and the normalisation,
+  its affine parameters and a FiLM modulation are folded into one per-channel scale and shift
+  applied by ``torch.addcmul``.
+
+Precision, against float64, on a GroupNorm input of mean 80 and standard deviation 3 (the scale
+of the shipped PatchGAN's last activations): ATen's channels-first kernel 3.8e-6, its
+channels-last kernel 4.7e-2, this one float32 rounding (tested in tests/test_conv.py). Only
+inference takes this path (:func:`takes_channels_last`): with a gradient, under autocast, or
+off the CPU the modules' plain forward runs, unchanged.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from numba import njit
+from torch import nn
+
+CHANNELS_LAST = torch.channels_last_3d
+_DIRECT = [True]
+_BLOCKS = [True]
+
+
+@contextlib.contextmanager
+def per_convolution_layout():
+    """Within this block the blocks run their plain forward again, each convolution converting
+    to channels-last and back (the path before this module), for before/after timings."""
+    _BLOCKS.append(False)
+    try:
+        yield
+    finally:
+        _BLOCKS.pop()
+
+
+def takes_channels_last(x: torch.Tensor, weight: torch.Tensor) -> bool:
+    """Whether inference on ``x`` with a convolution of ``weight`` runs channels-last on oneDNN:
+    float32 on a CPU, 5-D, no gradient and no autocast (whose casts happen in ``conv3d``'s
+    dispatch, which a direct call would bypass), and not inside ``conv.aten_dispatch()``."""
+    return (
+        _DIRECT[-1]
+        and x.device.type == "cpu"
+        and x.dtype == torch.float32
+        and weight.dtype == torch.float32
+        and x.dim() == 5
+        and not torch.is_grad_enabled()
+        and not torch.is_autocast_enabled("cpu")
+        and torch.backends.mkldnn.is_available()
+        and torch.backends.mkldnn.enabled
+    )
+
+
+def block_takes_channels_last(x: torch.Tensor, weight: torch.Tensor) -> bool:
+    """:func:`takes_channels_last`, and not inside :func:`per_convolution_layout`."""
+    return _BLOCKS[-1] and takes_channels_last(x, weight)
+
+
+def conv_channels_last(conv: nn.Conv3d, x: torch.Tensor) -> torch.Tensor:
+    """``conv(x)`` on oneDNN, (B, C, D, H, W) in any layout -> (B, C', D', H', W') channels-last.
+    Zero padding only (the generators' convolutions)."""
+    if conv.padding_mode != "zeros" or isinstance(conv.padding, str):
+        raise ValueError(f"conv_channels_last: padding {conv.padding!r} / {conv.padding_mode!r}: expected integer zero padding")
+    return torch.ops.aten.mkldnn_convolution(
+        x.contiguous(memory_format=CHANNELS_LAST),
+        conv.weight.contiguous(memory_format=CHANNELS_LAST),
+        conv.bias,
+        list(conv.padding),
+        list(conv.stride),
+        list(conv.dilation),
+        conv.groups,
+    )
+
+
+@njit(cache=True)
+def _channel_moments(x):
+    """Per-(sample, channel) mean and variance of x (B, N, C) float32, N voxels, C channels
+    contiguous. Float64 sums of the departure from each channel's first value, so that a large
+    mean does not cancel the variance."""
+    B, N, C = x.shape
+    mean = np.empty((B, C))
+    var = np.empty((B, C))
+    s = np.empty(C)
+    q = np.empty(C)
+    k = np.empty(C)
+    for b in range(B):
+        for c in range(C):
+            s[c] = 0.0
+            q[c] = 0.0
+            k[c] = x[b, 0, c]
+        for n in range(N):
+            for c in range(C):
+                d = np.float64(x[b, n, c]) - k[c]
+                s[c] += d
+                q[c] += d * d
+        for c in range(C):
+            m = s[c] / N
+            mean[b, c] = k[c] + m
+            var[b, c] = max(q[c] / N - m * m, 0.0)
+    return mean, var
+
+
+def group_norm_coefficients(x: torch.Tensor, norm: nn.GroupNorm) -> tuple[torch.Tensor, torch.Tensor]:
+    """(scale, shift), each (B, C) float64, with ``norm(x) == x * scale + shift`` per channel.
+    x: (B, C, D, H, W) float32 on the CPU, channels-last."""
+    B, C = x.shape[:2]
+    G = norm.num_groups
+    if not x.is_contiguous(memory_format=CHANNELS_LAST):
+        raise ValueError(f"group_norm_coefficients: input of strides {x.stride()}: expected channels-last")
+    mean_c, var_c = _channel_moments(x.permute(0, 2, 3, 4, 1).reshape(B, -1, C).numpy())
+    # every channel of a group covers the same voxels: the group's moments are the channels' averaged
+    mean_c, var_c = mean_c.reshape(B, G, C // G), var_c.reshape(B, G, C // G)
+    mean_g = mean_c.mean(axis=2, keepdims=True)
+    var_g = (var_c + (mean_c - mean_g) ** 2).mean(axis=2, keepdims=True)
+    rstd = torch.from_numpy(1.0 / np.sqrt(var_g + norm.eps))
+    mean_g = torch.from_numpy(mean_g)
+    w = norm.weight.detach().double().view(1, G, C // G) if norm.affine else torch.ones(1, G, C // G, dtype=torch.float64)
+    b = norm.bias.detach().double().view(1, G, C // G) if norm.affine else torch.zeros(1, G, C // G, dtype=torch.float64)
+    scale = w * rstd
+    return scale.reshape(B, C), (b - mean_g * scale).reshape(B, C)
+
+
+def scale_shift(x: torch.Tensor, scale: torch.Tensor, shift: torch.Tensor) -> torch.Tensor:
+    """x * scale + shift per (sample, channel); x (B, C, D, H, W) channels-last, scale and shift
+    (B, C); channels-last out. Applied to the (B, voxels, C) view: the same ``addcmul``
+    broadcast over the 5-D tensor took 3.8x as long (5.4 against 1.4 ms at 8 x 64^3, one thread)."""
+    B, C, D, H, W = x.shape
+    flat = x.permute(0, 2, 3, 4, 1).reshape(B, -1, C)
+    out = torch.addcmul(shift.to(x.dtype).view(B, 1, C), flat, scale.to(x.dtype).view(B, 1, C))
+    return out.view(B, D, H, W, C).permute(0, 4, 1, 2, 3)
+
+
+def group_norm_channels_last(x: torch.Tensor, norm: nn.GroupNorm) -> torch.Tensor:
+    """``norm(x)`` for a channels-last float32 x, channels-last out, statistics in float64."""
+    return scale_shift(x, *group_norm_coefficients(x, norm))
+
+
+class ChannelsLastSequential(nn.Sequential):
+    """``nn.Sequential`` (its state-dict keys) that runs channels-last from input to output in
+    float32 CPU inference when its layers are all 3D convolutions, GroupNorms and SiLUs, and
+    returns channels-first; otherwise the plain ``nn.Sequential``. (B, C, D, H, W) in and out."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        conv = next((m for m in self if isinstance(m, nn.Conv3d)), None)
+        known = all(isinstance(m, (nn.Conv3d, nn.GroupNorm, nn.SiLU)) for m in self)
+        if conv is None or not known or not block_takes_channels_last(x, conv.weight):
+            return super().forward(x)
+        x = x.contiguous(memory_format=CHANNELS_LAST)
+        for m in self:
+            if isinstance(m, nn.Conv3d):
+                x = conv_channels_last(m, x)
+            elif isinstance(m, nn.GroupNorm):
+                x = group_norm_channels_last(x, m)
+            else:
+                x = F.silu(x, inplace=True)
+        return x.contiguous()
+
+
+@njit(cache=True)
+def _upsample2_into(x, out, c0):
+    """Trilinear x2 resize, align_corners=False, of x (B, C, D, H, W) float32 into channels
+    c0..c0+C of out (B, 2D, 2H, 2W, C_out). Along each axis output 2i reads 0.25 x[i-1] + 0.75
+    x[i] and 2i+1 reads 0.75 x[i] + 0.25 x[i+1], indices clamped at the edges: torch's source
+    coordinates for an exact factor of 2, whose weights are exact in binary."""
+    B, C, D, H, W = x.shape
+    row = np.empty(W, np.float32)
+    for b in range(B):
+        for od in range(2 * D):
+            d0, d1, wd1 = _taps(od, D)
+            for oh in range(2 * H):
+                h0, h1, wh1 = _taps(oh, H)
+                w00 = (1 - wd1) * (1 - wh1)
+                w01 = (1 - wd1) * wh1
+                w10 = wd1 * (1 - wh1)
+                w11 = wd1 * wh1
+                for c in range(C):
+                    for i in range(W):
+                        row[i] = w00 * x[b, c, d0, h0, i] + w01 * x[b, c, d0, h1, i] + w10 * x[b, c, d1, h0, i] + w11 * x[b, c, d1, h1, i]
+                    for i in range(W):
+                        lo = row[i - 1] if i > 0 else row[0]
+                        hi = row[i + 1] if i < W - 1 else row[W - 1]
+                        out[b, od, oh, 2 * i, c0 + c] = np.float32(0.25) * lo + np.float32(0.75) * row[i]
+                        out[b, od, oh, 2 * i + 1, c0 + c] = np.float32(0.75) * row[i] + np.float32(0.25) * hi
+
+
+@njit(cache=True, inline="always")
+def _taps(o, n):
+    """Source indices and the second one's weight for output index o of an axis of n inputs."""
+    i = o // 2
+    if o % 2 == 0:
+        if i == 0:
+            return 0, 0, np.float32(0.0)
+        return i - 1, i, np.float32(0.75)
+    return i, min(i + 1, n - 1), np.float32(0.25)
+
+
+def upsample2_channels_last(parts: list[torch.Tensor], append: torch.Tensor | None = None) -> torch.Tensor:
+    """``torch.cat([F.interpolate(p, scale_factor=2, mode="trilinear") for p in parts] + [append], 1)``
+    written straight into one channels-last tensor (no concatenation, no layout copy): parts
+    (B, C_k, D, H, W) float32 on the CPU, append (B, C', 2D, 2H, 2W) or None -> (B, C, 2D, 2H, 2W)
+    channels-last. One pass per output row: 36 ms for 8 + 1 channels at 64^3 -> 128^3 on one
+    thread here, against 320 ms for torch's trilinear kernel and the concatenation."""
+    B, _, D, H, W = parts[0].shape
+    C = sum(p.shape[1] for p in parts) + (0 if append is None else append.shape[1])
+    out = np.empty((B, 2 * D, 2 * H, 2 * W, C), np.float32)
+    c0 = 0
+    for p in parts:
+        if p.shape[0] != B or tuple(p.shape[2:]) != (D, H, W):
+            raise ValueError(f"upsample2_channels_last: part of shape {tuple(p.shape)}: expected ({B}, C, {D}, {H}, {W})")
+        _upsample2_into(p.detach().float().contiguous().numpy(), out, c0)
+        c0 += p.shape[1]
+    result = torch.from_numpy(out).permute(0, 4, 1, 2, 3)
+    if append is not None:
+        if tuple(append.shape[2:]) != (2 * D, 2 * H, 2 * W) or append.shape[0] != B:
+            raise ValueError(f"upsample2_channels_last: append of shape {tuple(append.shape)}: expected ({B}, C, {2 * D}, {2 * H}, {2 * W})")
+        result[:, c0:].copy_(append)
+    return result
+
+
+def resize_trilinear(x: torch.Tensor, size: int) -> torch.Tensor:
+    """``F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)`` for x
+    (B, C, r, r, r), channels-first out; an exact x2 in float32 CPU inference takes
+    :func:`upsample2_channels_last` (1.6 ms against 25 ms for one channel at 128^3 here)."""
+    if size == 2 * x.shape[-1] and x.shape[-3] == x.shape[-2] == x.shape[-1] and _BLOCKS[-1] and _DIRECT[-1] and x.device.type == "cpu" and x.dtype == torch.float32 and not torch.is_autocast_enabled("cpu") and not (torch.is_grad_enabled() and x.requires_grad):
+        return upsample2_channels_last([x]).contiguous()
+    return F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)

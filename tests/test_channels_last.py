@@ -1,0 +1,150 @@
+"""surrogates.networks.channels_last: whole blocks channels-last in float32 CPU inference, the
+same maths as their plain forward (float64 reference), and nothing else changed."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+from torch.profiler import profile
+
+from surrogates.networks.blocks import OutputHead, UpBlock
+from surrogates.networks.channels_last import CHANNELS_LAST, ChannelsLastSequential, group_norm_channels_last, group_norm_coefficients, per_convolution_layout
+from surrogates.networks.conv import Conv3d, aten_dispatch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("channels,groups", [(8, 8), (16, 8), (9, 3)])
+def test_group_norm_statistics_hold_a_large_mean(channels, groups):
+    # the scale of the shipped PatchGAN's last activations: mean ~80, sd ~3
+    torch.manual_seed(0)
+    x = torch.randn(2, channels, 24, 20, 16) * 3 + 80 + torch.arange(channels).view(1, -1, 1, 1, 1)
+    norm = nn.GroupNorm(groups, channels)
+    with torch.no_grad():
+        norm.weight.uniform_(0.5, 2.0)
+        norm.bias.uniform_(-1.0, 1.0)
+        want = nn.functional.group_norm(x.double(), groups, norm.weight.double(), norm.bias.double(), norm.eps)
+        xc = x.contiguous(memory_format=CHANNELS_LAST)
+        got = group_norm_channels_last(xc, norm)
+        scale, shift = group_norm_coefficients(xc, norm)
+    assert got.is_contiguous(memory_format=CHANNELS_LAST) and got.dtype == torch.float32
+    assert (got.double() - want).abs().max() < 2e-5
+    assert scale.dtype == torch.float64 and scale.shape == (2, channels) and shift.shape == (2, channels)
+
+
+def test_group_norm_statistics_want_channels_last():
+    with pytest.raises(ValueError, match="channels-last"):
+        group_norm_coefficients(torch.randn(1, 8, 4, 4, 4), nn.GroupNorm(8, 8))
+
+
+def _ref(module, *args):
+    """The module's plain forward in float64 (which never takes the channels-last path)."""
+    m = module.double()
+    try:
+        with torch.no_grad():
+            return m(*(a.double() if a is not None else None for a in args))
+    finally:
+        module.float()
+
+
+@pytest.mark.parametrize("cin,cout,film", [(16, 8, True), (8, 8, False), (32, 16, True)])
+def test_upblock_inference_matches_its_plain_forward(cin, cout, film):
+    torch.manual_seed(1)
+    blk = UpBlock(cin, cout, dims=3, embed_dim=12 if film else None).eval()
+    if film:
+        nn.init.normal_(blk.film.proj.weight, std=0.3)  # a FiLM that modulates, not the zero init
+    with torch.no_grad():
+        for p in (blk.norm1.weight, blk.norm2.weight):
+            p.uniform_(0.5, 1.5)
+    x, e = torch.randn(2, cin, 10, 12, 8) * 2 + 3, torch.randn(2, 12)
+    want = _ref(blk, x, e if film else None)
+    with torch.no_grad():
+        got = blk(x, e if film else None)
+        with aten_dispatch():
+            plain = blk(x, e if film else None)
+    assert got.shape == (2, cout, 20, 24, 16) and got.is_contiguous()  # channels-first to callers
+    with torch.no_grad(), profile() as prof:
+        blk(x, e if film else None)
+    ran = {ev.key for ev in prof.key_averages()}
+    assert "aten::mkldnn_convolution" in ran and "aten::native_group_norm" not in ran  # the channels-last path ran
+    with torch.no_grad(), per_convolution_layout(), profile() as prof:
+        before = blk(x, e if film else None)
+    assert "aten::native_group_norm" in {ev.key for ev in prof.key_averages()}  # the path before, for timings
+    assert (before.double() - want).abs().max() < 2e-5 * max(1.0, want.abs().max().item())
+    assert (got.double() - want).abs().max() < 2e-5 * max(1.0, want.abs().max().item())
+    assert (plain.double() - want).abs().max() < 2e-5 * max(1.0, want.abs().max().item())
+
+
+def test_sequential_head_matches_and_falls_back():
+    torch.manual_seed(2)
+    head = ChannelsLastSequential(Conv3d(9, 8, 3, padding=1), nn.GroupNorm(4, 8), nn.SiLU(), Conv3d(8, 1, 3, padding=1))
+    x = torch.randn(1, 9, 16, 16, 16) * 4 + 60
+    want = _ref(head, x)
+    with torch.no_grad():
+        got = head(x)
+    assert got.is_contiguous() and (got.double() - want).abs().max() < 1e-4
+    out = OutputHead(8)
+    assert set(out.state_dict()) == {"0.weight", "0.bias", "2.weight", "2.bias"}  # the old Sequential's keys
+    y = torch.randn(1, 8, 12, 12, 12)
+    with torch.no_grad():
+        assert (out(y).double() - _ref(out, y)).abs().max() < 1e-5
+    # a layer it does not know: the plain Sequential runs, the same result
+    odd = ChannelsLastSequential(Conv3d(4, 4, 3, padding=1), nn.ReLU())
+    z = torch.randn(1, 4, 8, 8, 8)
+    with torch.no_grad():
+        assert torch.allclose(odd(z), torch.relu(nn.functional.conv3d(z, odd[0].weight, odd[0].bias, padding=1)), atol=1e-5)
+
+
+def test_training_keeps_the_plain_path():
+    torch.manual_seed(3)
+    blk = UpBlock(8, 8, dims=3, embed_dim=4)
+    x = torch.randn(1, 8, 6, 6, 6, requires_grad=True)
+    out = blk(x, torch.randn(1, 4))
+    out.square().sum().backward()
+    assert x.grad is not None and out.is_contiguous()
+    e = torch.randn(1, 4)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        got = blk(x.detach(), e)
+        with aten_dispatch():
+            plain = blk(x.detach(), e)
+    assert torch.equal(got, plain)  # autocast: the plain path, its casts included
+
+
+@pytest.mark.slow
+def test_grown_generator_prediction_unchanged():
+    from surrogates.pipeline import SurrogatePipeline
+
+    pipe = SurrogatePipeline(ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan_grown" / "model.ckpt")
+    with aten_dispatch():
+        before, _ = pipe.predict_many(2.0, 30.0)
+    after, _ = pipe.predict_many(2.0, 30.0)
+    assert before.shape[-3:] == (128, 128, 128) and np.abs(after - before).max() < 1e-4  # m/s
+
+
+@pytest.mark.parametrize("shape", [(1, 8, 12, 12, 12), (2, 1, 7, 7, 7)])
+def test_x2_resize_matches_torch_trilinear(shape):
+    from surrogates.networks.channels_last import resize_trilinear, upsample2_channels_last
+
+    torch.manual_seed(4)
+    x = torch.randn(*shape) * 5 + 2
+    size = 2 * shape[-1]
+    want = nn.functional.interpolate(x.double(), size=(size,) * 3, mode="trilinear", align_corners=False)
+    with torch.no_grad():
+        got = resize_trilinear(x, size)
+    assert got.is_contiguous() and got.shape == want.shape and (got.double() - want).abs().max() < 1e-5
+    extra = torch.randn(shape[0], 1, size, size, size)
+    both = upsample2_channels_last([x, x + 1], append=extra)
+    assert both.is_contiguous(memory_format=CHANNELS_LAST) and both.shape[1] == 2 * shape[1] + 1
+    assert (both[:, : shape[1]].double() - want).abs().max() < 1e-5
+    assert (both[:, shape[1] : 2 * shape[1]].double() - want - 1).abs().max() < 1e-5
+    assert torch.equal(both[:, -1:], extra)
+    with pytest.raises(ValueError, match="expected"):
+        upsample2_channels_last([x, torch.randn(shape[0], 1, 3, 3, 3)])
+    # a gradient, or a factor other than 2: torch's own kernel, which autograd follows
+    xg = x.clone().requires_grad_(True)
+    resize_trilinear(xg, size).sum().backward()
+    assert xg.grad is not None
+    odd = resize_trilinear(x, size + 1)
+    assert torch.allclose(odd, nn.functional.interpolate(x, size=(size + 1,) * 3, mode="trilinear", align_corners=False))
