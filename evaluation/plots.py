@@ -85,7 +85,9 @@ def trajectory_figure(truth: np.ndarray, solid: np.ndarray, paths: dict[str, lis
     return out
 
 
-def utility_scatter(summaries: list[dict], out: Path) -> Path:
+def utility_scatter(summaries: list[dict], out: Path, label: str = "held-out") -> Path:
+    """Energy benefit against four reconstruction scores, one point per checkpoint, both on the
+    ``label`` conditions."""
     plt = _plt()
     keys = [("psnr", "PSNR (dB)"), ("ssim", "SSIM"), ("wake_mse", "wake-region MSE"), ("fd", "Frechet distance")]
     fig, axes = plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.6), constrained_layout=True)
@@ -93,15 +95,15 @@ def utility_scatter(summaries: list[dict], out: Path) -> Path:
         for r in summaries:
             ax.scatter(r[k], r["energy_benefit"], s=40)
             ax.annotate(r["checkpoint"], (r[k], r["energy_benefit"]), fontsize=8)
-        ax.set_xlabel(lab)
-        ax.set_ylabel("energy benefit recovered (%)")
+        ax.set_xlabel(f"{lab} ({label} conditions)")
+        ax.set_ylabel(f"energy benefit recovered, {label} (%)")
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=80)
     plt.close(fig)
     return out
 
 
-def correlation_scatters(summaries: list[dict], correlations: list, folder: Path) -> list[Path]:
+def correlation_scatters(summaries: list[dict], correlations: list, folder: Path, label: str = "held-out") -> list[Path]:
     """One scatter per (reconstruction metric, utility) pair across checkpoints, the Spearman
     correlation and its bootstrap interval in the title."""
     plt = _plt()
@@ -117,7 +119,7 @@ def correlation_scatters(summaries: list[dict], correlations: list, folder: Path
         if len(summaries) <= 8:  # a sweep's names would cover the points; its table has them
             for r, xi, yi in zip(summaries, x, y):
                 ax.annotate(r["checkpoint"], (xi, yi), fontsize=6)
-        ax.set_xlabel(f"{c.metric} (held-out conditions)")
+        ax.set_xlabel(f"{c.metric} ({label} conditions)")
         ax.set_ylabel(f"{c.utility.replace('_', ' ')} recovered (%)")
         iv = interval_text(c.low, c.high)
         ax.set_title(f"Spearman {c.value:+.2f}, 95 % interval {iv}\n{c.n_checkpoints} checkpoints, {c.n_conditions} conditions", fontsize=9)

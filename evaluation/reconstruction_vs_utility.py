@@ -102,13 +102,14 @@ def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_b
     return t
 
 
-def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, Table, list, Table | None]:
-    """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a sweep."""
+def correlation_tables(data, n_boot: int = 1000, seed: int = 0, label: str = "held-out") -> tuple[Table, Table, list, Table | None]:
+    """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a
+    sweep; ``label`` names the conditions scored (``held-out``, ``val``)."""
     from .correlation import across_checkpoints, run_resampled, within_checkpoints
 
     metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
     corr = Table(
-        f"Rank correlation across checkpoints between reconstruction (held-out conditions) and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
+        f"Rank correlation across checkpoints between reconstruction ({label} conditions) and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
         ["reconstruction metric", "utility", "Spearman", "Spearman 95 % interval", "Spearman 95 % interval, runs resampled", "Kendall", "Kendall 95 % interval", "checkpoints", "runs", "conditions"],
     )
     found = []
@@ -132,20 +133,20 @@ def correlation_tables(data, n_boot: int = 1000, seed: int = 0) -> tuple[Table, 
     return corr, per, found, differences
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None) -> tuple[Table, Table, list[dict], Table | None, list]:
+def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None, label: str = "held-out") -> tuple[Table, Table, list[dict], Table | None, list]:
     """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
-    correlations) for field surrogates ``names``."""
+    correlations) for field surrogates ``names``, scored on the ``label`` conditions."""
     summaries = []
     for s in names if names is not None else agg.surrogates():
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
     cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]
-    t = Table("Reconstruction (held-out conditions, v / U) against planning utility (benefit recovered, all held-out bins)", cols)
+    t = Table(f"Reconstruction ({label} conditions, v / U) against planning utility (benefit recovered, all {label} bins)", cols)
     for r in summaries:
         t.rows.append([r["checkpoint"], r["mse"], r["psnr"], r["ssim"], r["fd"], r["lpips"], r["wake_mse"], r["energy_benefit"], r["high_velocity_benefit"]])
     data = sweep_data(records, [r["checkpoint"] for r in summaries], runs)
     if data is None:
-        corr = Table("Rank correlation across checkpoints: no held-out condition with reconstruction scores", ["reconstruction metric", "utility", "Spearman"])
+        corr = Table(f"Rank correlation across checkpoints: no {label} condition with reconstruction scores", ["reconstruction metric", "utility", "Spearman"])
         return t, corr, summaries, None, [], None
-    corr, per, found, diff = correlation_tables(data, n_boot)
+    corr, per, found, diff = correlation_tables(data, n_boot, label=label)
     return t, corr, summaries, per, found, diff

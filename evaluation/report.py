@@ -82,7 +82,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     summaries = []
     field_rows = [s.name for s in sources if s.kind == FIELD]
     if field_rows:
-        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)), training_runs(sources))
+        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)), training_runs(sources), label=next(iter(groups)))
         if diff is not None:
             tables["table_metric_differences"] = diff
         tables["table_reconstruction_vs_utility"] = ut
@@ -97,9 +97,9 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     for m in ("energy_j", "length_m", "high_velocity_cells"):
         plots.metric_maps(agg, m, METRIC_LABELS[m], figs / f"map_{m}.png")
     if summaries:
-        plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png")
+        plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png", label=next(iter(groups)))
         if len(summaries) >= 3:
-            plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation")
+            plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation", label=next(iter(groups)))
     example_trajectories(ds, plan_records, sources, ev.examples, figs, plan_idx)
     from .timing import report_timing
 

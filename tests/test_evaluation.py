@@ -115,6 +115,12 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     assert "all angles" in head
     with pytest.raises(ValueError, match="eval.compare_split"):
         evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=test"))
+    assert "Reconstruction (held-out conditions" in (report / "tables" / "table_reconstruction_vs_utility.md").read_text()
+    # scored on the validation conditions: every reconstruction table says so
+    evaluate(eval_cfg(small_dataset, run, *extra, "eval.conditions=val", "eval.compare_train=false"))
+    for stem in ("table_reconstruction_vs_utility", "table_correlation"):
+        text = (report / "tables" / f"{stem}.md").read_text()
+        assert "(val conditions" in text and "held-out" not in text, stem
 
 
 def test_shards_then_aggregate(small_dataset, tmp_path):
