@@ -148,3 +148,19 @@ def test_x2_resize_matches_torch_trilinear(shape):
     assert xg.grad is not None
     odd = resize_trilinear(x, size + 1)
     assert torch.allclose(odd, nn.functional.interpolate(x, size=(size + 1,) * 3, mode="trilinear", align_corners=False))
+
+
+@pytest.mark.parametrize("batch,cin,shape,bias", [(1, 8, (16, 16, 16), True), (2, 9, (7, 12, 5), False), (1, 1, (4, 3, 2), True)])
+def test_convolution_to_one_channel_matches_conv3d(batch, cin, shape, bias):
+    from surrogates.networks.channels_last import conv3_to_one, is_conv3_to_one
+
+    torch.manual_seed(5)
+    conv = Conv3d(cin, 1, 3, padding=1, bias=bias)
+    assert is_conv3_to_one(conv) and not is_conv3_to_one(Conv3d(cin, 2, 3, padding=1)) and not is_conv3_to_one(Conv3d(cin, 1, 3, padding=0))
+    x = torch.randn(batch, cin, *shape) * 3 + 10
+    want = nn.functional.conv3d(x.double(), conv.weight.double(), None if conv.bias is None else conv.bias.double(), padding=1)
+    with torch.no_grad():
+        for layout in (torch.contiguous_format, CHANNELS_LAST):
+            got = conv3_to_one(conv, x.contiguous(memory_format=layout))
+            assert got.shape == want.shape and got.dtype == torch.float32
+            assert (got.double() - want).abs().max() < 1e-4 * want.abs().max().item()

@@ -12,6 +12,14 @@ output head, stays channels-last from its input to its output:
   its affine parameters and a FiLM modulation are folded into one per-channel scale and shift
   applied by ``torch.addcmul``.
 
+* a convolution to one channel (the generators' last layer) runs as a numba row kernel on the
+  channels-first volume (:func:`conv3_to_one`): oneDNN pads its one output channel to eight, so
+  it cost as much as an 8 -> 8 convolution (8 -> 1 channels, one thread, with two training runs
+  on the machine: 5.5 ms against 25 ms at 64^3, 36 ms against 174 ms at 128^3);
+* a x2 trilinear resize writes straight into channels-last memory (:func:`upsample2_channels_last`).
+
+``python benchmarks/prediction.py`` times the shipped generators before and after, paired.
+
 Precision, against float64, on a GroupNorm input of mean 80 and standard deviation 3 (the scale
 of the shipped PatchGAN's last activations): ATen's channels-first kernel 3.8e-6, its
 channels-last kernel 4.7e-2, this one float32 rounding (tested in tests/test_conv.py). Only
@@ -147,21 +155,26 @@ def group_norm_channels_last(x: torch.Tensor, norm: nn.GroupNorm) -> torch.Tenso
 
 
 class ChannelsLastSequential(nn.Sequential):
-    """``nn.Sequential`` (its state-dict keys) that runs channels-last from input to output in
-    float32 CPU inference when its layers are all 3D convolutions, GroupNorms and SiLUs, and
-    returns channels-first; otherwise the plain ``nn.Sequential``. (B, C, D, H, W) in and out."""
+    """``nn.Sequential`` (its state-dict keys) that runs on this module's kernels in float32 CPU
+    inference when its layers are all 3D convolutions, GroupNorms and SiLUs, and returns
+    channels-first; otherwise the plain ``nn.Sequential``. (B, C, D, H, W) in and out.
+
+    A convolution to one channel (:func:`is_conv3_to_one`) runs :func:`conv3_to_one` on the
+    channels-first volume; the others run channels-last on oneDNN. A GroupNorm takes the layout
+    it is given: ATen's kernel channels-first, :func:`group_norm_channels_last` channels-last."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         conv = next((m for m in self if isinstance(m, nn.Conv3d)), None)
         known = all(isinstance(m, (nn.Conv3d, nn.GroupNorm, nn.SiLU)) for m in self)
         if conv is None or not known or not block_takes_channels_last(x, conv.weight):
             return super().forward(x)
-        x = x.contiguous(memory_format=CHANNELS_LAST)
         for m in self:
-            if isinstance(m, nn.Conv3d):
+            if is_conv3_to_one(m):
+                x = conv3_to_one(m, x)
+            elif isinstance(m, nn.Conv3d):
                 x = conv_channels_last(m, x)
             elif isinstance(m, nn.GroupNorm):
-                x = group_norm_channels_last(x, m)
+                x = group_norm_channels_last(x, m) if not x.is_contiguous() else m(x)
             else:
                 x = F.silu(x, inplace=True)
         return x.contiguous()
@@ -235,3 +248,61 @@ def resize_trilinear(x: torch.Tensor, size: int) -> torch.Tensor:
     if size == 2 * x.shape[-1] and x.shape[-3] == x.shape[-2] == x.shape[-1] and _BLOCKS[-1] and _DIRECT[-1] and x.device.type == "cpu" and x.dtype == torch.float32 and not torch.is_autocast_enabled("cpu") and not (torch.is_grad_enabled() and x.requires_grad):
         return upsample2_channels_last([x]).contiguous()
     return F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)
+
+
+@njit(cache=True)
+def _conv3_to_one(x, w, bias, out):
+    """3x3x3 convolution, zero padding 1, of x (B, C, D, H, W) float32 channels-first to one
+    channel, out (B, D, H, W): each output row is accumulated from the 9 x C input rows around it,
+    one contiguous multiply-add pass per (channel, tap), in float32 (the accumulator oneDNN uses)."""
+    B, C, D, H, W = x.shape
+    acc = np.empty(W, np.float32)
+    for b in range(B):
+        for z in range(D):
+            for y in range(H):
+                for i in range(W):
+                    acc[i] = bias
+                for c in range(C):
+                    for dz in range(3):
+                        zz = z + dz - 1
+                        if zz < 0 or zz >= D:
+                            continue
+                        for dy in range(3):
+                            yy = y + dy - 1
+                            if yy < 0 or yy >= H:
+                                continue
+                            row = x[b, c, zz, yy]
+                            w0 = w[c, dz, dy, 0]
+                            w1 = w[c, dz, dy, 1]
+                            w2 = w[c, dz, dy, 2]
+                            acc[0] += w1 * row[0] + w2 * row[1]
+                            for i in range(1, W - 1):
+                                acc[i] += w0 * row[i - 1] + w1 * row[i] + w2 * row[i + 1]
+                            acc[W - 1] += w0 * row[W - 2] + w1 * row[W - 1]
+                for i in range(W):
+                    out[b, z, y, i] = acc[i]
+
+
+def is_conv3_to_one(conv: nn.Module) -> bool:
+    """Whether ``conv`` is a 3x3x3, stride-1, zero-padding-1 convolution to one channel (a
+    generator's last layer): oneDNN pads its one output channel to 8 and does 8x the work."""
+    return (
+        isinstance(conv, nn.Conv3d)
+        and conv.out_channels == 1
+        and conv.groups == 1
+        and tuple(conv.kernel_size) == (3, 3, 3)
+        and tuple(conv.stride) == (1, 1, 1)
+        and tuple(conv.dilation) == (1, 1, 1)
+        and conv.padding_mode == "zeros"
+        and tuple(conv.padding) == (1, 1, 1)
+    )
+
+
+def conv3_to_one(conv: nn.Conv3d, x: torch.Tensor) -> torch.Tensor:
+    """``conv(x)`` for an :func:`is_conv3_to_one` convolution: (B, C, D, H, W) float32 on the CPU,
+    any layout -> (B, 1, D, H, W)."""
+    B, C, D, H, W = x.shape
+    out = np.empty((B, D, H, W), np.float32)
+    bias = float(conv.bias.detach()[0]) if conv.bias is not None else 0.0
+    _conv3_to_one(x.detach().contiguous().numpy(), conv.weight.detach()[0].contiguous().numpy(), np.float32(bias), out)
+    return torch.from_numpy(out)[:, None]
