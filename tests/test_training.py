@@ -83,7 +83,7 @@ def test_ema_generator_used_for_validation(small_dataset, tmp_path):
 def test_ema_average_follows_the_ramped_half_life():
     from torch.optim.swa_utils import AveragedModel
 
-    from surrogates.modules import ema_multi_avg_fn
+    from surrogates.averaging import ema_multi_avg_fn
 
     net = torch.nn.Linear(1, 1, bias=False)
     torch.nn.init.zeros_(net.weight)

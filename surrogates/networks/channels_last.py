@@ -43,6 +43,17 @@ _BLOCKS = [True]
 
 
 @contextlib.contextmanager
+def aten_dispatch():
+    """Within this block every 3D convolution is left to ATen's own choice of kernel and the
+    blocks run their plain forward (the path before either change, for before/after timings)."""
+    _DIRECT.append(False)
+    try:
+        yield
+    finally:
+        _DIRECT.pop()
+
+
+@contextlib.contextmanager
 def per_convolution_layout():
     """Within this block the blocks run their plain forward again, each convolution converting
     to channels-last and back (the path before this module), for before/after timings."""

@@ -29,22 +29,11 @@ dispatch is kept. :func:`aten_dispatch` turns the direct call off, for before/af
 
 from __future__ import annotations
 
-import contextlib
-
 from torch import nn
 
-from .channels_last import _DIRECT, conv_channels_last, takes_channels_last
+from .channels_last import aten_dispatch, conv_channels_last, takes_channels_last
 
-
-@contextlib.contextmanager
-def aten_dispatch():
-    """Within this block, :class:`Conv3d` leaves every call to ATen's own choice of kernel, and the
-    blocks of :mod:`surrogates.networks.channels_last` run their plain forward."""
-    _DIRECT.append(False)
-    try:
-        yield
-    finally:
-        _DIRECT.pop()
+__all__ = ["Conv3d", "aten_dispatch"]
 
 
 class Conv3d(nn.Conv3d):

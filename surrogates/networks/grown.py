@@ -114,7 +114,7 @@ class GrownPatchGANGenerator(nn.Module):
             coarse = self.base.out(f)
         # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
         coarse_up = masked_upsample(coarse, self.fluid, self.resolution) if self.masked_resize else self._up(coarse)
-        if block_takes_channels_last(f, self.head[0].weight) and self.resolution == 2 * f.shape[-1]:
+        if block_takes_channels_last(f, self.head[0].weight):  # f is at base_resolution = resolution / 2
             up = upsample2_channels_last([f], append=coarse_up)  # the head's input, already channels-last
         else:
             up = torch.cat([self._up(f), coarse_up], 1)

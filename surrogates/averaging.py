@@ -1,0 +1,32 @@
+"""Generator weight averaging: the per-step update ``torch.optim.swa_utils.AveragedModel`` applies
+(docs/findings.md: averaging removes the epoch-to-epoch swing of the energy benefit)."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+
+def ema_multi_avg_fn(decay: float, rampup: float | None):
+    """Exponential moving average of the generator's weights with a ramped horizon.
+
+    Per optimiser step the average moves towards the weights by ``1 - beta``. With ``rampup``
+    set, the half-life (in steps) is min(that of ``decay``, ``rampup`` x steps averaged so far), as
+    StyleGAN's ``ema_rampup`` does: early, still-random weights do not linger in a short run.
+    ``beta`` stays a tensor on the parameters' device (no host sync per step).
+    """
+    half_life = math.log(0.5) / math.log(decay)
+
+    @torch.no_grad()
+    def update(ema_params, params, num_averaged):
+        if rampup:
+            h = torch.clamp(num_averaged.to(torch.float32) * rampup, min=1e-8, max=half_life)
+            beta = torch.pow(0.5, 1.0 / h)
+        else:
+            beta = torch.tensor(decay)
+        w = (1.0 - beta).to(ema_params[0].device)
+        for e, p in zip(ema_params, params):
+            e.lerp_(p.to(e.dtype), w.to(e.dtype))
+
+    return update
