@@ -40,6 +40,11 @@ DEFAULT_LOSS = {
     "over_weight": 0.0,
     "wake_radius_m": 10.0,
     "vgg_weights": None,
+    # adversarial warm-up, in generator steps (batches): none for the first `adversarial_hold`,
+    # then rising linearly to its weight over `adversarial_ramp` (SRGAN/ESRGAN pre-train the
+    # generator on content losses before the adversarial term; docs/findings.md)
+    "adversarial_hold": 0,
+    "adversarial_ramp": 0,
 }
 
 
@@ -76,7 +81,7 @@ class GANModule(L.LightningModule):
         unknown = set(loss) - set(DEFAULT_LOSS)
         if unknown:
             raise ValueError(f"model.loss: unknown term(s) {sorted(unknown)}; expected some of {sorted(DEFAULT_LOSS)}")
-        for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m"):
+        for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m", "adversarial_hold", "adversarial_ramp"):
             v = loss[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"model.loss.{k}={v!r}: expected a finite number >= 0")
@@ -150,10 +155,19 @@ class GANModule(L.LightningModule):
             f"or loss weight, raise r1_gamma, or check the data for NaN."
         )
 
+    def adversarial_scale(self) -> float:
+        """Fraction of the adversarial weight applied at this batch: 0 while held, then a linear
+        ramp to 1 (counted in batches, which checkpoints keep, so a resumed run continues it)."""
+        w = self.hparams.loss
+        step = self.batches_seen - w["adversarial_hold"]
+        if step < 0:
+            return 0.0
+        return 1.0 if w["adversarial_ramp"] <= 0 else min(1.0, (step + 1) / w["adversarial_ramp"])
+
     def generator_terms(self, fake: torch.Tensor, real: torch.Tensor, batch: dict) -> dict[str, torch.Tensor]:
         w = self.hparams.loss
         terms: dict[str, torch.Tensor] = {}
-        if w["adversarial"] > 0:
+        if w["adversarial"] > 0 and self.adversarial_scale() > 0:
             terms["adversarial"] = Lf.hinge_g(self.discriminator(fake, batch["speed"], batch["angle"]))
         if w["mse"] > 0:
             terms["mse"] = Lf.mse(fake, real, w["under_weight"], w["over_weight"])
@@ -198,7 +212,8 @@ class GANModule(L.LightningModule):
         self.toggle_optimizer(opt_g)
         fake = self.generate(batch)
         terms = self.generator_terms(fake, real, batch)
-        loss_g = sum(hp.loss[k] * v for k, v in terms.items())
+        weights = {**hp.loss, "adversarial": hp.loss["adversarial"] * self.adversarial_scale()}
+        loss_g = sum(weights[k] * v for k, v in terms.items())
         self._optimise(opt_g, loss_g)
         if self.ema is not None:
             self.ema.update_parameters(self.generator)
@@ -206,6 +221,7 @@ class GANModule(L.LightningModule):
         checked = {**terms, "generator_total": loss_g}
         log = {f"train/g_{k}": v.detach() for k, v in terms.items()}
         log["train/g_total"] = loss_g.detach()
+        log["train/adversarial_scale"] = torch.tensor(weights["adversarial"] / max(hp.loss["adversarial"], 1e-12))
         if hp.loss["adversarial"] > 0:
             self.toggle_optimizer(opt_d)
             do_r1 = hp.r1_gamma > 0 and self.batches_seen % max(1, hp.r1_every) == 0

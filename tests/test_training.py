@@ -101,6 +101,40 @@ def test_ema_average_follows_the_ramped_half_life():
     assert float(ema.module.weight) == pytest.approx(expected, rel=1e-4)
 
 
+def test_adversarial_warmup_holds_then_ramps_and_resumes(small_dataset, tmp_path):
+    """Content losses alone for `adversarial_hold` batches, then a linear ramp; the count lives in
+    the checkpoint, so a resumed run continues the ramp where it stopped."""
+    ov = overrides(
+        small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1",
+        "model.loss.adversarial_hold=2", "model.loss.adversarial_ramp=4",
+    )
+    metrics, objs = train(compose_cfg(overrides=ov))
+    m = objs["model"]
+    # two held batches: the generator never asked the discriminator, which still trained
+    assert "train/g_adversarial_epoch" not in metrics and float(metrics["train/adversarial_scale_epoch"]) == 0.0
+    assert "train/d_hinge_epoch" in metrics and objs["trainer"].global_step == 4
+    scales = []
+    for seen in range(1, 8):
+        m.batches_seen = seen
+        scales.append(m.adversarial_scale())
+    assert scales == [0.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
+
+    ckpt = run_checkpoint(tmp_path, "patchgan")
+    _, objs2 = train(compose_cfg(overrides=ov[:3] + ov[4:] + ["trainer.max_epochs=2", f"ckpt_path={ckpt}"]))
+    m2 = objs2["model"]
+    assert m2.batches_seen == 4
+    logged = objs2["trainer"].callback_metrics
+    assert float(logged["train/adversarial_scale_epoch"]) == pytest.approx((0.25 + 0.5) / 2)
+    assert "train/g_adversarial_epoch" in logged
+
+
+def test_adversarial_warmup_rejects_negative_counts(small_dataset, tmp_path):
+    from hydra.errors import InstantiationException
+
+    with pytest.raises(InstantiationException, match=r"model.loss.adversarial_hold=-1: expected a finite number >= 0"):
+        train(compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "model.loss.adversarial_hold=-1")))
+
+
 class _GradNormAfterStep:
     """Callback recording D's gradient norm after its step (unscaled, clipped)."""
 
