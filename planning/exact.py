@@ -79,8 +79,9 @@ def plane_heuristic(grid, lengths, targets, weight: float, plane_min: np.ndarray
     return weight * hplane, dplane
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None, stats=None):
-    """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used).
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None, stats=None, want_parent=True):
+    """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used);
+    ``want_parent=False`` lets the bucket queue skip its search tree (``parent`` empty).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
     forms (``_prepare``). The bucket queue runs A* on :func:`plane_heuristic` when there are
     targets (``bound_weight``: None for :data:`PLANE_BOUND_WEIGHT`, 0 for the plain search); with
@@ -117,7 +118,7 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:
-        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane, light_force)
+        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane, light_force, want_parent)
         if status == 0:
             return dist, parent, expanded, "buckets"
         if status == 1:
@@ -129,7 +130,16 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
 def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
     """The chosen path of every start under ``tie_break``, and one random optimal path of every
     start per seed of ``seeds``: (K paths, [K paths per seed]). Each start's tight DAG is built
-    once for all of its weightings (``kernels.tie_break_paths``)."""
+    once for all of its weightings (``kernels.tie_break_paths``). ``parent``: the search's tree
+    (P,) int32, or a callable that returns it, called only where a path needs it."""
+    tree = parent if not callable(parent) else None
+
+    def search_path(t):
+        nonlocal tree
+        if tree is None:
+            tree = parent()
+        return grid.unflat(kernels.follow(tree, int(t), g, max_len))
+
     P = dist.shape[0]
     seeds = list(seeds)
     random_seeds = ([tie_seed] if tie_break == "random" else []) + [int(s) for s in seeds]
@@ -151,11 +161,11 @@ def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_
             pieces = list(zip(np.split(coords, np.cumsum(lens)[:-1]), reached))
         for piece, ok in pieces:
             if not ok:  # zero-drag voxels broke the tight DAG: keep the search's own path
-                fallback = fallback if fallback is not None else grid.unflat(kernels.follow(parent, int(t), g, max_len))
+                fallback = fallback if fallback is not None else search_path(t)
                 piece = fallback
             paths.append(piece)
         if tie_break == "parent":
-            paths.insert(0, grid.unflat(kernels.follow(parent, int(t), g, max_len)))
+            paths.insert(0, search_path(t))
         main.append(paths[0])
         for i in range(len(seeds)):
             spread[i].append(paths[1 + i])

@@ -190,7 +190,7 @@ def count_free_below(force, blocked, floor):
 
 
 @njit(cache=True)
-def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane, light_force):
+def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane, light_force, want_parent=True):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 
     Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
@@ -239,18 +239,22 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     is settled, with its final cost: the tight optimal DAG of every target (the tie-breaks) is
     complete.
 
+    ``want_parent=False`` keeps no search tree: one random store less per relaxation (8 % of the
+    search at 128^3, ``benchmarks/planner.py``) for callers that read their paths off ``dist``
+    alone (the tie-breaks); ``parent`` then comes back empty.
+
     Returns (dist, parent, expanded, status) as :func:`reverse_dijkstra` plus ``status``: 0 done;
     1 the pool ran out of chunks (call again with more); 2 a bucket held more entries than
     ``scratch_size`` (call again with more). The result is incomplete unless status is 0.
+    ``dist`` is the node state array itself, rewritten in place (no second (P,) float64 array).
     """
     P = velocity.shape[0]
     C = chunk
     mask = n_buckets - 1
-    work = np.full(P, INF)
-    parent = np.full(P, -1, np.int32)
+    work = np.empty(P)
     for n in range(P):
-        if blocked[n]:
-            work[n] = -INF
+        work[n] = -INF if blocked[n] else INF
+    parent = np.full(P if want_parent else 0, -1, np.int32)
     pool = np.empty(n_chunks * C, np.int32)
     link = np.empty(n_chunks, np.int32)  # the chunk below this one in its bucket, or the next free one
     for c in range(n_chunks - 1):
@@ -353,13 +357,18 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
                     if ww < 0.0 and ww > -INF and du + fu * lengths[k] < -ww:
                         work[w] = -ww
             xu = np.int64(u) // plane
+            # a neighbour is one x plane either side at most: three bound values per node
+            h_lo, h_mid, h_hi = hplane[xu - 1], hplane[xu], hplane[xu + 1]
             for k in range(nnb):
                 w = np.uint64(np.int64(u) + offs[k])
                 nd = du + fu * lengths[k]
                 if nd < work[w]:
                     work[w] = nd
-                    parent[w] = np.int32(u)
-                    s2 = np.int64((nd + hplane[xu + dplane[k]]) * inv) & mask
+                    if want_parent:
+                        parent[w] = np.int32(u)
+                    dk = dplane[k]
+                    hw = h_mid if dk == 0 else (h_lo if dk < 0 else h_hi)
+                    s2 = np.int64((nd + hw) * inv) & mask
                     t2 = top[s2]
                     f2 = fill[s2]
                     if t2 == -1 or f2 == C:
@@ -380,11 +389,10 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     for t in uniq:
         if velocity[t] < 0.0:  # never settled (an incomplete search): unmarked here
             velocity[t] = -velocity[t]
-    dist = np.empty(P)
     for n in range(P):  # report only settled costs, as the heap search does
         x = work[n]
-        dist[n] = -x if (x <= 0.0 and x > -INF) else INF
-    return dist, parent, expanded, status
+        work[n] = -x if (x <= 0.0 and x > -INF) else INF
+    return work, parent, expanded, status
 
 
 @njit(cache=True)

@@ -171,7 +171,12 @@ def plan(
             force, dist, parent, expanded, used = _unit_search(grid, s, goal, float(voxel_m), drag)
             costs = dist[targets] * (float(drag.force(np.float64(uniform))) / float(force[g]))
         else:
-            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)
+            # the tie-breaks read their paths off dist; the search's own tree is needed for
+            # tie_break="parent" and, rarely, where zero-drag voxels break a tight DAG: then
+            # the same search runs again and keeps it
+            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats, want_parent=tie_break == "parent")
+            if parent.size == 0:
+                parent = lambda: _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)[1]  # noqa: E731
             costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()

@@ -402,3 +402,39 @@ def test_free_force_stats_are_numpys_masked_reductions():
     assert np.array_equal(pmin, np.where(blocked == 0, force, np.inf).reshape(6, -1).min(axis=1))
     assert np.isinf(pmin[1])
     assert kernels.count_free_below(force, blocked, 0.5) == np.count_nonzero(free < 0.5)
+
+
+def test_search_keeps_its_tree_only_where_a_path_needs_it(monkeypatch):
+    """The geometric tie-break reads its paths off the costs: the bucket search keeps no tree.
+    Where a still voxel lies on the optimal route (its drag 0 leaves no strictly falling tight
+    edge into it), the path falls back to the search's tree: the same search runs once more and
+    keeps it, and the path still reaches the goal at the heap's cost."""
+    from planning import kernels
+
+    calls = []
+    shipped = kernels.reverse_buckets
+
+    def spy(*args):
+        calls.append(args[-1])
+        return shipped(*args)
+
+    monkeypatch.setattr(kernels, "reverse_buckets", spy)
+    R = 16
+    v = np.full((R, R, R), 2.0)
+    v[3:7, 4, 4] = 2.5
+    solid = np.zeros((R, R, R), bool)
+    goal, start = (2, 4, 4), (12, 4, 4)
+    plain = plan(v, solid, goal, [start], 1.0)
+    assert calls == [False] and plain.queue == "buckets"
+    v[5:9, 4, 4] = 0.0  # still water straight between start and goal
+    calls.clear()
+    still = plan(v, solid, goal, [start], 1.0)
+    heap = plan(v, solid, goal, [start], 1.0, queue="heap")
+    assert still.queue == "buckets" and calls == [False, True]
+    np.testing.assert_allclose(still.costs, heap.costs, rtol=1e-12)
+    path = still.paths[0]
+    assert tuple(path[0]) == start and tuple(path[-1]) == goal
+    assert {(x, 4, 4) for x in range(5, 9)} <= {tuple(p) for p in path}
+    calls.clear()
+    plan(v, solid, goal, [start], 1.0, tie_break="parent")
+    assert calls == [True]
