@@ -1,13 +1,17 @@
-"""Prediction time of the shipped generators before and after whole-block channels-last inference.
+"""Prediction time of the shipped generators on each inference path, before and after.
 
     python benchmarks/prediction.py [--repeat 11] [--condition 260]
 
 For the shipped PatchGAN at 64^3, the same model resized to the 128^3 grid, and the grown 128^3
 model (``checkpoints/patchgan_grown``): one condition's prediction (slice model, 3D generator,
-resize) on one thread, as an evaluation worker runs it, timed alternately with the path before
-(``surrogates.networks.channels_last.per_convolution_layout``: each convolution converted to
-channels-last and back, torch's trilinear resize) in one process. Prints the medians, their ratio
-and the largest difference between the two fields (m/s).
+resize) on one thread, as an evaluation worker runs it, timed in rotation on every path in one
+process:
+- "per convolution": each convolution converted to channels-last and back, torch's trilinear
+  resize, ATen's attention (``per_convolution_layout`` and ``sdpa_attention``);
+- "blocks": whole blocks channels-last (``surrogates.networks.channels_last``), ATen's attention;
+- "now": blocks and the numba narrow-head attention (``surrogates.networks.attention_cpu``).
+Prints the medians, the ratio of "now" to each, and the largest difference between the fields
+of the first path and "now" (m/s).
 """
 
 from __future__ import annotations
@@ -30,7 +34,15 @@ def main() -> None:
     from evaluation.timing import hardware_name
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
+    from surrogates.networks.attention_cpu import sdpa_attention
     from surrogates.networks.channels_last import per_convolution_layout
+
+    @contextlib.contextmanager
+    def per_convolution():
+        with per_convolution_layout(), sdpa_attention():
+            yield
+
+    paths = {"per convolution": per_convolution, "blocks": sdpa_attention, "now": contextlib.nullcontext}
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=11)
@@ -43,9 +55,9 @@ def main() -> None:
         (128, "PatchGAN resized to 128^3", ck / "patchgan" / "model.ckpt"),
         (128, "grown 128^3 PatchGAN", ck / "patchgan_grown" / "model.ckpt"),
     ]
-    print(f"hardware: {hardware_name()}, torch {torch.__version__}, 1 thread; condition {a.condition}, median of {a.repeat} alternating pairs")
-    print("| model | grid | before (s) | after (s) | after / before | max field difference (m/s) |")
-    print("|---|---|---|---|---|---|")
+    print(f"hardware: {hardware_name()}, torch {torch.__version__}, 1 thread; condition {a.condition}, median of {a.repeat} rotations over the paths")
+    print("| model | grid | " + " | ".join(f"{p} (s)" for p in paths) + " | " + " | ".join(f"now / {p}" for p in list(paths)[:-1]) + " | max field difference (m/s) |")
+    print("|---|---|" + "---|" * (2 * len(paths)))
     for R in (64, 128):
         path = ROOT / "data" / f"synthetic_{R}.h5"
         ensure_synthetic(path, R)
@@ -60,18 +72,21 @@ def main() -> None:
                     print(f"| {name} | {R}^3 | {volume} not found | | | |")
                     continue
                 src = CheckpointSource(name, str(ck / "slice2d" / "model.ckpt"), str(volume))
-                with per_convolution_layout():
-                    before, _ = src.predict(speed, angle, R, truth, solid)
-                after, _ = src.predict(speed, angle, R, truth, solid)
-                old, new = [], []
+                fields = {}
+                for p, ctx in paths.items():
+                    with ctx():
+                        fields[p], _ = src.predict(speed, angle, R, truth, solid)
+                times: dict[str, list[float]] = {p: [] for p in paths}
+                order = list(paths)
                 for k in range(a.repeat):
-                    for is_old in ((True, False) if k % 2 else (False, True)):
-                        with per_convolution_layout() if is_old else contextlib.nullcontext():
+                    for p in order[k % len(order):] + order[: k % len(order)]:  # rotated: no path always first
+                        with paths[p]():
                             t0 = time.perf_counter()
                             src.predict(speed, angle, R, truth, solid)
-                            (old if is_old else new).append(time.perf_counter() - t0)
-                b, n = statistics.median(old), statistics.median(new)
-                print(f"| {name} | {R}^3 | {b:.3f} | {n:.3f} | {n / b:.2f} | {np.abs(after - before).max():.1e} |")
+                            times[p].append(time.perf_counter() - t0)
+                med = {p: statistics.median(t) for p, t in times.items()}
+                diff = np.abs(fields["now"] - fields[order[0]]).max()
+                print(f"| {name} | {R}^3 | " + " | ".join(f"{med[p]:.3f}" for p in order) + " | " + " | ".join(f"{med['now'] / med[p]:.2f}" for p in order[:-1]) + f" | {diff:.1e} |")
         finally:
             ds.close()
 

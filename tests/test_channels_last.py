@@ -164,3 +164,48 @@ def test_convolution_to_one_channel_matches_conv3d(batch, cin, shape, bias):
             got = conv3_to_one(conv, x.contiguous(memory_format=layout))
             assert got.shape == want.shape and got.dtype == torch.float32
             assert (got.double() - want).abs().max() < 1e-4 * want.abs().max().item()
+
+
+@pytest.mark.parametrize("heads,width,queries,keys", [(4, 4, 4096, 512), (2, 8, 300, 77), (1, 3, 5, 1)])
+def test_narrow_head_attention_matches_float64(heads, width, queries, keys):
+    """The numba attention against float64 softmax attention, with scores up to about 30 apart
+    (exponentials down to e^-30) and as close as ATen's kernel is."""
+    import torch.nn.functional as F
+
+    from surrogates.networks.attention_cpu import attention
+
+    g = torch.Generator().manual_seed(heads * 100 + width)
+    q = torch.randn(2, heads, queries, width, generator=g) * 3
+    k = torch.randn(2, heads, keys, width, generator=g)
+    v = torch.randn(2, heads, keys, width, generator=g)
+    exact = F.scaled_dot_product_attention(q.double(), k.double(), v.double())
+    aten = F.scaled_dot_product_attention(q, k, v)
+    got = attention(q, k, v)
+    assert got.shape == aten.shape and got.dtype == torch.float32
+    err, aten_err = float((got.double() - exact).abs().max()), float((aten.double() - exact).abs().max())
+    assert err < 1e-5 and err <= 2 * aten_err + 1e-7
+
+
+def test_cross_attention_takes_numba_only_in_float32_inference():
+    from surrogates.networks.attention_cpu import sdpa_attention, takes_numba_attention
+    from surrogates.networks.blocks import CrossAttention
+
+    torch.manual_seed(0)
+    att = CrossAttention(16, 32, heads=4)
+    nn.init.normal_(att.out.weight)  # zero-initialised: the attention would not show
+    x, tokens = torch.randn(1, 16, 8, 8, 8), torch.randn(1, 40, 32)
+    with torch.no_grad():
+        assert takes_numba_attention(torch.zeros(1, 4, 2, 4))
+        with profile() as prof:
+            got = att(x, tokens)
+        assert not any("scaled_dot_product" in e.name for e in prof.events())
+        with sdpa_attention():
+            assert not takes_numba_attention(torch.zeros(1, 4, 2, 4))
+            plain = att(x, tokens)
+        assert not takes_numba_attention(torch.zeros(1, 4, 2, 4, dtype=torch.float64))
+        assert not takes_numba_attention(torch.zeros(1, 4, 2, 32))  # wide heads: ATen's kernel
+    assert (got - plain).abs().max() < 1e-5
+    assert not takes_numba_attention(torch.zeros(1, 4, 2, 4))  # a gradient is recorded here
+    out = att(x.requires_grad_(True), tokens)
+    out.sum().backward()
+    assert x.grad is not None

@@ -2,7 +2,9 @@
 
 Attention is always computed with ``torch.nn.functional.scaled_dot_product_attention``, which
 on CPU and GPU uses fused kernels that never materialise the (tokens x tokens) matrix; the paper's
-2D3DGAN-SA needed 25.7 GB for that matrix at 32^3 tokens.
+2D3DGAN-SA needed 25.7 GB for that matrix at 32^3 tokens. In float32 CPU inference the
+cross-attention's narrow heads take a numba kernel instead (:mod:`.attention_cpu`), which keeps
+one query's row of scores at a time.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from torch import nn
 from torch.nn.utils.parametrizations import spectral_norm
 
 from .channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_channels_last, conv_channels_last, group_norm_channels_last, group_norm_coefficients, scale_shift
+from .attention_cpu import attention as numba_attention
+from .attention_cpu import takes_numba_attention
 from .conv import Conv3d
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
@@ -116,7 +120,8 @@ class CrossAttention(nn.Module):
         k, v = self.kv(tokens).chunk(2, dim=-1)
         k = k.reshape(B, -1, h, C // h).transpose(1, 2)
         v = v.reshape(B, -1, h, C // h).transpose(1, 2)
-        out = F.scaled_dot_product_attention(q, k, v).transpose(1, 2).reshape(B, -1, C)
+        attend = numba_attention if takes_numba_attention(q) else F.scaled_dot_product_attention
+        out = attend(q, k, v).transpose(1, 2).reshape(B, -1, C)
         return x + self.out(out).transpose(1, 2).view_as(x)
 
 
