@@ -9,7 +9,9 @@ process:
 - "per convolution": each convolution converted to channels-last and back, torch's trilinear
   resize, ATen's attention (``per_convolution_layout`` and ``sdpa_attention``);
 - "blocks": whole blocks channels-last (``surrogates.networks.channels_last``), ATen's attention;
-- "now": blocks and the numba narrow-head attention (``surrogates.networks.attention_cpu``).
+- "blocks + attention": and the numba narrow-head attention (``surrogates.networks.attention_cpu``);
+- "now": and the first convolution of each upsampling block at the low resolution
+  (``surrogates.networks.subpixel``).
 Prints the medians, the ratio of "now" to each, and the largest difference between the fields
 of the first path and "now" (m/s).
 """
@@ -36,13 +38,24 @@ def main() -> None:
     from surrogates.data.build import ensure_synthetic
     from surrogates.networks.attention_cpu import sdpa_attention
     from surrogates.networks.channels_last import per_convolution_layout
+    from surrogates.networks.subpixel import upsample_then_convolve
 
-    @contextlib.contextmanager
-    def per_convolution():
-        with per_convolution_layout(), sdpa_attention():
-            yield
+    def together(*ctxs):
+        @contextlib.contextmanager
+        def run():
+            with contextlib.ExitStack() as stack:
+                for c in ctxs:
+                    stack.enter_context(c())
+                yield
 
-    paths = {"per convolution": per_convolution, "blocks": sdpa_attention, "now": contextlib.nullcontext}
+        return run
+
+    paths = {
+        "per convolution": together(per_convolution_layout, sdpa_attention, upsample_then_convolve),
+        "blocks": together(sdpa_attention, upsample_then_convolve),
+        "blocks + attention": upsample_then_convolve,
+        "now": contextlib.nullcontext,
+    }
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=11)

@@ -209,3 +209,28 @@ def test_cross_attention_takes_numba_only_in_float32_inference():
     out = att(x.requires_grad_(True), tokens)
     out.sum().backward()
     assert x.grad is not None
+
+
+@pytest.mark.parametrize("batch,cin,cout,shape,bias", [(1, 8, 8, (9, 9, 9), True), (2, 16, 8, (5, 7, 6), False), (1, 3, 5, (1, 2, 3), True)])
+def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape, bias):
+    """The folded low-resolution convolution against conv3d of the upsampled volume in float64,
+    edges included; a changed weight is folded again."""
+    import torch.nn.functional as F
+
+    from surrogates.networks.subpixel import conv_of_upsampled, folds, upsample_then_convolve
+
+    torch.manual_seed(batch + cin)
+    conv = nn.Conv3d(cin, cout, 3, padding=1, bias=bias)
+    x = torch.randn(batch, cin, *shape) * 2 + 1
+    with torch.no_grad():
+        want = F.conv3d(F.interpolate(x.double(), scale_factor=2, mode="nearest"), conv.weight.double(), None if conv.bias is None else conv.bias.double(), padding=1)
+        got = conv_of_upsampled(conv, x)
+        assert got.shape == want.shape and got.is_contiguous(memory_format=CHANNELS_LAST)
+        assert (got.double() - want).abs().max() < 1e-5 * max(1.0, want.abs().max().item())
+        conv.weight.mul_(-2.0)
+        again = conv_of_upsampled(conv, x)
+        assert (again.double() + 2 * want - (0 if conv.bias is None else 3 * conv.bias.double().view(1, -1, 1, 1, 1))).abs().max() < 1e-4 * max(1.0, want.abs().max().item())
+    assert folds(conv)
+    with upsample_then_convolve():
+        assert not folds(conv)
+    assert not folds(nn.Conv3d(cin, cout, 3, padding=2, dilation=2)) and not folds(nn.Conv3d(cin, cout, 1))

@@ -20,6 +20,7 @@ from .channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_ch
 from .attention_cpu import attention as numba_attention
 from .attention_cpu import takes_numba_attention
 from .conv import Conv3d
+from .subpixel import conv_of_upsampled, folds
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
 ANGLE_SCALE = 30.0  # deg
@@ -157,8 +158,12 @@ class UpBlock(nn.Module):
         """The same maths in float32 CPU inference, channels-last throughout
         (:mod:`surrogates.networks.channels_last`); the second norm and FiLM fold into one
         per-channel scale and shift."""
-        x = F.interpolate(x.contiguous(memory_format=CHANNELS_LAST), scale_factor=2, mode="nearest")
-        h = F.silu(group_norm_channels_last(conv_channels_last(self.conv1, x), self.norm1), inplace=True)
+        x = x.contiguous(memory_format=CHANNELS_LAST)
+        # the first convolution reads the upsampled volume: at the low resolution, folded
+        h = conv_of_upsampled(self.conv1, x) if folds(self.conv1) else None
+        x = F.interpolate(x, scale_factor=2, mode="nearest")
+        h = h if h is not None else conv_channels_last(self.conv1, x)
+        h = F.silu(group_norm_channels_last(h, self.norm1), inplace=True)
         h = conv_channels_last(self.conv2, h)
         scale, shift = group_norm_coefficients(h, self.norm2)
         if self.film is not None:
