@@ -165,7 +165,7 @@ def main() -> None:
         (b0, p0), (b, p) = timed[False], timed[True]
         print(f"{R}^3, freed memory returned to the kernel (glibc default, before): baselines {b0:.2f} s, one checkpoint {p0:.2f} s; "
               f"retained (after): {b:.2f} s, {p:.2f} s; after / before {b / b0:.2f}, {p / p0:.2f}")
-        print(f"{R}^3 planning grid: baselines {b:.2f} s per condition (shared), one checkpoint {p:.2f} s per (checkpoint, condition); "
+        print(f"{R}^3 planning grid: baselines {b:.3f} s per condition (shared), one checkpoint {p:.3f} s per (checkpoint, condition); "
               f"ratio {p / b:.2f}; 20 checkpoints x 55 conditions on 2 jobs ~ {(55 * b + 20 * 55 * p) / 2 / 60:.1f} min")
         ds = load_dataset(data)
         try:

@@ -182,10 +182,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             todo.append((src, path, rec))
     if not todo:
         return []
-    truth = ds.velocity[index]
+    truth, starts, thresholds = _condition(st, settings, index, speed, angle)
     solid, goal, h = ds.solid, ds.goal_index, ds.voxel_m
-    starts = condition_starts(solid, speed, angle, settings.n_starts, settings.seed)
-    thresholds = FieldThresholds.of(truth, solid, speed)
     head = {"index": index, "speed": speed, "angle": angle, "starts": starts.tolist()}
     for src, path, rec in todo:
         if src.kind == TRAJECTORY:
@@ -215,6 +213,21 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
         _write_json(path, out)
     return [src.name for src, _, _ in todo]
+
+
+def _condition(st: dict, settings: BenchmarkSettings, index: int, speed: float, angle: float):
+    """(truth (R, R, R) m/s, starts (K, 3), FieldThresholds) of condition ``index``, kept for the
+    worker's last condition: a sweep's jobs come condition by condition (the baselines, then each
+    checkpoint), so each after the first skips the HDF5 read and the truth's statistics."""
+    hit = st.get("condition")
+    if hit is None or hit[0] != index:
+        ds = st["data"]
+        truth = ds.velocity[index]
+        truth.setflags(write=False)  # shared by the condition's jobs: none may alter it
+        starts = condition_starts(ds.solid, speed, angle, settings.n_starts, settings.seed)
+        hit = (index, truth, starts, FieldThresholds.of(truth, ds.solid, speed))
+        st["condition"] = hit
+    return hit[1:]
 
 
 def _trajectory_columns(src, ds, speed, angle, starts, truth, thresholds) -> dict:
