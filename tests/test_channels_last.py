@@ -234,3 +234,17 @@ def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape
     with upsample_then_convolve():
         assert not folds(conv)
     assert not folds(nn.Conv3d(cin, cout, 3, padding=2, dilation=2)) and not folds(nn.Conv3d(cin, cout, 1))
+
+
+def test_adding_an_upsampled_volume_in_place_matches_torch():
+    import torch.nn.functional as F
+
+    from surrogates.networks.subpixel import add_upsampled_
+
+    torch.manual_seed(4)
+    x = torch.randn(2, 5, 3, 4, 2).contiguous(memory_format=CHANNELS_LAST)
+    out = torch.randn(2, 5, 6, 8, 4).contiguous(memory_format=CHANNELS_LAST)
+    want = out + F.interpolate(x, scale_factor=2, mode="nearest")
+    assert add_upsampled_(out, x) is out and torch.equal(out, want)
+    with pytest.raises(ValueError, match="channels-last"):
+        add_upsampled_(out.contiguous(), x)

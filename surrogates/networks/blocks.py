@@ -20,7 +20,7 @@ from .channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_ch
 from .attention_cpu import attention as numba_attention
 from .attention_cpu import takes_numba_attention
 from .conv import Conv3d
-from .subpixel import conv_of_upsampled, folds
+from .subpixel import add_upsampled_, conv_of_upsampled, folds
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
 ANGLE_SCALE = 30.0  # deg
@@ -159,10 +159,14 @@ class UpBlock(nn.Module):
         (:mod:`surrogates.networks.channels_last`); the second norm and FiLM fold into one
         per-channel scale and shift."""
         x = x.contiguous(memory_format=CHANNELS_LAST)
-        # the first convolution reads the upsampled volume: at the low resolution, folded
-        h = conv_of_upsampled(self.conv1, x) if folds(self.conv1) else None
-        x = F.interpolate(x, scale_factor=2, mode="nearest")
-        h = h if h is not None else conv_channels_last(self.conv1, x)
+        # both paths from the upsampled volume run at the low resolution when they can: the
+        # first convolution folded (.subpixel), the 1x1 skip before the upsampling it commutes with
+        low = folds(self.conv1)
+        if low:
+            h = conv_of_upsampled(self.conv1, x)
+        else:
+            x = F.interpolate(x, scale_factor=2, mode="nearest")
+            h = conv_channels_last(self.conv1, x)
         h = F.silu(group_norm_channels_last(h, self.norm1), inplace=True)
         h = conv_channels_last(self.conv2, h)
         scale, shift = group_norm_coefficients(h, self.norm2)
@@ -170,7 +174,9 @@ class UpBlock(nn.Module):
             gamma, beta = (u.double() for u in self.film.proj(e).chunk(2, dim=1))
             scale, shift = scale * (1 + gamma), shift * (1 + gamma) + beta
         skip = x if isinstance(self.skip, nn.Identity) else conv_channels_last(self.skip, x)
-        return F.silu(scale_shift(h, scale, shift).add_(skip), inplace=True)
+        h = scale_shift(h, scale, shift)
+        h = add_upsampled_(h, skip) if low else h.add_(skip)
+        return F.silu(h, inplace=True)
 
 
 class OutputHead(ChannelsLastSequential):

@@ -103,3 +103,27 @@ def conv_of_upsampled(conv: nn.Conv3d, x: torch.Tensor) -> torch.Tensor:
     out = torch.empty(B, conv.out_channels, 2 * D, 2 * H, 2 * W, dtype=x.dtype, memory_format=CHANNELS_LAST)
     _interleave(y.permute(0, 2, 3, 4, 1).numpy(), out.permute(0, 2, 3, 4, 1).numpy())
     return out
+
+
+@njit(cache=True)
+def _add_upsampled(out, x):
+    """out[b, i, j, k, c] += x[b, i // 2, j // 2, k // 2, c] for out (B, 2D, 2H, 2W, C) and x (B, D, H,
+    W, C), channels fastest."""
+    B, D2, H2, W2, C = out.shape
+    for b in range(B):
+        for i2 in range(D2):
+            for j2 in range(H2):
+                for k2 in range(W2):
+                    src = x[b, i2 >> 1, j2 >> 1, k2 >> 1]
+                    dst = out[b, i2, j2, k2]
+                    for c in range(C):
+                        dst[c] += src[c]
+
+
+def add_upsampled_(out: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """``out += F.interpolate(x, scale_factor=2, mode="nearest")`` in place, without the upsampled
+    volume: out (B, C, 2D, 2H, 2W) and x (B, C, D, H, W), both float32 channels-last on the CPU."""
+    if not (out.is_contiguous(memory_format=CHANNELS_LAST) and x.is_contiguous(memory_format=CHANNELS_LAST)):
+        raise ValueError("add_upsampled_: expected channels-last out and x")
+    _add_upsampled(out.permute(0, 2, 3, 4, 1).numpy(), x.permute(0, 2, 3, 4, 1).numpy())
+    return out
