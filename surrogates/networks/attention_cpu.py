@@ -15,26 +15,22 @@ tests/test_channels_last.py). Only inference takes it (:func:`takes_numba_attent
 
 from __future__ import annotations
 
-import contextlib
 import math
 
 import numpy as np
 import torch
 from numba import njit
 
+from .channels_last import switched_off
+
 _NUMBA = [True]
 MAX_HEAD_DIM = 16  # wider heads are GEMM-shaped: ATen's kernel is the better one there
 
 
-@contextlib.contextmanager
 def sdpa_attention():
     """Within this block attention runs ``F.scaled_dot_product_attention`` (the path before this
     module, for before/after timings)."""
-    _NUMBA.append(False)
-    try:
-        yield
-    finally:
-        _NUMBA.pop()
+    return switched_off(_NUMBA)
 
 
 def takes_numba_attention(q: torch.Tensor) -> bool:

@@ -43,25 +43,26 @@ _BLOCKS = [True]
 
 
 @contextlib.contextmanager
+def switched_off(flag: list):
+    """Within this block ``flag[-1]`` is False: an inference path's switch (a stack, so that
+    the blocks nest), turned off for the before/after timings of the path it replaced."""
+    flag.append(False)
+    try:
+        yield
+    finally:
+        flag.pop()
+
+
 def aten_dispatch():
     """Within this block every 3D convolution is left to ATen's own choice of kernel and the
     blocks run their plain forward (the path before either change, for before/after timings)."""
-    _DIRECT.append(False)
-    try:
-        yield
-    finally:
-        _DIRECT.pop()
+    return switched_off(_DIRECT)
 
 
-@contextlib.contextmanager
 def per_convolution_layout():
     """Within this block the blocks run their plain forward again, each convolution converting
     to channels-last and back (the path before this module), for before/after timings."""
-    _BLOCKS.append(False)
-    try:
-        yield
-    finally:
-        _BLOCKS.pop()
+    return switched_off(_BLOCKS)
 
 
 def takes_channels_last(x: torch.Tensor, weight: torch.Tensor) -> bool:

@@ -17,29 +17,22 @@ tests/test_channels_last.py). Only the channels-last inference path uses it.
 
 from __future__ import annotations
 
-import contextlib
-
 import numpy as np
 import torch
 from numba import njit
 from torch import nn
 
-from .channels_last import CHANNELS_LAST
+from .channels_last import CHANNELS_LAST, switched_off
 
 _ON = [True]
 # per axis and output parity: which of the three taps fall on each of the two input voxels
 _FOLD = torch.tensor([[[1.0, 0.0, 0.0], [0.0, 1.0, 1.0]], [[1.0, 1.0, 0.0], [0.0, 0.0, 1.0]]], dtype=torch.float64)
 
 
-@contextlib.contextmanager
 def upsample_then_convolve():
     """Within this block the blocks upsample and then convolve at the high resolution (the path
     before this module, for before/after timings)."""
-    _ON.append(False)
-    try:
-        yield
-    finally:
-        _ON.pop()
+    return switched_off(_ON)
 
 
 def folds(conv: nn.Conv3d) -> bool:
