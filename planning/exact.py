@@ -79,7 +79,15 @@ def plane_heuristic(grid, lengths, targets, weight: float, plane_min: np.ndarray
     return weight * hplane, dplane
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=kernels.BUCKET_CHUNK, scratch=None, bound_weight=None, stats=None, want_parent=True):
+def bucket_chunk(n_buckets: int) -> int:
+    """Entries per chunk of the bucket queue's pool: :data:`planning.kernels.BUCKET_CHUNK` for
+    the few wide buckets of a smooth field, down to 64 for the tens of thousands of thin ones a
+    predicted field's fast outliers ask for, whose few entries each would otherwise hold a chunk
+    of 16 KB apiece (64^3 prediction: 0.75x the search time, 128^3: 0.90x, paired)."""
+    return int(max(64, min(kernels.BUCKET_CHUNK, (1 << 20) // max(1, n_buckets))))
+
+
+def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=None, scratch=None, bound_weight=None, stats=None, want_parent=True):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used);
     ``want_parent=False`` lets the bucket queue skip its search tree (``parent`` empty).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
@@ -114,7 +122,8 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
     inner[...] = velocity
     inner[solid] = 0
     vel = padded.ravel()
-    # room for a few thousand entries per bucket in use; doubled in the rare case it runs out
+    chunk = chunk or bucket_chunk(n_buckets)
+    # a chunk for every bucket and an eighth of the nodes more; doubled in the rare case it runs out
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:

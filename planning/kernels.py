@@ -202,7 +202,7 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
 
     Lazy deletion: an improved node is pushed again and its stale entries are skipped when popped,
     so a push is one sequential write and nothing is unlinked (1.8 pushes per node at 128^3). Each
-    bucket is a stack of fixed-size chunks (``chunk`` entries, ``BUCKET_CHUNK`` in use) drawn
+    bucket is a stack of fixed-size chunks (``chunk`` entries: ``BUCKET_CHUNK``, fewer for many buckets, ``planning.exact.bucket_chunk``) drawn
     from one pool of ``n_chunks``; a spent chunk goes back to the pool. One float64 array carries the whole node
     state, so a neighbour costs one load: +inf unseen, the tentative cost (> 0) while queued,
     minus the final cost once settled, -inf blocked; a relaxation ``nd < work[w]`` is then false

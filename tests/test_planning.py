@@ -438,3 +438,30 @@ def test_search_keeps_its_tree_only_where_a_path_needs_it(monkeypatch):
     calls.clear()
     plan(v, solid, goal, [start], 1.0, tie_break="parent")
     assert calls == [True]
+
+
+def test_many_thin_buckets_take_small_chunks_and_the_heaps_costs():
+    """A fast outlier makes tens of thousands of thin buckets: their pool's chunks shrink to 64
+    entries (a few entries each would otherwise hold 4096), with the heap's costs and paths."""
+    from planning.exact import PLANE_BOUND_WEIGHT, bucket_chunk, choose_queue
+    from planning.search import DragModel, _prepare
+
+    assert bucket_chunk(128) == bucket_chunk(256) == 4096 and bucket_chunk(8192) == 128 and bucket_chunk(65536) == 64
+    rng = np.random.default_rng(7)
+    R = 24
+    v = 1.0 + 0.5 * rng.random((R, R, R))
+    v[3, 3, 3] = 12.0  # the outlier: a drag range of 144
+    v[20, 2, 2] = 0.0
+    solid = np.zeros((R, R, R), bool)
+    goal = (6, 12, 12)
+    starts = np.column_stack([np.full(8, R - 1), rng.integers(0, R, 8), rng.integers(0, R, 8)])
+    drag = DragModel()
+    _, _, _, _, grid, force, blocked, lengths, *_ = _prepare(v, solid, goal, starts, 1.0, drag)
+    n_buckets = choose_queue(force[blocked == 0], lengths, v.shape, bound_weight=PLANE_BOUND_WEIGHT)[1]
+    assert bucket_chunk(n_buckets) <= 256
+    a = plan(v, solid, goal, starts, 1.0)
+    b = plan(v, solid, goal, starts, 1.0, queue="heap")
+    assert a.queue == "buckets"
+    np.testing.assert_allclose(a.costs, b.costs, rtol=1e-12)
+    for p, q in zip(a.paths, b.paths):
+        np.testing.assert_array_equal(p, q)
