@@ -29,6 +29,7 @@ and on the 2-core AMD EPYC (AVX2) of 2026-12-18, idle:
 | de24c47 (before oneDNN for a batch of one, index gathers, the retained allocator) | 0.34 s | 0.10 s | 0.95 s | 0.72 s | 0.44 s | 0.053 s (fused numba) |
 | after the channels-last blocks (idle, the same day) | 0.14 s | 0.09 s | 0.54 s | 0.63 s | 0.29 s | 0.051 s (fused numba) |
 | after the search without its tree, the numba narrow-head attention and the upsampling blocks' low-resolution convolutions (idle, the same day) | 0.121-0.126 s | 0.08 s | 0.43 s | 0.57 s | 0.25 s | 0.069 s (fused numba) |
+| and the bucket pool's chunks shrunk for many buckets (idle, the same day) | 0.112-0.115 s | 0.08 s | see README | see README | see README | 0.069 s (fused numba) |
 
 ``benchmarks/planner.py`` times the search on its own against scipy's Dijkstra.
 """
