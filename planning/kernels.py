@@ -239,8 +239,8 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     is settled, with its final cost: the tight optimal DAG of every target (the tie-breaks) is
     complete.
 
-    ``want_parent=False`` keeps no search tree: one random store less per relaxation (8 % of the
-    search at 128^3, ``benchmarks/planner.py``) for callers that read their paths off ``dist``
+    ``want_parent=False`` keeps no search tree: one random store less per relaxation (0.90x the
+    128^3 search time, paired) for callers that read their paths off ``dist``
     alone (the tie-breaks); ``parent`` then comes back empty.
 
     Returns (dist, parent, expanded, status) as :func:`reverse_dijkstra` plus ``status``: 0 done;

@@ -212,8 +212,8 @@ class GANModule(L.LightningModule):
         self.toggle_optimizer(opt_g)
         fake = self.generate(batch)
         terms = self.generator_terms(fake, real, batch)
-        weights = {**hp.loss, "adversarial": hp.loss["adversarial"] * self.adversarial_scale()}
-        loss_g = sum(weights[k] * v for k, v in terms.items())
+        scale = self.adversarial_scale() if hp.loss["adversarial"] > 0 else 0.0
+        loss_g = sum(hp.loss[k] * (scale if k == "adversarial" else 1.0) * v for k, v in terms.items())
         self._optimise(opt_g, loss_g)
         if self.ema is not None:
             self.ema.update_parameters(self.generator)
@@ -221,7 +221,7 @@ class GANModule(L.LightningModule):
         checked = {**terms, "generator_total": loss_g}
         log = {f"train/g_{k}": v.detach() for k, v in terms.items()}
         log["train/g_total"] = loss_g.detach()
-        log["train/adversarial_scale"] = torch.tensor(weights["adversarial"] / max(hp.loss["adversarial"], 1e-12))
+        log["train/adversarial_scale"] = torch.tensor(scale)
         if hp.loss["adversarial"] > 0:
             self.toggle_optimizer(opt_d)
             do_r1 = hp.r1_gamma > 0 and self.batches_seen % max(1, hp.r1_every) == 0

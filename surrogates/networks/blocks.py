@@ -1,6 +1,6 @@
 """Building blocks shared by the surrogate networks.
 
-Attention is always computed with ``torch.nn.functional.scaled_dot_product_attention``, which
+Attention is computed with ``torch.nn.functional.scaled_dot_product_attention``, which
 on CPU and GPU uses fused kernels that never materialise the (tokens x tokens) matrix; the paper's
 2D3DGAN-SA needed 25.7 GB for that matrix at 32^3 tokens. In float32 CPU inference the
 cross-attention's narrow heads take a numba kernel instead (:mod:`.attention_cpu`), which keeps
