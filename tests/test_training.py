@@ -49,6 +49,15 @@ def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path)
     assert objs2["model"].batches_seen == 4
 
 
+def test_progress_bar_off_drops_the_bar_callback(small_dataset, tmp_path):
+    from lightning.pytorch.callbacks import ProgressBar
+
+    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.enable_progress_bar=false"))
+    _, objs = train(cfg)
+    assert objs["trainer"].global_step == 2
+    assert not any(isinstance(c, ProgressBar) for c in objs["trainer"].callbacks)
+
+
 def test_bf16_mixed_on_cpu(small_dataset, tmp_path):
     cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.precision=bf16-mixed"))
     metrics, _ = train(cfg)
