@@ -1,0 +1,67 @@
+import math
+from pathlib import Path
+
+import pytest
+
+from evaluation.epoch_stability import epoch_stability, main, read_scores, split_run_epoch
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "results"
+
+
+def write_csv(path, rows, column="energy benefit %"):
+    path.write_text("checkpoint,PSNR (dB)," + column + "\n" + "".join(f"{n},30,{v}\n" for n, v in rows))
+    return path
+
+
+def test_split_run_epoch():
+    assert split_run_epoch("patchgan_2026-12-18_16-35-26_vm-5013_epoch0003-step000880") == ("patchgan_2026-12-18_16-35-26_vm-5013", 3)
+    assert split_run_epoch("sa_epoch12") == ("sa", 12)
+    assert split_run_epoch("patchgan") is None
+    assert split_run_epoch("current") is None
+
+
+def test_statistics_over_the_tail_only():
+    scores = {"a": {0: 10.0, 1: 20.0, 2: 90.0, 3: 80.0, 4: 84.0}, "b": {0: 50.0, 3: 60.0}, "c": {0: 1.0, 1: 2.0}}
+    out = {s.run: s for s in epoch_stability(scores, from_epoch=2)}
+    assert set(out) == {"a", "b"}  # c has no epoch >= 2
+    a = out["a"]
+    assert a.epochs == (0, 1, 2, 3, 4) and a.values[:2] == (10.0, 20.0)
+    assert a.mean == pytest.approx((90 + 80 + 84) / 3)
+    assert a.sd == pytest.approx(math.sqrt(((90 - 84.6667) ** 2 + (80 - 84.6667) ** 2 + (84 - 84.6667) ** 2) / 2), rel=1e-4)
+    assert (a.worst, a.worst_epoch, a.largest_drop) == (80.0, 3, -10.0)
+    b = out["b"]
+    assert b.mean == 60.0 and math.isnan(b.sd) and b.largest_drop == 0.0
+
+
+def test_nan_score_refused():
+    with pytest.raises(ValueError, match=r"run 'a': no finite score at epoch\(s\) \[1\]"):
+        epoch_stability({"a": {0: 1.0, 1: float("nan")}})
+
+
+def test_shipped_warm_study_rows_give_the_documented_figures():
+    """docs/findings.md quotes these for the adversarial warm-up runs (held-out, 64^3)."""
+    stats = {s.run[-7:]: s for s in epoch_stability(read_scores(DOCS / "warm_study_reconstruction_vs_utility.csv", "energy benefit %"))}
+    s0, s1 = stats["vm-5013"], stats["vm-5014"]
+    assert (round(s0.mean, 1), round(s0.sd, 1), round(s0.worst, 1), s0.worst_epoch) == (88.2, 2.5, 83.3, 5)
+    assert (round(s1.mean, 1), round(s1.sd, 1), round(s1.worst, 1), s1.worst_epoch) == (86.9, 4.9, 77.0, 3)
+
+
+def test_bad_csv_names_file_and_field(tmp_path, capsys):
+    p = write_csv(tmp_path / "t.csv", [("run_epoch0001", "50")], column="MSE")
+    with pytest.raises(ValueError, match=r"t.csv: no field 'energy benefit %'"):
+        read_scores(p, "energy benefit %")
+    p = write_csv(tmp_path / "u.csv", [("run_epoch0001", "n/a")])
+    with pytest.raises(ValueError, match=r"u.csv: field 'energy benefit %' of row 'run_epoch0001' is 'n/a'; expected a number"):
+        read_scores(p, "energy benefit %")
+    p = write_csv(tmp_path / "v.csv", [("patchgan", "50")])
+    assert main([str(p)]) == 2
+    assert "no row named <run>_epochNNNN" in capsys.readouterr().err
+
+
+def test_cli_prints_both_tables(tmp_path, capsys):
+    p = write_csv(tmp_path / "r.csv", [("x_epoch0000-step000220", "40"), ("x_epoch0003-step000880", "80"), ("x_epoch0004-step001100", "90"), ("y_epoch0003-step000880", "70"), ("y_epoch0004-step001100", "72"), ("current", "0")])
+    assert main([str(p)]) == 0
+    out = capsys.readouterr().out
+    assert "| 0 | 40.0 |  |" in out
+    assert "| x | 85.0 | 7.1 | 80.0 (3) | 0.0 |" in out
+    assert "largest difference between the runs' means over epochs 3+: 14.0" in out
