@@ -69,6 +69,7 @@ class GANModule(L.LightningModule):
         gradient_clip_val: float | None = 1.0,
         ema_decay: float | None = None,
         ema_rampup: float | None = None,
+        ema_after_hold: bool = False,
         data_range: float = 1.0,
         name: str = "model",
         resolution: int | None = None,
@@ -89,6 +90,8 @@ class GANModule(L.LightningModule):
             raise ValueError(f"model.ema_decay={ema_decay!r}: expected a number in (0, 1), e.g. 0.993, or null for no averaging")
         if ema_rampup is not None and not (isinstance(ema_rampup, (int, float)) and ema_rampup > 0):
             raise ValueError(f"model.ema_rampup={ema_rampup!r}: expected a positive number (half-life at most this x steps), or null")
+        if not isinstance(ema_after_hold, bool):
+            raise ValueError(f"model.ema_after_hold={ema_after_hold!r}: expected true or false")
         for k, v in (("r1_gamma", r1_gamma), ("r1_every", r1_every)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0 or (k == "r1_every" and v < 1):
                 raise ValueError(f"model.{k}={v!r}: expected {'a whole number >= 1' if k == 'r1_every' else 'a number >= 0'}")
@@ -104,6 +107,7 @@ class GANModule(L.LightningModule):
                 "gradient_clip_val": gradient_clip_val,
                 "ema_decay": ema_decay,
                 "ema_rampup": ema_rampup,
+                "ema_after_hold": ema_after_hold,
                 "data_range": data_range,
                 "name": name,
                 "resolution": resolution,
@@ -114,7 +118,7 @@ class GANModule(L.LightningModule):
         self.generator = instantiate_safe(self.hparams.generator)
         # no adversarial term, no discriminator: it would never train, and would ship as dead weight
         self.discriminator = instantiate_safe(self.hparams.discriminator) if loss["adversarial"] > 0 else None
-        self.ema = AveragedModel(self.generator, multi_avg_fn=ema_multi_avg_fn(ema_decay, ema_rampup)) if ema_decay else None
+        self.ema = AveragedModel(self.generator, multi_avg_fn=ema_multi_avg_fn(ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)) if ema_decay else None
         if self.ema is not None:
             self.ema.requires_grad_(False)  # updated in place, never by an optimiser
         self.perceptual = Lf.PerceptualSliceLoss(loss["vgg_weights"]) if loss["perceptual"] > 0 else None

@@ -110,6 +110,47 @@ def test_ema_average_follows_the_ramped_half_life():
     assert float(ema.module.weight) == pytest.approx(expected, rel=1e-4)
 
 
+def test_ema_start_copies_the_weights_then_ramps_from_it():
+    from torch.optim.swa_utils import AveragedModel
+
+    from surrogates.averaging import ema_multi_avg_fn
+
+    half_life = float(torch.log(torch.tensor(0.5)) / torch.log(torch.tensor(0.99)))
+    for rampup in (0.5, None):
+        net = torch.nn.Linear(1, 1, bias=False)
+        ema = AveragedModel(net, multi_avg_fn=ema_multi_avg_fn(0.99, rampup=rampup, start=5))
+        expected = 0.0
+        for n in range(0, 40):
+            with torch.no_grad():
+                net.weight.fill_(float(n))
+            ema.update_parameters(net)
+            if n <= 5:
+                expected = float(n)  # until the start the average is the weights themselves
+                assert float(ema.module.weight) == n
+            else:
+                beta = 0.5 ** (1.0 / min(rampup * (n - 5), half_life)) if rampup else 0.99
+                expected = beta * expected + (1 - beta) * n
+        assert float(ema.module.weight) == pytest.approx(expected, rel=1e-5)
+        assert float(ema.module.weight) < 39 - 1  # it averages after the start
+
+
+@pytest.mark.parametrize("after_hold", [True, False])
+def test_ema_after_hold_is_the_generator_until_the_adversarial_term(small_dataset, tmp_path, after_hold):
+    ov = overrides(
+        small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=3", "trainer.limit_val_batches=1",
+        "model.loss.adversarial_hold=2", "model.ema_decay=0.9", f"model.ema_after_hold={str(after_hold).lower()}",
+    )
+    _, objs = train(compose_cfg(overrides=ov))
+    m = objs["model"]
+    assert int(m.ema.n_averaged) == 3 and m.batches_seen == 3
+    same = all(torch.equal(a, b) for a, b in zip(m.ema.module.parameters(), m.generator.parameters()))
+    # batches 0-1 held, batch 2 the first adversarial one: an average started there is a copy
+    assert same is after_hold
+    assert m.hparams.ema_after_hold is after_hold
+    with pytest.raises(ValueError, match=r"model.ema_after_hold='yes': expected true or false"):
+        type(m)(**{**m.hparams, "ema_after_hold": "yes"})
+
+
 def test_adversarial_warmup_holds_then_ramps_and_resumes(small_dataset, tmp_path):
     """Content losses alone for `adversarial_hold` batches, then a linear ramp; the count lives in
     the checkpoint, so a resumed run continues the ramp where it stopped."""

@@ -42,4 +42,5 @@ r1_every: 4
 gradient_clip_val: 1.0
 ema_decay: 0.993       # generator weight average per step (half-life ~100 steps); null: none. docs/findings.md: removes the epoch-to-epoch swing
 ema_rampup: 0.25       # half-life at most this x steps so far (StyleGAN's ema_rampup)
+ema_after_hold: false  # true: the average starts when the adversarial term does (after model.loss.adversarial_hold)
 data_range: 1.0
