@@ -8,7 +8,7 @@ from tests.hydra_utils import CONF, compose_cfg
 GROUPS = {g: sorted(p.stem for p in (Path(CONF) / g).glob("*.yaml")) for g in ("model", "trainer", "experiment", "debug", "data", "callbacks", "logger", "paths")}
 
 
-@pytest.mark.parametrize("model", [m for m in GROUPS["model"] if m in ("patchgan", "gan2d3d_sa")])
+@pytest.mark.parametrize("model", [m for m in GROUPS["model"] if m in ("patchgan", "patchgan_warmup", "gan2d3d_sa")])
 def test_volume_model_configs_generate_at_the_data_resolution(model, tmp_path):
     """The config's interpolations give a generator whose output has the data's resolution."""
     import torch
@@ -95,3 +95,12 @@ def test_debug_fdr_keeps_the_chosen_accelerator():
     gpu = compose_cfg(overrides=["trainer=gpu", "debug=fdr"])
     assert gpu.trainer.accelerator == "gpu" and gpu.trainer.fast_dev_run is True and gpu.trainer.devices == 1
     assert compose_cfg(overrides=["debug=fdr"]).trainer.accelerator == "cpu"
+
+
+def test_warmup_config_is_the_shipped_recipe_plus_the_warmup():
+    base = compose_cfg(overrides=["model=patchgan"]).model
+    warm = compose_cfg(overrides=["model=patchgan_warmup"]).model
+    assert (warm.loss.adversarial_hold, warm.loss.adversarial_ramp, warm.ema_after_hold) == (330, 330, True)
+    assert (base.loss.adversarial_hold, base.loss.adversarial_ramp, base.ema_after_hold) == (0, 0, False)
+    differ = {k for k in base if base[k] != warm[k]} | {f"loss.{k}" for k in base.loss if base.loss[k] != warm.loss[k]}
+    assert differ == {"name", "loss", "ema_after_hold", "loss.adversarial_hold", "loss.adversarial_ramp"}
