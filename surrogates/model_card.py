@@ -60,6 +60,9 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
     lines += [f"* Module: `{ck['module_class']}`, {n_params / 1e6:.2f} M parameters, file `{weights_name}` ({size_bytes / 1e6:.1f} MB, weights only, sha256 `{sha256[:16]}`)."]
     if hp.get("ema_decay"):
         lines += [f"* Generator weight average: on (decay {hp['ema_decay']}, rampup {hp.get('ema_rampup')}{', from the end of the adversarial hold' if hp.get('ema_after_hold') else ''}); evaluation and export use the averaged generator (`ema.module`)."]
+    hold, ramp = ((hp.get("loss") or {}).get(k, 0) for k in ("adversarial_hold", "adversarial_ramp"))
+    if hold or ramp:
+        lines += [f"* Adversarial warm-up: the content losses alone for {hold} batches, then the adversarial weight rising linearly over {ramp}."]
     train_line = f"* Training: {ck.get('epoch', 0) + 1} epochs, {ck.get('global_step', 0)} optimiser steps" + (f" ({ck['batches_seen']} batches)" if "batches_seen" in ck else "")
     if wall_seconds:
         train_line += f", {wall_seconds / 60:.1f} min wall time" + (f" on {hardware}" if hardware else "")

@@ -231,3 +231,15 @@ def test_every_module_records_its_provenance(small_dataset, tmp_path, model):
     assert n == 12 and ck["conditions"]["source"].startswith("synthetic")
     assert ck["run_config"]["model"]["name"] == model
     assert "CPU" in ck["hardware"] or "GPU" in ck["hardware"] or " x " in ck["hardware"]
+
+
+def test_model_card_states_the_warmup_and_the_late_average():
+    from surrogates.model_card import card_text
+
+    hp = {"name": "patchgan_warmup", "ema_decay": 0.993, "ema_rampup": 0.25, "ema_after_hold": True, "loss": {"adversarial_hold": 330, "adversarial_ramp": 330}}
+    ck = {"hyper_parameters": hp, "module_class": "VolumeGAN", "epoch": 11, "global_step": 2640, "batches_seen": 1320}
+    text = card_text(ck, 4_390_000, "model.ckpt", 17_700_000, "ab" * 32, None, None, [])
+    assert "(decay 0.993, rampup 0.25, from the end of the adversarial hold)" in text
+    assert "the content losses alone for 330 batches, then the adversarial weight rising linearly over 330" in text
+    plain = card_text({**ck, "hyper_parameters": {**hp, "ema_after_hold": False, "loss": {"adversarial_hold": 0, "adversarial_ramp": 0}}}, 4_390_000, "model.ckpt", 17_700_000, "ab" * 32, None, None, [])
+    assert "adversarial hold" not in plain and "Adversarial warm-up" not in plain
