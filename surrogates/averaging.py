@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 import torch
+from torch import nn
+from torch.optim.swa_utils import AveragedModel
 
 
 def ema_multi_avg_fn(decay: float, rampup: float | None, start: int = 0):
@@ -35,3 +37,13 @@ def ema_multi_avg_fn(decay: float, rampup: float | None, start: int = 0):
             e.lerp_(p.to(e.dtype), w.to(e.dtype))
 
     return update
+
+
+def averaged_copy(net: nn.Module, decay: float | None, rampup: float | None, start: int = 0) -> AveragedModel | None:
+    """The averaged copy of ``net`` that :func:`ema_multi_avg_fn` updates, or None without ``decay``.
+    Its weights take no gradients: they are updated in place, never by an optimiser (nor DDP)."""
+    if not decay:
+        return None
+    ema = AveragedModel(net, multi_avg_fn=ema_multi_avg_fn(decay, rampup, start))
+    ema.requires_grad_(False)
+    return ema

@@ -19,12 +19,11 @@ import lightning as L
 import torch
 from torch import nn
 from torch.nn.attention import SDPBackend, sdpa_kernel
-from torch.optim.swa_utils import AveragedModel
 from torchmetrics import MeanSquaredError, MetricCollection
 from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
 
 from . import losses as Lf
-from .averaging import ema_multi_avg_fn
+from .averaging import averaged_copy
 from .config import instantiate_safe, plain
 
 DEFAULT_LOSS = {
@@ -118,9 +117,7 @@ class GANModule(L.LightningModule):
         self.generator = instantiate_safe(self.hparams.generator)
         # no adversarial term, no discriminator: it would never train, and would ship as dead weight
         self.discriminator = instantiate_safe(self.hparams.discriminator) if loss["adversarial"] > 0 else None
-        self.ema = AveragedModel(self.generator, multi_avg_fn=ema_multi_avg_fn(ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)) if ema_decay else None
-        if self.ema is not None:
-            self.ema.requires_grad_(False)  # updated in place, never by an optimiser
+        self.ema = averaged_copy(self.generator, ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)
         self.perceptual = Lf.PerceptualSliceLoss(loss["vgg_weights"]) if loss["perceptual"] > 0 else None
         self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
         metrics = MetricCollection(
