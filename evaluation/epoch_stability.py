@@ -2,7 +2,9 @@
 
 ``python -m evaluation.epoch_stability REPORT_CSV [--from-epoch 3] [--column "energy benefit %"]``
 reads a report's ``table_reconstruction_vs_utility.csv`` (one row per checkpoint, named
-``<run>_epochNNNN-stepNNNNNN`` when every epoch of a run was evaluated) and prints, per run, the
+``<run>_epochNNNN-stepNNNNNN`` when every epoch of a run was evaluated; an ensemble given per
+epoch as ``+ensemble.<name>_epochNNNN.ckpt=[...]`` gives rows ``<name>_epochNNNN.<combine>``, one
+run per combine rule) and prints, per run, the
 score at every epoch and its mean, sample standard deviation, worst epoch and largest drop from
 one epoch to the next over the epochs from ``--from-epoch`` on. With two or more runs it also
 prints the largest difference between the runs' means (the seed-to-seed difference when the runs
@@ -25,7 +27,7 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-EPOCH_NAME = re.compile(r"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?$")
+EPOCH_NAME = re.compile(r"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?(?P<combine>\.[a-z0-9_]+)?$")
 
 
 @dataclass(frozen=True)
@@ -44,10 +46,11 @@ class EpochStability:
 
 
 def split_run_epoch(name: str) -> tuple[str, int] | None:
-    """``'patchgan_..._epoch0003-step000880'`` -> ``('patchgan_...', 3)``; None for a name
+    """``'patchgan_..._epoch0003-step000880'`` -> ``('patchgan_...', 3)``; an ensemble row named
+    per epoch, ``'seeds01_epoch0003.risk_q90'`` -> ``('seeds01.risk_q90', 3)``; None for a name
     without an epoch (a shipped checkpoint, a baseline row)."""
     m = EPOCH_NAME.match(name)
-    return (m["run"], int(m["epoch"])) if m else None
+    return (m["run"] + (m["combine"] or ""), int(m["epoch"])) if m else None
 
 
 def epoch_stability(scores: dict[str, dict[int, float]], from_epoch: int = 3) -> list[EpochStability]:

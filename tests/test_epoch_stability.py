@@ -16,6 +16,8 @@ def write_csv(path, rows, column="energy benefit %"):
 def test_split_run_epoch():
     assert split_run_epoch("patchgan_2026-12-18_16-35-26_vm-5013_epoch0003-step000880") == ("patchgan_2026-12-18_16-35-26_vm-5013", 3)
     assert split_run_epoch("sa_epoch12") == ("sa", 12)
+    assert split_run_epoch("seeds01_epoch0007.risk_q90") == ("seeds01.risk_q90", 7)
+    assert split_run_epoch("seeds01_epoch0007.expected_energy") == ("seeds01.expected_energy", 7)
     assert split_run_epoch("patchgan") is None
     assert split_run_epoch("current") is None
 
