@@ -33,7 +33,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
         if name == "slice2d":
             out = m.inference_generator()(torch.tensor([2.0]), torch.tensor([20.0]))
             assert out.shape[:2] == (1, 2)
-        elif name in ("patchgan", "patchgan_grown", "gan2d3d_sa"):
+        elif name in ("patchgan", "patchgan_grown", "patchgan_warmup", "gan2d3d_sa"):
             R = m.hparams.resolution
             s = torch.ones(1, 1, R, R)
             out = m.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]))
@@ -98,6 +98,27 @@ def test_the_128_ensemble_config_names_shipped_members():
     assert [Path(p).parent.name for p in row.volume_ckpts] == ["patchgan", "patchgan_grown"]
     grown = load_module(row.volume_ckpts[1]).inference_generator()
     assert grown.masked_resize and 0 < float(grown.fluid.float().mean()) < 1
+
+
+def test_the_64_ensemble_config_names_two_warmup_seeds_on_one_split():
+    """`+ensemble=patchgan_warmup2` composes to the two shipped seeds of the warm-up recipe: both
+    averaged from the hold's end, trained on the same conditions (so its held-out rows are the
+    other models' held-out conditions), and different weights."""
+    from evaluation.ensembles import ensemble_sources
+    from tests.hydra_utils import compose_cfg
+
+    cfg = compose_cfg("evaluate", ["+ensemble=patchgan_warmup2", f"paths.checkpoint_dir={ROOT}"])
+    (row,) = ensemble_sources(cfg.ensemble, cfg.slice_ckpt)
+    assert row.name == "patchgan_warmup2.expected_energy"
+    assert [Path(p).name for p in row.volume_ckpts] == ["seed0.ckpt", "seed3.ckpt"]
+    raws = [read_checkpoint(p) for p in row.volume_ckpts]
+    for raw in raws:
+        hp = raw["hyper_parameters"]
+        assert hp["loss"]["adversarial_hold"] == 330 and hp["loss"]["adversarial_ramp"] == 330 and hp["ema_after_hold"]
+        assert any(k.startswith("ema.") for k in raw["state_dict"])
+    assert raws[0]["conditions"] == raws[1]["conditions"] == read_checkpoint(ROOT / "patchgan" / "model.ckpt")["conditions"]
+    a, b = (r["state_dict"] for r in raws)
+    assert not all(torch.equal(a[k], b[k]) for k in a if k.startswith("ema."))
 
 
 def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoints, tmp_path):
