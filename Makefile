@@ -26,12 +26,13 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
 # Builds the default datasets when missing, evaluates the shipped checkpoints against current
-# and cfd: at 64^3 on every condition (held-out tables, training conditions side by side), then
+# and cfd: at 64^3 on every condition (held-out tables, training conditions side by side) with the
+# 64^3 ensemble row (conf/ensemble/patchgan_warmup2.yaml), then
 # on the paper's 128^3 grid on the held-out conditions with the 128^3 ensemble row (conf/ensemble/patchgan128.yaml);
 # prints both report folders.
 demo: $(STAMP)
 	$(PY) -m surrogates.data demo --resolution $(DATA_RES) --out $(DATASET)
-	$(PY) evaluate.py dataset=$(DATASET) resolution=$(DATA_RES) eval.run_name=demo $(DEMO_ARGS)
+	$(PY) evaluate.py dataset=$(DATASET) resolution=$(DATA_RES) eval.run_name=demo +ensemble=patchgan_warmup2 $(DEMO_ARGS)
 	$(PY) -m surrogates.data demo --resolution 128 --out data/synthetic_128.h5
 	$(PY) evaluate.py dataset=data/synthetic_128.h5 resolution=128 eval.run_name=demo_128 eval.compare_train=false eval.paper_heuristic=false eval.tie_break_samples=3 +ensemble=patchgan128 $(DEMO_ARGS)
 
