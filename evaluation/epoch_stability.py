@@ -27,7 +27,10 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-EPOCH_NAME = re.compile(r"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?(?P<combine>\.[a-z0-9_]+)?$")
+from .ensembles import COMBINES
+
+# an ensemble row is named <name>.<combine> (evaluation.ensembles)
+EPOCH_NAME = re.compile(rf"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?(?P<combine>\.(?:{'|'.join(COMBINES)}))?$")
 
 
 @dataclass(frozen=True)
