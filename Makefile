@@ -8,7 +8,7 @@ DATA_RES ?= 64
 DATASET ?= data/synthetic_$(DATA_RES).h5
 DEMO_ARGS ?=
 
-.PHONY: demo test test-fast install clean-venv
+.PHONY: demo test test-fast install clean-venv openfoam
 
 install: $(STAMP)
 
@@ -21,6 +21,11 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# Debian's OpenFOAM (v1912), the engine of `python -m surrogates.data rans`; a no-op when present.
+openfoam:
+	@command -v simpleFoam >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openfoam >/dev/null; }
+	@command -v simpleFoam >/dev/null && echo "OpenFOAM: $$(command -v simpleFoam)"
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"

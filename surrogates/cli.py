@@ -11,7 +11,11 @@ from typing import Callable, Iterator
 
 # Errors the code raises on purpose for bad input (each message names the file or option), the
 # OS's answers about files (missing, not writable, disk full) and a training loss gone NaN.
-EXPECTED = (ValueError, OSError, KeyError, ImportError, FloatingPointError)
+class ExternalToolError(RuntimeError):
+    """An external program (the CFD solver) missing or failing; the message names the step and case."""
+
+
+EXPECTED = (ValueError, OSError, KeyError, ImportError, FloatingPointError, ExternalToolError)
 
 
 def one_line(exc: BaseException) -> str:

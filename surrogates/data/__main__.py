@@ -1,9 +1,11 @@
-"""Command line: ``python -m surrogates.data {synth,import-wakeset,summary,demo,figure,vtk}``."""
+"""Command line: ``python -m surrogates.data {synth,rans,import-wakeset,summary,demo,figure,vtk}``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+
+import numpy as np
 
 from ..cli import run_cli
 from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, default_workers, summarise
@@ -20,6 +22,25 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
     s.add_argument("--dtype", choices=("float16", "float32"), default="float16")
     s.add_argument("--workers", type=int, default=default_workers(), help="processes (default: 2 where there are 2 cores)")
+
+    r = sub.add_parser("rans", help="build a RANS dataset with OpenFOAM (simpleFoam, k-omega SST): docs/rans.md")
+    r.add_argument("--resolution", type=int, default=128, help="voxels per axis of the file written")
+    r.add_argument("--out", default=None, help="dataset file (needed unless --shard)")
+    r.add_argument("--speeds", default="0.5:5.0:0.5", help="LO:HI:STEP m/s, inclusive")
+    r.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
+    r.add_argument("--mesh", choices=("coarse", "medium", "fine"), default="medium")
+    r.add_argument("--cases", default="outputs/rans_cases", help="folder of the case folders (kept; a rerun resumes)")
+    r.add_argument("--workers", type=int, default=default_workers(), help="cases solved at once (one heading each)")
+    r.add_argument("--procs", type=int, default=1, help="MPI ranks per case (serial is faster on 2 cores)")
+    r.add_argument("--shard", default=None, help="i/n: solve the i-th of n blocks of conditions (no file unless all are done)")
+    r.add_argument("--residual", type=float, default=1e-4, help="converged: every initial residual below this")
+    r.add_argument("--max-iterations", type=int, default=1000)
+    r.add_argument("--sample", default="64,128", help="resolutions every case is averaged onto")
+    r.add_argument("--timeout", type=float, default=3600.0, help="seconds one solver run may take")
+    r.add_argument("--keep-fields", action="store_true", help="keep each case's mesh and time folders")
+    r.add_argument("--retry-failed", action="store_true", help="solve again the conditions that did not converge")
+    r.add_argument("--no-vectors", action="store_true", help="leave velocity_vector out of the file")
+    r.add_argument("--dtype", choices=("float16", "float32"), default="float16")
 
     w = sub.add_parser("import-wakeset", help="import WAKESET Fluent CSV exports")
     w.add_argument("root")
@@ -59,6 +80,8 @@ def _run(a) -> int:
         path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True, workers=a.workers)
         print(f"wrote {path} in {secs:.1f} s")
         print(summarise(path).text())
+    elif a.cmd == "rans":
+        return _rans(a)
     elif a.cmd == "import-wakeset":
         from .wakeset import import_wakeset
 
@@ -87,6 +110,41 @@ def _run(a) -> int:
         from .figures import slice_figure
 
         print(f"wrote {slice_figure(a.out, a.resolution)}")
+    return 0
+
+
+def _rans(a) -> int:
+    from .rans.build import plan_conditions, run_conditions, write_rans_dataset
+    from .rans.case import CaseSettings
+
+    if a.out is None and a.shard is None:
+        raise ValueError("--out: expected a dataset file path (only --shard runs may leave it out)")
+    sample = sorted({int(v) for v in a.sample.split(",")}) if a.sample else []
+    if a.resolution not in sample:
+        raise ValueError(f"--resolution {a.resolution}: expected one of --sample {a.sample}")
+    if any(r < 8 or r > 256 for r in sample):
+        raise ValueError(f"--sample: expected resolutions in 8..256, got {a.sample}")
+    settings = CaseSettings(mesh=a.mesh, residual=a.residual, max_iterations=a.max_iterations, procs=a.procs)
+    pairs = plan_conditions(a.speeds, a.angles, a.shard)
+    provs = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,
+                           keep_fields=a.keep_fields, retry_failed=a.retry_failed, timeout=a.timeout)
+    bad = [p for p in provs.values() if not p.get("converged")]
+    for p in bad:
+        print(f"left out: U={p['speed']:g} m/s, angle={p['angle']:g} deg: {p.get('failure', 'not converged')}")
+    walls = [p["wall_s"] for p in provs.values() if p.get("converged") and "wall_s" in p]
+    if walls:
+        print(f"{len(walls)} converged, wall time per condition {np.median(walls):.0f} s median "
+              f"({min(walls):.0f}-{max(walls):.0f} s)")
+    if a.out is None:
+        return 0
+    if a.shard is not None:
+        everything = plan_conditions(a.speeds, a.angles)
+        if len(everything) != len(pairs):
+            pairs = everything
+    path, left_out = write_rans_dataset(a.out, a.cases, pairs, settings, a.resolution, dtype=a.dtype,
+                                        vectors=not a.no_vectors)
+    print(f"wrote {path}: {len(pairs) - len(left_out)} of {len(pairs)} conditions" + (f", {len(left_out)} left out" if left_out else ""))
+    print(summarise(path).text())
     return 0
 
 

@@ -1,0 +1,179 @@
+"""One OpenFOAM case folder per condition, written from the template kept beside this module.
+
+Template files hold ``@@KEY@@`` placeholders (OpenFOAM's own ``$var`` macros stay untouched);
+:func:`render` refuses a file that still holds one after filling, so a template and its keys never
+drift apart silently.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..geometry import DOMAIN_M, Grid, HullGeometry
+from .hull_stl import hull_triangles, section_area, write_stl
+
+TEMPLATE = Path(__file__).with_name("template")
+NU_WATER = 1.0e-6  # m^2/s, kinematic viscosity (SPEC: water)
+RHO_WATER = 1025.16  # kg/m^3, the planner's density
+TURBULENCE_INTENSITY = 0.01  # inflow k = 1.5 (I U)^2
+VISCOSITY_RATIO = 100.0  # inflow nut / nu
+BACKGROUND_CELLS = 32  # 4.84 m: levels 1 and 2 are the 64^3 and 128^3 voxels
+_PLACEHOLDER = re.compile(r"@@([A-Z0-9_]+)@@")
+
+
+@dataclass(frozen=True)
+class MeshLevels:
+    """Octree refinement levels (halvings of the 4.84 m background cell: 3 is 0.61 m)."""
+
+    hull: int  # cells touching the hull (within 0.45 m)
+    hull_near: int  # within 1.5 m of the hull
+    wake: int  # box 5 m around the hull and the 4 m near-wake cylinders
+    far: int  # the 8 m cylinders from bow, midship and stern along the inflow
+
+
+MESHES = {
+    "coarse": MeshLevels(hull=5, hull_near=4, wake=2, far=1),
+    "medium": MeshLevels(hull=5, hull_near=4, wake=3, far=2),
+    "fine": MeshLevels(hull=5, hull_near=4, wake=4, far=2),
+}
+
+
+@dataclass(frozen=True)
+class CaseSettings:
+    """Everything but the condition that decides a case: mesh, residual target, iteration cap."""
+
+    mesh: str = "medium"
+    residual: float = 1e-4  # every initial residual below this = converged
+    max_iterations: int = 1000
+    procs: int = 1  # MPI ranks per case (serial is faster on 2 cores: docs/rans.md)
+
+    def __post_init__(self) -> None:
+        if self.mesh not in MESHES:
+            raise ValueError(f"mesh: expected one of {sorted(MESHES)}, got {self.mesh!r}")
+        if not (0 < self.residual < 1):
+            raise ValueError(f"residual: expected a target in (0, 1), got {self.residual!r}")
+        if int(self.max_iterations) != self.max_iterations or self.max_iterations < 10:
+            raise ValueError(f"max_iterations: expected a whole number >= 10, got {self.max_iterations!r}")
+        if int(self.procs) != self.procs or self.procs < 1:
+            raise ValueError(f"procs: expected a whole number >= 1, got {self.procs!r}")
+
+
+def inflow_direction(angle_deg: float) -> np.ndarray:
+    """Unit vector of the free stream (3,) for heading ``angle_deg``: the water moves towards +y."""
+    a = math.radians(angle_deg)
+    return np.array([math.cos(a), math.sin(a), 0.0])
+
+
+def freestream(speed: float) -> dict[str, float]:
+    """Inflow turbulence: k (m^2/s^2), omega (1/s), nut (m^2/s) for speed ``speed`` m/s."""
+    k = 1.5 * (TURBULENCE_INTENSITY * speed) ** 2
+    nut = VISCOSITY_RATIO * NU_WATER
+    return {"k": k, "omega": k / nut, "nut": nut}
+
+
+def _vec(v) -> str:
+    return " ".join(f"{float(c):.6g}" for c in v)
+
+
+def _exit_length(start: np.ndarray, d: np.ndarray, half: float) -> float:
+    """Distance from ``start`` along unit ``d`` to the cube's face (the domain exit)."""
+    ts = [(math.copysign(half, c) - s) / c for s, c in zip(start, d) if abs(c) > 1e-12]
+    return min(t for t in ts if t > 0)
+
+
+def mesh_values(angle: float, levels: MeshLevels, hull: HullGeometry = HullGeometry()) -> dict[str, str]:
+    """Placeholder values of blockMeshDict and snappyHexMeshDict for one heading."""
+    half = 0.5 * DOMAIN_M
+    d = inflow_direction(angle)
+    bow, mid, stern = (np.array([x, 0.0, 0.0]) for x in (hull.bow_x, 0.0, hull.stern_x))
+    ends = {name: p + d * _exit_length(p, d, half) for name, p in (("bow", bow), ("mid", mid), ("stern", stern))}
+    pad = 5.0
+    lo = np.array([hull.bow_x - pad, -0.5 * hull.beam - pad, -0.5 * hull.depth - pad])
+    hi = np.array([hull.stern_x + pad, 0.5 * hull.beam + pad, 0.5 * hull.depth + pad])
+    # the level-1 box reaches the exit faces on the wake side (+x, and +y for a deflected wake)
+    ob_lo, ob_hi = np.array([-40.0, -30.0, -20.0]), np.array([half, half, 20.0])
+    return {
+        "X0": f"{-half:g}", "Y0": f"{-half:g}", "Z0": f"{-half:g}",
+        "X1": f"{half:g}", "Y1": f"{half:g}", "Z1": f"{half:g}",
+        "CELLS": str(BACKGROUND_CELLS),
+        "HB_MIN": _vec(lo), "HB_MAX": _vec(hi),
+        "BOW": _vec(bow), "MID": _vec(mid), "STERN": _vec(stern),
+        "BOW_END": _vec(ends["bow"]), "MID_END": _vec(ends["mid"]), "WAKE_END": _vec(ends["stern"]),
+        "WAKE_R": "4", "FAR_R": "8",
+        "OB_MIN": _vec(ob_lo), "OB_MAX": _vec(ob_hi),
+        "HULL_LEVEL": str(levels.hull), "HULL_NEAR_LEVEL": str(levels.hull_near),
+        "WAKE_LEVEL": str(levels.wake), "FAR_LEVEL": str(levels.far),
+        # a point in the water, off every cell face and refinement boundary
+        "INSIDE": "50.1234 -60.4321 30.5678",
+    }
+
+
+def flow_values(speed: float, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry()) -> dict[str, str]:
+    """Placeholder values of the solver dictionaries and the initial fields for one condition."""
+    d = inflow_direction(angle)
+    lift = np.array([-d[1], d[0], 0.0])  # in the horizontal plane, normal to the inflow
+    fs = freestream(speed)
+    u = d * speed
+    return {
+        "END_TIME": str(int(settings.max_iterations)), "RESIDUAL": f"{settings.residual:g}",
+        "SPEED": f"{speed:g}", "DRAG_DIR": _vec(d), "LIFT_DIR": _vec(lift),
+        "LREF": f"{hull.length:g}", "AREF": f"{section_area(hull):.6g}",
+        "PROCS": str(int(settings.procs)), "NU": f"{NU_WATER:g}",
+        "U_VEC": _vec(u), "K_INF": f"{fs['k']:.6g}", "OMEGA_INF": f"{fs['omega']:.6g}", "NUT_INF": f"{fs['nut']:.6g}",
+        "U_INTERNAL": f"uniform ({_vec(u)})", "P_INTERNAL": "uniform 0",
+        "K_INTERNAL": f"uniform {fs['k']:.6g}", "OMEGA_INTERNAL": f"uniform {fs['omega']:.6g}",
+        "NUT_INTERNAL": f"uniform {fs['nut']:.6g}",
+    }
+
+
+def render(text: str, values: dict[str, str], name: str) -> str:
+    """``text`` with every ``@@KEY@@`` replaced; a key without a value is an error naming ``name``."""
+    missing = sorted(set(_PLACEHOLDER.findall(text)) - set(values))
+    if missing:
+        raise KeyError(f"template {name}: no value for {', '.join(missing)}")
+    return _PLACEHOLDER.sub(lambda m: values[m.group(1)], text)
+
+
+def write_template(case: Path, values: dict[str, str], parts: tuple[str, ...]) -> None:
+    """Render the template files under ``parts`` (e.g. ``("system", "0")``) into ``case``."""
+    for part in parts:
+        for src in sorted((TEMPLATE / part).iterdir()):
+            dst = case / part / src.name
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            dst.write_text(render(src.read_text(), values, f"{part}/{src.name}"))
+
+
+def write_mesh_case(case: Path, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry()) -> Path:
+    """A case folder that meshes heading ``angle`` (system/ and the hull STL); returns it."""
+    case = Path(case)
+    values = {**flow_values(1.0, angle, settings, hull), **mesh_values(angle, MESHES[settings.mesh], hull)}
+    write_template(case, values, ("system", "constant"))
+    tri = case / "constant" / "triSurface"
+    tri.mkdir(parents=True, exist_ok=True)
+    write_stl(tri / "hull.stl", hull_triangles(hull))
+    return case
+
+
+def write_flow_case(case: Path, mesh_case: Path, speed: float, angle: float, settings: CaseSettings,
+                    hull: HullGeometry = HullGeometry()) -> Path:
+    """A solver case for (``speed`` m/s, ``angle`` deg) on the mesh of ``mesh_case``."""
+    case = Path(case)
+    values = {**flow_values(speed, angle, settings, hull), **mesh_values(angle, MESHES[settings.mesh], hull)}
+    write_template(case, values, ("system", "constant", "0"))
+    src = Path(mesh_case) / "constant" / "polyMesh"
+    dst = case / "constant" / "polyMesh"
+    if dst.exists():
+        shutil.rmtree(dst)
+    shutil.copytree(src, dst)
+    return case
+
+
+def voxel_grids(resolutions) -> list[Grid]:
+    """The planning grids the cells are averaged into (the 155 m cube, hull centred)."""
+    return [Grid(int(r)) for r in resolutions]

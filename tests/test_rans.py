@@ -1,0 +1,306 @@
+"""The OpenFOAM RANS pipeline: hull surface, case writer, reader, sampler, conditions and resume.
+
+Everything here but the last test runs without OpenFOAM (fixtures written by OpenFOAM itself are
+in tests/fixtures/openfoam_cube); the last runs the real solver and is marked slow."""
+
+import json
+import os
+import re
+import shutil
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
+from surrogates.data.rans import build, case, hull_stl, sampling, solver
+
+FIXTURE = Path(__file__).parent / "fixtures" / "openfoam_cube"
+
+
+def test_hull_surface_is_closed_outward_and_holds_the_hull_volume():
+    hull = HullGeometry()
+    tri = hull_stl.hull_triangles(hull)
+    edges = Counter()
+    for t in np.round(tri, 9):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            edges[tuple(sorted((tuple(t[a]), tuple(t[b]))))] += 1
+    assert set(edges.values()) == {2}  # every edge shared by exactly two triangles: closed
+    vol = hull_stl.enclosed_volume(tri)
+    assert vol > 0  # outward normals
+    assert vol == pytest.approx(hull_stl.hull_volume(hull), rel=3e-3)
+    lo, hi = tri.reshape(-1, 3).min(0), tri.reshape(-1, 3).max(0)
+    np.testing.assert_allclose(lo, [hull.bow_x, -hull.beam / 2, -hull.depth / 2], atol=2e-3)
+    np.testing.assert_allclose(hi, [hull.stern_x, hull.beam / 2, hull.depth / 2], atol=2e-3)
+
+
+def test_stl_round_trips_as_text(tmp_path):
+    tri = hull_stl.hull_triangles(stations=8, around=8)
+    text = hull_stl.write_stl(tmp_path / "hull.stl", tri).read_text()
+    assert text.startswith("solid hull") and text.rstrip().endswith("endsolid hull")
+    assert text.count("facet normal") == len(tri)
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0, 50.0])
+def test_case_writer_fills_every_placeholder_and_points_the_inflow(tmp_path, angle):
+    settings = case.CaseSettings(mesh="medium")
+    mesh = case.write_mesh_case(tmp_path / "mesh", angle, settings)
+    (mesh / "constant" / "polyMesh").mkdir()
+    flow = case.write_flow_case(tmp_path / "flow", mesh, 2.5, angle, settings)
+    for f in list(flow.rglob("*")) + list(mesh.rglob("*")):
+        if f.is_file() and f.suffix != ".stl":
+            assert "@@" not in f.read_text(), f
+    d = case.inflow_direction(angle)
+    u_text = (flow / "0" / "U").read_text()
+    assert f"uniform ({d[0] * 2.5:.6g} {d[1] * 2.5:.6g} 0)" in u_text
+    ctrl = (flow / "system" / "controlDict").read_text()
+    drag, lift = (np.array(re.search(rf"^\s*{k}\s+\(([^)]*)\)", ctrl, re.M).group(1).split(), float)
+                  for k in ("dragDir", "liftDir"))
+    assert abs(drag @ lift) < 1e-6  # forceCoeffs would otherwise orthogonalise dragDir silently
+    np.testing.assert_allclose(drag, d, atol=1e-6)
+    snappy = (mesh / "system" / "snappyHexMeshDict").read_text()
+    assert "mode distance" in snappy and "addLayers       false" in snappy
+    block = (mesh / "system" / "blockMeshDict").read_text()
+    assert "(-77.5 -77.5 -77.5)" in block and "(32 32 32)" in block
+    values = case.mesh_values(angle, case.MESHES["medium"])
+    end = np.array([float(v) for v in values["WAKE_END"].split()])
+    assert np.isclose(np.abs(end).max(), 77.5)  # the near-wake cylinder reaches the exit face
+
+
+def test_template_without_a_value_names_the_file_and_key():
+    with pytest.raises(KeyError, match="system/x: no value for SPEED"):
+        case.render("magUInf @@SPEED@@;", {}, "system/x")
+
+
+@pytest.mark.parametrize("kw,match", [({"mesh": "huge"}, "mesh"), ({"residual": 0}, "residual"),
+                                      ({"max_iterations": 2.5}, "max_iterations"), ({"procs": 0}, "procs")])
+def test_case_settings_refuse_bad_values(kw, match):
+    with pytest.raises(ValueError, match=match):
+        case.CaseSettings(**kw)
+
+
+def test_freestream_turbulence_is_one_percent_and_viscosity_ratio_100():
+    fs = case.freestream(2.0)
+    assert fs["k"] == pytest.approx(1.5 * (0.02) ** 2)
+    assert fs["nut"] / case.NU_WATER == pytest.approx(100.0)
+    assert fs["k"] / fs["omega"] == pytest.approx(fs["nut"])
+
+
+def test_reader_reads_openfoam_binary_fields():
+    cells = solver.load_cells(FIXTURE)
+    assert cells.volumes.shape == (12,)
+    np.testing.assert_allclose(cells.volumes, 0.5)  # OpenFOAM wrote V as uniform: broadcast
+    a = np.array([1.0, 0.2, -0.1])
+    b = np.array([[0.1, 0.02, 0.0], [0.0, -0.05, 0.03], [0.01, 0.0, 0.2]])
+    np.testing.assert_allclose(cells.velocity, a + cells.centres @ b, atol=1e-10)
+    assert {tuple(c) for c in cells.centres} == {(x + 0.5, y + 0.5, z + 0.25) for x in range(3) for y in range(2) for z in (0, 0.5)}
+    # zeroGradient walls bias the boundary cells' gradient; its x-row is still dU/dx of the field
+    np.testing.assert_allclose(cells.gradient[:, 0, 0].mean(), 0.1, rtol=0.35)
+
+
+def test_reader_names_a_missing_field(tmp_path):
+    for name in ("C", "V", "U"):
+        shutil.copy(FIXTURE / name, tmp_path / name)
+    with pytest.raises(solver.OpenFOAMError, match=r"grad\(U\) was not written"):
+        solver.load_cells(tmp_path)
+
+
+def _lattice(n: int, fn, refine=None) -> sampling.CellField:
+    """An n^3 cubic lattice over the 155 m cube, cells in ``refine`` split into 8; u = fn(x)."""
+    h = 155.0 / n
+    c = (np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) * h - 77.5
+    e = np.full(len(c), h)
+    if refine is not None:
+        sel = refine(c)
+        off = (np.stack(np.meshgrid(*[[-0.25, 0.25]] * 3, indexing="ij"), -1).reshape(-1, 3)) * h
+        kids = (c[sel][:, None, :] + off[None]).reshape(-1, 3)
+        c = np.concatenate([c[~sel], kids])
+        e = np.concatenate([e[~sel], np.full(len(kids), h / 2)])
+    u, g = fn(c)
+    return sampling.CellField(centres=c, volumes=e**3, velocity=u, gradient=g)
+
+
+def _linear(c):
+    a = np.array([2.0, 0.3, -0.1])
+    b = np.array([[1e-3, 2e-3, 0.0], [0.0, -1e-3, 5e-4], [3e-4, 0.0, 2e-3]])
+    return a + c @ b, np.broadcast_to(b, (len(c), 3, 3)).copy()
+
+
+@pytest.mark.parametrize("n,R", [(16, 64), (32, 64), (32, 128), (64, 64)])
+def test_sampler_reproduces_a_linear_field_exactly(n, R):
+    cells = _lattice(n, _linear, refine=lambda c: np.abs(c).max(1) < 20)
+    grid = Grid(R)
+    vf = sampling.average_cells(cells, grid, np.zeros((R,) * 3, bool))
+    want, _ = _linear(grid.points().reshape(-1, 3))
+    np.testing.assert_allclose(vf.vector.reshape(3, -1).T, want, atol=1e-9)
+    np.testing.assert_allclose(vf.speed.reshape(-1), np.linalg.norm(want, axis=1), rtol=1e-6)
+    np.testing.assert_allclose(vf.fluid_fraction, 1.0, atol=1e-9)
+
+
+def test_sampler_averages_small_cells_by_volume_and_fills_cell_free_water():
+    R = 64
+    grid = Grid(R)
+    cells = _lattice(128, lambda c: (np.tile([1.0, 0.0, 0.0], (len(c), 1)) * (1 + (c[:, :1] > 0)),
+                                     np.zeros((len(c), 3, 3))))
+    keep = np.ones(len(cells.volumes), bool)
+    hole = np.flatnonzero(_voxel_of(cells.centres, grid) == _flat(grid, (40, 32, 32)))
+    keep[hole] = False  # a water voxel no cell reaches: its neighbours' mean
+    half = np.flatnonzero(_voxel_of(cells.centres, grid) == _flat(grid, (10, 10, 10)))
+    keep[half[:4]] = False  # half the water of one voxel is hull material: the rest is averaged
+    cells = sampling.CellField(cells.centres[keep], cells.volumes[keep], cells.velocity[keep], cells.gradient[keep])
+    solid = np.zeros((R,) * 3, bool)
+    solid[0, 0, 0] = True
+    vf = sampling.average_cells(cells, grid, solid)
+    assert vf.filled == 1
+    assert vf.speed[40, 32, 32] == pytest.approx(2.0)
+    assert vf.fluid_fraction[10, 10, 10] == pytest.approx(0.5)
+    assert vf.speed[10, 10, 10] == pytest.approx(1.0)
+    assert vf.speed[0, 0, 0] == 0.0  # solid voxels hold zero
+    # x = 0 is a voxel face: the voxels either side hold 1 and 2 m/s, no mixing
+    assert vf.speed[31, 5, 5] == pytest.approx(1.0) and vf.speed[32, 5, 5] == pytest.approx(2.0)
+
+
+def _voxel_of(points, grid):
+    return sampling._voxel_index(points, grid)
+
+
+def _flat(grid, ijk):
+    R = grid.resolution
+    return (ijk[0] * R + ijk[1]) * R + ijk[2]
+
+
+def test_cell_field_refuses_bad_arrays():
+    with pytest.raises(ValueError, match="non-finite"):
+        sampling.CellField(np.zeros((1, 3)), np.ones(1), np.full((1, 3), np.nan), np.zeros((1, 3, 3)))
+    with pytest.raises(ValueError, match="volumes"):
+        sampling.CellField(np.zeros((1, 3)), np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3, 3)))
+
+
+def test_conditions_are_sharded_into_disjoint_blocks_that_cover_the_set():
+    full = build.plan_conditions("0.5:5.0:0.5", "0:50:5")
+    assert len(full) == 110
+    shards = [build.plan_conditions("0.5:5.0:0.5", "0:50:5", f"{i}/3") for i in range(3)]
+    assert sum(shards, []) == full
+    for bad in ("3/3", "a/b", "1", "-1/2"):
+        with pytest.raises(ValueError, match="--shard"):
+            build.plan_conditions("1", "0", bad)
+
+
+def test_schedule_meshes_each_heading_in_the_first_round_and_spans_speeds_early():
+    pairs = build.plan_conditions("0.5:5.0:0.5", "0:50:5")
+    order = build.schedule(pairs)
+    assert sorted(order) == sorted(pairs)
+    assert len({a for _, a in order[:11]}) == 11
+    first_speeds = {s for s, _ in order[:33]}
+    assert min(first_speeds) == 0.5 and max(first_speeds) == 5.0
+
+
+def test_missing_solver_is_one_line(monkeypatch, tmp_path, capsys):
+    from surrogates.data.__main__ import main
+
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(solver.OpenFOAMError, match="OpenFOAM not found.*make openfoam"):
+        solver.require_openfoam()
+    assert main(["rans", "--speeds", "2", "--angles", "0", "--cases", str(tmp_path / "c"), "--out", str(tmp_path / "x.h5")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "OpenFOAM not found" in err[0]
+    assert not (tmp_path / "x.h5").exists()
+
+
+def _fake_done(root: Path, speed: float, angle: float, R: int, converged=True, failure=None):
+    c = root / build.condition_name(speed, angle)
+    c.mkdir(parents=True)
+    grid = Grid(R)
+    solid = voxelise_hull(grid)
+    v = np.where(solid, 0.0, speed * (1 + 0.01 * np.sin(grid.points()[..., 0] / 10))).astype(np.float32)
+    if converged:
+        np.savez_compressed(c / "voxels.npz", **{f"speed_{R}": v, f"vector_{R}": np.stack([v, 0 * v, 0 * v])})
+    prov = {"speed": speed, "angle": angle, "converged": converged, "cells": 10, "iterations": 100,
+            "solver": "OpenFOAM v1912-patch1 simpleFoam kOmegaSST", "wall_s": 1.0, "filled_voxels": {str(R): 0}}
+    if failure:
+        prov["failure"] = failure
+    (c / "provenance.json").write_text(json.dumps(prov))
+
+
+def test_dataset_leaves_out_and_lists_unconverged_conditions(tmp_path):
+    from surrogates.data.dataset import load_dataset
+
+    settings = case.CaseSettings()
+    root = tmp_path / "cases" / settings.mesh
+    _fake_done(root, 1.0, 0.0, 32)
+    _fake_done(root, 2.0, 0.0, 32, converged=False, failure="not converged in 1000 iterations")
+    pairs = [(1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
+    path, left_out = build.write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", pairs, settings, 32)
+    assert len(left_out) == 2
+    assert "not converged in 1000" in left_out[0] and "not solved yet" in left_out[1]
+    with load_dataset(path) as ds:
+        assert ds.n_conditions == 1 and ds.source == "openfoam-v1912-simpleFoam-kOmegaSST"
+        assert ds.has_vectors
+        assert ds.metadata["left_out"] == left_out
+        assert ds.metadata["conditions"][0]["iterations"] == 100
+    with pytest.raises(ValueError, match="no field at 64"):
+        build.write_rans_dataset(tmp_path / "r64.h5", tmp_path / "cases", pairs, settings, 64)
+    with pytest.raises(ValueError, match="no converged condition"):
+        build.write_rans_dataset(tmp_path / "r2.h5", tmp_path / "cases", [(2.0, 0.0)], settings, 32)
+    assert not (tmp_path / "r2.h5").exists()
+
+
+def test_resume_skips_done_conditions_and_redoes_killed_ones(tmp_path):
+    root = tmp_path / "medium"
+    _fake_done(root, 1.0, 0.0, 32)
+    _fake_done(root, 2.0, 0.0, 32, converged=False, failure="diverged")
+    (root / build.condition_name(3.0, 0.0)).mkdir()  # killed mid-solve: no provenance
+    assert not build._needs_solving(root / build.condition_name(1.0, 0.0), retry_failed=False)
+    assert not build._needs_solving(root / build.condition_name(2.0, 0.0), retry_failed=False)
+    assert build._needs_solving(root / build.condition_name(2.0, 0.0), retry_failed=True)
+    assert build._needs_solving(root / build.condition_name(3.0, 0.0), retry_failed=False)
+    os.remove(root / build.condition_name(1.0, 0.0) / "voxels.npz")  # a converged case whose fields were lost
+    assert build._needs_solving(root / build.condition_name(1.0, 0.0), retry_failed=False)
+
+
+def test_solver_tables_are_read_by_column_name(tmp_path):
+    info = tmp_path / "postProcessing" / "solverInfo" / "0"
+    info.mkdir(parents=True)
+    cols = "Time U_solver Ux_initial Ux_final Ux_iters Uy_initial Uy_final Uy_iters Uz_initial Uz_final Uz_iters U_converged " \
+           "p_solver p_initial p_final p_iters p_converged k_solver k_initial k_final k_iters k_converged " \
+           "omega_solver omega_initial omega_final omega_iters omega_converged"
+    row = "120 s 5e-5 1e-6 3 9e-5 1e-6 3 2e-4 1e-6 3 false G 1e-6 1e-8 2 true s 2e-5 1e-7 2 true s 1e-6 1e-8 2 true"
+    (info / "solverInfo.dat").write_text(f"# Solver information\n# {cols}\n{row}\n")
+    fc = tmp_path / "postProcessing" / "forceCoeffs" / "0"
+    fc.mkdir(parents=True)
+    (fc / "coefficient.dat").write_text("# Time Cm Cd Cl Cl(f) Cl(r)\n120 0.01 0.17 -0.002 0 0\n")
+    rep = solver.solve_report(tmp_path, 1e-4)
+    assert rep.iterations == 120 and rep.residuals["U"] == pytest.approx(2e-4)
+    assert not rep.converged  # Uz is above the target
+    assert rep.cd == pytest.approx(0.17)
+
+
+needs_openfoam = pytest.mark.skipif(shutil.which("simpleFoam") is None,
+                                    reason="OpenFOAM is not installed (make openfoam installs it)")
+
+
+@pytest.mark.slow
+@needs_openfoam
+def test_real_case_meshes_solves_flags_and_resumes(tmp_path):
+    """A coarse-mesh condition that converges, and one capped at 15 iterations that does not."""
+    settings = case.CaseSettings(mesh="coarse")
+    cases = tmp_path / "cases"
+    provs = build.run_conditions(cases, [(2.0, 10.0)], settings, workers=1, progress=False, resolutions=(32, 64))
+    p = provs[(2.0, 10.0)]
+    assert p["converged"], p
+    assert p["cells"] > 20000 and p["iterations"] < 1000
+    assert 0.1 < p["cd"] < 0.6  # a streamlined hull at 10 deg (0.17 at 0 deg on the medium mesh)
+    capped = case.CaseSettings(mesh="coarse", max_iterations=15)
+    provs = build.run_conditions(cases, [(2.0, 10.0), (3.0, 10.0)], capped, workers=1, progress=False, resolutions=(32, 64))
+    assert provs[(2.0, 10.0)] == p  # resumed: not solved again
+    bad = provs[(3.0, 10.0)]
+    assert not bad["converged"] and "not converged in 15 iterations" in bad["failure"]
+    assert bad["restart_from_speed"] == 2.0
+    path, left = build.write_rans_dataset(tmp_path / "r.h5", cases, [(2.0, 10.0), (3.0, 10.0)], settings, 64)
+    assert len(left) == 1 and "U=3" in left[0]
+    from surrogates.data.dataset import load_dataset
+
+    with load_dataset(path) as ds:
+        v = ds.velocity[0][~ds.solid] / 2.0
+        assert 0.85 < v.min() < 1.0 and 1.0 < v.max() < 1.4 and abs(v.mean() - 1.0) < 0.01
