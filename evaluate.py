@@ -23,4 +23,10 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    import sys
+
+    from surrogates.names import check_overrides
+
+    with one_line_errors("evaluate.py"):
+        check_overrides(sys.argv[1:], ("eval.run_name",))  # before Hydra makes the run folder
     main()

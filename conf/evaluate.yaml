@@ -21,7 +21,7 @@ ensemble: {}                   # name -> {ckpt: [paths or globs], latents: 1, se
 
 eval:
   run_name: default
-  run_dir: ${paths.root_dir}/outputs/evaluate/${eval.run_name}
+  run_dir: ${paths.root_dir}/outputs/evaluate/${label:${eval.run_name}}   # run_name: a label, never a path
   speeds: null                 # "LO:HI:STEP" (quoted) subset of the dataset's speeds (m/s), null = all
   angles: null
   n_starts: 36

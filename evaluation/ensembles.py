@@ -145,11 +145,14 @@ class EnsembleSource:
 def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str = "32") -> list[EnsembleSource]:
     """``ensemble`` config -> rows: ``{name: {ckpt: [paths or globs], latents: 1, seed: 0,
     combine: [expected_energy, mean_field, risk_q90]}}``; each (name, combine) is a row."""
+    from surrogates.names import check_name
+
     rows: list[EnsembleSource] = []
     for name, e in (spec or {}).items():
         if e is None:
             continue
         where = f"ensemble.{name}"
+        check_name(name, f"{where}: the ensemble's name")
         if not hasattr(e, "get") or e.get("ckpt") is None:
             raise ValueError(f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)")
         unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine"}

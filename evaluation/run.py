@@ -50,9 +50,12 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
     field_sources = list(sources)
+    from surrogates.names import check_name, check_unique
+
     for name, path in (cfg.get("path_nn") or {}).items():
         if path:
-            sources.append(PathNNSource(str(name), str(path)))
+            sources.append(PathNNSource(check_name(name, f"path_nn.{name}"), str(path)))
+    check_unique([s.name for s in sources], "ckpt, ensemble and path_nn rows")
     fid = cfg.get("fid_encoder")
     fid_status = "off (fid_encoder=null)" if not fid else f"missing ({fid} not found; train one with python train.py model=fid_encoder)" if not Path(fid).is_file() else "loaded"
     if fid and Path(fid).is_file():

@@ -32,10 +32,13 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: st
         paths += [h for h in hits if h not in paths]
     if paths and not Path(slice_ckpt).is_file():
         raise FileNotFoundError(f"slice_ckpt: {slice_ckpt} not found; train it with python train.py model=slice2d")
+    from surrogates.names import check_name
+
     names = []
     for p in paths:
         hp = read_checkpoint(p).get("hyper_parameters", {})
-        names.append(str(hp.get("name", Path(p).parent.name)))
+        where = f"{p}: hyper_parameters.name" if "name" in hp else f"{p}: its folder name (no hyper_parameters.name)"
+        names.append(check_name(hp.get("name", Path(p).parent.name), where))
     # unique names that do not depend on which other checkpoints are evaluated alongside: the
     # model name alone when it is unique, else with the file stem, and with the run folder
     # (outputs/train/<model>/<time>/checkpoints/<stem>.ckpt) when one model has several runs
@@ -48,7 +51,7 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: st
             full.append(f"{n}_{Path(p).stem}")
         else:
             full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
-    return [CheckpointSource(n, slice_ckpt, p, device, precision=precision) for n, p in zip(full, paths)]
+    return [CheckpointSource(check_name(n, f"{p}: row name"), slice_ckpt, p, device, precision=precision) for n, p in zip(full, paths)]
 
 
 def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:

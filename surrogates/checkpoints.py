@@ -7,6 +7,7 @@ hyperparameters through :func:`surrogates.config.instantiate_safe` (our classes 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import torch
@@ -19,10 +20,37 @@ class CheckpointError(ValueError):
     pass
 
 
+# Tensors a checkpoint may unpack to (bytes): the largest shipped one holds 18 MB; a 1000:1
+# deflated zip entry could otherwise ask for gigabytes before anything is checked.
+MAX_CHECKPOINT_BYTES = int(os.environ.get("WAKEPLAN_MAX_CHECKPOINT_BYTES", 2 * 1024**3))
+
+
+def check_unpacked_size(path: Path, budget: int | None = None) -> int:
+    """The bytes a torch zip checkpoint unpacks to, read from its directory before any entry is
+    inflated; CheckpointError when over ``budget`` (WAKEPLAN_MAX_CHECKPOINT_BYTES)."""
+    import zipfile
+
+    budget = MAX_CHECKPOINT_BYTES if budget is None else budget
+    if not zipfile.is_zipfile(path):
+        return path.stat().st_size  # a legacy (non-zip) file: torch reads it as it is stored
+    try:
+        with zipfile.ZipFile(path) as zf:
+            total = sum(i.file_size for i in zf.infolist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint archive ({exc})") from exc
+    if total > budget:
+        raise CheckpointError(
+            f"{path}: unpacks to {total / 1024**3:.1f} GiB, over the {budget / 1024**3:.1f} GiB budget "
+            "(WAKEPLAN_MAX_CHECKPOINT_BYTES); refused before loading"
+        )
+    return total
+
+
 def read_checkpoint(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: checkpoint not found")
+    check_unpacked_size(path)
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # the unpickler refuses anything but tensors and containers

@@ -100,11 +100,20 @@ def run_id() -> str:
 
 
 def register_resolvers() -> None:
-    """``${run_id:}`` for the configs (cached: one value per config, like Hydra's ``${now:}``)."""
+    """``${run_id:}`` and ``${label:NAME}`` for the configs (cached: one value per config, like Hydra's ``${now:}``)."""
     from omegaconf import OmegaConf
 
     if not OmegaConf.has_resolver("run_id"):
         OmegaConf.register_new_resolver("run_id", run_id, use_cache=True)
+    if not OmegaConf.has_resolver("label"):
+        # ${label:${eval.run_name}}: a run folder's name is checked before Hydra creates the folder
+        OmegaConf.register_new_resolver("label", _label)
+
+
+def _label(name) -> str:
+    from .names import check_name
+
+    return check_name(name, "eval.run_name", reserved=False)
 
 
 register_resolvers()

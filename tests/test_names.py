@@ -1,0 +1,85 @@
+"""A name is a label, never a path, and never a built-in row's (issue 40, defects 1 and 3)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from evaluation.selection import checkpoint_sources
+from surrogates.checkpoints import CheckpointError, check_unpacked_size, read_checkpoint
+from surrogates.names import check_name, check_overrides, check_unique
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("bad", ["../../victim", "/tmp/victim2", "a/b", "..", ".hidden", "a..b", "", "x" * 81,
+                                 "name with space", "a\\b", "tab\tname", "ünï"])
+def test_path_like_names_are_refused(bad):
+    with pytest.raises(ValueError, match="not a valid name"):
+        check_name(bad, "where")
+
+
+@pytest.mark.parametrize("reserved", ["cfd", "current", "CFD", "cfd_paper_astar", "baselines"])
+def test_builtin_row_names_are_reserved(reserved):
+    with pytest.raises(ValueError, match="built-in row"):
+        check_name(reserved, "where")
+    assert check_name(reserved, "eval.run_name", reserved=False) == reserved
+
+
+@pytest.mark.parametrize("good", ["patchgan", "patchgan_epoch0011", "seeds0+3.expected_energy", "gan2d3d-sa", "current_nn"])
+def test_ordinary_names_pass(good):
+    assert check_name(good, "where") == good
+
+
+def test_two_rows_with_one_name_are_refused():
+    check_unique(["a", "b"])
+    with pytest.raises(ValueError, match="two rows are named 'PatchGAN' and 'patchgan'"):
+        check_unique(["PatchGAN", "b", "patchgan"])
+
+
+def _ckpt_named(tmp_path: Path, name, stem="evil") -> Path:
+    p = tmp_path / f"{stem}.ckpt"
+    torch.save({"hyper_parameters": {"name": name}, "state_dict": {}}, p)
+    return p
+
+
+@pytest.mark.parametrize("name", ["../../victim", "/abs/victim", "cfd", "current"])
+def test_a_checkpoint_named_like_a_path_or_baseline_is_refused_before_anything_is_written(tmp_path, name):
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "thesis.tex").write_text("years of work")
+    slice_ckpt = _ckpt_named(tmp_path, "slice2d", "slice")
+    with pytest.raises(ValueError, match="hyper_parameters.name"):
+        checkpoint_sources([str(_ckpt_named(tmp_path, name))], str(slice_ckpt))
+    assert (victim / "thesis.tex").read_text() == "years of work"
+
+
+def test_run_name_override_is_checked_before_hydra_makes_a_folder(tmp_path):
+    with pytest.raises(ValueError, match="eval.run_name"):
+        check_overrides(["resolution=32", "eval.run_name=../../x"], ("eval.run_name",))
+    check_overrides(["eval.run_name=demo_128"], ("eval.run_name",))
+    out = subprocess.run([sys.executable, str(REPO / "evaluate.py"), "eval.run_name=../../escaped"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [out.stderr.strip()]  # one line, no traceback
+    assert "eval.run_name" in out.stderr and not (REPO.parent / "escaped").exists()
+
+
+def test_an_ensemble_name_is_checked(tmp_path):
+    from evaluation.ensembles import ensemble_sources
+
+    with pytest.raises(ValueError, match=r"ensemble\.\.\./x: the ensemble's name"):
+        ensemble_sources({"../x": {"ckpt": ["a.ckpt"]}}, "slice.ckpt")
+
+
+def test_a_compressed_memory_bomb_is_refused_before_it_is_inflated(tmp_path, monkeypatch):
+    p = tmp_path / "bomb.ckpt"
+    torch.save({"hyper_parameters": {"name": "x"}, "big": torch.zeros(4 * 1024**2)}, p)  # 16 MiB of zeros
+    assert check_unpacked_size(p) > 16 * 1024**2
+    import surrogates.checkpoints as ck
+
+    monkeypatch.setattr(ck, "MAX_CHECKPOINT_BYTES", 8 * 1024**2)
+    with pytest.raises(CheckpointError, match="unpacks to .* over the .* budget"):
+        read_checkpoint(p)
