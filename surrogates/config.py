@@ -83,20 +83,53 @@ def instantiate_safe(cfg: dict, partial: bool = False, **kwargs):
     return instantiate(cfg, **kwargs)
 
 
-def run_id() -> str:
+_CLAIMED: dict[tuple[str, str], str] = {}
+
+
+def run_id(parent: str | None = None) -> str:
     """A run folder name no other run shares: ``<start time>_<host>-<pid>``, even for runs started
-    in the same second on one node or many; under SLURM ``slurm-<job>[_<array task>]``, which a
-    requeued job keeps, so it resumes in its own folder with ``ckpt_path=last``."""
+    in the same second on one node or many.
+
+    Under SLURM ``slurm-<job>[_<array task>]``, which a requeued job keeps, so it resumes in its
+    own folder with ``ckpt_path=last``. Several trainings inside one job (seeds one after
+    another, or ``srun -n2``) must not share it: a task other than 0 adds ``-task<SLURM_PROCID>``,
+    and with ``parent`` (the folder the run folders live in) the k-th run that the job starts
+    within one attempt gets ``-<k>`` from k = 1 on, claimed by exclusive file creation under
+    ``parent/.claims``; the count starts again for each attempt (SLURM_RESTART_COUNT), so a
+    requeued job's runs find their own folders in the order its script starts them."""
     import datetime
     import os
     import socket
 
     env = os.environ
-    if env.get("SLURM_JOB_ID") and not env.get("WAKEPLAN_IGNORE_SLURM"):
-        if env.get("SLURM_ARRAY_JOB_ID") and env.get("SLURM_ARRAY_TASK_ID"):
-            return f"slurm-{env['SLURM_ARRAY_JOB_ID']}_{env['SLURM_ARRAY_TASK_ID']}"
-        return f"slurm-{env['SLURM_JOB_ID']}"
-    return f"{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}_{socket.gethostname().split('.')[0]}-{os.getpid()}"
+    if not env.get("SLURM_JOB_ID") or env.get("WAKEPLAN_IGNORE_SLURM"):
+        return f"{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}_{socket.gethostname().split('.')[0]}-{os.getpid()}"
+    if env.get("SLURM_ARRAY_JOB_ID") and env.get("SLURM_ARRAY_TASK_ID"):
+        base = f"slurm-{env['SLURM_ARRAY_JOB_ID']}_{env['SLURM_ARRAY_TASK_ID']}"
+    else:
+        base = f"slurm-{env['SLURM_JOB_ID']}"
+    if env.get("SLURM_PROCID", "0") not in ("", "0"):
+        base += f"-task{env['SLURM_PROCID']}"
+    if not parent:
+        return base
+    key = (str(parent), base)
+    if key not in _CLAIMED:  # Hydra resolves the run folder more than once per process
+        _CLAIMED[key] = _claim(os.path.join(str(parent), ".claims", f"{base}-attempt{env.get('SLURM_RESTART_COUNT', '0')}"), base)
+    return _CLAIMED[key]
+
+
+def _claim(folder: str, base: str) -> str:
+    import itertools
+    import os
+
+    os.makedirs(folder, exist_ok=True)
+    for k in itertools.count():
+        try:
+            os.close(os.open(os.path.join(folder, str(k)), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            continue
+        return base if k == 0 else f"{base}-{k}"
+    raise AssertionError("unreachable")
 
 
 def register_resolvers() -> None:

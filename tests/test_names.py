@@ -83,3 +83,23 @@ def test_a_compressed_memory_bomb_is_refused_before_it_is_inflated(tmp_path, mon
     monkeypatch.setattr(ck, "MAX_CHECKPOINT_BYTES", 8 * 1024**2)
     with pytest.raises(CheckpointError, match="unpacks to .* over the .* budget"):
         read_checkpoint(p)
+
+
+def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_finds_them(tmp_path):
+    code = ("import surrogates, sys; from omegaconf import OmegaConf; "
+            "c = OmegaConf.create({'a': '${run_id:' + sys.argv[1] + '}', 'b': '${run_id:' + sys.argv[1] + '}'}); "
+            "assert c.a == c.b; print(c.a)")
+    env = {**__import__("os").environ, "SLURM_JOB_ID": "999"}
+    env.pop("SLURM_ARRAY_JOB_ID", None)
+
+    def run(**extra):
+        r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], cwd=REPO, capture_output=True, text=True,
+                           env={**env, **extra}, timeout=120)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.strip()
+
+    first, second = run(), run()  # seed=1 then seed=2 in one job script
+    assert (first, second) == ("slurm-999", "slurm-999-1")
+    assert run(SLURM_PROCID="1") == "slurm-999-task1"  # srun -n2: the second task
+    # the job is requeued: its runs come back to their own folders, in order
+    assert (run(SLURM_RESTART_COUNT="1"), run(SLURM_RESTART_COUNT="1")) == ("slurm-999", "slurm-999-1")
