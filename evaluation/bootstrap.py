@@ -23,11 +23,11 @@ def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_
     (..., B); the same draws as one call per resample (scipy draws them alike either way)."""
     if n_units < 1 or n_boot < 1:
         return np.full((int(max(n_boot, 0)),), np.nan)
-    if n_units == 1:  # every draw is the one unit (scipy needs two); the spread is zero, honestly
+    if n_units == 1:  # one unit has no sampling distribution: no interval (n/a), never [x, x]
         idx = np.zeros((1, 1) if vectorized else 1, int)
         v = np.asarray(stat(idx), float)
         v = v[..., 0] if vectorized else v
-        return np.repeat(v[..., None], int(n_boot), axis=-1)
+        return np.full(v.shape + (int(n_boot),), np.nan)
     if vectorized:
         def call(idx, axis=-1):
             idx = np.asarray(idx, int)

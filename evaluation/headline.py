@@ -22,10 +22,13 @@ RULE = "— reference path approximators —"
 MAX_ALL_PAIRS = 6  # up to this many rows every pair is compared; above it, each row against the best
 
 
-def fmt_interval(value: float, lo: float, hi: float) -> str:
+def fmt_interval(value: float, lo: float, hi: float, n_conditions: int | None = None) -> str:
     if not np.isfinite(value):
         return "n/a"
-    iv = f" [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else " [n/a]"
+    # a defined value without an interval: one condition has no sampling distribution; with more,
+    # the benefit was undefined (noise rule) in over half the resamples
+    why = "one condition" if n_conditions == 1 else "undefined in most resamples"
+    iv = f" [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else f" [n/a: {why}]"
     return f"{value:.1f} %" + iv
 
 
@@ -59,7 +62,7 @@ def headline_interval_table(agg: Aggregate, label: str, n_boot: int = 1000, seed
     for _, m in cols:
         values, draws = benefit_with_intervals(agg, rows, m, n_boot=n_boot, seed=seed)
         for r, v, d in zip(rows, values, draws):
-            cells[r].append(fmt_interval(v, *percentile_interval(d)))
+            cells[r].append(fmt_interval(v, *percentile_interval(d), n_conditions=int(m.sum())))
     for r in fields:
         t.rows.append([r] + cells[r])
     if trajectories:

@@ -122,8 +122,11 @@ def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng
     assert np.allclose(np.abs(draws[0][ok]), np.abs(draws[1][ok]))
 
 
-def test_one_unit_gives_a_degenerate_interval_not_an_error():
+def test_one_unit_gives_no_interval_not_an_error():
     from evaluation.bootstrap import bootstrap_interval, resample_distribution
+    from evaluation.headline import fmt_interval
 
     assert resample_distribution(lambda idx: [1.0, 2.0], 1, 5).shape == (2, 5)
-    assert bootstrap_interval(lambda idx: 3.0, 1, 10) == (3.0, 3.0)
+    lo, hi = bootstrap_interval(lambda idx: 3.0, 1, 10)
+    assert np.isnan(lo) and np.isnan(hi)  # issue 40: was [3.0, 3.0], and [97.2, 97.2] beside 97.5
+    assert fmt_interval(97.5, lo, hi, n_conditions=1) == "97.5 % [n/a: one condition]"
