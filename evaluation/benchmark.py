@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import logging
 import json
 import os
 import time
@@ -27,11 +28,11 @@ from planning import FieldThresholds, condition_starts, path_metrics, plan, rast
 from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
+from .cache import cache_path, check_cfd_optimal, read_entry, write_entry
 from .records import encode_paths
 from .workers import retain_freed_memory, start_worker
 from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources, file_fingerprint
 
-SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
 
 
 @dataclass(frozen=True)
@@ -60,50 +61,7 @@ def planner_keys(settings: BenchmarkSettings, sources: Sequence) -> list[tuple[s
     return [(s.name, s.fingerprint, s.kind == FIELD) for s in all_rows(settings, sources)]
 
 
-def _encoder_fingerprint(path: str | None) -> str | None:
-    """The FID encoder enters the cache key by content: a retrained encoder is new features."""
-    if not path or not Path(path).is_file():
-        return None
-    st = Path(path).stat()
-    return _content_fingerprint(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
-
-
-@functools.lru_cache(maxsize=8)
-def _content_fingerprint(path: str, mtime_ns: int, size: int) -> str:
-    """Hashed once per file version (the key changes when the file is rewritten)."""
-    return file_fingerprint(path)
-
-
-def cache_path(cache_dir: Path, settings: BenchmarkSettings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:
-    key = {
-        "dataset": dataset_fingerprint(settings.dataset),
-        "index": index,
-        "speed": round(float(speed), 4),
-        "angle": round(float(angle), 4),
-        "planner": planner,
-        "fingerprint": fingerprint,
-        "n_starts": settings.n_starts,
-        "seed": settings.seed,
-        "reconstruction": reconstruction,
-        "wake_radius_m": settings.wake_radius_m,
-        "fid_encoder": _encoder_fingerprint(settings.fid_encoder) if reconstruction else None,
-        "scoring": SCORING_VERSION,
-        "tie_break_samples": settings.tie_break_samples if planner == "current" else 0,
-    }
-    h = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    return cache_dir / planner / f"c{index:05d}_{h}.json"
-
-
-def _jsonable(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def _write_json(path: Path, obj: dict) -> None:
-    atomic_write_text(path, json.dumps(obj, default=_jsonable))
+log = logging.getLogger(__name__)
 
 
 # --- per-process state (workers load the dataset and models once) ------------------------------
@@ -178,8 +136,12 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             continue
         rec = reconstruction and src.kind == FIELD
         path = cache_path(cache_dir, settings, index, speed, angle, src.name, src.fingerprint, rec)
-        if not path.exists():
-            todo.append((src, path, rec))
+        if path.exists():
+            entry, why = read_entry(path, settings.n_starts)
+            if entry is not None:
+                continue
+            log.warning("%s: cache entry of row '%s', condition %d %s: computing it again", path, src.name, index, why)
+        todo.append((src, path, rec))
     if not todo:
         return []
     truth, starts, thresholds = _condition(st, settings, index, speed, angle)
@@ -187,7 +149,7 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     head = {"index": index, "speed": speed, "angle": angle, "starts": starts.tolist()}
     for src, path, rec in todo:
         if src.kind == TRAJECTORY:
-            _write_json(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
+            write_entry(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
             continue
         field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
         seeds = range(getattr(src, "tie_break_samples", 0))  # current's noise floor, from its own search
@@ -211,7 +173,7 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
             out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
-        _write_json(path, out)
+        write_entry(path, out)
     return [src.name for src, _, _ in todo]
 
 
@@ -343,7 +305,10 @@ def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str 
             p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
             if not p.exists():
                 raise FileNotFoundError(f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it")
-            with open(p) as fh:
-                out.append(json.load(fh))
+            entry, why = read_entry(p, settings.n_starts)
+            if entry is None:
+                raise ValueError(f"{p}: cache entry of row '{name}', condition {i}: {why}; run the evaluation again to recompute it")
+            out.append(entry)
     ds.close()
+    check_cfd_optimal(out)
     return out

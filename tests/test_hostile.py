@@ -136,14 +136,14 @@ def test_a_killed_writers_partial_report_is_swept_by_the_next_success(tmp_path):
 
 
 def test_report_folders_and_cache_files_are_readable_by_others(tmp_path):
-    from evaluation.benchmark import _write_json
+    from evaluation.cache import write_entry
     from surrogates.atomic import staged_folder
 
     old = os.umask(0o022)
     try:
         with staged_folder(tmp_path / "report") as stage:
             (stage / "summary.md").write_text("ok")
-        _write_json(tmp_path / "cache" / "x.json", {"a": 1})
+        write_entry(tmp_path / "cache" / "x.json", {"a": 1})
     finally:
         os.umask(old)
     assert (tmp_path / "report").stat().st_mode & 0o777 == 0o755

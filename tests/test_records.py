@@ -91,7 +91,7 @@ def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_d
 def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_dataset, tmp_path):
     import os
 
-    from evaluation.benchmark import cache_path
+    from evaluation.cache import cache_path
 
     enc = tmp_path / "fid" / "model.ckpt"
     enc.parent.mkdir()
