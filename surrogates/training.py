@@ -19,9 +19,13 @@ def instantiate_group(cfg: DictConfig | None) -> list:
     return [instantiate(c) for c in cfg.values() if isinstance(c, DictConfig) and "_target_" in c]
 
 
+PREEMPTED_EXIT = 143  # 128 + SIGTERM: what a shell reports for a job the signal ended
+
+
 def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> None:
-    """Refuse ``ckpt_path`` of another kind of model (a slice model given to ``model=patchgan``)
-    with one message naming both, instead of a page of tensor size mismatches."""
+    """Refuse ``ckpt_path`` of another kind of model (a slice model given to ``model=patchgan``),
+    or of the same kind with other tensor shapes (``model.generator.base_channels`` changed), with
+    one message, instead of a page of tensor size mismatches."""
     if not ckpt_path or str(ckpt_path) in ("last", "hpc", "best"):
         return
     from surrogates.checkpoints import CheckpointError, check_kind, read_checkpoint
@@ -31,6 +35,35 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
     theirs = (ck.get("hyper_parameters") or {}).get("name")
     if name and theirs and theirs != name:
         raise CheckpointError(f"ckpt_path={ckpt_path}: a checkpoint of model={theirs}, but this run trains model={name}; pass model={theirs} to resume it")
+    ours = model.state_dict()
+    stored = ck.get("state_dict") or {}
+    bad = [k for k, v in stored.items() if k in ours and tuple(getattr(v, "shape", ())) != tuple(ours[k].shape)]
+    if bad:
+        k = bad[0]
+        raise CheckpointError(
+            f"ckpt_path={ckpt_path}: {len(bad)} tensors have other shapes than this run's model (first: {k} "
+            f"{tuple(stored[k].shape)} stored, {tuple(ours[k].shape)} here); resume with the options it was trained with"
+        )
+
+
+def resolve_last(ckpt_path, output_dir: str, model_name: str):
+    """``ckpt_path=last`` outside SLURM: every run has a new folder, so Lightning's "last" (this
+    run's own folder) is always empty. The newest ``last.ckpt`` of the same model's earlier runs
+    is used instead, and said; none is an error, never a silent fresh start. Under SLURM a
+    requeued job's own folder holds it, and Lightning's rule stands."""
+    import os
+    from pathlib import Path
+
+    if str(ckpt_path) != "last" or (os.environ.get("SLURM_JOB_ID") and not os.environ.get("WAKEPLAN_IGNORE_SLURM")):
+        return ckpt_path
+    runs = Path(output_dir).parent
+    found = [p for p in runs.glob("*/checkpoints/last.ckpt") if p.parent.parent != Path(output_dir)]
+    if not found:
+        raise ValueError(f"ckpt_path=last: no earlier run of model={model_name} has a last.ckpt under {runs}/*/checkpoints/; "
+                         "give ckpt_path=<file>, or leave it out to train from scratch")
+    newest = max(found, key=lambda p: p.stat().st_mtime)
+    log.warning("ckpt_path=last: resuming from %s, the newest last.ckpt of model=%s", newest, model_name)
+    return str(newest)
 
 
 def give_solid_mask(model, datamodule) -> None:
@@ -75,10 +108,19 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     loggers = [] if fast else instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     objects = {"cfg": cfg, "datamodule": datamodule, "model": model, "trainer": trainer}
-    check_resume_kind(cfg.get("ckpt_path"), model, cfg.model.get("name"))
+    ckpt_path = resolve_last(cfg.get("ckpt_path"), cfg.paths.output_dir, cfg.model.get("name"))
+    check_resume_kind(ckpt_path, model, cfg.model.get("name"))
     if cfg.get("train", True):
+        from lightning.pytorch.utilities.exceptions import SIGTERMException
+
         log.info("training %s at %s^3", cfg.model.name, cfg.data.resolution)
-        trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
+        try:
+            trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
+        except SIGTERMException:
+            # Lightning's SIGTERMException is a SystemExit without a code (status 0): a workflow
+            # manager would take the preempted run for a finished one
+            log.warning("stopped by SIGTERM; exit status %d (resume with ckpt_path=last)", PREEMPTED_EXIT)
+            raise SystemExit(PREEMPTED_EXIT) from None
         log.info("rank %d of %d finished training %s", trainer.global_rank, trainer.world_size, cfg.model.name)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     if cfg.get("test", False):

@@ -229,14 +229,24 @@ def test_sigterm_mid_epoch_saves_and_resumes_to_the_same_step_count(small_datase
     assert (full_steps, full_batches) == (16, 8)  # 2 epochs x 4 batches, G and D steps
 
     killed = cfg(tmp_path / "killed", "+callbacks.kill._target_=tests.test_hostile.SigtermAt", "+callbacks.kill.epoch=0", "+callbacks.kill.batch=2")
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as stop:
         train(killed)
+    assert stop.value.code == 143  # not 0: a preempted run is not a finished one
     last = next((tmp_path / "killed").glob("outputs/train/patchgan/*/checkpoints/last.ckpt"))
     ck = read_checkpoint(last)
     assert ck["global_step"] == 6 and ck["batches_seen"] == 3  # mid-epoch: 3 of 4 batches done
 
     _, resumed = train(cfg(tmp_path / "resumed", f"ckpt_path={last}"))
     assert (resumed["trainer"].global_step, resumed["model"].batches_seen) == (full_steps, full_batches)
+    # ckpt_path=last finds the killed run's last.ckpt from a new run folder (outside SLURM)
+    _, again = train(cfg(tmp_path / "killed", "ckpt_path=last", "trainer.max_epochs=1"))
+    assert again["trainer"].global_step >= 6
+    with pytest.raises(ValueError, match="ckpt_path=last: no earlier run of model=patchgan"):
+        train(cfg(tmp_path / "nothing", "ckpt_path=last"))
+    from surrogates.checkpoints import CheckpointError
+
+    with pytest.raises(CheckpointError, match=r"tensors have other shapes .* \(first: "):
+        train(cfg(tmp_path / "other", f"ckpt_path={last}", "model.generator.base_channels=8"))
 
 
 def test_two_training_runs_started_together_get_two_folders(small_dataset, tmp_path):
