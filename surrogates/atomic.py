@@ -12,6 +12,7 @@ import glob
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -101,11 +102,34 @@ def staged_folder(final: str | Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    old = None
-    if final.exists():
-        old = final.with_name(f".{final.name}.old-{os.getpid()}")
-        os.replace(final, old)
-    os.replace(stage, final)
+    try:
+        with _swap_lock(final):  # a second writer of the same folder waits here, never interleaves
+            old = None
+            if final.exists() or final.is_symlink():
+                old = final.with_name(f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}")
+                os.replace(final, old)
+            os.replace(stage, final)
+    finally:
+        if stage.exists():  # the swap itself failed: no stage folder is left behind
+            shutil.rmtree(stage, ignore_errors=True)
     if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        if old.is_symlink():
+            old.unlink()
+        else:
+            shutil.rmtree(old, ignore_errors=True)
     remove_stale(final)
+
+
+@contextlib.contextmanager
+def _swap_lock(final: Path) -> Iterator[None]:
+    """An exclusive advisory lock (flock) on ``.<name>.lock`` beside ``final``."""
+    import fcntl
+
+    lock = final.with_name(f".{final.name}.lock")
+    fd = os.open(lock, os.O_CREAT | os.O_RDWR, user_mode())
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
