@@ -53,6 +53,22 @@ def combine_members(fields: np.ndarray, how: str) -> np.ndarray:
     return out.astype(np.float32)
 
 
+MAX_LATENTS = 1024  # latent samples per checkpoint
+LATENT_BATCH = 16  # latents through the generators at once (15 MB a field at 64^3, 120 MB at 128^3)
+MEMBER_BYTES = 6 * 1024**3  # every member field of one condition, held at once to combine them
+
+
+def _whole(value, where: str) -> int:
+    """An integer-valued option (2.0 is 2; 2.7, 'two' and 1e30 are refused, naming ``where``)."""
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}={value!r}: expected a whole number") from None
+    if isinstance(value, bool) or not f.is_integer() or abs(f) >= 2**63:
+        raise ValueError(f"{where}={value!r}: expected a whole number")
+    return int(f)
+
+
 def expand_checkpoints(patterns, where: str) -> list[str]:
     """Paths and globs -> the sorted, de-duplicated checkpoint files; none found is an error."""
     pats = [patterns] if isinstance(patterns, str) else list(patterns or [])
@@ -61,6 +77,9 @@ def expand_checkpoints(patterns, where: str) -> list[str]:
         hits = sorted(glob.glob(str(p)))
         if not hits:
             raise FileNotFoundError(f"{where}: {p!r} matches no checkpoint file")
+        twice = [h for h in hits if h in out]
+        if twice and not glob.has_magic(str(p)):  # [a, a]: a member named twice is a mistake, not one member
+            raise ValueError(f"{where}: {twice[0]} is listed twice; an ensemble's members are distinct checkpoints")
         out += [h for h in hits if h not in out]
     if not out:
         raise ValueError(f"{where}: expected at least one checkpoint (a list of paths or globs)")
@@ -89,8 +108,10 @@ class EnsembleSource:
     def __post_init__(self):
         if self.combine not in COMBINES:
             raise ValueError(f"ensemble.{self.group or self.name}.combine: expected some of {list(COMBINES)}, got {self.combine!r}")
-        if isinstance(self.latents, bool) or not isinstance(self.latents, int) or self.latents < 1:
-            raise ValueError(f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole number >= 1 (1: the zero latent)")
+        if isinstance(self.latents, bool) or not isinstance(self.latents, int) or not 1 <= self.latents <= MAX_LATENTS:
+            raise ValueError(f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole number in 1..{MAX_LATENTS} (1: the zero latent)")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**31:
+            raise ValueError(f"ensemble.{self.group or self.name}.seed={self.seed!r}: expected a whole number in 0..{2**31 - 1}")
         for p in (self.slice_ckpt, *self.volume_ckpts):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
@@ -122,10 +143,17 @@ class EnsembleSource:
         if not self._pipes:
             from surrogates.pipeline import SurrogatePipeline
 
-            self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True, precision=self.precision) for p in self.volume_ckpts]
+            role = f"ensemble.{self.group or self.name}.ckpt"
+            self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True, precision=self.precision, role=role) for p in self.volume_ckpts]
+        need = self.n_members * int(resolution) ** 3 * 4
+        if need > MEMBER_BYTES:
+            raise ValueError(f"ensemble.{self.group or self.name}: {self.n_members} members at {resolution}^3 need "
+                             f"{need / 1024**3:.1f} GiB, over the {MEMBER_BYTES / 1024**3:.0f} GiB budget; use fewer latents or members")
         t0 = time.perf_counter()
-        # the latent samples of one checkpoint go through its generators as one batch
-        fields = np.concatenate([pipe.predict_many(speed, angle, resolution, self._latent_seeds())[0] for pipe in self._pipes])
+        # a checkpoint's latent samples go through its generators in batches of LATENT_BATCH
+        seeds = self._latent_seeds()
+        fields = np.concatenate([pipe.predict_many(speed, angle, resolution, seeds[i : i + LATENT_BATCH])[0]
+                                 for pipe in self._pipes for i in range(0, len(seeds), LATENT_BATCH)])
         out = (fields, time.perf_counter() - t0)
         _MEMBER_CACHE.clear()
         _MEMBER_CACHE[key] = out
@@ -161,6 +189,7 @@ def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str 
         ckpts = expand_checkpoints(e.get("ckpt"), f"{where}.ckpt")
         combines = e.get("combine") or list(COMBINES)
         combines = [combines] if isinstance(combines, str) else list(combines)
+        latents, seed = (_whole(e.get(k, d), f"{where}.{k}") for k, d in (("latents", 1), ("seed", 0)))
         for how in combines:
-            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), int(e.get("latents", 1)), int(e.get("seed", 0)), str(how), device, group=str(name), precision=precision))
+            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), device, group=str(name), precision=precision))
     return rows

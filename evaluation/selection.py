@@ -93,6 +93,9 @@ def check_eval_options(ev) -> None:
     _whole(ev, "n_jobs", 1, "worker processes")
     _whole(ev, "timing_repeats", 1, "repeats of the timing runs")
     _whole(ev, "bootstrap", 0, "bootstrap resamples")
+    for key, most in (("bootstrap", 100_000), ("n_starts", 10_000), ("tie_break_samples", 100), ("timing_repeats", 1000), ("n_jobs", 256)):
+        if ev.get(key) > most:  # each is a loop or an array of that length: bounded, and said
+            raise ValueError(f"eval.{key}={ev.get(key)!r}: at most {most}")
     for key in ("wake_radius_m", "data_range"):
         v = ev.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:

@@ -95,7 +95,7 @@ class SurrogatePipeline:
     ``allow_extrapolation=True``.
     """
 
-    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32"):
+    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32", role: str = "ckpt"):
         from .checkpoints import check_kind
 
         if precision not in PRECISIONS:
@@ -108,7 +108,7 @@ class SurrogatePipeline:
         self.slice_module = _cached_module(str(slice_ckpt))
         self.volume_module = _cached_module(str(volume_ckpt))
         check_kind(slice_ckpt, type(self.slice_module).__name__, "SliceGAN", "slice_ckpt")
-        check_kind(volume_ckpt, type(self.volume_module).__name__, "VolumeGAN", "ckpt")
+        check_kind(volume_ckpt, type(self.volume_module).__name__, "VolumeGAN", role)
         self.allow_extrapolation = bool(allow_extrapolation)
         self._ckpts = (str(slice_ckpt), str(volume_ckpt))
         self._where = f"{Path(volume_ckpt).name} with {Path(slice_ckpt).name}"

@@ -103,3 +103,35 @@ def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_find
     assert run(SLURM_PROCID="1") == "slurm-999-task1"  # srun -n2: the second task
     # the job is requeued: its runs come back to their own folders, in order
     assert (run(SLURM_RESTART_COUNT="1"), run(SLURM_RESTART_COUNT="1")) == ("slurm-999", "slurm-999-1")
+
+
+@pytest.mark.parametrize("key,value,match", [("latents", 2.7, "latents=2.7"), ("latents", "two", "latents='two'"),
+                                             ("seed", 1e30, "seed=1e\\+30"), ("latents", 100000, "latents=100000")])
+def test_ensemble_counts_are_whole_and_bounded(tmp_path, key, value, match):
+    from evaluation.ensembles import ensemble_sources
+
+    ck = _ckpt_named(tmp_path, "m")
+    with pytest.raises(ValueError, match=match):
+        ensemble_sources({"e": {"ckpt": [str(ck)], key: value}}, str(ck))
+
+
+def test_an_ensemble_member_listed_twice_is_refused(tmp_path):
+    from evaluation.ensembles import ensemble_sources
+
+    ck = _ckpt_named(tmp_path, "m")
+    with pytest.raises(ValueError, match="listed twice"):
+        ensemble_sources({"e": {"ckpt": [str(ck), str(ck)]}}, str(ck))
+
+
+@pytest.mark.parametrize("override", ["eval.bootstrap=1000000000", "eval.n_starts=1000000"])
+def test_count_options_are_bounded_and_named(override):
+    from omegaconf import OmegaConf
+
+    from evaluation.selection import check_eval_options
+
+    key, _, value = override.partition("=")
+    ev = OmegaConf.create({"n_starts": 36, "tie_break_samples": 5, "n_jobs": 2, "timing_repeats": 5, "bootstrap": 1000,
+                           "wake_radius_m": 10.0, "data_range": 1.0})
+    ev[key.split(".")[1]] = int(value)
+    with pytest.raises(ValueError, match=f"{key}={value}: at most"):
+        check_eval_options(ev)
