@@ -158,3 +158,56 @@ def test_round_trip_through_the_published_csv_layout(tmp_path):
         exact = np.isclose(a, b, rtol=1e-6, atol=1e-6)
         assert exact.mean() > 0.97  # every cell present comes back to float tolerance
         assert np.abs(a - b).max() < 0.1 * float(ds.speed[i])  # gaps take a neighbour's value
+
+
+def test_a_cut_export_is_refused_or_skipped_and_listed(wakeset_root, tmp_path, capsys):
+    write_case(wakeset_root / "Forward_0300_ms_Angle_30_CUBE_128.csv", 3.0, DASH)
+    cut = wakeset_root / "Forward_0300_ms_Angle_30_CUBE_128.csv"
+    lines = cut.read_text().splitlines(keepends=True)
+    cut.write_text("".join(lines[: len(lines) // 2]))  # an interrupted download, cut at a line
+    with pytest.raises(WakesetError, match=r"Angle_30_CUBE_128\.csv: \d+ rows against a median .* a cut export"):
+        import_wakeset(wakeset_root, tmp_path / "x.h5", resolution=R)
+    assert not (tmp_path / "x.h5").exists()
+    ds = load_dataset(import_wakeset(wakeset_root, tmp_path / "y.h5", resolution=R, skip_bad=True))
+    assert ds.n_conditions == 2 and ds.solid.sum() <= 16 + 8  # the hull, not half the domain
+    assert "left out" in capsys.readouterr().out
+
+
+def test_duplicated_cells_are_refused(tmp_path):
+    root = tmp_path / "W"
+    write_case(root / "Forward_0100_ms_Angle_00_CUBE_128.csv", 1.0, DASH)
+    f = root / "Forward_0100_ms_Angle_00_CUBE_128.csv"
+    body = f.read_text().splitlines()
+    f.write_text("\n".join(body + body[1:]) + "\n")
+    with pytest.raises(WakesetError, match="cells share their coordinates"):
+        import_wakeset(root, tmp_path / "x.h5", resolution=R)
+
+
+def test_every_name_is_parsed_or_refused(tmp_path, capsys):
+    root = tmp_path / "W"
+    write_case(root / "Forward_0300_ms_Angle_05.5_CUBE_128.csv", 3.0, DASH)
+    write_case(root / "Forward_0300_ms_Angle_10_CUBE_128.csv", 3.0, DASH)
+    assert [c.angle for c in find_cases(root)] == [5.5, 10.0]  # not 5
+    write_case(root / "forward_0300_ms.csv", 3.0, DASH)
+    write_case(root / "Forward_0000_ms_Angle_00_CUBE_128.csv", 3.0, DASH)
+    with pytest.raises(WakesetError, match=r"2 CSV\(s\) not named as a condition"):
+        find_cases(root)
+    assert len(find_cases(root, skip_bad=True)) == 2
+    assert "forward_0300_ms.csv" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kw,match", [({"resolution": 0}, "--resolution"), ({"resolution": 100000}, "--resolution"),
+                                      ({"speed_scale": -0.01}, "--speed-scale"), ({"speed_scale": float("nan")}, "--speed-scale"),
+                                      ({"origin_m": (float("nan"), 0, 0)}, "--origin"), ({"domain_m": -5.0}, "--domain")])
+def test_bad_import_options_are_named(wakeset_root, tmp_path, kw, match):
+    with pytest.raises(WakesetError, match=match):
+        import_wakeset(wakeset_root, tmp_path / "x.h5", **kw)
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_negative_origin_is_a_value_on_the_command_line(wakeset_root, tmp_path):
+    from surrogates.data.__main__ import main
+
+    rc = main(["import-wakeset", str(wakeset_root), "--out", str(tmp_path / "ws.h5"), "--resolution", str(R),
+               "--domain", "24", "--origin", "-12,-12,-12"])
+    assert rc == 0 and load_dataset(tmp_path / "ws.h5").origin_m == (-12.0, -12.0, -12.0)

@@ -52,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--max-distance", type=float, default=0.9, help="voxel edges; voxels further from any cell are solid")
     w.add_argument("--vectors", action="store_true", help="also store velocity_vector")
     w.add_argument("--dtype", choices=("float16", "float32"), default="float16")
+    w.add_argument("--skip-bad", action="store_true", help="leave out (and list) misnamed or cut exports instead of stopping")
 
     m = sub.add_parser("summary", help="print a dataset's summary")
     m.add_argument("path")
@@ -71,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--slice-ckpt", default=None, help="with --ckpt: add the pipeline's prediction and its difference")
     v.add_argument("--ckpt", default=None, help="3D-model checkpoint")
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # --origin -12,-12,-12 (a hull-centred export's natural corner) is a value, not an option
+    argv = [f"{v}={argv[i + 1]}" if v == "--origin" and i + 1 < len(argv) and argv[i + 1].startswith("-") else v
+            for i, v in enumerate(argv) if not (i > 0 and argv[i - 1] == "--origin" and v.startswith("-"))]
     a = ap.parse_args(argv)
     return run_cli(lambda: _run(a), f"python -m surrogates.data {a.cmd}")
 
@@ -90,7 +95,7 @@ def _run(a) -> int:
             raise ValueError(f"--origin: expected x,y,z, got {a.origin!r}")
         path = import_wakeset(
             a.root, a.out, resolution=a.resolution, speed_scale=a.speed_scale, domain_m=a.domain,
-            origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype,
+            origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype, skip_bad=a.skip_bad,
         )
         print(summarise(path).text())
     elif a.cmd == "summary":

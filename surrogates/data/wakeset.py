@@ -20,7 +20,9 @@ from scipy.spatial import cKDTree
 from .dataset import DatasetHeader, write_dataset
 from .geometry import HullGeometry
 
-NAME_RE = re.compile(r"forward_(\d+)_ms_angle_(\d+)(?:_cube_(\d+))?", re.IGNORECASE)
+# the angle may carry decimals (Angle_05.5 is 5.5 deg, never 5); what follows it is _ or the end
+NAME_RE = re.compile(r"forward_(\d+)_ms_angle_(\d+(?:\.\d+)?)(?![\d.])(?:_cube_(\d+))?", re.IGNORECASE)
+MIN_CELL_SHARE = 0.9  # a condition with fewer cells than this share of the median is a cut export
 REQUIRED_COLUMNS = ("x-coordinate", "y-coordinate", "z-coordinate", "velocity-magnitude")
 VECTOR_COLUMNS = ("x-velocity", "y-velocity", "z-velocity")
 
@@ -40,12 +42,19 @@ def normalise_header(name: str) -> str:
     return name.strip().strip('"').lower().replace("_", "-").replace(" ", "-")
 
 
-def find_cases(root: str | Path, speed_scale: float = 0.01) -> list[WakesetCase]:
-    """All condition CSVs under ``root``, sorted by (speed, angle)."""
+def find_cases(root: str | Path, speed_scale: float = 0.01, skip_bad: bool = False) -> list[WakesetCase]:
+    """All condition CSVs under ``root``, sorted by (speed, angle).
+
+    Every CSV outside ``Planes/`` must be named (itself or by a folder above it) like
+    ``Forward_0100_ms_Angle_00_CUBE_128`` with a positive speed: one that is not is an error
+    listing them all, or with ``skip_bad`` is left out and listed on stdout."""
     root = Path(root)
     if not root.is_dir():
         raise WakesetError(f"{root}: expected a folder of WAKESET exports")
+    if not (np.isfinite(speed_scale) and speed_scale > 0):
+        raise WakesetError(f"--speed-scale: expected a finite number > 0 (m/s per unit of the name's digits), got {speed_scale}")
     cases: dict[Path, WakesetCase] = {}
+    bad: list[str] = []
     for csv in sorted(root.rglob("*.csv")):
         if "planes" in (p.lower() for p in csv.relative_to(root).parts[:-1]):
             continue
@@ -55,8 +64,17 @@ def find_cases(root: str | Path, speed_scale: float = 0.01) -> list[WakesetCase]
             if m:
                 break
         else:
+            bad.append(f"{csv.relative_to(root)} (no Forward_<digits>_ms_Angle_<deg> in its name or folders)")
             continue
-        cases[csv] = WakesetCase(csv, float(m.group(1)) * speed_scale, float(m.group(2)))
+        speed = float(m.group(1)) * speed_scale
+        if speed <= 0:
+            bad.append(f"{csv.relative_to(root)} (speed {speed:g} m/s)")
+            continue
+        cases[csv] = WakesetCase(csv, speed, float(m.group(2)))
+    if bad:
+        if not skip_bad:
+            raise WakesetError(f"{root}: {len(bad)} CSV(s) not named as a condition, e.g. {bad[0]}; rename them or pass --skip-bad to leave them out ({'; '.join(bad[:5])})")
+        print(f"{root}: left out {len(bad)} CSV(s) not named as a condition: " + "; ".join(bad))
     if not cases:
         raise WakesetError(f"{root}: no CSV named like Forward_0100_ms_Angle_00_CUBE_128 found")
     found = sorted(cases.values(), key=lambda c: (c.speed, c.angle, str(c.path)))
@@ -86,7 +104,30 @@ def read_cells(path: Path, want_vectors: bool = False) -> dict[str, np.ndarray]:
     if not np.isfinite(data).all():
         bad = [need[j] for j in range(len(need)) if not np.isfinite(data[:, j]).all()]
         raise WakesetError(f"{path}: column(s) {bad}: expected finite values, found NaN or inf")
+    n_unique = len(np.unique(data[:, :3], axis=0))
+    if n_unique != len(data):
+        raise WakesetError(f"{path}: {len(data) - n_unique} cells share their coordinates with another; expected one row per cell")
     return {c: data[:, j] for j, c in enumerate(need)}
+
+
+def check_cell_counts(cases: list[WakesetCase], skip_bad: bool = False) -> list[WakesetCase]:
+    """Refuse (or with ``skip_bad`` leave out, listed) conditions whose export has fewer than
+    :data:`MIN_CELL_SHARE` of the median count of cell rows: a cut download would otherwise turn
+    its missing half into "hull" for every condition."""
+    counts = []
+    for c in cases:
+        with open(c.path, "rb") as fh:
+            counts.append(sum(chunk.count(b"\n") for chunk in iter(lambda: fh.read(1 << 20), b"")))
+    med = float(np.median(counts))
+    short = [(c, n) for c, n in zip(cases, counts) if n < MIN_CELL_SHARE * med]
+    if short and not skip_bad:
+        c, n = short[0]
+        raise WakesetError(f"{c.path}: {n} rows against a median of {med:.0f} over {len(cases)} conditions "
+                           f"(under {MIN_CELL_SHARE:.0%}): a cut export; replace it or pass --skip-bad ({len(short)} such file(s))")
+    for c, n in short:
+        print(f"{c.path}: left out, {n} rows against a median of {med:.0f}")
+    gone = {id(c) for c, _ in short}
+    return [c for c in cases if id(c) not in gone]
 
 
 def import_wakeset(
@@ -102,6 +143,7 @@ def import_wakeset(
     dtype: str = "float16",
     hull: HullGeometry = HullGeometry(),
     hull_centre_m: tuple[float, float, float] | None = None,
+    skip_bad: bool = False,
 ) -> Path:
     """Map every condition's cells onto an R^3 grid by nearest neighbour and write a dataset.
 
@@ -117,7 +159,14 @@ def import_wakeset(
     coordinates: by default the origin when the hull's voxels contain it (the XLUUV-centred frame
     of the paper's domain), else the centre of the hull voxels' bounding box.
     """
-    cases = find_cases(root, speed_scale)
+    if isinstance(resolution, bool) or int(resolution) != resolution or not 8 <= int(resolution) <= 512:
+        raise WakesetError(f"--resolution: expected a whole number in 8..512, got {resolution}")
+    for name, v in (("--domain", None if domain_m is None else [domain_m]), ("--origin", origin_m)):
+        if v is not None and not (len(v) in (1, 3) and np.isfinite(np.asarray(v, float)).all()):
+            raise WakesetError(f"{name}: expected finite numbers, got {v}")
+    if domain_m is not None and domain_m <= 0:
+        raise WakesetError(f"--domain: expected a cube edge > 0 m, got {domain_m}")
+    cases = check_cell_counts(find_cases(root, speed_scale, skip_bad), skip_bad)
     first = read_cells(cases[0].path)
     pts0 = np.stack([first[c] for c in REQUIRED_COLUMNS[:3]], axis=1)
     lo, hi = pts0.min(0), pts0.max(0)
@@ -135,6 +184,7 @@ def import_wakeset(
     # Stream: each condition is mapped and written before the next is read (1,091 x 128^3 would
     # not fit in memory); the solid mask, the union of no-data voxels, is final after the last.
     nodata = np.zeros(R**3, bool)
+    hull_size = [0]
 
     def samples():
         for i, case in enumerate(cases):
@@ -142,6 +192,11 @@ def import_wakeset(
             pts = np.stack([cells[c] for c in REQUIRED_COLUMNS[:3]], axis=1)
             dist, nn = cKDTree(pts).query(centres, k=1, workers=-1)
             missing = hull_region(dist > max_distance_voxels * h, R)
+            if i == 0:
+                hull_size[0] = int(missing.sum())
+            elif not 0.5 * hull_size[0] <= missing.sum() <= 2 * hull_size[0] + 8:
+                raise WakesetError(f"{case.path}: its hull region is {int(missing.sum())} voxels against {hull_size[0]} in "
+                                   f"{cases[0].path.name}: the export does not cover the domain as the others do")
             nodata[:] |= missing
             v = cells["velocity-magnitude"][nn].astype(np.float32)
             v[missing] = 0.0
