@@ -7,6 +7,7 @@ hyperparameters through :func:`surrogates.config.instantiate_safe` (our classes 
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 
@@ -152,7 +153,14 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
         except PermissionError as err:
             raise PermissionError(f"--to {dst}: folder {dst.parent} is not writable ({err.strerror})") from None
         tmp_w, tmp_c = made
-        torch.save(keep, tmp_w)
+        try:
+            torch.save(keep, tmp_w)
+        except RuntimeError as err:  # torch's zip writer reports a failed write as "unexpected pos"
+            import shutil
+
+            free = shutil.disk_usage(dst.parent).free
+            why = "no space left on device" if free < 64 * 1024**2 else f"the write failed ({str(err).splitlines()[0][:120]})"
+            raise OSError(errno.ENOSPC if free < 64 * 1024**2 else errno.EIO, f"--to {dst}: {why}; nothing was replaced") from None
         module = load_module(tmp_w)  # proves the file to ship rebuilds its model
         data = Path(tmp_w).read_bytes()
         text = card_text(keep, sum(p.numel() for p in module.parameters()), dst.name, len(data), hashlib.sha256(data).hexdigest(), metrics_csv, wall_seconds, list(weaknesses))
@@ -174,6 +182,9 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
                 os.unlink(dst)
             raise
     except BaseException:
+        for tmp in made:  # the temporaries first, so the folders this call made are empty again
+            if os.path.exists(tmp):
+                os.unlink(tmp)
         for d in created:  # innermost first: only folders this call made, and only if empty
             try:
                 d.rmdir()

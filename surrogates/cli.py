@@ -5,6 +5,7 @@ error with ``WAKEPLAN_TRACEBACK=1`` set."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import sys
 from typing import Callable, Iterator
@@ -41,6 +42,12 @@ def one_line_errors(prog: str) -> Iterator[None]:
         if os.environ.get("WAKEPLAN_TRACEBACK"):
             raise
         print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
+        if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+            # After a write failed on a full disk, HDF5 keeps the file open and h5py crashes the
+            # interpreter's teardown (exit 139). The temporary is already removed: skip teardown.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(2)
         sys.exit(2)
 
 

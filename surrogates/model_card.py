@@ -15,13 +15,19 @@ def last_metrics(metrics_csv: Path) -> tuple[dict[str, float], list[dict[str, st
     """Last logged value of every column, and the validation rows (one per epoch)."""
     last: dict[str, float] = {}
     val_rows = []
-    with open(metrics_csv) as fh:
-        for row in csv.DictReader(fh):
-            for k, v in row.items():
-                if v not in ("", None):
-                    last[k] = float(v)
-            if any(k.startswith("val/") and v for k, v in row.items()):
-                val_rows.append(row)
+    try:
+        with open(metrics_csv, encoding="utf-8") as fh:
+            for n, row in enumerate(csv.DictReader(fh), start=2):
+                for k, v in row.items():
+                    if v not in ("", None):
+                        try:
+                            last[k] = float(v)
+                        except (TypeError, ValueError):
+                            raise ValueError(f"--metrics {metrics_csv}: line {n}, column {k!r}: expected a number, got {str(v)[:40]!r}") from None
+                if any(k.startswith("val/") and v for k, v in row.items()):
+                    val_rows.append(row)
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise ValueError(f"--metrics {metrics_csv}: not a Lightning metrics.csv ({type(err).__name__}: {str(err)[:80]})") from None
     return last, val_rows
 
 

@@ -13,6 +13,8 @@ Layout::
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import os
 from dataclasses import dataclass
@@ -249,48 +251,69 @@ def write_dataset(
     R = int(resolution if resolution is not None else header.resolution)
     if dtype not in ("float16", "float32"):
         raise ValueError(f"dtype: expected 'float16' or 'float32', got {dtype!r}")
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            speed = np.full(n_conditions, np.nan, np.float32)
-            angle = np.full(n_conditions, np.nan, np.float32)
-            kw = dict(compression="gzip", compression_opts=compression_level, shuffle=True)
-            vel = f.create_dataset("velocity", (n_conditions, R, R, R), dtype=dtype, chunks=(1, R, R, R), **kw)
-            vv = None
+    with atomic_path(path) as tmp, _h5_writer(tmp, path) as f:
+        speed = np.full(n_conditions, np.nan, np.float32)
+        angle = np.full(n_conditions, np.nan, np.float32)
+        kw = dict(compression="gzip", compression_opts=compression_level, shuffle=True)
+        vel = f.create_dataset("velocity", (n_conditions, R, R, R), dtype=dtype, chunks=(1, R, R, R), **kw)
+        vv = None
+        if vectors:
+            vv = f.create_dataset(
+                "velocity_vector", (n_conditions, 3, R, R, R), dtype=dtype, chunks=(1, 3, R, R, R), **kw
+            )
+        seen = np.zeros(n_conditions, bool)
+        for i, s, a, v in samples:
+            vec = None
             if vectors:
-                vv = f.create_dataset(
-                    "velocity_vector", (n_conditions, 3, R, R, R), dtype=dtype, chunks=(1, 3, R, R, R), **kw
-                )
-            seen = np.zeros(n_conditions, bool)
-            for i, s, a, v in samples:
-                vec = None
-                if vectors:
-                    v, vec = v
-                v = np.asarray(v, np.float32)
-                if v.shape != (R, R, R):
-                    raise _err(path, f"velocity[{i}]", f"shape ({R}, {R}, {R})", v.shape)
-                if not np.isfinite(v).all():
-                    raise _err(path, f"velocity[{i}]", "finite values", "NaN or inf")
-                vel[i] = v
-                if vec is not None:
-                    vv[i] = np.asarray(vec, np.float32)
-                speed[i], angle[i] = s, a
-                seen[i] = True
-            if not seen.all():
-                raise ValueError(f"{path}: samples missing for indices {np.flatnonzero(~seen)[:10].tolist()}")
-            if callable(header):
-                header = header()
-            f.create_dataset("speed", data=speed)
-            f.create_dataset("angle", data=angle)
-            f.create_dataset("solid", data=np.asarray(header.solid, bool), compression="gzip")
-            f.attrs["domain_m"] = np.asarray(header.domain_m, np.float64)
-            f.attrs["origin_m"] = np.asarray(header.origin_m, np.float64)
-            f.attrs["resolution"] = R
-            f.attrs["goal_index"] = np.asarray(header.goal_index, np.int64)
-            f.attrs["source"] = header.source
-            f.attrs["units"] = "m/s"
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["metadata"] = json.dumps(header.metadata or {})
+                v, vec = v
+            v = np.asarray(v, np.float32)
+            if v.shape != (R, R, R):
+                raise _err(path, f"velocity[{i}]", f"shape ({R}, {R}, {R})", v.shape)
+            if not np.isfinite(v).all():
+                raise _err(path, f"velocity[{i}]", "finite values", "NaN or inf")
+            vel[i] = v
+            if vec is not None:
+                vv[i] = np.asarray(vec, np.float32)
+            speed[i], angle[i] = s, a
+            seen[i] = True
+        if not seen.all():
+            raise ValueError(f"{path}: samples missing for indices {np.flatnonzero(~seen)[:10].tolist()}")
+        if callable(header):
+            header = header()
+        f.create_dataset("speed", data=speed)
+        f.create_dataset("angle", data=angle)
+        f.create_dataset("solid", data=np.asarray(header.solid, bool), compression="gzip")
+        f.attrs["domain_m"] = np.asarray(header.domain_m, np.float64)
+        f.attrs["origin_m"] = np.asarray(header.origin_m, np.float64)
+        f.attrs["resolution"] = R
+        f.attrs["goal_index"] = np.asarray(header.goal_index, np.int64)
+        f.attrs["source"] = header.source
+        f.attrs["units"] = "m/s"
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["metadata"] = json.dumps(header.metadata or {})
     return path
+
+
+@contextlib.contextmanager
+def _h5_writer(tmp: Path, path: Path) -> Iterator[h5py.File]:
+    """An HDF5 file open for writing at ``tmp`` that is always closed, even when the disk fills.
+
+    On a full disk HDF5 fails to flush at close and keeps the file open; h5py then retries when
+    the objects are collected and the interpreter crashes (exit 139). Truncating the doomed
+    temporary frees the space so the close completes; the error names the real file."""
+    f = h5py.File(tmp, "w")
+    try:
+        yield f
+        f.close()
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.truncate(tmp, 0)
+        with contextlib.suppress(Exception):
+            f.close()
+        full = isinstance(exc, OSError) and (exc.errno == errno.ENOSPC or "No space left" in str(exc))
+        if full:
+            raise OSError(errno.ENOSPC, f"{path}: no space left on device while writing the dataset; nothing was written") from None
+        raise
 
 
 def dataset_fingerprint(path: str | Path) -> str:

@@ -1,0 +1,203 @@
+"""How physical are the OpenFOAM RANS fields, and how far are the synthetic wakes from them?
+
+    python -m studies.rans_checks --rans data/rans_128.h5 --cases outputs/rans_cases [--out docs/results/rans_checks.json]
+
+Prints, with the reference each check is held against (docs/rans.md):
+* drag: the hull's drag coefficient per speed at 0 deg against Hoerner's streamlined body of
+  revolution with the ITTC-57 friction line at the same Reynolds number (plus a flat transom's
+  base drag);
+* far-wake decay: the centreline deficit at 0 deg against the axisymmetric similarity law
+  u_d ~ (x - x0)^(-2/3);
+* speed similarity: v / U at two speeds of one heading;
+* synthetic against RANS, condition by condition: wake deficit, width and deflection two hull
+  lengths behind the stern, and the cfd-vs-current energy saving, on the same grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from surrogates.data import load_dataset
+from surrogates.data.geometry import Grid, HullGeometry
+
+
+def ittc57(reynolds: float) -> float:
+    """ITTC-1957 model-ship correlation line: skin-friction coefficient on the wetted area."""
+    return 0.075 / (math.log10(reynolds) - 2.0) ** 2
+
+
+def hoerner_body_cd(reynolds: float, length: float, diameter: float) -> float:
+    """Hoerner (Fluid-Dynamic Drag, 1965, ch. 6) streamlined body of revolution, on the frontal
+    area: C_D = C_f (3 l/d + 4.5 (d/l)^0.5 + 21 (d/l)^2)."""
+    r = diameter / length
+    return ittc57(reynolds) * (3.0 / r + 4.5 * r**0.5 + 21.0 * r**2)
+
+
+def wetted_area(hull: HullGeometry = HullGeometry()) -> float:
+    from surrogates.data.rans.hull_stl import hull_triangles
+
+    tri = hull_triangles(hull)
+    return float(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+
+
+def drag_table(provenance: list[dict], hull: HullGeometry = HullGeometry()) -> list[dict]:
+    """Cd (frontal-area based, along the inflow) of the 0 deg conditions against the references."""
+    from surrogates.data.rans.hull_stl import section_area
+
+    area = section_area(hull)
+    d_eq = math.sqrt(4 * area / math.pi)
+    transom = section_area(hull, hull.tail_radius / (0.5 * min(hull.beam, hull.depth)))
+    s_wet = wetted_area(hull)
+    rows = []
+    for p in sorted((p for p in provenance if abs(p["angle"]) < 1e-6 and p.get("cd") is not None), key=lambda p: p["speed"]):
+        re = p["speed"] * hull.length / 1e-6
+        body = hoerner_body_cd(re, hull.length, d_eq)
+        base = 0.1 * transom / area  # base pressure coefficient about -0.1 on the flat transom (Hoerner ch. 3)
+        rows.append({"speed": p["speed"], "reynolds": re, "cd": p["cd"], "hoerner_body": body,
+                     "hoerner_with_transom": body + base, "friction_ittc": ittc57(re) * s_wet / area,
+                     "ratio": p["cd"] / (body + base)})
+    return rows
+
+
+@dataclass
+class WakeShape:
+    """Two hull lengths behind the stern, on the voxels: the largest deficit 1 - v/U, the wake's
+    equivalent radius sqrt(area / pi) of voxels above half that deficit (m), and the lateral
+    position y of the deficit centre (m, + is leeward)."""
+
+    deficit: float
+    radius_m: float
+    centre_y_m: float
+
+
+def wake_shape(v: np.ndarray, solid: np.ndarray, speed: float, grid: Grid, hull: HullGeometry, lengths: float = 2.0) -> WakeShape:
+    x = hull.stern_x + lengths * hull.length
+    i, _, _ = grid.index_of(np.array([x, 0.0, 0.0]))
+    d = np.where(solid[i], 0.0, 1.0 - v[i] / speed)
+    zc = grid.centres(2)
+    d[:, np.abs(zc) > 10.0] = 0.0  # the wake leaves at hull depth; the domain's edges are not wake
+    k = np.unravel_index(np.argmax(d), d.shape)
+    peak = float(d[k])
+    area = float((d >= 0.5 * peak).sum()) * grid.voxel_m**2 if peak > 0 else 0.0
+    w = np.clip(d, 0, None)
+    y = float((w.sum(1) * grid.centres(1)).sum() / max(w.sum(), 1e-12))
+    return WakeShape(peak, math.sqrt(area / math.pi), y)
+
+
+def centreline_decay(v: np.ndarray, solid: np.ndarray, speed: float, grid: Grid, hull: HullGeometry) -> dict:
+    """Peak deficit per x-plane behind the stern at 0 deg, and the exponent of a power-law fit
+    over 0.5-3 hull lengths (the similarity law: -2/3)."""
+    xs = grid.centres(0)
+    rows = []
+    for i, x in enumerate(xs):
+        if x <= hull.stern_x + 0.5 * hull.length:
+            continue
+        d = np.where(solid[i], 0.0, 1.0 - v[i] / speed)
+        d[:, np.abs(grid.centres(2)) > 10.0] = 0.0
+        d[np.abs(grid.centres(1)) > 10.0, :] = 0.0
+        rows.append((float(x - hull.stern_x), float(d.max())))
+    r = np.array(rows)
+    ok = r[:, 1] > 0
+    slope = float(np.polyfit(np.log(r[ok, 0]), np.log(r[ok, 1]), 1)[0]) if ok.sum() > 2 else float("nan")
+    return {"distance_m": r[:, 0].tolist(), "deficit": r[:, 1].tolist(), "exponent": slope, "reference": -2 / 3}
+
+
+def cfd_saving(v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: float, voxel_m: float, n_starts: int = 36) -> float:
+    """The cfd-vs-current energy saving (%) of one condition, as the benchmark computes it."""
+    from planning import condition_starts, current_field, path_metrics, plan
+
+    starts = condition_starts(solid, speed, angle, n_starts, 0)
+    e = {}
+    for name, f in (("cfd", v), ("current", current_field(v, solid))):
+        res = plan(f, solid, goal, starts, voxel_m)
+        e[name] = sum(path_metrics(p, v, solid, voxel_m, speed).energy_j for p in res.paths)
+    return 100.0 * (e["current"] - e["cfd"]) / e["current"]
+
+
+def speed_similarity(ds, angle: float, a: float, b: float) -> dict:
+    ia, ib = ds.condition_index(a, angle), ds.condition_index(b, angle)
+    fluid = ~ds.solid
+    va, vb = ds.velocity[ia][fluid] / a, ds.velocity[ib][fluid] / b
+    diff = np.abs(va - vb)
+    wake = (va < 0.99) | (vb < 0.99)
+    return {"angle": angle, "speeds": [a, b], "max_abs_diff_over_U": float(diff.max()),
+            "mean_abs_diff_over_U_in_wake": float(diff[wake].mean()) if wake.any() else float("nan"),
+            "wake_voxels": int(wake.sum())}
+
+
+def compare_synthetic(ds, limit: int | None = None) -> list[dict]:
+    """Each RANS condition against the synthetic wake of the same (U, theta) on the same grid."""
+    from surrogates.data.sampling import synthesize_many
+
+    hull = HullGeometry()
+    grid = Grid(ds.resolution)
+    idx = list(range(ds.n_conditions))[:limit]
+    synth = {i: f.velocity for i, f in synthesize_many(ds.speed[idx], ds.angle[idx], ds.resolution, hull=hull)}
+    rows = []
+    for n, i in enumerate(idx):
+        s, a = float(ds.speed[i]), float(ds.angle[i])
+        out = {"speed": s, "angle": a}
+        for tag, v, solid in (("rans", ds.velocity[i], ds.solid), ("synthetic", synth[n], ds.solid)):
+            w = wake_shape(v, solid, s, grid, hull)
+            out[tag] = {**asdict(w), "cfd_saving_pct": cfd_saving(v, solid, ds.goal_index, s, a, ds.voxel_m)}
+        rows.append(out)
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m studies.rans_checks", description=__doc__.splitlines()[0])
+    ap.add_argument("--rans", required=True, help="a RANS dataset file (python -m surrogates.data rans)")
+    ap.add_argument("--out", default=None, help="JSON file for every figure")
+    ap.add_argument("--limit", type=int, default=None, help="compare only the first N conditions with the synthetic wakes")
+    a = ap.parse_args(argv)
+    ds = load_dataset(a.rans)
+    hull, grid = HullGeometry(), Grid(ds.resolution)
+    prov = ds.metadata.get("conditions", [])
+    out = {"dataset": str(a.rans), "source": ds.source, "resolution": ds.resolution}
+    out["drag"] = drag_table(prov, hull)
+    print(f"drag at 0 deg ({ds.source}; Cd on the {5.51:.2f} m^2 section, along the inflow):")
+    for r in out["drag"]:
+        print(f"  U {r['speed']:.1f} m/s Re {r['reynolds']:.2e}: Cd {r['cd']:.4f}; Hoerner body {r['hoerner_body']:.4f}, "
+              f"+ transom {r['hoerner_with_transom']:.4f} (ratio {r['ratio']:.2f}); ITTC-57 friction alone {r['friction_ittc']:.4f}")
+    zero = [i for i in range(ds.n_conditions) if abs(ds.angle[i]) < 1e-6]
+    if zero:
+        i = min(zero, key=lambda j: abs(ds.speed[j] - 2.0))
+        out["decay"] = {"speed": float(ds.speed[i]), **centreline_decay(ds.velocity[i], ds.solid, float(ds.speed[i]), grid, hull)}
+        print(f"far-wake centreline deficit at 0 deg, U {ds.speed[i]:.1f} m/s, {ds.resolution}^3: power-law exponent "
+              f"{out['decay']['exponent']:.2f} over 0.5-3 L (similarity law -0.67)")
+    angles = sorted(set(float(x) for x in ds.angle))
+    out["speed_similarity"] = []
+    for ang in (angles[0], angles[-1]):
+        sp = sorted(float(s) for s, x in zip(ds.speed, ds.angle) if abs(x - ang) < 1e-6)
+        if len(sp) >= 2:
+            r = speed_similarity(ds, ang, sp[0] if sp[0] >= 1.0 else sp[1], sp[-1])
+            out["speed_similarity"].append(r)
+            print(f"speed similarity at {ang:g} deg, U {r['speeds'][0]:g} vs {r['speeds'][1]:g} m/s: max |dv|/U {r['max_abs_diff_over_U']:.4f}, "
+                  f"mean in the wake {r['mean_abs_diff_over_U_in_wake']:.4f} over {r['wake_voxels']} voxels")
+    out["synthetic_vs_rans"] = compare_synthetic(ds, a.limit)
+    print("synthetic wake against RANS, 2 L behind the stern (means over conditions by angle):")
+    for ang in angles:
+        rs = [r for r in out["synthetic_vs_rans"] if abs(r["angle"] - ang) < 1e-6]
+        if not rs:
+            continue
+        m = {k: {t: float(np.mean([r[t][k] for r in rs])) for t in ("rans", "synthetic")} for k in ("deficit", "radius_m", "centre_y_m", "cfd_saving_pct")}
+        print(f"  {ang:4.0f} deg: deficit {m['deficit']['rans']:.3f} / {m['deficit']['synthetic']:.3f}, radius {m['radius_m']['rans']:.1f} / "
+              f"{m['radius_m']['synthetic']:.1f} m, centre y {m['centre_y_m']['rans']:+.1f} / {m['centre_y_m']['synthetic']:+.1f} m, "
+              f"cfd saving {m['cfd_saving_pct']['rans']:.2f} / {m['cfd_saving_pct']['synthetic']:.2f} % (RANS / synthetic)")
+    if a.out:
+        from surrogates.atomic import atomic_write_text
+
+        atomic_write_text(a.out, json.dumps(out, indent=1))
+        print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
