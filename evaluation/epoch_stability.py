@@ -91,14 +91,26 @@ def epoch_stability(scores: dict[str, dict[int, float]], from_epoch: int = 3) ->
 def read_scores(path: Path, column: str) -> dict[str, dict[int, float]]:
     """``{run: {epoch: score}}`` from a report CSV's ``checkpoint`` and ``column`` fields; rows
     whose name carries no epoch are skipped."""
-    with open(path, newline="") as f:
+    try:
+        return _read_scores(path, column)
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not UTF-8 text; expected a report's table_reconstruction_vs_utility.csv") from None
+    except csv.Error as err:
+        raise ValueError(f"{path}: not a readable CSV ({err}); expected a report's table_reconstruction_vs_utility.csv") from None
+
+
+def _read_scores(path: Path, column: str) -> dict[str, dict[int, float]]:
+    with open(path, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
         fields = reader.fieldnames or []
         for need in ("checkpoint", column):
             if need not in fields:
                 raise ValueError(f"{path}: no field {need!r}; the fields are {fields}")
         scores: dict[str, dict[int, float]] = {}
-        for row in reader:
+        for n, row in enumerate(reader, start=2):
+            if None in row or any(v is None for v in row.values()):
+                got = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or [])
+                raise ValueError(f"{path}: line {n} has {got} fields where the header has {len(fields)}")
             hit = split_run_epoch(row["checkpoint"])
             if hit is None:
                 continue

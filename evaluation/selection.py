@@ -100,6 +100,13 @@ def check_eval_options(ev) -> None:
         v = ev.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
             raise ValueError(f"eval.{key}={v!r}: expected a positive number")
+    for ex in ev.get("examples") or []:
+        try:
+            ok = len(ex) == 2 and all(np.isfinite(float(v)) for v in ex)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"eval.examples: expected [speed m/s, angle deg] pairs of finite numbers, got {list(ex) if hasattr(ex, '__iter__') else ex!r}")
     if str(ev.get("precision", "32")) not in ("32", "bf16-mixed"):
         raise ValueError(f"eval.precision={ev.get('precision')!r}: expected \"32\" or bf16-mixed")
 

@@ -8,6 +8,7 @@ colleague on the same cluster can read a report, a cache entry or a shipped chec
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import os
 import shutil
@@ -30,6 +31,8 @@ def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     succeeds it gets the user's permissions and is renamed onto ``path``; on any error it is
     removed and ``path`` is untouched."""
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, f"{path}: is a folder; expected the path of a file to write")
     tmp = temporary_file(path, suffix)
     try:
         yield tmp

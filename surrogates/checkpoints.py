@@ -200,6 +200,19 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     return dst, card
 
 
+def _check_conditions_record(path, rec: dict) -> None:
+    """A stored record must be what evaluation reads: a source string and (speed, angle) pairs."""
+    if not isinstance(rec.get("source"), str):
+        raise CheckpointError(f"{path}: conditions.source: expected a dataset source string, got {type(rec.get('source')).__name__}")
+    for key in ("train", "val", "test"):
+        pairs = rec.get(key, [])
+        ok = isinstance(pairs, (list, tuple)) and all(
+            isinstance(p, (list, tuple)) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
+            for p in pairs)
+        if not ok:
+            raise CheckpointError(f"{path}: conditions.{key}: expected a list of (speed m/s, angle deg) number pairs")
+
+
 def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
     """The conditions record of a checkpoint: ``{"source", "resolution", "train", "val", "test"}``
     with (speed m/s, angle deg) pairs. Checkpoints written before records existed are answered by
@@ -208,6 +221,7 @@ def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
     ckpt = ckpt if ckpt is not None else read_checkpoint(path)
     rec = ckpt.get("conditions")
     if isinstance(rec, dict) and {"source", "train", "val"} <= set(rec):
+        _check_conditions_record(path, rec)
         return rec
     dm = ckpt.get("datamodule_hyper_parameters")
     if not isinstance(dm, dict) or "path" not in dm:

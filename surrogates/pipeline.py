@@ -87,6 +87,9 @@ class TrainingRange:
             raise ExtrapolationError(f"{where}: " + " and ".join(out) + "; pass allow_extrapolation=True to predict there anyway")
 
 
+MAX_SPEED = 100.0  # m/s: 20x the fastest condition of any dataset here
+
+
 class SurrogatePipeline:
     """Slice model + 3D generator loaded once; call :meth:`predict` per condition.
 
@@ -133,6 +136,8 @@ class SurrogatePipeline:
             raise ExtrapolationError(f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers")
         if speed <= 0:
             raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s: expected a positive operating speed")
+        if speed > MAX_SPEED or abs(angle) > 180:  # extrapolation has limits: beyond them the maths overflows
+            raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s, angle {angle:g} deg: expected at most {MAX_SPEED:g} m/s and |angle| <= 180 deg, even extrapolating")
         if not self.allow_extrapolation:
             rng = _training_range(*self._ckpts)
             if rng is not None:

@@ -67,3 +67,18 @@ def test_cli_prints_both_tables(tmp_path, capsys):
     assert "| 0 | 40.0 |  |" in out
     assert "| x | 85.0 | 7.1 | 80.0 (3) | 0.0 |" in out
     assert "largest difference between the runs' means over epochs 3+: 14.0" in out
+
+
+@pytest.mark.parametrize("data,match", [
+    (b"checkpoint,energy benefit %\nrun_epoch0001,5\nrun_epoch0002\n", "line 3 has 1 fields where the header has 2"),
+    (b"checkpoint,energy benefit %\nrun_epoch0001,5,7\n", "line 2 has 3 fields"),
+    (bytes(range(256)), "not UTF-8 text"),
+    (b"checkpoint,energy benefit %\n" + b"x" * 200000 + b",1\n", "not a readable CSV"),
+])
+def test_damaged_csvs_are_one_named_error(tmp_path, data, match):
+    from evaluation.epoch_stability import read_scores
+
+    p = tmp_path / "t.csv"
+    p.write_bytes(data)
+    with pytest.raises(ValueError, match=match):
+        read_scores(p, "energy benefit %")

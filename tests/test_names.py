@@ -135,3 +135,35 @@ def test_count_options_are_bounded_and_named(override):
     ev[key.split(".")[1]] = int(value)
     with pytest.raises(ValueError, match=f"{key}={value}: at most"):
         check_eval_options(ev)
+
+
+def test_a_conditions_record_of_the_wrong_types_is_named(tmp_path):
+    from surrogates.checkpoints import checkpoint_conditions
+
+    p = tmp_path / "c.ckpt"
+    torch.save({"conditions": {"source": "synthetic-wake-v3", "train": [["a", None]], "val": []}}, p)
+    with pytest.raises(CheckpointError, match=r"c.ckpt: conditions.train: expected a list of \(speed m/s, angle deg\)"):
+        checkpoint_conditions(p)
+
+
+def test_predict_far_outside_any_range_is_refused_by_name(tiny_checkpoints):
+    from surrogates.pipeline import ExtrapolationError, SurrogatePipeline
+
+    pipe = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
+    for speed in (1e30, 1e39):
+        with pytest.raises(ExtrapolationError, match="even extrapolating"):
+            pipe.predict(speed, 10.0, 32)
+
+
+def test_nan_ranges_and_examples_are_named():
+    from omegaconf import OmegaConf
+
+    from evaluation.selection import check_eval_options
+    from surrogates.data.ranges import parse_range
+
+    with pytest.raises(ValueError, match="--speeds: expected finite numbers"):
+        parse_range("nan:nan:1", "speeds")
+    ev = OmegaConf.create({"n_starts": 36, "tie_break_samples": 5, "n_jobs": 2, "timing_repeats": 5, "bootstrap": 1000,
+                           "wake_radius_m": 10.0, "data_range": 1.0, "examples": [[float("nan"), 5.0]]})
+    with pytest.raises(ValueError, match="eval.examples"):
+        check_eval_options(ev)

@@ -22,14 +22,19 @@ def parse_range(text: str, name: str) -> np.ndarray:
     if seq or "," in str(text):
         items = list(text) if seq else str(text).split(",")
         try:
-            return np.round(np.array([float(v) for v in items]), 6)
+            vals = np.round(np.array([float(v) for v in items]), 6)
         except ValueError:
             raise ValueError(f"--{name}: expected a comma list of numbers, got {text!r}") from None
+        if not np.isfinite(vals).all():
+            raise ValueError(f"--{name}: expected finite numbers, got {text!r}")
+        return vals
     parts = str(text).split(":")
     try:
         vals = [float(v) for v in parts]
     except ValueError:
         raise ValueError(f"--{name}: expected LO:HI:STEP numbers, got {text!r}") from None
+    if not np.isfinite(vals).all():
+        raise ValueError(f"--{name}: expected finite numbers, got {text!r}")
     if len(vals) == 1:
         return np.array(vals)
     if len(vals) != 3 or vals[2] <= 0 or vals[1] < vals[0]:
