@@ -120,11 +120,17 @@ def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: 
         path = Path(dataset) if dataset else Path(tmp) / f"calib_{resolution}.h5"
         if not path.exists():
             build_synthetic(path, resolution, speeds, angles, params=wp)
+        elif params:
+            raise ValueError(f"--param: has no effect on the existing --dataset {path} (its fields are already drawn); leave out --dataset to build one")
         settings = BenchmarkSettings(dataset=str(path), tie_break_samples=0)
         from surrogates.data import load_dataset
 
+        from .selection import select_conditions
+
         ds = load_dataset(path)
-        idx = list(range(ds.n_conditions))
+        if ds.resolution != int(resolution):
+            raise ValueError(f"--dataset {path}: a {ds.resolution}^3 file, but --resolution {resolution}")
+        idx = [int(i) for i in select_conditions(ds.speed, ds.angle, speeds, angles)]  # the asked subset, as labelled
         ds.close()
         cache = Path(run_dir) if run_dir else Path(tmp) / "cache"
         run_benchmark(settings, [], cache, idx, n_jobs=n_jobs, progress=False)

@@ -188,6 +188,10 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         else:
             why = f"FID encoder {status}"
         lines += [f"Frechet distance: unavailable ({why}).", ""]
+    if context.get("rows"):
+        lines += [f"Rows and the files they came from (dataset sha1 {context.get('dataset_sha1', '?')}):", ""]
+        lines += [f"- `{r['row']}` ({r['kind']}): " + ", ".join(f"`{f}`" for f in r["files"]) + f", fingerprint `{r['fingerprint']}`" for r in context["rows"]]
+        lines += [""]
     lines += ["Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
               "One row per trajectory, with its condition's split and collision flag: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
     (report / "summary.md").write_text("\n".join(lines))

@@ -21,9 +21,16 @@ from surrogates.atomic import staged_folder
 from .benchmark import BenchmarkSettings, load_records, run_benchmark
 from .report import write_report
 from .selection import check_eval_options, checkpoint_sources, parse_shard, provenances, resolve_device, select_conditions
-from .sources import PathNNSource
+from .sources import PathNNSource, file_fingerprint
 
 log = logging.getLogger(__name__)
+
+
+def row_provenance(src) -> dict[str, Any]:
+    """Which files a row came from: its kind, every checkpoint it reads, their content hash."""
+    files = [getattr(src, k) for k in ("slice_ckpt", "volume_ckpt", "ckpt") if getattr(src, k, None)]
+    files += list(getattr(src, "volume_ckpts", ()))
+    return {"row": src.name, "kind": src.kind, "files": [str(Path(f).resolve()) for f in files], "fingerprint": src.fingerprint}
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
@@ -121,7 +128,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     records = load_records(settings, sources, cache, all_idx, recon_idx, comparison_only)
     for r in records:
         r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
-    context = {"conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}
+    result["dataset"] = {"path": str(Path(cfg.dataset).resolve()), "source": ds.source, "sha1": file_fingerprint(cfg.dataset)}
+    result["rows"] = [row_provenance(s) for s in sources]
+    context = {"rows": result["rows"], "dataset_sha1": result["dataset"]["sha1"], "conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}
     with staged_folder(report) as stage:
         result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
         result["report"] = str(report)

@@ -57,3 +57,14 @@ def test_command_line_refuses_bad_parameters(tmp_path, capsys):
     existing.write_bytes(b"")
     assert main(["--dataset", str(existing), "--param", "wake_width_m=5"]) == 2
     assert "would not change it" in capsys.readouterr().err
+
+
+def test_an_existing_dataset_is_calibrated_on_the_asked_subset_and_grid(tiny_dataset):
+    from evaluation.calibrate import calibrate
+
+    with pytest.raises(ValueError, match=r"a 32\^3 file, but --resolution 64"):
+        calibrate(64, "1", "0", {}, dataset=str(tiny_dataset), n_jobs=1)
+    with pytest.raises(ValueError, match="--param: has no effect"):
+        calibrate(32, "1", "0", {"wake_width_m": 5.0}, dataset=str(tiny_dataset), n_jobs=1)
+    with pytest.raises(ValueError, match="no condition of the dataset matches"):
+        calibrate(32, "4", "0", {}, dataset=str(tiny_dataset), n_jobs=1)

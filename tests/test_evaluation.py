@@ -68,7 +68,11 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     extra = [f"slice_ckpt={tiny_checkpoints['slice2d']}", f"ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]", "fid_encoder=null"]
     r1 = evaluate(eval_cfg(small_dataset, run, *extra))
     assert r1["benchmark"]["computed"] > 0
+    rows = {r["row"]: r for r in r1["rows"]}  # which file and sha each row came from (issue 40)
+    assert rows["patchgan"]["files"][-1].endswith(".ckpt") and len(rows["patchgan"]["fingerprint"]) >= 12
+    assert r1["dataset"]["source"].startswith("synthetic") and len(r1["dataset"]["sha1"]) == 12
     report = run / "report" / "patchgan+gan2d3d_sa"
+    assert "fingerprint" in (report / "summary.md").read_text()
     for stem in ("headline", "table_energy_j", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_correlation", "table_timing"):
         for ext in ("csv", "md", "tex"):
             assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
