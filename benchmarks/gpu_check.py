@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def train_step_figures(model: str, R: int, batch: int, steps: int) -> str:
     from hydra.utils import instantiate
 
-    from tests.hydra_utils import compose_cfg
+    from surrogates.config import compose_cfg
 
     cfg = compose_cfg(overrides=[f"model={model}", f"data.resolution={R}", "trainer=gpu"])
     dev = torch.device("cuda")

@@ -15,6 +15,7 @@ import numpy as np
 from evaluation.conditions import Provenance, condition_splits
 from surrogates.data import load_dataset
 from surrogates.data.regions import cached_wake_region_mask
+from surrogates.cli import whole
 from surrogates.pipeline import SurrogatePipeline
 
 
@@ -23,8 +24,8 @@ def main() -> None:
     ap.add_argument("ckpt", nargs="+")
     ap.add_argument("--slice", default="checkpoints/slice2d/model.ckpt")
     ap.add_argument("--dataset", default="data/synthetic_64.h5")
-    ap.add_argument("--latents", type=int, default=8)
-    ap.add_argument("--conditions", type=int, default=10)
+    ap.add_argument("--latents", type=whole(1, 1024), default=8)
+    ap.add_argument("--conditions", type=whole(1, 100000), default=10)
     a = ap.parse_args()
     ds = load_dataset(a.dataset)
     splits = condition_splits([Provenance.of(p) for p in a.ckpt], ds.source, ds.speed, ds.angle)

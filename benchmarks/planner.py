@@ -23,6 +23,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, exact, plan, sample_starts
+from surrogates.cli import whole
 from evaluation.workers import retain_freed_memory
 from planning.reference import csgraph
 from surrogates.data.sampling import synthesize
@@ -48,11 +49,11 @@ def compile_times() -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--resolution", type=whole(8, 512), default=128)
     ap.add_argument("--speed", type=float, default=2.0)
     ap.add_argument("--angle", type=float, default=30.0)
-    ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--astar-starts", type=int, default=36)
+    ap.add_argument("--repeat", type=whole(1, 1000), default=5)
+    ap.add_argument("--astar-starts", type=whole(1, 10000), default=36)
     a = ap.parse_args()
     drag = DragModel()
     f = synthesize(a.speed, a.angle, a.resolution)

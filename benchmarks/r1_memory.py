@@ -25,7 +25,7 @@ CHILD = r"""
 import json, sys, time, torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 sys.path.insert(0, {root!r})
-from tests.hydra_utils import compose_cfg
+from surrogates.config import compose_cfg
 from surrogates.config import instantiate_safe
 from surrogates import losses as L
 torch.set_num_threads(2)

@@ -36,8 +36,8 @@ def one_line_errors(prog: str) -> Iterator[None]:
         cause = exc
         while type(cause).__name__ == "InstantiationException" and cause.__cause__ is not None:
             cause = cause.__cause__
-        if not isinstance(cause, EXPECTED):
-            raise
+        if not isinstance(cause, EXPECTED) and type(cause).__name__ != "MisconfigurationException":
+            raise  # (Lightning's MisconfigurationException is its word for a bad trainer option)
         exc = cause
         if os.environ.get("WAKEPLAN_TRACEBACK"):
             raise
@@ -61,3 +61,19 @@ def run_cli(fn: Callable[[], int | None], prog: str) -> int:
             print(f"{prog}: error: {stop.code}", file=sys.stderr)
             return 2
         return int(stop.code or 0)
+
+
+def whole(lo: int, hi: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type``: a whole number in ``lo..hi``, else argparse's one-line usage error."""
+    import argparse
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if v < lo or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"expected a whole number in {lo}..{hi if hi is not None else 'any'}, got {v}")
+        return v
+
+    return parse

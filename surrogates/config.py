@@ -150,3 +150,15 @@ def _label(name) -> str:
 
 
 register_resolvers()
+
+
+def compose_cfg(config_name: str = "train", overrides=()):
+    """The composed Hydra config of ``conf/<config_name>.yaml`` with ``overrides``, for scripts
+    and tests that call ``train``/``evaluate`` without the command line."""
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    with initialize_config_dir(config_dir=conf, version_base="1.3"):
+        return compose(config_name=config_name, overrides=list(overrides))
