@@ -109,6 +109,51 @@ def centreline_decay(v: np.ndarray, solid: np.ndarray, speed: float, grid: Grid,
     return {"distance_m": r[:, 0].tolist(), "deficit": r[:, 1].tolist(), "exponent": slope, "reference": -2 / 3}
 
 
+def cells_from_solution(cases: Path, mesh: str, speed: float, angle: float):
+    """The cells of a solved condition rebuilt from its heading's mesh and its kept solution
+    (the build keeps both): (CellField, work folder)."""
+    import shutil
+    import tempfile
+
+    from surrogates.data.rans.build import condition_name
+    from surrogates.data.rans.solver import read_cells
+
+    root = Path(cases) / mesh
+    sol = root / condition_name(speed, angle) / "solution"
+    work = Path(tempfile.mkdtemp(prefix="rans_cells_"))
+    shutil.copytree(root / f"mesh_A{angle:.2f}" / "system", work / "system")
+    shutil.copytree(root / f"mesh_A{angle:.2f}" / "constant", work / "constant")
+    shutil.copytree(sol, work / "1")
+    try:
+        return read_cells(work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def centreline_from_cells(cells, speed: float, hull: HullGeometry = HullGeometry()) -> dict:
+    """Centreline deficit 1 - |U|/U behind the stern at 0 deg from the cells that hold the axis,
+    per 1 m of x; the power-law exponent over 1-3 hull lengths (origin at the stern) and between
+    stations (the axisymmetric similarity law: -2/3)."""
+    e = np.cbrt(cells.volumes)
+    c = cells.centres
+    on_axis = (np.abs(c[:, 1]) <= 0.5 * e + 1e-9) & (np.abs(c[:, 2]) <= 0.5 * e + 1e-9) & (c[:, 0] > hull.stern_x)
+    x = c[on_axis, 0] - hull.stern_x
+    d = 1.0 - np.linalg.norm(cells.velocity[on_axis], axis=1) / speed
+    bins = np.floor(x).astype(int)
+    xs, ds = [], []
+    for b in np.unique(bins):
+        xs.append(float(x[bins == b].mean()))
+        ds.append(float(d[bins == b].mean()))
+    xs, ds = np.array(xs), np.array(ds)
+    far = (xs >= hull.length) & (xs <= 3 * hull.length) & (ds > 0)
+    fixed = float(np.polyfit(np.log(xs[far]), np.log(ds[far]), 1)[0])
+    at = {k: float(np.interp(k * hull.length, xs, ds)) for k in (1, 2, 3)}
+    # the local exponent between stations: it tends to the similarity law's as the wake develops
+    local = {f"{k}-{k + 1}L": math.log(at[k + 1] / at[k]) / math.log((k + 1) / k) for k in (1, 2)}
+    return {"deficit_at": {f"{k}L": v for k, v in at.items()}, "exponent_1_to_3L": fixed, "local_exponent": local,
+            "reference": -2 / 3}
+
+
 def cfd_saving(v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: float, voxel_m: float, n_starts: int = 36) -> float:
     """The cfd-vs-current energy saving (%) of one condition, as the benchmark computes it."""
     from planning import condition_starts, current_field, path_metrics, plan
@@ -155,6 +200,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studies.rans_checks", description=__doc__.splitlines()[0])
     ap.add_argument("--rans", required=True, help="a RANS dataset file (python -m surrogates.data rans)")
     ap.add_argument("--out", default=None, help="JSON file for every figure")
+    ap.add_argument("--cases", default=None, help="the build's --cases folder: the centreline from the cells themselves")
     ap.add_argument("--limit", type=int, default=None, help="compare only the first N conditions with the synthetic wakes")
     a = ap.parse_args(argv)
     ds = load_dataset(a.rans)
@@ -167,6 +213,14 @@ def main(argv=None) -> int:
         print(f"  U {r['speed']:.1f} m/s Re {r['reynolds']:.2e}: Cd {r['cd']:.4f}; Hoerner body {r['hoerner_body']:.4f}, "
               f"+ transom {r['hoerner_with_transom']:.4f} (ratio {r['ratio']:.2f}); ITTC-57 friction alone {r['friction_ittc']:.4f}")
     zero = [i for i in range(ds.n_conditions) if abs(ds.angle[i]) < 1e-6]
+    if zero and a.cases:
+        i = min(zero, key=lambda j: abs(ds.speed[j] - 2.0))
+        cells = cells_from_solution(Path(a.cases), ds.metadata.get("case", {}).get("mesh", "medium"), float(ds.speed[i]), 0.0)
+        out["decay_cells"] = {"speed": float(ds.speed[i]), **centreline_from_cells(cells, float(ds.speed[i]), hull)}
+        dc = out["decay_cells"]
+        print(f"centreline deficit from the cells at 0 deg, U {dc['speed']:.1f} m/s: " + ", ".join(f"{100 * v:.1f} % at {k}" for k, v in dc["deficit_at"].items())
+              + f"; exponent over 1-3 L {dc['exponent_1_to_3L']:.2f}, locally " + ", ".join(f"{v:.2f} ({k})" for k, v in dc["local_exponent"].items())
+              + "; similarity law -0.67")
     if zero:
         i = min(zero, key=lambda j: abs(ds.speed[j] - 2.0))
         out["decay"] = {"speed": float(ds.speed[i]), **centreline_decay(ds.velocity[i], ds.solid, float(ds.speed[i]), grid, hull)}
