@@ -19,7 +19,7 @@ PLANE_BOUND_WEIGHT = 0.9
 LIGHT_FRACTION = 1e-3  # the bucket queue while at most this share of the voxels are light (choose_queue)
 
 
-def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
+def uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
     """The velocity (m/s) shared by every traversable voxel, or None when they differ or it is 0."""
     free = v[~s]
     if free.size == 0:
@@ -31,7 +31,7 @@ def _uniform_value(v: np.ndarray, s: np.ndarray) -> float | None:
 _UNIT_SEARCHES: dict = {}  # (solid digest, goal, voxel_m, drag) -> the unit field's full search
 
 
-def _unit_search(grid, solid, goal, voxel_m, drag):
+def unit_search(grid, solid, goal, voxel_m, drag):
     """The reverse search of the unit-velocity field over every node (no early exit), cached for
     the process (the two newest geometries): (force, dist, parent, expanded, queue)."""
     import hashlib
@@ -44,7 +44,7 @@ def _unit_search(grid, solid, goal, voxel_m, drag):
         blocked = grid.pad(solid.astype(np.uint8), np.uint8(1))
         lengths = grid.unit_lengths * voxel_m
         g = int(grid.flat(goal)[0])
-        dist, parent, expanded, used = _reverse_search(grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto")
+        dist, parent, expanded, used = reverse_search(grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto")
         hit = (force, dist, parent, expanded, used)
         while len(_UNIT_SEARCHES) >= 2:
             _UNIT_SEARCHES.pop(next(iter(_UNIT_SEARCHES)))
@@ -87,7 +87,7 @@ def bucket_chunk(n_buckets: int) -> int:
     return int(max(64, min(kernels.BUCKET_CHUNK, (1 << 20) // max(1, n_buckets))))
 
 
-def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=None, scratch=None, bound_weight=None, stats=None, want_parent=True):
+def reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=None, scratch=None, bound_weight=None, stats=None, want_parent=True):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used);
     ``want_parent=False`` lets the bucket queue skip its search tree (``parent`` empty).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
@@ -136,7 +136,7 @@ def _reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, tar
             scratch *= 2
 
 
-def _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
+def extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
     """The chosen path of every start under ``tie_break``, and one random optimal path of every
     start per seed of ``seeds``: (K paths, [K paths per seed]). Each start's tight DAG is built
     once for all of its weightings (``kernels.tie_break_paths``). ``parent``: the search's tree

@@ -18,7 +18,7 @@ import numpy as np
 from . import kernels
 from .drag import DragModel
 from .errors import PlanningError
-from .exact import _extract_paths, _reverse_search, _uniform_value, _unit_search
+from .exact import extract_paths, reverse_search, uniform_value, unit_search
 
 METHODS = ("exact", "astar")
 HEURISTICS = ("admissible", "paper_mean")
@@ -164,23 +164,23 @@ def plan(
         t0 = time.perf_counter()
         stats = kernels.free_force_stats(force, blocked, int(grid.strides[0])) if queue != "heap" else None
         # a uniform field has one drag: only then is the velocity itself compared
-        uniform = _uniform_value(v, s) if reuse_uniform and queue != "heap" and stats[0] == stats[1] else None
+        uniform = uniform_value(v, s) if reuse_uniform and queue != "heap" and stats[0] == stats[1] else None
         if uniform is not None:
             # the cost-to-go of a uniform field is the drag times that of the unit field, and
             # its optimal paths are the unit field's: one search per geometry serves them all
-            force, dist, parent, expanded, used = _unit_search(grid, s, goal, float(voxel_m), drag)
+            force, dist, parent, expanded, used = unit_search(grid, s, goal, float(voxel_m), drag)
             costs = dist[targets] * (float(drag.force(np.float64(uniform))) / float(force[g]))
         else:
             # the tie-breaks read their paths off dist; the search's own tree is needed for
             # tie_break="parent" and, rarely, where zero-drag voxels break a tight DAG: then
             # the same search runs again and keeps it
-            dist, parent, expanded, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats, want_parent=tie_break == "parent")
+            dist, parent, expanded, used = reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats, want_parent=tie_break == "parent")
             if parent.size == 0:
-                parent = lambda: _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)[1]  # noqa: E731
+                parent = lambda: reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)[1]  # noqa: E731
             costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()
-        paths, spread = _extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len)
+        paths, spread = extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len)
         # the spread's paths come from the same DAGs; its share of the time is not the search's
         secs = t1 - t0 + (time.perf_counter() - t1) / (1 + len(tie_break_seeds))
         return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used, tie_break_paths=spread)

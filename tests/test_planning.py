@@ -225,7 +225,7 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     """A bucket queue whose chunk pool or drain buffer is too small says so, and the search
     retries with larger ones to the heap's exact costs."""
     from planning import kernels
-    from planning.exact import _reverse_search, choose_queue
+    from planning.exact import reverse_search, choose_queue
     from planning.search import DragModel, _prepare
 
     rng = np.random.default_rng(3)
@@ -240,8 +240,8 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     assert status == 1, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
     *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8, *plain)
     assert status == 2, "a bucket of a 40^3 search holds more than 8 entries"
-    heap, *_ = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
-    dist, _, expanded, used = _reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8)
+    heap, *_ = reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
+    dist, _, expanded, used = reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8)
     assert used == "buckets" and expanded > 0
     np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
     both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled
@@ -360,7 +360,7 @@ def test_mostly_light_voxels_forced_onto_buckets_still_give_every_final_cost():
     """With a 60 m/s outlier nearly every voxel is light and the buckets are wide: nodes settled
     early in a bucket are improved again within it. Every node the search settles has the heap's
     cost (without the re-opening some were 9-29 % too high, measured), and the paths agree."""
-    from planning.exact import _reverse_search
+    from planning.exact import reverse_search
     from planning.search import DragModel, _prepare
 
     rng = np.random.default_rng(0)
@@ -375,8 +375,8 @@ def test_mostly_light_voxels_forced_onto_buckets_still_give_every_final_cost():
     starts = np.column_stack([np.full(10, R - 1), rng.integers(0, R, 10), rng.integers(0, R, 10)])
     drag = DragModel()
     _, s, _, _, grid, force, blocked, lengths, g, targets, _ = _prepare(v, solid, goal, starts, 1.0, drag)
-    heap, *_ = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "heap")
-    dist, _, _, used = _reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "buckets")
+    heap, *_ = reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "heap")
+    dist, _, _, used = reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, "buckets")
     assert used == "buckets"
     both = np.isfinite(dist) & np.isfinite(heap)
     assert both.sum() > 0.5 * np.isfinite(heap).sum()

@@ -1,0 +1,52 @@
+"""The data card of a RANS dataset file: how it was made, from the file's own metadata."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def data_card(path: str | Path, rebuild_command: str, split: dict | None = None) -> str:
+    """Markdown: source, solver and case settings, mesh sizes, convergence, wall time per
+    condition, the conditions, and (``split``) the train/val/test conditions of a training split."""
+    from ..dataset import load_dataset
+
+    with load_dataset(path) as ds:
+        meta, source, R, n = ds.metadata, ds.source, ds.resolution, ds.n_conditions
+        speeds, angles = sorted(set(ds.speed.tolist())), sorted(set(ds.angle.tolist()))
+        size = Path(path).stat().st_size / 1e6
+    conds = meta.get("conditions", [])
+    it = np.array([c["iterations"] for c in conds])
+    wall = np.array([c["wall_s"] for c in conds])
+    cells = np.array([c["cells"] for c in conds])
+    res = {k: max(c["residuals"][k] for c in conds) for k in ("U", "p", "k", "omega")}
+    restarted = sum(c.get("restart_from_speed") is not None for c in conds)
+    case = meta.get("case", {})
+    lines = [
+        f"# Data card: `{Path(path).name}`",
+        "",
+        f"* Source: `{source}`; {n} conditions, {len(speeds)} speeds ({', '.join(f'{s:g}' for s in speeds)} m/s) x "
+        f"{len(angles)} headings ({', '.join(f'{a:g}' for a in angles)} deg); {R}^3 voxels of {155.0 / R:.3f} m; {size:.1f} MB.",
+        f"* Solver: {conds[0].get('solver', '?') if conds else '?'}; steady, water nu = {meta.get('nu_m2_s', 1e-6):g} m^2/s; "
+        f"mesh `{case.get('mesh')}` ({cells.min():,}-{cells.max():,} cells, snappyHexMesh on a 32^3 background); "
+        f"converged when every initial residual is below {case.get('residual')} (cap {case.get('max_iterations')} iterations).",
+        f"* Convergence: every condition converged; {it.min()}-{it.max()} iterations (median {int(np.median(it))}); "
+        f"the largest final initial residuals over all conditions: " + ", ".join(f"{k} {v:.2e}" for k, v in res.items()) + ".",
+        f"* Wall time per condition (solve, sampling and case set-up, two cases at once on a 2-core AMD EPYC): "
+        f"{wall.min():.0f}-{wall.max():.0f} s, median {np.median(wall):.0f} s; {restarted} of {n} started from a "
+        "neighbouring speed's scaled fields; the heading's mesh (built once, 20-35 s) not included.",
+        f"* Bay: {meta.get('bay', '')}; voxels filled that way: {sum(c.get('filled_voxels') or 0 for c in conds)}.",
+        f"* Left out: {', '.join(meta.get('left_out', [])) or 'none'}.",
+        f"* Rebuild: `{rebuild_command}` (cases under `--cases`; a rerun resumes).",
+        "* Velocity magnitude only, float16 (the vector is in the case folders' voxels.npz, or `--no-vectors` off on a rebuild).",
+    ]
+    if split:
+        lines += ["", "## Training split (held-out conditions for every model number)", ""]
+        for k in ("train", "val", "test"):
+            pairs = split.get(k, [])
+            lines.append(f"* {k} ({len(pairs)}): " + ", ".join(f"({s:g}, {a:g})" for s, a in pairs))
+    lines += ["", "Per-condition provenance (JSON, as stored in the file's `metadata` attribute):", "", "```json",
+              json.dumps(conds[:3], indent=None)[:1500] + (" ..." if len(conds) > 3 else ""), "```", ""]
+    return "\n".join(lines)
