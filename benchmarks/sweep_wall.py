@@ -47,7 +47,7 @@ def perturbed_copies(src: Path, out: Path, n: int) -> list[Path]:
 
 
 def main() -> None:
-    from evaluation.timing import hardware_name
+    from surrogates.hardware import hardware_name
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--checkpoint", default=str(ROOT / "checkpoints" / "patchgan" / "model.ckpt"))

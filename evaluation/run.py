@@ -38,7 +38,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data.build import ensure_synthetic
 
     from .conditions import HELD_OUT, condition_splits, describe, select_split
-    from .timing import hardware_name
+    from surrogates.hardware import hardware_name
 
     t_start = time.perf_counter()
     ev = cfg.eval

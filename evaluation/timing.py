@@ -3,31 +3,14 @@ synchronised around each timed call, median of N, the hardware named."""
 
 from __future__ import annotations
 
-import platform
 import time
 from typing import Callable
 
 import numpy as np
 
+from surrogates.hardware import hardware_name
+
 from .table import Table
-
-
-def hardware_name(device: str = "cpu") -> str:
-    if device.startswith("cuda"):
-        import torch
-
-        return torch.cuda.get_device_name(torch.device(device))
-    name = platform.processor() or platform.machine()
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                name = line.split(":", 1)[1].strip()
-                break
-    except OSError:  # pragma: no cover
-        pass
-    import os
-
-    return f"{name} ({os.cpu_count()} logical CPUs)"
 
 
 def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 2, sync: Callable[[], None] | None = None) -> tuple[float, float]:

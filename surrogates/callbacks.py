@@ -12,6 +12,8 @@ from pathlib import Path
 import lightning as L
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 
+from .hardware import hardware_description
+
 log = logging.getLogger(__name__)
 
 
@@ -52,24 +54,6 @@ class PreemptionCheckpoint(L.Callback):
         if isinstance(exception, SIGTERMException):
             trainer.save_checkpoint(self.path, weights_only=False)  # the full state: a resume needs the optimisers
             log.warning("SIGTERM: saved %s at global step %d; resume with ckpt_path=%s", self.path, trainer.global_step, self.path)
-
-
-def hardware_description() -> str:
-    """What trained it, in words: the GPU's name, or the CPU model with its logical cores."""
-    import os
-    import platform
-
-    import torch
-
-    if torch.cuda.is_available():
-        return f"{torch.cuda.device_count()} x {torch.cuda.get_device_name(0)}"
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            model = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), model)
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} logical CPUs, no GPU"
 
 
 class Provenance(L.Callback):

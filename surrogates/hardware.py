@@ -58,3 +58,38 @@ def eval_precision(precision, device: str) -> tuple[str, str | None]:
         f"eval.precision=bf16-mixed: this CPU (capability {cpu_capability()}) has no native bf16, "
         "so prediction under bf16 would be many times slower than fp32; predicting in fp32 instead."
     )
+
+
+def cpu_model() -> str:
+    """The CPU's model name (from /proc/cpuinfo where there is one)."""
+    import platform
+
+    name = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            name = next((line.split(":", 1)[1].strip() for line in fh if line.startswith("model name")), name)
+    except OSError:  # pragma: no cover
+        pass
+    return name
+
+
+def hardware_name(device: str = "cpu") -> str:
+    """The device a measurement ran on, in words: the GPU's name, or the CPU model and its cores."""
+    import os
+
+    if str(device).startswith("cuda"):
+        import torch
+
+        return torch.cuda.get_device_name(torch.device(device))
+    return f"{cpu_model()} ({os.cpu_count()} logical CPUs)"
+
+
+def hardware_description() -> str:
+    """What trained a model, in words: the GPUs' count and name, or the CPU model with its cores."""
+    import os
+
+    import torch
+
+    if torch.cuda.is_available():
+        return f"{torch.cuda.device_count()} x {torch.cuda.get_device_name(0)}"
+    return f"{cpu_model()}, {os.cpu_count()} logical CPUs, no GPU"

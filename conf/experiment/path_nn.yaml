@@ -1,7 +1,7 @@
 # @package _global_
 # python train.py experiment=path_nn model.planner=current   (or cfd)
 defaults:
-  - override /data: paths
+  - override /data: trajectories
   - override /model: path_nn
 trainer:
   max_epochs: 40

@@ -1,4 +1,4 @@
-# Exact-planner trajectories for the path approximators, cached next to the dataset.
+# Exact-planner trajectories (data for the path approximators, experiment=path_nn), cached next to the dataset.
 _target_: surrogates.path_nn.PathDataModule
 resolution: 64
 path: ${paths.data_dir}/synthetic_${data.resolution}.h5
