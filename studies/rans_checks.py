@@ -166,6 +166,39 @@ def cfd_saving(v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: floa
     return 100.0 * (e["current"] - e["cfd"]) / e["current"]
 
 
+def mesh_independence(cases: Path, speed: float, angle: float, resolutions=(64, 128), meshes=("coarse", "medium", "fine")) -> dict:
+    """One condition solved on several mesh levels: the wake-region difference of v / U against
+    the finest mesh solved, and the cfd-vs-current saving on each, per planning grid."""
+    from surrogates.data.geometry import goal_voxel, voxelise_hull
+    from surrogates.data.rans.build import condition_name
+
+    found = {m: Path(cases) / m / condition_name(speed, angle) / "voxels.npz" for m in meshes}
+    found = {m: p for m, p in found.items() if p.exists()}
+    out = {"speed": speed, "angle": angle, "meshes": list(found), "grids": {}}
+    if len(found) < 2:
+        return out
+    ref = list(found)[-1]
+    for R in resolutions:
+        grid = Grid(R)
+        solid = voxelise_hull(grid)
+        goal = goal_voxel(grid, solid)
+        fields = {}
+        for m, p in found.items():
+            with np.load(p) as z:
+                if f"speed_{R}" in z:
+                    fields[m] = z[f"speed_{R}"].astype(np.float64)
+        if ref not in fields:
+            continue
+        wake = (~solid) & (fields[ref] < 0.99 * speed)
+        row = {}
+        for m, v in fields.items():
+            row[m] = {"cfd_saving_pct": cfd_saving(v, solid, goal, speed, angle, grid.voxel_m),
+                      "wake_mean_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].mean() / speed) if m != ref else 0.0,
+                      "wake_max_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].max() / speed) if m != ref else 0.0}
+        out["grids"][str(R)] = {"reference_mesh": ref, "wake_voxels": int(wake.sum()), "by_mesh": row}
+    return out
+
+
 def speed_similarity(ds, angle: float, a: float, b: float) -> dict:
     ia, ib = ds.condition_index(a, angle), ds.condition_index(b, angle)
     fluid = ~ds.solid
@@ -201,6 +234,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rans", required=True, help="a RANS dataset file (python -m surrogates.data rans)")
     ap.add_argument("--out", default=None, help="JSON file for every figure")
     ap.add_argument("--cases", default=None, help="the build's --cases folder: the centreline from the cells themselves")
+    ap.add_argument("--mesh-check", default=None, help="SPEED,ANGLE: compare the mesh levels solved for that condition")
     ap.add_argument("--limit", type=int, default=None, help="compare only the first N conditions with the synthetic wakes")
     a = ap.parse_args(argv)
     ds = load_dataset(a.rans)
@@ -235,6 +269,13 @@ def main(argv=None) -> int:
             out["speed_similarity"].append(r)
             print(f"speed similarity at {ang:g} deg, U {r['speeds'][0]:g} vs {r['speeds'][1]:g} m/s: max |dv|/U {r['max_abs_diff_over_U']:.4f}, "
                   f"mean in the wake {r['mean_abs_diff_over_U_in_wake']:.4f} over {r['wake_voxels']} voxels")
+    if a.cases and a.mesh_check:
+        sp, ang = (float(v) for v in a.mesh_check.split(","))
+        mi = out["mesh_independence"] = mesh_independence(Path(a.cases), sp, ang)
+        for R, g in mi["grids"].items():
+            print(f"mesh independence at U {sp:g} m/s, {ang:g} deg, {R}^3 ({g['wake_voxels']} wake voxels of the {g['reference_mesh']} mesh): " + "; ".join(
+                f"{m}: cfd saving {r['cfd_saving_pct']:.2f} %, wake |dv|/U mean {r['wake_mean_abs_diff_over_U']:.4f} max {r['wake_max_abs_diff_over_U']:.3f}"
+                for m, r in g["by_mesh"].items()))
     out["synthetic_vs_rans"] = compare_synthetic(ds, a.limit)
     print("synthetic wake against RANS, 2 L behind the stern (means over conditions by angle):")
     for ang in angles:
