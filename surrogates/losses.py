@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import warnings
-from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from .perceptual import PerceptualSliceLoss, find_vgg19_weights  # noqa: F401  (the perceptual terms live there)
 
 
 # --- adversarial -------------------------------------------------------------------------------
@@ -240,67 +239,6 @@ def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kern
 
 def ssim_loss(pred, target, data_range: float = 1.0, **kw) -> torch.Tensor:
     return 1.0 - ssim(pred, target, data_range, **kw)
-
-
-# --- perceptual ------------------------------------------------------------------------------------
-VGG19_FILE = "vgg19-dcbb9e9d.pth"
-
-
-def find_vgg19_weights(path: str | None = None) -> Path | None:
-    """A local VGG-19 weights file: ``path`` if given, else the torch hub cache; never downloads."""
-    if path:
-        p = Path(os.path.expanduser(path))
-        return p if p.is_file() else None
-    p = Path(torch.hub.get_dir()) / "checkpoints" / VGG19_FILE
-    return p if p.is_file() else None
-
-
-class PerceptualSliceLoss(nn.Module):
-    """VGG-19 feature distance on cross-sectional slices of a volume (or on 2D slices).
-
-    Weights come only from a local file (``weights_path``) or the torch hub cache. Without them
-    the loss is off: ``active`` is False, one warning says why, and ``forward`` returns 0.
-    """
-
-    def __init__(self, weights_path: str | None = None, layers: tuple[int, ...] = (3, 8, 17, 26), n_slices: int = 3):
-        super().__init__()
-        self.n_slices = n_slices
-        self.layers = tuple(layers)
-        found = find_vgg19_weights(weights_path)
-        self.active = found is not None
-        self.reason = None if self.active else f"VGG-19 weights not found ({weights_path or Path(torch.hub.get_dir()) / 'checkpoints' / VGG19_FILE}); perceptual loss off"
-        if not self.active:
-            warnings.warn(self.reason, stacklevel=2)
-            self.features = None
-            return
-        from torchvision.models import vgg19
-
-        net = vgg19()
-        net.load_state_dict(torch.load(found, map_location="cpu", weights_only=True))
-        self.features = net.features[: max(self.layers) + 1].eval()
-        for p in self.features.parameters():
-            p.requires_grad_(False)
-        self.register_buffer("mean", torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1))
-
-    def _slices(self, v: torch.Tensor) -> torch.Tensor:
-        if v.dim() == 4:
-            return v.flatten(0, 1).unsqueeze(1)
-        D, H, W = v.shape[2:]
-        out = [v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]]
-        return torch.cat(out, 0)
-
-    def forward(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        if not self.active:
-            return pred.new_zeros(())
-        a = (self._slices(pred).float().repeat(1, 3, 1, 1) - self.mean) / self.std
-        b = (self._slices(target).float().repeat(1, 3, 1, 1) - self.mean) / self.std
-        loss = a.new_zeros(())
-        for i, layer in enumerate(self.features):
-            a, b = layer(a), layer(b)
-            if i in self.layers:
-                loss = loss + F.l1_loss(a, b)
-        return loss
 
 
 # --- wake region -----------------------------------------------------------------------------------

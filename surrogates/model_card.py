@@ -58,6 +58,19 @@ def card_name(weights: str | Path) -> str:
     return "MODEL_CARD.md" if stem == "model" else f"{stem}.MODEL_CARD.md"
 
 
+def perceptual_line(ck: dict) -> str:
+    """Which perceptual backbone trained the model, if any, and whether it was on."""
+    rec = ck.get("perceptual") or {}
+    weight = ((ck.get("hyper_parameters") or {}).get("loss") or {}).get("perceptual", 0.0)
+    if rec.get("backbone") == "flow_encoder":
+        state = f"on (weight {weight:g})" if rec.get("active") else "requested but not loaded"
+        return f"* Perceptual loss: {state}, flow encoder `{rec.get('file')}` (sha256 {str(rec.get('sha256'))[:16]}), trained by this project."
+    if rec.get("backbone") == "vgg19" or ck.get("perceptual_active"):
+        on = bool(rec.get("active", ck.get("perceptual_active")))
+        return f"* Perceptual loss: VGG-19 slices, {'on' if on else 'off (no local VGG-19 weights on the training machine)'}."
+    return "* Perceptual loss: off (model.loss.perceptual = 0)."
+
+
 def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha256: str, metrics_csv: Path | None, wall_seconds: float | None, weaknesses: list[str], hardware: str | None = None) -> str:
     """Markdown card for an exported checkpoint ``ck`` (the dict written as ``weights_name``)."""
     hp = ck["hyper_parameters"]
@@ -86,8 +99,7 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
     cond = ck.get("conditions")
     if cond:
         lines += [f"* Conditions (source `{cond['source']}`): {len(cond['train'])} trained on, {len(cond['val'])} validated on, {len(cond.get('test', []))} held out as test (recorded in the checkpoint; `evaluate.py` plans on held-out conditions by default)."]
-    if "perceptual_active" in ck:
-        lines += [f"* Perceptual (VGG-19) loss active: {ck['perceptual_active']} (no local VGG-19 weights on the training machine)." if not ck["perceptual_active"] else "* Perceptual (VGG-19) loss active: True."]
+    lines += [perceptual_line(ck)] if "perceptual_active" in ck or "perceptual" in ck else []
     if metrics_csv and metrics_csv.exists():
         last, val_rows = last_metrics(metrics_csv)
         vals = {k: v for k, v in last.items() if k.startswith("val/")}

@@ -25,27 +25,8 @@ from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMe
 from . import losses as Lf
 from .averaging import averaged_copy
 from .config import instantiate_safe, plain
-
-DEFAULT_LOSS = {
-    "adversarial": 1.0,
-    "mse": 200.0,
-    "gmse": 200.0,
-    "ssim": 1.0,
-    "perceptual": 0.0,
-    "gmse_sigma": 1.0,
-    "gmse_gamma": 0.5,
-    "wake_weight": 0.0,
-    "under_weight": 0.0,
-    "over_weight": 0.0,
-    "wake_radius_m": 10.0,
-    "vgg_weights": None,
-    # adversarial warm-up, in generator steps (batches): none for the first `adversarial_hold`,
-    # then rising linearly to its weight over `adversarial_ramp` (SRGAN/ESRGAN pre-train the
-    # generator on content losses before the adversarial term; docs/findings.md)
-    "adversarial_hold": 0,
-    "adversarial_ramp": 0,
-}
-
+from .gan_options import DEFAULT_LOSS, check_options  # noqa: F401  (DEFAULT_LOSS: the loss terms and their defaults)
+from .perceptual import build_perceptual
 
 class NonFiniteLossError(FloatingPointError):
     """A loss term became NaN or inf; training stops with the step and the term named."""
@@ -77,23 +58,7 @@ class GANModule(L.LightningModule):
     ):
         super().__init__()
         self.automatic_optimization = False
-        loss = {**DEFAULT_LOSS, **plain(loss or {})}
-        unknown = set(loss) - set(DEFAULT_LOSS)
-        if unknown:
-            raise ValueError(f"model.loss: unknown term(s) {sorted(unknown)}; expected some of {sorted(DEFAULT_LOSS)}")
-        for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m", "adversarial_hold", "adversarial_ramp"):
-            v = loss[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"model.loss.{k}={v!r}: expected a finite number >= 0")
-        if ema_decay is not None and not (isinstance(ema_decay, (int, float)) and 0 < ema_decay < 1):
-            raise ValueError(f"model.ema_decay={ema_decay!r}: expected a number in (0, 1), e.g. 0.993, or null for no averaging")
-        if ema_rampup is not None and not (isinstance(ema_rampup, (int, float)) and ema_rampup > 0):
-            raise ValueError(f"model.ema_rampup={ema_rampup!r}: expected a positive number (half-life at most this x steps), or null")
-        if not isinstance(ema_after_hold, bool):
-            raise ValueError(f"model.ema_after_hold={ema_after_hold!r}: expected true or false")
-        for k, v in (("r1_gamma", r1_gamma), ("r1_every", r1_every)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0 or (k == "r1_every" and v < 1):
-                raise ValueError(f"model.{k}={v!r}: expected {'a whole number >= 1' if k == 'r1_every' else 'a number >= 0'}")
+        loss = check_options(plain(loss or {}), ema_decay, ema_rampup, ema_after_hold, r1_gamma, r1_every)
         self.save_hyperparameters(
             {
                 "generator": plain(generator),
@@ -118,7 +83,7 @@ class GANModule(L.LightningModule):
         # no adversarial term, no discriminator: it would never train, and would ship as dead weight
         self.discriminator = instantiate_safe(self.hparams.discriminator) if loss["adversarial"] > 0 else None
         self.ema = averaged_copy(self.generator, ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)
-        self.perceptual = Lf.PerceptualSliceLoss(loss["vgg_weights"]) if loss["perceptual"] > 0 else None
+        self.perceptual = build_perceptual(loss) if loss["perceptual"] > 0 else None  # the backbone loads when fitting starts
         self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
         metrics = MetricCollection(
             {
@@ -255,6 +220,8 @@ class GANModule(L.LightningModule):
         self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=n)
 
     def on_fit_start(self) -> None:
+        if self.perceptual is not None:
+            self.perceptual.prepare()  # a missing flow encoder stops here, by name, not at step 1
         # the same seed on every DDP rank would draw the same latent noise on every rank; the data
         # split comes from data.seed and the sampler's own seed, so it stays the same
         if self.trainer.world_size > 1 and self.global_rank > 0:
@@ -310,6 +277,7 @@ class GANModule(L.LightningModule):
         checkpoint["module_class"] = type(self).__name__
         checkpoint["batches_seen"] = self.batches_seen
         checkpoint["perceptual_active"] = self.perceptual_active  # conditions and run config: callbacks.Provenance
+        checkpoint["perceptual"] = self.perceptual.describe() if self.perceptual is not None else {"backbone": None, "active": False}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         self.batches_seen = int(checkpoint.get("batches_seen", 0))

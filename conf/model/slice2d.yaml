@@ -26,7 +26,10 @@ loss:
   mse: 200.0
   gmse: 200.0
   ssim: 1.0
-  perceptual: 0.0
+  perceptual: 0.0      # feature distance in a frozen network (surrogates/perceptual.py); 0: off
+  perceptual_backbone: flow_encoder   # the project's own flow encoder (model=fid_encoder), or vgg19 (local weights only)
+  flow_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # trained on this dataset's training conditions
+  perceptual_layers: null   # a weight per encoder stage; null: every stage, weight 1
   gmse_sigma: 1.0
   gmse_gamma: 0.5
   wake_weight: 0.0
