@@ -73,8 +73,8 @@ def test_template_without_a_value_names_the_file_and_key():
         case.render("magUInf @@SPEED@@;", {}, "system/x")
 
 
-@pytest.mark.parametrize("kw,match", [({"mesh": "huge"}, "mesh"), ({"residual": 0}, "residual"),
-                                      ({"max_iterations": 2.5}, "max_iterations"), ({"procs": 0}, "procs")])
+@pytest.mark.parametrize("kw,match", [({"mesh": "huge"}, "--mesh"), ({"residual": 0}, "--residual"),
+                                      ({"max_iterations": 2.5}, "--max-iterations"), ({"procs": 0}, "--procs")])
 def test_case_settings_refuse_bad_values(kw, match):
     with pytest.raises(ValueError, match=match):
         case.CaseSettings(**kw)
@@ -304,3 +304,22 @@ def test_real_case_meshes_solves_flags_and_resumes(tmp_path):
     with load_dataset(path) as ds:
         v = ds.velocity[0][~ds.solid] / 2.0
         assert 0.85 < v.min() < 1.0 and 1.0 < v.max() < 1.4 and abs(v.mean() - 1.0) < 0.01
+
+
+def test_a_mesh_killed_mid_build_is_rebuilt_and_a_finished_one_reused(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_step(case, tool, *args, **kw):
+        calls.append(tool)
+        return 0.0
+
+    monkeypatch.setattr(build, "run_step", fake_step)
+    monkeypatch.setattr(build, "check_mesh", lambda case: {"cells": 123})
+    settings = case.CaseSettings(mesh="coarse")
+    half = tmp_path / "mesh_A10.00"
+    (half / "constant").mkdir(parents=True)  # a killed run's folder: no mesh.json
+    out = build.ensure_mesh(tmp_path, 10.0, settings)
+    assert out == half and json.loads((half / "mesh.json").read_text())["cells"] == 123
+    assert calls == ["blockMesh", "snappyHexMesh"]
+    assert build.ensure_mesh(tmp_path, 10.0, settings) == half and len(calls) == 2  # reused
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left

@@ -119,6 +119,8 @@ def _run(a) -> int:
 
 
 def _rans(a) -> int:
+    from pathlib import Path
+
     from .rans.build import plan_conditions, run_conditions, write_rans_dataset
     from .rans.case import CaseSettings
 
@@ -129,6 +131,8 @@ def _rans(a) -> int:
         raise ValueError(f"--resolution {a.resolution}: expected one of --sample {a.sample}")
     if any(r < 8 or r > 256 for r in sample):
         raise ValueError(f"--sample: expected resolutions in 8..256, got {a.sample}")
+    if Path(a.cases).exists() and not Path(a.cases).is_dir():
+        raise ValueError(f"--cases {a.cases}: is a file; expected the folder of the case folders")
     settings = CaseSettings(mesh=a.mesh, residual=a.residual, max_iterations=a.max_iterations, procs=a.procs)
     pairs = plan_conditions(a.speeds, a.angles, a.shard)
     provs = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,

@@ -55,13 +55,13 @@ class CaseSettings:
 
     def __post_init__(self) -> None:
         if self.mesh not in MESHES:
-            raise ValueError(f"mesh: expected one of {sorted(MESHES)}, got {self.mesh!r}")
+            raise ValueError(f"--mesh: expected one of {sorted(MESHES)}, got {self.mesh!r}")
         if not (0 < self.residual < 1):
-            raise ValueError(f"residual: expected a target in (0, 1), got {self.residual!r}")
+            raise ValueError(f"--residual: expected a target in (0, 1), got {self.residual!r}")
         if int(self.max_iterations) != self.max_iterations or self.max_iterations < 10:
-            raise ValueError(f"max_iterations: expected a whole number >= 10, got {self.max_iterations!r}")
+            raise ValueError(f"--max-iterations: expected a whole number >= 10, got {self.max_iterations!r}")
         if int(self.procs) != self.procs or self.procs < 1:
-            raise ValueError(f"procs: expected a whole number >= 1, got {self.procs!r}")
+            raise ValueError(f"--procs: expected a whole number >= 1, got {self.procs!r}")
 
 
 def inflow_direction(angle_deg: float) -> np.ndarray:
