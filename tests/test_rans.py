@@ -217,6 +217,7 @@ def _fake_done(root: Path, speed: float, angle: float, R: int, converged=True, f
     if converged:
         np.savez_compressed(c / "voxels.npz", **{f"speed_{R}": v, f"vector_{R}": np.stack([v, 0 * v, 0 * v])})
     prov = {"speed": speed, "angle": angle, "converged": converged, "cells": 10, "iterations": 100,
+            "residuals": {"U": 9e-5, "p": 1e-6, "k": 2e-5, "omega": 1e-6},
             "solver": "OpenFOAM v1912-patch1 simpleFoam kOmegaSST", "wall_s": 1.0, "filled_voxels": {str(R): 0}}
     if failure:
         prov["failure"] = failure
@@ -323,3 +324,16 @@ def test_a_mesh_killed_mid_build_is_rebuilt_and_a_finished_one_reused(tmp_path, 
     assert calls == ["blockMesh", "snappyHexMesh"]
     assert build.ensure_mesh(tmp_path, 10.0, settings) == half and len(calls) == 2  # reused
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
+    from surrogates.data.rans.card import data_card
+
+    settings = case.CaseSettings()
+    root = tmp_path / "cases" / settings.mesh
+    for s in (1.0, 2.0):
+        _fake_done(root, s, 0.0, 32)
+    path, _ = build.write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False)
+    text = data_card(path, "python -m surrogates.data rans ...", {"train": [(1.0, 0.0)], "val": [], "test": [(2.0, 0.0)]})
+    assert "openfoam-v1912-simpleFoam-kOmegaSST" in text and "2 conditions" in text
+    assert "100-100 iterations" in text and "test (1): (2, 0)" in text
