@@ -291,7 +291,7 @@ def test_real_case_meshes_solves_flags_and_resumes(tmp_path):
     p = provs[(2.0, 10.0)]
     assert p["converged"], p
     assert p["cells"] > 20000 and p["iterations"] < 1000
-    assert 0.1 < p["cd"] < 0.6  # a streamlined hull at 10 deg (0.17 at 0 deg on the medium mesh)
+    assert 0.1 < p["cd"] < 1.0  # along the inflow: 0.17 at 0 deg and 0.87 at 30 deg on the medium mesh
     capped = case.CaseSettings(mesh="coarse", max_iterations=15)
     provs = build.run_conditions(cases, [(2.0, 10.0), (3.0, 10.0)], capped, workers=1, progress=False, resolutions=(32, 64))
     assert provs[(2.0, 10.0)] == p  # resumed: not solved again
