@@ -77,6 +77,29 @@ def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[st
     return module_from_checkpoint(read_checkpoint(path), path, eval_mode, expect, role)
 
 
+def check_declared_size(cls, hp: dict, ckpt: dict, path) -> None:
+    """Build the network the hyperparameters declare on the meta device (no memory) and refuse it
+    before the real build when it is over the budget or larger than the weights stored: a file's
+    hyperparameters could otherwise ask for a 40 GB model."""
+    import warnings
+
+    try:
+        with warnings.catch_warnings(), torch.device("meta"):
+            warnings.simplefilter("ignore")
+            probe = cls(**hp)
+    except (TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: hyper_parameters do not rebuild a {cls.__name__} ({err})") from err
+    except Exception:  # a constructor that needs real tensors: no dry run; the stored sizes still bound the load
+        return
+    declared = sum(t.numel() * t.element_size() for t in probe.state_dict().values())
+    stored = sum(t.numel() * t.element_size() for t in (ckpt.get("state_dict") or {}).values() if hasattr(t, "numel"))
+    if declared > MAX_CHECKPOINT_BYTES or declared > 2 * stored + 1024**2:
+        raise CheckpointError(
+            f"{path}: hyper_parameters declare a {cls.__name__} of {declared / 1024**2:,.0f} MiB, but the file stores "
+            f"{stored / 1024**2:,.1f} MiB of weights (budget {MAX_CHECKPOINT_BYTES / 1024**3:.1f} GiB); refused before building it"
+        )
+
+
 def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True, expect: str | tuple[str, ...] | None = None, role: str = ""):
     """:func:`load_module` for a checkpoint dict already read from ``path`` (named in errors)."""
     name = ckpt.get("module_class")
@@ -94,6 +117,7 @@ def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True,
         check_tree(hp, "hyper_parameters")  # the whole tree, before anything is instantiated
     except UnsafeConfigError as err:
         raise CheckpointError(f"{path}: {err}") from None
+    check_declared_size(table[name], hp, ckpt, path)
     try:
         module = table[name](**hp)
     except (TypeError, ValueError) as err:

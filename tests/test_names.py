@@ -167,3 +167,14 @@ def test_nan_ranges_and_examples_are_named():
                            "wake_radius_m": 10.0, "data_range": 1.0, "examples": [[float("nan"), 5.0]]})
     with pytest.raises(ValueError, match="eval.examples"):
         check_eval_options(ev)
+
+
+def test_hyperparameters_declaring_a_huge_network_are_refused_before_it_is_built(tmp_path):
+    from surrogates.checkpoints import load_module
+
+    ck = read_checkpoint(REPO / "checkpoints" / "patchgan" / "model.ckpt")
+    ck["hyper_parameters"]["generator"]["latent_dim"] = 1_000_000  # about 2 GB of projection weights
+    bad = tmp_path / "huge.ckpt"
+    torch.save(ck, bad)
+    with pytest.raises(CheckpointError, match=r"declare a VolumeGAN of [\d,]+ MiB, but the file stores 16.\d MiB"):
+        load_module(bad)
