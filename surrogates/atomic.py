@@ -102,8 +102,10 @@ def staged_folder(final: str | Path) -> Iterator[Path]:
     os.chmod(stage, user_mode(directory=True))
     try:
         yield stage
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(stage, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+            raise OSError(errno.ENOSPC, f"{final}: no space left on device while writing it; the previous one is kept") from None
         raise
     try:
         with _swap_lock(final):  # a second writer of the same folder waits here, never interleaves

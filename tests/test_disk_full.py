@@ -51,3 +51,16 @@ def test_writing_onto_a_folder_names_the_folder(tmp_path):
     with pytest.raises(IsADirectoryError, match=r"out.h5: is a folder"):
         atomic_write_text(tmp_path / "out.h5", "x")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.h5"]
+
+
+def test_a_full_disk_while_writing_a_report_names_the_report_and_keeps_the_old_one(full_disk):
+    from surrogates.atomic import staged_folder
+
+    final = full_disk / "report"
+    with staged_folder(final) as stage:
+        (stage / "summary.md").write_text("old")
+    with pytest.raises(OSError, match=r"report: no space left on device while writing it; the previous one is kept"):
+        with staged_folder(final) as stage:
+            (stage / "big.bin").write_bytes(b"x" * 64 * 1024)
+    assert (final / "summary.md").read_text() == "old"
+    assert sorted(p.name for p in full_disk.iterdir()) == [".report.lock", "report"]
