@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import sys
 
 import numpy as np
@@ -81,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(a) -> int:
+    out = getattr(a, "out", None)
+    if out and os.path.isdir(out):  # before hours of solving, not after
+        raise IsADirectoryError(errno.EISDIR, f"--out {out}: is a folder; expected the path of the file to write")
     if a.cmd == "synth":
         path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True, workers=a.workers)
         print(f"wrote {path} in {secs:.1f} s")
