@@ -87,6 +87,7 @@ def read_entry(path: Path, n_starts: int) -> tuple[dict | None, str]:
     for key in PER_START:
         if not isinstance(obj.get(key), list) or len(obj[key]) != n_starts:
             return None, f"column {key!r}: expected {n_starts} values"
+    del obj["checksum"]  # the cache's own field, not the record's
     return obj, ""
 
 

@@ -127,11 +127,10 @@ def staged_folder(final: str | Path) -> Iterator[Path]:
 
 @contextlib.contextmanager
 def _swap_lock(final: Path) -> Iterator[None]:
-    """An exclusive advisory lock (flock) on ``.<name>.lock`` beside ``final``."""
+    """An exclusive advisory lock (flock) on the folder that holds ``final``: no lock file is left."""
     import fcntl
 
-    lock = final.with_name(f".{final.name}.lock")
-    fd = os.open(lock, os.O_CREAT | os.O_RDWR, user_mode())
+    fd = os.open(final.parent, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield

@@ -220,8 +220,6 @@ class GANModule(L.LightningModule):
         self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=n)
 
     def on_fit_start(self) -> None:
-        if self.perceptual is not None:
-            self.perceptual.prepare()  # a missing flow encoder stops here, by name, not at step 1
         # the same seed on every DDP rank would draw the same latent noise on every rank; the data
         # split comes from data.seed and the sampler's own seed, so it stays the same
         if self.trainer.world_size > 1 and self.global_rank > 0:

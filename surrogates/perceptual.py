@@ -76,7 +76,7 @@ class PerceptualSliceLoss(nn.Module):
         out = [v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]]
         return torch.cat(out, 0)
 
-    def prepare(self) -> None:
+    def prepare(self, load_module=None) -> None:
         """Nothing to load late: the weights were read (or found missing) at construction."""
 
     def describe(self) -> dict:
@@ -114,8 +114,10 @@ class FlowFeatureLoss(nn.Module):
         self.active = True  # a missing encoder is an error, never a silent zero
         self.reason = None
 
-    def prepare(self) -> None:
-        """Load and freeze the encoder; FileNotFoundError (one line) when the file is missing."""
+    def prepare(self, load_module=None) -> None:
+        """Load and freeze the encoder with ``load_module`` (``surrogates.checkpoints.load_module``:
+        weights_only, the kind checked; ``surrogates.training.train`` passes it when training
+        starts); FileNotFoundError (one line) when the file is missing."""
         if self._encoder:
             return
         if not self.path or not Path(self.path).is_file():
@@ -123,8 +125,8 @@ class FlowFeatureLoss(nn.Module):
                 f"model.loss.flow_encoder={self.path}: no flow encoder there; train one on this dataset's training conditions "
                 "(python train.py model=fid_encoder data.path=<the same file>) or set model.loss.perceptual=0"
             )
-        from .checkpoints import load_module
-
+        if load_module is None:
+            raise RuntimeError("FlowFeatureLoss.prepare(load_module) must load the encoder before the loss is used (train() does)")
         enc = load_module(self.path, expect="FIDEncoderModule", role="model.loss.flow_encoder").encoder.eval()
         for p in enc.parameters():
             p.requires_grad_(False)

@@ -108,6 +108,10 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     loggers = [] if fast else instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     objects = {"cfg": cfg, "datamodule": datamodule, "model": model, "trainer": trainer}
+    if getattr(model, "perceptual", None) is not None:
+        from .checkpoints import load_module
+
+        model.perceptual.prepare(load_module)  # a missing flow encoder stops here, by name, not at step 1
     ckpt_path = resolve_last(cfg.get("ckpt_path"), cfg.paths.output_dir, cfg.model.get("name"))
     check_resume_kind(ckpt_path, model, cfg.model.get("name"))
     if cfg.get("train", True):

@@ -63,4 +63,4 @@ def test_a_full_disk_while_writing_a_report_names_the_report_and_keeps_the_old_o
         with staged_folder(final) as stage:
             (stage / "big.bin").write_bytes(b"x" * 64 * 1024)
     assert (final / "summary.md").read_text() == "old"
-    assert sorted(p.name for p in full_disk.iterdir()) == [".report.lock", "report"]
+    assert sorted(p.name for p in full_disk.iterdir()) == ["report"]

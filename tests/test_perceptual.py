@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from surrogates.checkpoints import load_module
 from surrogates.perceptual import FlowFeatureLoss, build_perceptual
 
 REPO = Path(__file__).resolve().parents[1]
@@ -16,7 +17,7 @@ ENCODER = REPO / "checkpoints" / "fid_encoder" / "model.ckpt"
 @pytest.fixture(scope="module")
 def loss():
     term = FlowFeatureLoss(str(ENCODER))
-    term.prepare()
+    term.prepare(load_module)
     return term
 
 
@@ -52,19 +53,21 @@ def test_layer_weights_choose_the_stages(loss):
     fake, real = _pair()
     only_first = FlowFeatureLoss(str(ENCODER), (1.0, 0.0, 0.0))  # the shipped encoder (32^3) has 3 stages
     only_last = FlowFeatureLoss(str(ENCODER), (0.0, 0.0, 1.0))
+    only_first.prepare(load_module)
+    only_last.prepare(load_module)
     a, b = only_first(fake, real).item(), only_last(fake, real).item()
     assert a > 0 and b > 0 and a != pytest.approx(b)
     assert (loss(fake, real).item() >= max(a, b))
     with pytest.raises(ValueError, match="perceptual_layers"):
         FlowFeatureLoss(str(ENCODER), (0.0, 0.0))
     with pytest.raises(ValueError, match="4 weights, but the encoder"):
-        FlowFeatureLoss(str(ENCODER), (1.0, 1.0, 1.0, 1.0)).prepare()
+        FlowFeatureLoss(str(ENCODER), (1.0, 1.0, 1.0, 1.0)).prepare(load_module)
 
 
 def test_a_missing_backbone_is_one_named_line(tmp_path):
     term = build_perceptual({"perceptual_backbone": "flow_encoder", "flow_encoder": str(tmp_path / "none.ckpt")})
     with pytest.raises(FileNotFoundError, match=r"model.loss.flow_encoder=.*none.ckpt: no flow encoder there"):
-        term.prepare()
+        term.prepare(load_module)
     with pytest.raises(ValueError, match="perceptual_backbone='inception'"):
         build_perceptual({"perceptual_backbone": "inception"})
     r = subprocess.run([sys.executable, "train.py", "model=patchgan", "experiment=smoke", f"paths.root_dir={tmp_path}",

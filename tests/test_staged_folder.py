@@ -26,7 +26,7 @@ def test_concurrent_writers_never_fail_and_leave_no_stage_folders(tmp_path):
     a, b = (final / "a.txt").read_text(), (final / "b.txt").read_text()
     assert a == b and a.endswith("-59")  # one writer's whole folder, never a mix
     left = sorted(p.name for p in final.parent.iterdir() if p.name != final.name)
-    assert left == [".patchgan.lock"], left
+    assert left == [], left
 
 
 def test_a_symlinked_report_folder_is_replaced_without_leftovers(tmp_path):
@@ -42,4 +42,4 @@ def test_a_symlinked_report_folder_is_replaced_without_leftovers(tmp_path):
         (stage / "a.txt").write_text("new")
     assert (final / "a.txt").read_text() == "new" and not final.is_symlink()
     assert (target / "keep.txt").read_text() == "mine"  # the link's target is never deleted
-    assert sorted(p.name for p in final.parent.iterdir()) == [".patchgan.lock", "patchgan"]
+    assert sorted(p.name for p in final.parent.iterdir()) == ["patchgan"]
