@@ -15,6 +15,7 @@ import pytest
 
 from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
 from surrogates.data.rans import build, case, hull_stl, sampling, solver
+from surrogates.data.rans.dataset import write_rans_dataset
 
 FIXTURE = Path(__file__).parent / "fixtures" / "openfoam_cube"
 
@@ -232,7 +233,7 @@ def test_dataset_leaves_out_and_lists_unconverged_conditions(tmp_path):
     _fake_done(root, 1.0, 0.0, 32)
     _fake_done(root, 2.0, 0.0, 32, converged=False, failure="not converged in 1000 iterations")
     pairs = [(1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
-    path, left_out = build.write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", pairs, settings, 32)
+    path, left_out = write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", pairs, settings, 32)
     assert len(left_out) == 2
     assert "not converged in 1000" in left_out[0] and "not solved yet" in left_out[1]
     with load_dataset(path) as ds:
@@ -241,9 +242,9 @@ def test_dataset_leaves_out_and_lists_unconverged_conditions(tmp_path):
         assert ds.metadata["left_out"] == left_out
         assert ds.metadata["conditions"][0]["iterations"] == 100
     with pytest.raises(ValueError, match="no field at 64"):
-        build.write_rans_dataset(tmp_path / "r64.h5", tmp_path / "cases", pairs, settings, 64)
+        write_rans_dataset(tmp_path / "r64.h5", tmp_path / "cases", pairs, settings, 64)
     with pytest.raises(ValueError, match="no converged condition"):
-        build.write_rans_dataset(tmp_path / "r2.h5", tmp_path / "cases", [(2.0, 0.0)], settings, 32)
+        write_rans_dataset(tmp_path / "r2.h5", tmp_path / "cases", [(2.0, 0.0)], settings, 32)
     assert not (tmp_path / "r2.h5").exists()
 
 
@@ -298,7 +299,7 @@ def test_real_case_meshes_solves_flags_and_resumes(tmp_path):
     bad = provs[(3.0, 10.0)]
     assert not bad["converged"] and "not converged in 15 iterations" in bad["failure"]
     assert bad["restart_from_speed"] == 2.0
-    path, left = build.write_rans_dataset(tmp_path / "r.h5", cases, [(2.0, 10.0), (3.0, 10.0)], settings, 64)
+    path, left = write_rans_dataset(tmp_path / "r.h5", cases, [(2.0, 10.0), (3.0, 10.0)], settings, 64)
     assert len(left) == 1 and "U=3" in left[0]
     from surrogates.data.dataset import load_dataset
 
@@ -333,7 +334,7 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     root = tmp_path / "cases" / settings.mesh
     for s in (1.0, 2.0):
         _fake_done(root, s, 0.0, 32)
-    path, _ = build.write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False)
+    path, _ = write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False)
     text = data_card(path, "python -m surrogates.data rans ...", {"train": [(1.0, 0.0)], "val": [], "test": [(2.0, 0.0)]})
     assert "openfoam-v1912-simpleFoam-kOmegaSST" in text and "2 conditions" in text
     assert "100-100 iterations" in text and "test (1): (2, 0)" in text

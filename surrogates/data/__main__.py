@@ -126,7 +126,8 @@ def _run(a) -> int:
 def _rans(a) -> int:
     from pathlib import Path
 
-    from .rans.build import plan_conditions, run_conditions, write_rans_dataset
+    from .rans.build import plan_conditions, run_conditions
+    from .rans.dataset import write_rans_dataset
     from .rans.case import CaseSettings
 
     if a.out is None and a.shard is None:

@@ -29,18 +29,18 @@ def data_card(path: str | Path, rebuild_command: str, split: dict | None = None)
         "",
         f"* Source: `{source}`; {n} conditions, {len(speeds)} speeds ({', '.join(f'{s:g}' for s in speeds)} m/s) x "
         f"{len(angles)} headings ({', '.join(f'{a:g}' for a in angles)} deg); {R}^3 voxels of {155.0 / R:.3f} m; {size:.1f} MB.",
-        f"* Solver: {conds[0].get('solver', '?') if conds else '?'}; steady, water nu = {meta.get('nu_m2_s', 1e-6):g} m^2/s; "
+        f"* Solver: {meta.get('solver') or source.replace('openfoam-', 'OpenFOAM ').replace('-', ' ')}; steady, water nu = {meta.get('nu_m2_s', 1e-6):g} m^2/s; "
         f"mesh `{case.get('mesh')}` ({cells.min():,}-{cells.max():,} cells, snappyHexMesh on a 32^3 background); "
         f"converged when every initial residual is below {case.get('residual')} (cap {case.get('max_iterations')} iterations).",
         f"* Convergence: every condition converged; {it.min()}-{it.max()} iterations (median {int(np.median(it))}); "
-        f"the largest final initial residuals over all conditions: " + ", ".join(f"{k} {v:.2e}" for k, v in res.items()) + ".",
-        f"* Wall time per condition (solve, sampling and case set-up, two cases at once on a 2-core AMD EPYC): "
+        f"the largest final initial residuals over all conditions: " + ", ".join(f"{k} {v:.4g}" for k, v in res.items()) + ".",
+        f"* Wall time per condition (solve, sampling and case set-up; two cases at once on a 2-core AMD EPYC, often beside other jobs): "
         f"{wall.min():.0f}-{wall.max():.0f} s, median {np.median(wall):.0f} s; {restarted} of {n} started from a "
-        "neighbouring speed's scaled fields; the heading's mesh (built once, 20-35 s) not included.",
+        "neighbouring speed's scaled fields; each heading's mesh is built once (blockMesh, snappyHexMesh, checkMesh) and not included.",
         f"* Bay: {meta.get('bay', '')}; voxels filled that way: {sum(c.get('filled_voxels') or 0 for c in conds)}.",
         f"* Left out: {', '.join(meta.get('left_out', [])) or 'none'}.",
         f"* Rebuild: `{rebuild_command}` (cases under `--cases`; a rerun resumes).",
-        "* Velocity magnitude only, float16 (the vector is in the case folders' voxels.npz, or `--no-vectors` off on a rebuild).",
+        "* Velocity magnitude only, float16 (a rebuild without `--no-vectors` stores `velocity_vector` too).",
     ]
     if split:
         lines += ["", "## Training split (held-out conditions for every model number)", ""]
