@@ -17,29 +17,34 @@ def parse_range(text: str, name: str) -> np.ndarray:
     """Parse an inclusive ``LO:HI:STEP`` range, a comma list ``A,B,C`` or a single value into a
     rounded array."""
     if isinstance(text, int) and not isinstance(text, bool) and text > 60:
-        raise ValueError(f"--{name}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
+        raise ValueError(f"{_opt(name)}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
     seq = not isinstance(text, (str, bytes, int, float)) and hasattr(text, "__iter__")
     if seq or "," in str(text):
         items = list(text) if seq else str(text).split(",")
         try:
             vals = np.round(np.array([float(v) for v in items]), 6)
         except ValueError:
-            raise ValueError(f"--{name}: expected a comma list of numbers, got {text!r}") from None
+            raise ValueError(f"{_opt(name)}: expected a comma list of numbers, got {text!r}") from None
         if not np.isfinite(vals).all():
-            raise ValueError(f"--{name}: expected finite numbers, got {text!r}")
+            raise ValueError(f"{_opt(name)}: expected finite numbers, got {text!r}")
         return vals
     parts = str(text).split(":")
     try:
         vals = [float(v) for v in parts]
     except ValueError:
-        raise ValueError(f"--{name}: expected LO:HI:STEP numbers, got {text!r}") from None
+        raise ValueError(f"{_opt(name)}: expected LO:HI:STEP numbers, got {text!r}") from None
     if not np.isfinite(vals).all():
-        raise ValueError(f"--{name}: expected finite numbers, got {text!r}")
+        raise ValueError(f"{_opt(name)}: expected finite numbers, got {text!r}")
     if len(vals) == 1:
         return np.array(vals)
     if len(vals) != 3 or vals[2] <= 0 or vals[1] < vals[0]:
-        raise ValueError(f"--{name}: expected LO:HI:STEP with STEP > 0 and HI >= LO, got {text!r}")
+        raise ValueError(f"{_opt(name)}: expected LO:HI:STEP with STEP > 0 and HI >= LO, got {text!r}")
     lo, hi, step = vals
     n = int(np.floor((hi - lo) / step + 1e-6)) + 1
     return np.round(lo + step * np.arange(n), 6)
 
+
+
+def _opt(name: str) -> str:
+    """How an option is named in a message: ``--speeds`` on a command line, ``eval.speeds`` in a config."""
+    return name if "." in name else f"--{name}"
