@@ -64,6 +64,7 @@ def test_layer_weights_choose_the_stages(loss):
         FlowFeatureLoss(str(ENCODER), (1.0, 1.0, 1.0, 1.0)).prepare(load_module)
 
 
+@pytest.mark.slow  # a train.py subprocess: about a minute on 2 cores
 def test_a_missing_backbone_is_one_named_line(tmp_path):
     term = build_perceptual({"perceptual_backbone": "flow_encoder", "flow_encoder": str(tmp_path / "none.ckpt")})
     with pytest.raises(FileNotFoundError, match=r"model.loss.flow_encoder=.*none.ckpt: no flow encoder there"):
