@@ -15,6 +15,7 @@ def _settings(ds):
     return BenchmarkSettings(dataset=str(ds), n_starts=6, tie_break_samples=0, paper_heuristic=False)
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_truncated_edited_and_short_entries_are_recomputed_by_name(small_dataset, tmp_path, caplog):
     settings = _settings(small_dataset)
     cache = tmp_path / "cache"

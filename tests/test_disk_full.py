@@ -22,6 +22,7 @@ def full_disk(tmp_path):
     subprocess.run(["umount", str(mnt)], check=False)
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_synth_onto_a_full_disk_is_one_line_and_exit_2(full_disk):
     out = full_disk / "x.h5"
     r = subprocess.run([sys.executable, "-m", "surrogates.data", "synth", "--resolution", "32", "--speeds", "1:3:1",

@@ -56,6 +56,7 @@ def test_a_checkpoint_named_like_a_path_or_baseline_is_refused_before_anything_i
     assert (victim / "thesis.tex").read_text() == "years of work"
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_run_name_override_is_checked_before_hydra_makes_a_folder(tmp_path):
     with pytest.raises(ValueError, match="eval.run_name"):
         check_overrides(["resolution=32", "eval.run_name=../../x"], ("eval.run_name",))
@@ -85,6 +86,7 @@ def test_a_compressed_memory_bomb_is_refused_before_it_is_inflated(tmp_path, mon
         read_checkpoint(p)
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_finds_them(tmp_path):
     code = ("import surrogates, sys; from omegaconf import OmegaConf; "
             "c = OmegaConf.create({'a': '${run_id:' + sys.argv[1] + '}', 'b': '${run_id:' + sys.argv[1] + '}'}); "
@@ -146,6 +148,7 @@ def test_a_conditions_record_of_the_wrong_types_is_named(tmp_path):
         checkpoint_conditions(p)
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_predict_far_outside_any_range_is_refused_by_name(tiny_checkpoints):
     from surrogates.pipeline import ExtrapolationError, SurrogatePipeline
 
@@ -169,6 +172,7 @@ def test_nan_ranges_and_examples_are_named():
         check_eval_options(ev)
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_hyperparameters_declaring_a_huge_network_are_refused_before_it_is_built(tmp_path):
     from surrogates.checkpoints import load_module
 

@@ -1,3 +1,4 @@
+import pytest
 """Report folders swapped in whole, by several writers at once (issue 40, defect 9)."""
 
 import subprocess
@@ -17,6 +18,7 @@ for i in range(n):
 """
 
 
+@pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_concurrent_writers_never_fail_and_leave_no_stage_folders(tmp_path):
     final = tmp_path / "report" / "patchgan"
     procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(final), f"w{k}", "60"], cwd=REPO,
