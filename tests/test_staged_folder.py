@@ -1,9 +1,10 @@
-import pytest
 """Report folders swapped in whole, by several writers at once (issue 40, defect 9)."""
 
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
