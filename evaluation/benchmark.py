@@ -11,10 +11,7 @@ interrupted run resumes where it stopped and gives identical tables.
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import logging
-import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -25,13 +22,11 @@ from typing import Sequence
 import numpy as np
 
 from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, voxel_to_metres, waypoint_path_metrics
-from surrogates.atomic import atomic_write_text
-from surrogates.data.dataset import dataset_fingerprint
 
 from .cache import cache_path, check_cfd_optimal, read_entry, write_entry
 from .records import encode_paths
 from .workers import retain_freed_memory, start_worker
-from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources, file_fingerprint
+from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
 
 
 

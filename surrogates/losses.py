@@ -11,7 +11,6 @@ import math
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
 from .perceptual import PerceptualSliceLoss, find_vgg19_weights  # noqa: F401  (the perceptual terms live there)
 
