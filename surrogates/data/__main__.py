@@ -1,4 +1,4 @@
-"""Command line: ``python -m surrogates.data {synth,rans,import-wakeset,summary,demo,figure,vtk}``."""
+"""Command line: ``python -m surrogates.data {synth,rans,merge,import-wakeset,summary,demo,figure,vtk}``."""
 
 from __future__ import annotations
 
@@ -43,6 +43,10 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--retry-failed", action="store_true", help="solve again the conditions that did not converge")
     r.add_argument("--no-vectors", action="store_true", help="leave velocity_vector out of the file")
     r.add_argument("--dtype", choices=("float16", "float32"), default="float16")
+
+    j = sub.add_parser("merge", help="join dataset files of one grid (a build made in parts) into one")
+    j.add_argument("paths", nargs="+", help="two or more dataset files; a condition in several is taken from the first")
+    j.add_argument("--out", required=True)
 
     w = sub.add_parser("import-wakeset", help="import WAKESET Fluent CSV exports")
     w.add_argument("root")
@@ -92,6 +96,11 @@ def _run(a) -> int:
         print(summarise(path).text())
     elif a.cmd == "rans":
         return _rans(a)
+    elif a.cmd == "merge":
+        from .merge import merge_datasets
+
+        print(merge_datasets(a.paths, a.out).text())
+        print(summarise(a.out).text())
     elif a.cmd == "import-wakeset":
         from .wakeset import import_wakeset
 

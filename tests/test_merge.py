@@ -1,0 +1,100 @@
+"""Joining dataset files of one grid: conditions, order, duplicates, metadata, refusals."""
+
+import json
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from surrogates.data.__main__ import main
+from surrogates.data.build import build_synthetic
+from surrogates.data.dataset import DatasetError, load_dataset
+from surrogates.data.merge import merge_datasets
+
+
+@pytest.fixture(scope="module")
+def parts(tmp_path_factory):
+    d = tmp_path_factory.mktemp("merge")
+    a, _ = build_synthetic(d / "a.h5", 16, "1.0,2.0", "0,30", workers=1)
+    b, _ = build_synthetic(d / "b.h5", 16, "2.0,3.0", "30,45", workers=1)
+    return a, b
+
+
+def _fields(path):
+    with load_dataset(path) as ds:
+        return {(round(float(s), 3), round(float(a), 3)): np.asarray(ds.velocity[i], np.float32)
+                for i, (s, a) in enumerate(zip(ds.speed, ds.angle))}
+
+
+def test_merge_keeps_every_condition_once_in_angle_speed_order(parts, tmp_path):
+    a, b = parts
+    rep = merge_datasets([a, b], tmp_path / "m.h5")
+    fa, fb, fm = _fields(a), _fields(b), _fields(tmp_path / "m.h5")
+    assert set(fm) == set(fa) | set(fb)
+    assert rep.n_conditions == len(set(fa) | set(fb)) == 7   # (2, 30) is in both
+    for k, v in fm.items():
+        np.testing.assert_array_equal(v, fa.get(k, fb.get(k)))
+    with load_dataset(tmp_path / "m.h5") as ds:
+        keys = list(zip(ds.angle.tolist(), ds.speed.tolist()))
+        assert keys == sorted(keys)
+        with load_dataset(a) as da:
+            assert ds.source == da.source
+        assert [m["conditions"] for m in ds.metadata["merged_from"]] == [4, 4]
+    assert len(rep.duplicates) == 1 and "U=2 m/s, angle=30 deg" in rep.duplicates[0]
+    # the synthetic generator draws one condition the same way in both files
+    assert "difference 0 m/s" in rep.duplicates[0]
+
+
+def test_merge_metadata_follows_the_kept_rows_and_drops_supplied_left_outs(parts, tmp_path):
+    a, b = (shutil.copy(p, tmp_path / p.name) for p in parts)
+    a, b = Path(a), Path(b)
+    for p in (a, b):
+        with h5py.File(p, "r+") as f:
+            sp, an = f["speed"][()], f["angle"][()]
+            meta = json.loads(f.attrs["metadata"])
+            meta["conditions"] = [{"speed": float(s), "angle": float(g), "tag": p.name} for s, g in zip(sp, an)]
+            meta["left_out"] = ["U=3 m/s, angle=0 deg: not solved yet"] if p == a else ["U=9 m/s, angle=0 deg: diverged"]
+            f.attrs["metadata"] = json.dumps(meta)
+    merge_datasets([a, b], tmp_path / "m.h5")
+    with load_dataset(tmp_path / "m.h5") as ds:
+        conds = ds.metadata["conditions"]
+        assert [(c["speed"], c["angle"]) for c in conds] == list(zip(ds.speed.tolist(), ds.angle.tolist()))
+        assert [c["tag"] for c in conds if (c["speed"], c["angle"]) == (2.0, 30.0)] == ["a.h5"]
+        assert ds.metadata["left_out"] == ["U=3 m/s, angle=0 deg: not solved yet", "U=9 m/s, angle=0 deg: diverged"]
+    # a part that supplies a condition another lists as left out clears it
+    c, _ = build_synthetic(tmp_path / "c.h5", 16, "3.0", "0", workers=1)
+    merge_datasets([a, c], tmp_path / "m2.h5")
+    with load_dataset(tmp_path / "m2.h5") as ds:
+        assert "U=3 m/s, angle=0 deg: not solved yet" not in ds.metadata.get("left_out", [])
+
+
+def test_merge_refuses_another_grid_naming_both_files(parts, tmp_path):
+    a, _ = parts
+    other, _ = build_synthetic(tmp_path / "r32.h5", 32, "1.0", "0", workers=1)
+    with pytest.raises(DatasetError, match=r"r32\.h5: attrs/resolution is 32; expected 16 as in .*a\.h5"):
+        merge_datasets([a, other], tmp_path / "m.h5")
+    assert not (tmp_path / "m.h5").exists()
+    moved, _ = build_synthetic(tmp_path / "moved.h5", 16, "1.0", "0", workers=1)
+    with h5py.File(moved, "r+") as f:
+        f["solid"][0, 0, 0] = not f["solid"][0, 0, 0]
+    with pytest.raises(DatasetError, match=r"moved\.h5: solid differs from .*a\.h5 in 1 voxels"):
+        merge_datasets([a, moved], tmp_path / "m.h5")
+
+
+def test_merge_refuses_writing_over_an_input_and_a_single_file(parts):
+    a, b = parts
+    before = a.read_bytes()
+    with pytest.raises(ValueError, match="is one of the inputs"):
+        merge_datasets([a, b], a)
+    assert a.read_bytes() == before
+    with pytest.raises(ValueError, match="at least two"):
+        merge_datasets([a], a.parent / "x.h5")
+
+
+def test_merge_command_line(parts, tmp_path, capsys):
+    a, b = parts
+    assert main(["merge", str(a), str(b), "--out", str(tmp_path / "m.h5")]) == 0
+    out = capsys.readouterr().out
+    assert "7 conditions" in out and "duplicate: U=2 m/s, angle=30 deg" in out
