@@ -1,6 +1,10 @@
 """Cost of a checkpoint sweep per (checkpoint, condition), at 64^3 and 128^3 planning grids.
 
     python benchmarks/sweep.py [--checkpoint checkpoints/patchgan/model.ckpt] [--conditions 3]
+    python benchmarks/sweep.py --end-to-end [--checkpoints 19] [--resolution 128] [--n-jobs 2]
+
+``--end-to-end``: the wall time of a whole ``evaluate.py`` sweep as a user runs it
+(benchmarks/sweep_end_to_end.py).
 
 Times, in one process, the two kinds of job ``evaluate.py`` runs: the shared baselines of a
 condition (current with its random tie-breaks, cfd, the paper's A*; computed once however many
@@ -38,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -186,4 +191,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from modes import run_modes  # run as a script: benchmarks/ is on the path
+
+    sys.exit(run_modes({"--end-to-end": "sweep_end_to_end"}, main))

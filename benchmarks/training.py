@@ -1,5 +1,9 @@
 """Training and inference benchmark: python benchmarks/training.py [--steps 20]
 
+Modes: ``--gpu-check`` (per-model step time and peak memory on a CUDA device, and one 128^3
+evaluation job: benchmarks/training_gpu.py), ``--r1-memory`` (peak memory of the discriminator's
+R1 step: benchmarks/training_r1.py); each takes its own options (``--gpu-check --help``).
+
 At 128^3: ``--resolutions 128 --no-forward --steps 3 --memory-budget-gb 16 --checkpointing both``
 runs each configuration in its own process within 16 GB, prints its batches/min and peak RSS,
 and skips (with the allocator's message) one that would not fit.
@@ -16,20 +20,16 @@ import argparse
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import lightning as L
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from torch.utils.data import DataLoader
 
+from surrogates.config import compose_cfg
 from surrogates.data.slices import axis_slices
 from surrogates.data.sampling import synthesize_many
-
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
-
 
 class BatchTimer(L.Callback):
     def __init__(self, warmup: int):
@@ -70,8 +70,7 @@ class ChannelsLast(L.Callback):
 
 
 def steps_per_minute(model_name: str, R: int, B: int, precision: str, steps: int, warmup: int, accelerator: str, channels_last: bool = False, checkpointing: bool = False) -> float:
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("train", overrides=[f"model={model_name}", f"data.resolution={R}", f"model.generator.checkpoint_activations={checkpointing}"])
+    cfg = compose_cfg("train", [f"model={model_name}", f"data.resolution={R}", f"model.generator.checkpoint_activations={checkpointing}"])
     torch.manual_seed(0)
     model = instantiate(cfg.model)
     timer = BatchTimer(warmup)
@@ -123,8 +122,7 @@ def measured(model: str, R: int, B: int, prec: str, checkpointing: bool, steps: 
 
 def loader_ms_per_batch(R: int, B: int, n: int) -> float:
     """Median wall ms per batch of the real training loader (HDF5 file, num_workers=0)."""
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("train", overrides=[f"data.resolution={R}", f"data.batch_size={B}"])
+    cfg = compose_cfg("train", [f"data.resolution={R}", f"data.batch_size={B}"])
     dm = instantiate(cfg.data)
     dm.setup("fit")
     it, ts = iter(dm.train_dataloader()), []
@@ -137,11 +135,9 @@ def loader_ms_per_batch(R: int, B: int, n: int) -> float:
 
 FORWARD = """
 import resource, time, torch, sys
-from hydra import compose, initialize_config_dir
-from surrogates.config import instantiate_safe
-with initialize_config_dir(config_dir=sys.argv[1], version_base="1.3"):
-    cfg = compose("train", overrides=["model=" + sys.argv[2], "data.resolution=128"])
-dev = torch.device(sys.argv[3])
+from surrogates.config import compose_cfg, instantiate_safe
+cfg = compose_cfg("train", ["model=" + sys.argv[1], "data.resolution=128"])
+dev = torch.device(sys.argv[2])
 G = instantiate_safe(cfg.model.generator).to(dev).eval()
 s = torch.ones(1, 1, 128, 128, device=dev); U = torch.tensor([2.0], device=dev); a = torch.tensor([20.0], device=dev)
 # current RSS, not the peak so far: a transient peak during start-up would hide the forward's
@@ -210,11 +206,13 @@ def main() -> None:
         ms = loader_ms_per_batch(64, 4, max(a.steps, 10))
         print(f"data loader 64^3 batch 4 (HDF5, num_workers=0): {ms:.1f} ms per batch")
     for m in ("patchgan", "gan2d3d_sa") if not a.no_forward else ():
-        res = subprocess.run([sys.executable, "-c", FORWARD, CONF, m, dev], capture_output=True, text=True, check=True)
+        res = subprocess.run([sys.executable, "-c", FORWARD, m, dev], capture_output=True, text=True, check=True)
         t, peak, gpu, n = res.stdout.split()
         extra = f", GPU peak {float(gpu):.0f} MiB" if a.gpu else ""
         print(f"forward {m:10s} 128^3 batch 1 fp32: {float(t):.2f} s (median of 3), peak RSS increase {float(peak):.0f} MiB{extra}, {int(n) / 1e6:.2f} M parameters")
 
 
 if __name__ == "__main__":
-    main()
+    from modes import run_modes  # run as a script: benchmarks/ is on the path
+
+    sys.exit(run_modes({"--gpu-check": "training_gpu", "--r1-memory": "training_r1"}, main))

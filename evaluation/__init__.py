@@ -7,6 +7,6 @@ row and bin, ``bins``) -> ``benefit`` (benefit recovered and its noise rules), `
 (the paper's tables, rendered by ``table``), ``reconstruction_vs_utility`` and ``correlation``
 (the sweep study), ``bootstrap`` (intervals) -> ``report`` (summary.md, figures from ``plots``
 and ``examples``, ``timing``). ``reconstruction`` holds the field scores, ``conditions`` which
-conditions each checkpoint saw, ``paper`` the source paper's numbers, ``calibrate`` the
-synthetic wakes' calibration against them.
+conditions each checkpoint saw, ``paper`` the source paper's numbers (the synthetic wakes'
+calibration against them, and the epoch-stability study, are in ``studies/``).
 """

@@ -1,8 +1,7 @@
-import numpy as np
 import pytest
 
 from evaluation.bins import Bins
-from evaluation.calibrate import PAPER, calibrate, report, required_within
+from studies.calibrate import PAPER, calibrate, report, required_within
 from evaluation.aggregate import Aggregate
 
 
@@ -47,7 +46,7 @@ def test_calibrated_defaults_meet_the_criteria_at_64():
 
 
 def test_command_line_refuses_bad_parameters(tmp_path, capsys):
-    from evaluation.calibrate import main
+    from studies.calibrate import main
 
     assert main(["--param", "wake_widht_m=5"]) == 2
     assert "unknown parameter" in capsys.readouterr().err
@@ -60,7 +59,7 @@ def test_command_line_refuses_bad_parameters(tmp_path, capsys):
 
 
 def test_an_existing_dataset_is_calibrated_on_the_asked_subset_and_grid(tiny_dataset):
-    from evaluation.calibrate import calibrate
+    from studies.calibrate import calibrate
 
     with pytest.raises(ValueError, match=r"a 32\^3 file, but --resolution 64"):
         calibrate(64, "1", "0", {}, dataset=str(tiny_dataset), n_jobs=1)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from evaluation.conditions import Provenance, combined_split, condition_splits, select_split
-from surrogates.data.datamodule import Split, conditions_record, datamodule_split
+from surrogates.data.datamodule import conditions_record, datamodule_split
 
 
 def _prov(train, val, source="synthetic-wake-v3"):

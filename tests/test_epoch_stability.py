@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from evaluation.epoch_stability import epoch_stability, main, read_scores, split_run_epoch
+from studies.epoch_stability import epoch_stability, main, read_scores, split_run_epoch
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "results"
 
@@ -76,7 +76,7 @@ def test_cli_prints_both_tables(tmp_path, capsys):
     (b"checkpoint,energy benefit %\n" + b"x" * 200000 + b",1\n", "not a readable CSV"),
 ])
 def test_damaged_csvs_are_one_named_error(tmp_path, data, match):
-    from evaluation.epoch_stability import read_scores
+    from studies.epoch_stability import read_scores
 
     p = tmp_path / "t.csv"
     p.write_bytes(data)

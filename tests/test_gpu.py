@@ -1,6 +1,6 @@
 """GPU checks: skipped without a CUDA device (CI and this project's own machines have none).
 
-Run on a GPU machine with ``pytest -m gpu``; ``python benchmarks/gpu_check.py`` prints the
+Run on a GPU machine with ``pytest -m gpu``; ``python benchmarks/training.py --gpu-check`` prints the
 timings and memory figures.
 """
 

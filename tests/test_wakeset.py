@@ -113,7 +113,6 @@ def _write_published_layout(path, ds, index, rng, drop_fraction=0.015):
     scientific notation, no cells in the hull, ~1.5 % of cells missing away from it."""
     from scipy import ndimage
 
-    R = ds.resolution
     solid = ds.solid
     near_hull = ndimage.binary_dilation(solid, iterations=2)
     v = ds.velocity[index].astype(np.float64)

@@ -13,8 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .conv import Conv3d
-from .blocks import CrossAttention, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, groups_for, maybe_checkpoint, n_upsamplings
+from .blocks import CrossAttention, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, maybe_checkpoint, n_upsamplings
 from .patchgan import PatchDiscriminator3D
 
 

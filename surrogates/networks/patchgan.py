@@ -22,7 +22,6 @@ from .blocks import (
     SelfAttention,
     SliceEncoder,
     UpBlock,
-    groups_for,
     maybe_checkpoint,
     maybe_sn,
     n_upsamplings,

@@ -17,7 +17,6 @@ tests/test_channels_last.py). Only the channels-last inference path uses it.
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 from numba import njit
 from torch import nn

@@ -1,6 +1,6 @@
 """What a GPU gives: per-model training step time and peak memory, and one 128^3 evaluation job.
 
-    python benchmarks/gpu_check.py [--resolutions 64,128] [--batch 4] [--steps 5]
+    python benchmarks/training.py --gpu-check [--resolutions 64,128] [--batch 4] [--steps 5]
 
 Needs a CUDA device (exits 2 without one). For each 3D model (and the slice model) at each grid:
 ``--steps`` training batches in bf16-mixed after one warm-up, synchronised, with
@@ -74,14 +74,14 @@ def train_step_figures(model: str, R: int, batch: int, steps: int) -> str:
         torch.cuda.empty_cache()
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="benchmarks/training.py --gpu-check", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--resolutions", default="64,128")
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--steps", type=int, default=5)
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     if not torch.cuda.is_available():
-        print("gpu_check: no CUDA device visible (torch.cuda.is_available() is False); nothing measured", file=sys.stderr)
+        print("--gpu-check: no CUDA device visible (torch.cuda.is_available() is False); nothing measured", file=sys.stderr)
         return 2
     name = torch.cuda.get_device_name(0)
     print(f"device: {name}, torch {torch.__version__}, CUDA {torch.version.cuda}")
@@ -106,6 +106,3 @@ def main() -> int:
     print(f"{name} | evaluation job at 128^3 (prediction on the GPU, search on the CPU) | {sum(times) / len(times):.2f} s per (checkpoint, condition)")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

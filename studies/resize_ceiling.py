@@ -1,6 +1,6 @@
 """How much of the benefit lost at 128^3 is the 64^3 -> 128^3 resize itself?
 
-    python benchmarks/resize_ceiling.py [--checkpoint checkpoints/patchgan/model.ckpt] [--conditions test]
+    python -m studies.resize_ceiling [--checkpoint checkpoints/patchgan/model.ckpt] [--conditions test]
 
 Scores four extra rows beside a 64^3 checkpoint on the 128^3 planning grid, with ``evaluate.py``'s
 own benchmark, report and conditions (held-out by default; 36 starts, 3 random tie-breaks):
@@ -21,17 +21,13 @@ Writes the report under ``outputs/evaluate/<run name>/`` as ``evaluate.py`` does
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from evaluation.sources import CheckpointSource  # noqa: E402
+from evaluation.sources import CheckpointSource
 
 MODES = ("masked", "truth_plain", "truth_masked")
 
@@ -86,7 +82,7 @@ def main() -> None:
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args()
 
-    from hydra import compose, initialize_config_dir
+    from surrogates.config import compose_cfg
 
     import evaluation.run as run
 
@@ -96,8 +92,7 @@ def main() -> None:
         f"eval.conditions={args.conditions}", "eval.compare_train=false", "eval.paper_heuristic=false", "eval.tie_break_samples=3",
         "path_nn.current_nn=null", "path_nn.cfd_nn=null", "eval.progress=false", f"eval.n_jobs={args.n_jobs}",
     ]
-    with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
-        cfg = compose("evaluate", overrides=overrides)
+    cfg = compose_cfg("evaluate", overrides)
     result = run.evaluate(cfg)
     print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
 

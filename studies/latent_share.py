@@ -1,4 +1,4 @@
-"""How much of an ensemble's spread is the latent's? python benchmarks/latent_share.py CKPT... [--latents 8]
+"""How much of an ensemble's spread is the latent's? python -m studies.latent_share CKPT... [--latents 8]
 
 For each of the first --conditions held-out conditions of the dataset (the checkpoints' recorded
 test split): the per-voxel standard deviation (in units of U) over K latent samples of each

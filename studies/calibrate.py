@@ -1,6 +1,6 @@
 """Calibrate the synthetic wakes against the paper's CFD-vs-current planning benefit.
 
-    python -m evaluation.calibrate --resolution 64 [--speeds 0.1:5.0:0.1] [--angles 0:50:5]
+    python -m studies.calibrate --resolution 64 [--speeds 0.1:5.0:0.1] [--angles 0:50:5]
         [--param wake_width_m=6 --param crossflow_deficit=0.8 ...] [--n-jobs 2]
 
 Builds a synthetic dataset with the given generator parameters (in a temporary folder unless
@@ -23,12 +23,12 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-from .benchmark import BenchmarkSettings, load_records, run_benchmark
-from .bins import Bins
-from .aggregate import Aggregate
-from .benefit import cfd_change
+from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.bins import Bins
+from evaluation.aggregate import Aggregate
+from evaluation.benefit import cfd_change
 
-from .paper import COLUMNS, PAPER, PAPER_ANGLE_BIN, PAPER_SPEED_GROUPS
+from evaluation.paper import COLUMNS, PAPER, PAPER_ANGLE_BIN, PAPER_SPEED_GROUPS
 
 
 def required_within(available: int) -> int:
@@ -125,7 +125,7 @@ def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: 
         settings = BenchmarkSettings(dataset=str(path), tie_break_samples=0)
         from surrogates.data import load_dataset
 
-        from .selection import select_conditions
+        from evaluation.selection import select_conditions
 
         ds = load_dataset(path)
         if ds.resolution != int(resolution):
@@ -156,7 +156,7 @@ def _parse_params(items: list[str]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m evaluation.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="python -m studies.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--resolution", type=int, default=64)
     ap.add_argument("--speeds", default="0.1:5.0:0.1", help="LO:HI:STEP or a comma list (m/s)")
     ap.add_argument("--angles", default="0:50:5", help="LO:HI:STEP or a comma list (deg)")
@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dataset", default=None, help="use (or build) this file instead of a temporary one")
     ap.add_argument("--n-jobs", type=int, default=2)
     a = ap.parse_args(argv)
-    return run_cli(lambda: _run(a), "python -m evaluation.calibrate")
+    return run_cli(lambda: _run(a), "python -m studies.calibrate")
 
 
 def _run(a) -> int:

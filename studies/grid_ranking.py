@@ -1,4 +1,4 @@
-"""Does the checkpoints' ranking hold on another planning grid? python benchmarks/grid_ranking.py A.csv B.csv
+"""Does the checkpoints' ranking hold on another planning grid? python -m studies.grid_ranking A.csv B.csv
 
 A, B: two reports' ``tables/table_reconstruction_vs_utility.csv`` over the same checkpoints (e.g.
 64^3 and 128^3). Prints Spearman's rho of their energy benefit across the checkpoints both hold,

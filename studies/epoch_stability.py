@@ -1,6 +1,6 @@
 """How much a training run's score depends on the epoch it stopped at.
 
-``python -m evaluation.epoch_stability REPORT_CSV [--from-epoch 3] [--column "energy benefit %"]``
+``python -m studies.epoch_stability REPORT_CSV [--from-epoch 3] [--column "energy benefit %"]``
 reads a report's ``table_reconstruction_vs_utility.csv`` (one row per checkpoint, named
 ``<run>_epochNNNN-stepNNNNNN`` when every epoch of a run was evaluated; an ensemble given per
 epoch as ``+ensemble.<name>_epochNNNN.ckpt=[...]`` gives rows ``<name>_epochNNNN.<combine>``, one
@@ -27,7 +27,7 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-from .ensembles import COMBINES
+from evaluation.ensembles import COMBINES
 
 # an ensemble row is named <name>.<combine> (evaluation.ensembles)
 EPOCH_NAME = re.compile(rf"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?(?P<combine>\.(?:{'|'.join(COMBINES)}))?$")
@@ -148,7 +148,7 @@ def render(stats: list[EpochStability], column: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m evaluation.epoch_stability", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog="python -m studies.epoch_stability", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("report_csv", type=Path, help="a report's tables/table_reconstruction_vs_utility.csv")
     ap.add_argument("--from-epoch", type=int, default=3, help="first epoch of the statistics (default 3)")
     ap.add_argument("--column", default="energy benefit %", help='the scored field (default "energy benefit %%")')
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
         print(render(epoch_stability(read_scores(a.report_csv, a.column), a.from_epoch), a.column), end="")
         return 0
 
-    return run_cli(run, "python -m evaluation.epoch_stability")
+    return run_cli(run, "python -m studies.epoch_stability")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Wall time of a whole checkpoint sweep, end to end, as a user runs it:
 
-    python benchmarks/sweep_wall.py [--checkpoints 19] [--resolution 128] [--n-jobs 2]
+    python benchmarks/sweep.py --end-to-end [--checkpoints 19] [--resolution 128] [--n-jobs 2]
 
 Makes ``--checkpoints`` copies of the shipped PatchGAN whose weights are scaled by 1 + 1e-3 x
 N(0, 1) (distinct files, so every (checkpoint, condition) job is computed, with fields close to a
@@ -46,15 +46,15 @@ def perturbed_copies(src: Path, out: Path, n: int) -> list[Path]:
     return paths
 
 
-def main() -> None:
+def main(argv=None) -> int:
     from surrogates.hardware import hardware_name
 
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(prog="benchmarks/sweep.py --end-to-end")
     ap.add_argument("--checkpoint", default=str(ROOT / "checkpoints" / "patchgan" / "model.ckpt"))
     ap.add_argument("--checkpoints", type=int, default=19)
     ap.add_argument("--resolution", type=int, default=128)
     ap.add_argument("--n-jobs", type=int, default=2)
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     print(f"hardware: {hardware_name()}")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -81,7 +81,4 @@ def main() -> None:
     )
     print(f"evaluation (cache filling): {bench['seconds']:.0f} s = {bench['seconds'] / 60:.2f} min; per 1000 jobs {bench['seconds'] * 1000 / n_pairs / 60:.2f} min")
     print(f"whole evaluate.py command (start-up, report included): {whole:.0f} s; per 1000 jobs {whole * 1000 / n_pairs / 60:.2f} min")
-
-
-if __name__ == "__main__":
-    main()
+    return 0

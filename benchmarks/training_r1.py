@@ -1,6 +1,6 @@
 """Peak memory of one discriminator step with R1 (the double-backward pass), per model and grid.
 
-    python benchmarks/r1_memory.py [--resolutions 64,128] [--batch 4] [--limit-gb 20]
+    python benchmarks/training.py --r1-memory [--resolutions 64,128] [--batch 4] [--limit-gb 20]
 
 Each configuration runs in its own process (so each peak is its own): real volumes with
 ``requires_grad``, D forward under the math attention kernel (the only one with a double
@@ -58,12 +58,12 @@ def attention_tokens(model: str, R: int, cap) -> int:
     return side**3
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="benchmarks/training.py --r1-memory", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--resolutions", default="64,128")
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--limit-gb", type=float, default=20.0)
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     from evaluation.timing import hardware_name
 
     print(f"hardware: {hardware_name()}; bf16 autocast, batch {a.batch}, one D step with R1")
@@ -83,7 +83,4 @@ def main() -> None:
                 continue
             out = json.loads(r.stdout.strip().splitlines()[-1])
             print(f"| {label} | {R}^3 | {n} | {out['peak_gb']:.2f} | {out['seconds']:.1f} |")
-
-
-if __name__ == "__main__":
-    main()
+    return 0

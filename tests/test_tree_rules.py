@@ -1,0 +1,40 @@
+"""Rules of the tree a new maintainer relies on: small modules, and no code outside tests/
+that needs the test suite to run."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SKIP = {".venv", "outputs", "multirun", ".git", "data", "build"}
+MAX_LINES = 350
+
+
+def _python_files():
+    for p in ROOT.rglob("*.py"):
+        rel = p.relative_to(ROOT)
+        if not SKIP.intersection(rel.parts):
+            yield rel
+
+
+def test_no_module_is_over_350_lines():
+    long = {str(p): n for p in _python_files() if (n := len((ROOT / p).read_text().splitlines())) > MAX_LINES}
+    assert not long, f"modules over {MAX_LINES} lines: {long}"
+
+
+def test_no_code_outside_tests_imports_the_test_suite():
+    offenders = []
+    for p in _python_files():
+        if p.parts[0] == "tests":
+            continue
+        for node in ast.walk(ast.parse((ROOT / p).read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            if any(n == "tests" or n.startswith("tests.") for n in names):
+                offenders.append(str(p))
+    assert not offenders, f"import the tests package: {sorted(set(offenders))}"
+
+
+def test_the_rules_see_what_they_check(tmp_path):
+    # the walk covers every package and the top-level scripts, so a rule cannot pass by seeing nothing
+    seen = {p.parts[0] for p in _python_files()}
+    assert {"surrogates", "planning", "evaluation", "benchmarks", "studies", "tests", "train.py", "evaluate.py"} <= seen
