@@ -2,7 +2,7 @@
 
     python benchmarks/precision.py [--data data/synthetic_64.h5] [--speed 2.5 --angle 25]
 
-Prints the training loss's SSIM (``surrogates.losses.ssim``) and the logged metric's
+Prints the training loss's SSIM (``surrogates.metrics.ssim``) and the logged metric's
 (torchmetrics, as ``val/ssim`` is updated in the module: under ``full_precision``) for fp32,
 bf16 and fp16 autocast on this CPU, plus torchmetrics called bare under autocast (what the
 module logged before the guard). Units: v / U, data range 1.
@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torchmetrics.functional.image import structural_similarity_index_measure as tm_ssim
 
-from surrogates import losses as L
+from surrogates import metrics as L
 from surrogates.data import load_dataset
 
 
@@ -46,7 +46,7 @@ def main(argv=None) -> None:
         return loss, guarded, bare
 
     print(f"{a.data}, condition U = {a.speed} m/s, theta = {a.angle} deg, {truth.shape[0]}^3, truth + 2 % noise")
-    print("| precision | surrogates.losses.ssim | torchmetrics SSIM (as logged) | torchmetrics SSIM, bare under autocast |")
+    print("| precision | surrogates.metrics.ssim | torchmetrics SSIM (as logged) | torchmetrics SSIM, bare under autocast |")
     print("|---|---|---|---|")
     for name, dt in (("fp32", None), ("bf16 autocast", torch.bfloat16), ("fp16 autocast", torch.float16)):
         print(f"| {name} | " + " | ".join(f"{v:.4f}" for v in row(dt)) + " |")

@@ -14,7 +14,7 @@ C x baselines + N x C x per-checkpoint, divided by ``eval.n_jobs``.
 
 Then the stages of one (checkpoint, condition) job, each timed alone (median of the conditions),
 with the paths they replaced timed beside them in the same run: torchmetrics' dense-kernel 3D
-SSIM (what ``field_scores`` called before) against ``surrogates.losses.ssim_map`` with its in-place torch filters (the path a gradient
+SSIM (what ``field_scores`` called before) against ``surrogates.metrics.ssim_map`` with its in-place torch filters (the path a gradient
 takes) and with the fused numba filters evaluation uses, and the wake
 mask computed per job against the per-worker cache.
 
@@ -84,7 +84,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     def drag_force(field, solid):
         return DragModel().force(field[~solid])
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
-    from surrogates.losses import ssim_map
+    from surrogates.metrics import ssim_map
     from surrogates.networks.channels_last import per_convolution_layout
     from surrogates.networks.conv import aten_dispatch
 

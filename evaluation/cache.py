@@ -5,12 +5,14 @@ the records a report is built from must keep the invariant that ``cfd`` is the e
 from __future__ import annotations
 
 import functools
+from dataclasses import fields
 import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
 
+from planning.metrics import PathMetrics
 from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
@@ -72,7 +74,7 @@ def write_entry(path: Path, obj: dict) -> None:
     atomic_write_text(path, json.dumps(obj))
 
 
-PER_START = ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells", "collision", "planned_cost_j")
+PER_START = tuple(f.name for f in fields(PathMetrics)) + ("planned_cost_j",)
 
 
 def read_entry(path: Path, n_starts: int) -> tuple[dict | None, str]:

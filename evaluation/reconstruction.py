@@ -2,7 +2,7 @@
 
 Pure functions on (R, R, R) arrays of v / U. MSE and PSNR come from torchmetrics; SSIM is torchmetrics'
 definition (11-tap Gaussian window, sigma 1.5, reflect padding, mean over every voxel) computed by
-``surrogates.losses.ssim_map``: separable, and with the moments taken about the mean so that fp32
+``surrogates.metrics.ssim_map``: separable, and with the moments taken about the mean so that fp32
 matches the float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on
 fields near 1, and takes 3.1 s at 128^3 against 0.05 s for the fused CPU path here). Each score is reported over the whole
 traversable volume and over the wake region (``surrogates.data.regions``), because global scores
@@ -21,7 +21,7 @@ import torch
 from torchmetrics.functional import mean_squared_error
 from torchmetrics.functional.image import peak_signal_noise_ratio
 
-from surrogates.losses import ssim_map
+from surrogates.metrics import ssim_map
 
 LPIPS_BACKBONE_FILES = {"alex": "alexnet-owt-7be5be79.pth", "vgg": "vgg16-397923af.pth", "squeeze": "squeezenet1_1-b8a52dc0.pth"}
 

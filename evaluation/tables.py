@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Sequence
 
 import numpy as np
+
+from planning.metrics import PathMetrics
 
 from .aggregate import Aggregate
 from .benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
 from .sources import PAPER_ASTAR
 from .table import Table
 
-METRICS = ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")
+# every per-path figure the planner reports, in PathMetrics' order (collision is a share, tabled apart)
+METRICS = tuple(f.name for f in fields(PathMetrics) if f.name != "collision")
 METRIC_LABELS = {
     "energy_j": "Energy (J)",
     "length_m": "Length (m)",

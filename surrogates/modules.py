@@ -23,6 +23,7 @@ from torchmetrics import MeanSquaredError, MetricCollection
 from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMeasure
 
 from . import losses as Lf
+from .metrics import full_precision
 from .averaging import averaged_copy
 from .config import instantiate_safe, plain
 from .gan_options import DEFAULT_LOSS, check_options  # noqa: F401  (DEFAULT_LOSS: the loss terms and their defaults)
@@ -232,7 +233,7 @@ class GANModule(L.LightningModule):
         real = self.target(batch)
         z = torch.zeros(real.shape[0], self.generator.latent_dim, device=real.device, dtype=real.dtype)
         fake = self.generate(batch, z=z, net=self.inference_generator()).float()
-        with Lf.full_precision(real):  # torchmetrics' SSIM filters would run in bf16/fp16 under autocast
+        with full_precision(real):  # torchmetrics' SSIM filters would run in bf16/fp16 under autocast
             self.val_metrics.update(fake, real.float())
         if batch_idx == 0:
             self._val_example = (fake[0].detach().cpu(), real[0].detach().cpu(), float(batch["speed"][0]), float(batch["angle"][0]))

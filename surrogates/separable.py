@@ -1,6 +1,6 @@
 """SSIM's separable Gaussian filtering of 3D volumes on the CPU, without autograd (numba).
 
-The forward half of ``surrogates.losses.separable_filter`` and ``ssim_map`` for what evaluation
+The forward half of ``surrogates.metrics.separable_filter`` and ``ssim_map`` for what evaluation
 needs: SSIM's five Gaussian-weighted moment maps of a 128^3 pair, and the map itself
 (:func:`ssim_map3d`: 0.05 s at 128^3 here, against 0.25 s for the torch in-place path and 3.1 s
 for torchmetrics' dense kernel). Torch does that as 33 whole-volume in-place adds
@@ -100,7 +100,7 @@ def _moments_last(x, y, shift, taps, out):
 @njit(cache=True)
 def _ssim_from_moments(m, shift, c1, c2, out):
     """SSIM per voxel from the filtered moments m (5, N) about ``shift`` (the formula of
-    ``surrogates.losses.ssim_map``, variances clamped at 0)."""
+    ``surrogates.metrics.ssim_map``, variances clamped at 0)."""
     N = m.shape[1]
     for i in range(N):
         mx, my = m[0, i], m[1, i]
@@ -113,7 +113,7 @@ def _ssim_from_moments(m, shift, c1, c2, out):
 
 
 def ssim_map3d(x: np.ndarray, y: np.ndarray, taps: np.ndarray, c1: float, c2: float) -> np.ndarray:
-    """The SSIM map of ``surrogates.losses.ssim_map`` for one pair of volumes x, y (D, H, W)
+    """The SSIM map of ``surrogates.metrics.ssim_map`` for one pair of volumes x, y (D, H, W)
     float32 with window ``taps`` (K,): moments formed inside the first filter pass, the formula
     in one pass at the end (no intermediate whole-volume arrays). (D, H, W) float32."""
     x = np.ascontiguousarray(x, np.float32)

@@ -7,7 +7,7 @@ timings and memory figures.
 import pytest
 import torch
 
-from surrogates import losses as L
+from surrogates import metrics as L
 
 pytestmark = [pytest.mark.gpu, pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device visible")]
 

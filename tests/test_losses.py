@@ -4,6 +4,7 @@ import torch
 from torchmetrics.functional.image import structural_similarity_index_measure as tm_ssim
 
 from surrogates import losses as L
+from surrogates import metrics as M
 
 
 def test_hinge_signs():
@@ -46,10 +47,10 @@ def test_ssim_matches_torchmetrics(dims, rng):
     base = torch.from_numpy(rng.random(shape).astype(np.float32))
     x = torch.nn.functional.avg_pool3d(base, 3, 1, 1) if dims == 3 else torch.nn.functional.avg_pool2d(base, 3, 1, 1)
     y = (x + 0.05 * torch.from_numpy(rng.standard_normal(shape).astype(np.float32))).clamp(0, 1)
-    ours = L.ssim(x, y, data_range=1.0)
+    ours = M.ssim(x, y, data_range=1.0)
     ref = tm_ssim(x, y, data_range=1.0)
     assert float(ours) == pytest.approx(float(ref), abs=1e-3)
-    assert float(L.ssim(x, x)) == pytest.approx(1.0, abs=1e-6)
+    assert float(M.ssim(x, x)) == pytest.approx(1.0, abs=1e-6)
 
 
 def test_ssim_loss_backward():
@@ -115,10 +116,10 @@ def test_ssim_loss_and_logged_metric_are_fp32_inside_autocast(dtype, rng):
     from tests.hydra_utils import compose_cfg
 
     pred, truth = _wake_like_pair(rng)
-    ref_loss = float(L.ssim(pred, truth))
+    ref_loss = float(M.ssim(pred, truth))
     ref_metric = float(tm_ssim(pred, truth, data_range=1.0))
     with torch.autocast("cpu", dtype=dtype):
-        got_loss = float(L.ssim(pred, truth))
+        got_loss = float(M.ssim(pred, truth))
         unguarded = float(tm_ssim(pred, truth, data_range=1.0))
     assert got_loss == pytest.approx(ref_loss, abs=1e-4)
     # torchmetrics' own filters drift far past 1e-4 under autocast: what the module must guard
@@ -149,15 +150,15 @@ def test_gmse_weights_are_fp32_inside_autocast(dtype, rng):
 @pytest.mark.parametrize("dims", [2, 3])
 def test_separable_filter_matches_dense_convolution_and_its_gradient(dims):
     x = torch.rand((2, 3) + (9,) * dims, dtype=torch.float64, requires_grad=True)
-    k = L.gaussian_kernel1d(1.5, 2, dtype=torch.float64)
+    k = M.gaussian_kernel1d(1.5, 2, dtype=torch.float64)
     dense = k
     for _ in range(dims - 1):
         dense = dense[..., None] * k
     conv = torch.nn.functional.conv3d if dims == 3 else torch.nn.functional.conv2d
     padded = torch.nn.functional.pad(x.reshape(6, 1, *x.shape[2:]), [2, 2] * dims, mode="reflect")
     ref = conv(padded, dense[None, None]).reshape(x.shape)
-    assert torch.allclose(L.separable_filter(x, k), ref, atol=1e-12)
-    assert torch.autograd.gradcheck(lambda t: L.separable_filter(t, k), (x,))
+    assert torch.allclose(M.separable_filter(x, k), ref, atol=1e-12)
+    assert torch.autograd.gradcheck(lambda t: M.separable_filter(t, k), (x,))
 
 
 def test_cpu_forward_filter_equals_the_autograd_path():
@@ -168,18 +169,18 @@ def test_cpu_forward_filter_equals_the_autograd_path():
 
     torch.manual_seed(0)
     x = torch.rand(2, 3, 6, 13, 19)
-    k = L.gaussian_kernel1d(1.5, 5, dtype=torch.float64)
-    torch_path = L.separable_filter(x.clone().requires_grad_(True), k).detach()
+    k = M.gaussian_kernel1d(1.5, 5, dtype=torch.float64)
+    torch_path = M.separable_filter(x.clone().requires_grad_(True), k).detach()
     with torch.no_grad():
-        fast = L.separable_filter(x, k)
+        fast = M.separable_filter(x, k)
     assert torch.allclose(fast, torch_path, atol=1e-6, rtol=0)
     assert not torch.equal(fast, x)
     # the whole SSIM map: moments inside the first pass, the formula in one pass at the end
     p, t = 1 + 0.1 * torch.rand(2, 1, 12, 7, 16), 1 + 0.1 * torch.rand(2, 1, 12, 7, 16)
     with torch.enable_grad():
-        ref = L.ssim_map(p.clone().requires_grad_(True), t).detach()
+        ref = M.ssim_map(p.clone().requires_grad_(True), t).detach()
     with torch.no_grad():
-        got = L.ssim_map(p, t)
+        got = M.ssim_map(p, t)
     assert got.shape == ref.shape and torch.allclose(got, ref, atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match="longer than 5"):
         filter3d(np.zeros((1, 5, 8, 8), np.float32), k.numpy())
@@ -190,9 +191,9 @@ def test_ssim_matches_torchmetrics_in_float64_and_stays_within_1e4_in_fp32(rng):
     where torchmetrics' own fp32 3D SSIM cancels to an error above 1e-3."""
     pred, truth = _wake_like_pair(rng, 40)
     exact = float(tm_ssim(pred.double(), truth.double(), data_range=1.0))
-    assert float(L.ssim(pred.double(), truth.double())) == pytest.approx(exact, abs=1e-9)
-    assert float(L.ssim(pred, truth)) == pytest.approx(exact, abs=1e-4)
-    m = L.ssim_map(pred, truth)
+    assert float(M.ssim(pred.double(), truth.double())) == pytest.approx(exact, abs=1e-9)
+    assert float(M.ssim(pred, truth)) == pytest.approx(exact, abs=1e-4)
+    m = M.ssim_map(pred, truth)
     _, ref_map = tm_ssim(pred.double(), truth.double(), data_range=1.0, return_full_image=True)
     assert torch.allclose(m.double(), ref_map, atol=1e-4)
 
