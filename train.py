@@ -9,7 +9,7 @@ the option or file (``WAKEPLAN_TRACEBACK=1`` for the traceback).
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
 
 from surrogates.cli import one_line_errors
 from surrogates.training import train
@@ -33,10 +33,7 @@ def check_multirun_ddp(cfg: DictConfig, hc) -> None:
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> float | None:
-    # Hydra's own run folder: one per multirun job, and the one Lightning hands to DDP ranks
     hc = HydraConfig.get()
-    with open_dict(cfg):
-        cfg.paths.output_dir = hc.runtime.output_dir
     with one_line_errors("train.py"):
         check_multirun_ddp(cfg, hc)
         metrics, _ = train(cfg)

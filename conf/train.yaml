@@ -22,7 +22,7 @@ test: false
 
 hydra:
   run:
-    dir: ${paths.output_dir}
+    dir: ${paths.run_dir}
   sweep:
     dir: ${paths.root_dir}/multirun/${task_name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}

@@ -5,7 +5,6 @@ Registered in ``conf/callbacks/default.yaml``.
 
 from __future__ import annotations
 
-import logging
 import time
 from pathlib import Path
 
@@ -13,8 +12,9 @@ import lightning as L
 from lightning.pytorch.utilities.exceptions import SIGTERMException
 
 from .hardware import hardware_description
+from .logs import RankedLogger
 
-log = logging.getLogger(__name__)
+log = RankedLogger(__name__)
 
 
 class PreemptionCheckpoint(L.Callback):

@@ -159,6 +159,13 @@ def compose_cfg(config_name: str = "train", overrides=()):
 
     from hydra import compose, initialize_config_dir
 
+    from omegaconf import open_dict
+
     conf = str(Path(__file__).resolve().parents[1] / "conf")
     with initialize_config_dir(config_dir=conf, version_base="1.3"):
-        return compose(config_name=config_name, overrides=list(overrides))
+        cfg = compose(config_name=config_name, overrides=list(overrides))
+    if "paths" in cfg and "run_dir" in cfg.paths and "model" in cfg:
+        # no Hydra runtime here to fill ${hydra:runtime.output_dir}: the folder a command-line run gets
+        with open_dict(cfg):
+            cfg.paths.output_dir = cfg.paths.run_dir
+    return cfg

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-import logging
 from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-log = logging.getLogger(__name__)
+from .logs import RankedLogger
+
+log = RankedLogger(__name__)  # once per run, from global rank zero
+log_every_rank = RankedLogger(__name__, rank_zero_only=False)
 
 
 def instantiate_group(cfg: DictConfig | None) -> list:
@@ -125,7 +127,7 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
             # manager would take the preempted run for a finished one
             log.warning("stopped by SIGTERM; exit status %d (resume with ckpt_path=last)", PREEMPTED_EXIT)
             raise SystemExit(PREEMPTED_EXIT) from None
-        log.info("rank %d of %d finished training %s", trainer.global_rank, trainer.world_size, cfg.model.name)
+        log_every_rank.info("finished training %s (%d ranks)", cfg.model.name, trainer.world_size)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     if cfg.get("test", False):
         trainer.validate(model, dataloaders=datamodule.test_dataloader())

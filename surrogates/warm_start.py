@@ -12,7 +12,6 @@ before its first step it is the source model resized.
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,8 +19,9 @@ import torch
 from torch import nn
 
 from .checkpoints import CheckpointError, check_kind, read_checkpoint
+from .logs import RankedLogger
 
-log = logging.getLogger(__name__)
+log = RankedLogger(__name__)
 
 EMA_PREFIX = "ema.module."
 
