@@ -147,7 +147,7 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             write_entry(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
             continue
         field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
-        seeds = range(getattr(src, "tie_break_samples", 0))  # current's noise floor, from its own search
+        seeds = range(src.tie_break_samples)  # current's noise floor, from its own search
         res = plan(field, solid, goal, starts, h, method=src.method, heuristic=src.heuristic, tie_break_seeds=seeds)
         out = {
             "planner": src.name,
@@ -160,9 +160,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             **_score_paths(res.paths, truth, solid, h, speed, thresholds),
             "paths": encode_paths(res.paths, solid.shape),
         }
-        if hasattr(src, "record_extras"):  # ensembles: the chosen paths' energy on every member
-            out.update(src.record_extras(res.paths, speed, angle, ds.resolution, h))
-        if getattr(src, "tie_break_samples", 0) > 0:
+        out.update(src.record_extras(res.paths, speed, angle, ds.resolution, h))
+        if src.tie_break_samples > 0:
             sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in res.tie_break_paths]
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
@@ -243,7 +242,7 @@ def run_benchmark(
     by_group: dict[str, list[str]] = {}
     for s in sources:
         if s.kind == FIELD:
-            by_group.setdefault(getattr(s, "group", "") or s.name, []).append(s.name)
+            by_group.setdefault(s.job_group, []).append(s.name)
     groups = [shared] + list(by_group.values())
     comparison = set(int(i) for i in comparison_indices)
     jobs = [(int(i), int(i) in recon, _needed(g, int(i) in comparison)) for i in indices for g in groups]

@@ -31,7 +31,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from .sources import FIELD, device_suffix, file_fingerprint, precision_suffix
+from .sources import FIELD, Source, device_suffix, file_fingerprint, precision_suffix
 
 COMBINES = ("expected_energy", "mean_field", "risk_q90")
 RISK_QUANTILE = 0.9
@@ -87,7 +87,7 @@ def expand_checkpoints(patterns, where: str) -> list[str]:
 
 
 @dataclass
-class EnsembleSource:
+class EnsembleSource(Source):
     """One row of an ensemble (see the module): ``combine`` says which."""
 
     name: str
@@ -168,6 +168,9 @@ class EnsembleSource:
         """Each chosen path's energy on every member field: (M, K) J."""
         fields, _ = self.member_fields(speed, angle, resolution)
         return {"member_energy_j": [[energy_cost(p, f, voxel_m) for p in paths] for f in fields], "n_members": int(len(fields))}
+
+    def checkpoint_files(self) -> list[str]:
+        return [self.slice_ckpt, *self.volume_ckpts]
 
 
 def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str = "32") -> list[EnsembleSource]:

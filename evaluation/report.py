@@ -24,7 +24,7 @@ def training_runs(sources) -> dict[str, str]:
     run (outputs/train/<model>/<run id>/checkpoints/); any other file, and an ensemble, is its own."""
     out = {}
     for s in sources:
-        p = getattr(s, "volume_ckpt", None)
+        p = s.training_file()
         if p:
             parent = Path(p).resolve().parent
             out[s.name] = str(parent.parent) if parent.name == "checkpoints" else str(Path(p).resolve())

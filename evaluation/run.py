@@ -28,8 +28,7 @@ log = logging.getLogger(__name__)
 
 def row_provenance(src) -> dict[str, Any]:
     """Which files a row came from: its kind, every checkpoint it reads, their content hash."""
-    files = [getattr(src, k) for k in ("slice_ckpt", "volume_ckpt", "ckpt") if getattr(src, k, None)]
-    files += list(getattr(src, "volume_ckpts", ()))
+    files = src.checkpoint_files()
     return {"row": src.name, "kind": src.kind, "files": [str(Path(f).resolve()) for f in files], "fingerprint": src.fingerprint}
 
 

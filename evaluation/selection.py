@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import ListConfig
 
-from .sources import CheckpointSource, PathNNSource
+from .sources import CheckpointSource
 
 
 def _as_list(x) -> list[str]:
@@ -137,10 +137,7 @@ def provenances(sources) -> dict[str, list]:
     get = lambda p: cache.setdefault(str(p), Provenance.of(p))  # noqa: E731
     out = {}
     for s in sources:
-        if isinstance(s, CheckpointSource):
-            out[s.name] = [get(s.slice_ckpt), get(s.volume_ckpt)]
-        elif isinstance(s, PathNNSource):
-            out[s.name] = [get(s.ckpt)]
-        elif hasattr(s, "volume_ckpts"):  # an ensemble: every member's conditions count
-            out[s.name] = [get(s.slice_ckpt)] + [get(p) for p in s.volume_ckpts]
+        files = s.checkpoint_files()  # an ensemble's: every member's conditions count
+        if files:
+            out[s.name] = [get(p) for p in files]
     return out

@@ -12,6 +12,10 @@ Every row of a report comes from a source with a ``name``, a cache ``fingerprint
   that check the scoring maths (exactly 100 % and 0 % of the benefit).
 * ``trajectory``: a path approximator that gives waypoints, no field (:class:`PathNNSource`);
   its rasterised trajectories can collide.
+
+Every source derives from :class:`Source`, which defaults what a row kind may add (its job group,
+its tie-break samples, extra record columns, the checkpoint files it reads): the scoring stage
+asks a source, never probes its type or attributes, so a new row kind is one new class.
 """
 
 from __future__ import annotations
@@ -27,6 +31,44 @@ from planning import current_field
 
 BASELINE, FIELD, TRAJECTORY = "baseline", "field", "trajectory"
 PAPER_ASTAR = "cfd_paper_astar"
+
+
+class Source:
+    """The interface every row source implements (defaults here; dataclass fields override).
+
+    ``name``, ``fingerprint`` (cache key) and ``kind`` are required of every subclass. A field
+    source also gives ``predict(speed, angle, resolution, truth, solid) -> (field m/s, seconds)``
+    and ``method``/``heuristic`` for the search; a trajectory source ``trajectories(...)``.
+    """
+
+    name: str
+    fingerprint: str
+    kind: str
+    group: str = ""              # rows of one group share a job (an ensemble's members are predicted once)
+    tie_break_samples: int = 0   # random tie-breaks of the search's equal-cost paths (current's noise floor)
+    method: str = "exact"
+    heuristic: str = "admissible"
+
+    @property
+    def job_group(self) -> str:
+        return self.group or self.name
+
+    def checkpoint_files(self) -> list[str]:
+        """Every file the row reads (its provenance in a report)."""
+        return []
+
+    def training_file(self) -> str | None:
+        """The one 3D-model checkpoint a row plans with, whose training run it belongs to; None
+        for a row of several (an ensemble is its own run) or of none."""
+        return None
+
+    def timing_pipeline(self):
+        """The surrogate pipeline the timing table times, or None."""
+        return None
+
+    def record_extras(self, paths, speed: float, angle: float, resolution: int, voxel_m: float) -> dict:
+        """Extra columns of a field row's record (an ensemble's per-member energies)."""
+        return {}
 
 
 def file_fingerprint(*paths: str | Path) -> str:
@@ -51,7 +93,7 @@ def precision_suffix(precision: str) -> str:
 
 
 @dataclass
-class CheckpointSource:
+class CheckpointSource(Source):
     """The hierarchical pipeline of a slice-model and a 3D-model checkpoint."""
 
     name: str
@@ -91,9 +133,18 @@ class CheckpointSource:
         p = self.pipeline.predict(speed, angle, resolution)
         return p.velocity, p.total_seconds
 
+    def checkpoint_files(self) -> list[str]:
+        return [self.slice_ckpt, self.volume_ckpt]
+
+    def training_file(self) -> str | None:
+        return self.volume_ckpt
+
+    def timing_pipeline(self):
+        return self.pipeline
+
 
 @dataclass
-class TruthSource:
+class TruthSource(Source):
     """Returns the ground truth: recovers 100 % of the benefit by construction (``cfd``)."""
 
     name: str = "oracle_truth"
@@ -108,7 +159,7 @@ class TruthSource:
 
 
 @dataclass
-class CurrentSource:
+class CurrentSource(Source):
     """Returns the ``current`` field: recovers 0 % of the benefit by construction. As the
     ``current`` baseline it also measures the noise floor: ``tie_break_samples`` random
     tie-breaks of its equal-cost paths."""
@@ -126,7 +177,7 @@ class CurrentSource:
 
 
 @dataclass
-class PathNNSource:
+class PathNNSource(Source):
     """A path approximator (Current_NN or CFD_NN): trajectories straight from (U, theta, start,
     goal), no field. Scored by waypoints on the ground truth."""
 
@@ -146,6 +197,9 @@ class PathNNSource:
         d = self.__dict__.copy()
         d["_net"] = None
         return d
+
+    def checkpoint_files(self) -> list[str]:
+        return [self.ckpt]
 
     def trajectories(self, speed: float, angle: float, starts_m: np.ndarray, goal_m: np.ndarray) -> tuple[np.ndarray, float]:
         """(K, 3) starts in metres -> (K, n, 3) waypoints (m) and seconds per trajectory."""

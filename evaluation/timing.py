@@ -68,17 +68,17 @@ def report_timing(ds, sources, repeats: int, device: str, n_starts: int, seed: i
     from planning import condition_starts, voxel_to_metres
 
     from .examples import nearest_condition
-    from .sources import CheckpointSource, PathNNSource
+    from .sources import TRAJECTORY
 
     i = nearest_condition(ds, 2.5, 20.0)
     speed, angle = float(ds.speed[i]), float(ds.angle[i])
     starts = condition_starts(ds.solid, speed, angle, n_starts, seed)
-    pipes = {s.name: s.pipeline for s in sources if isinstance(s, CheckpointSource)}
+    pipes = {s.name: s.timing_pipeline() for s in sources if s.timing_pipeline() is not None}
     t = timing_table(pipes, ds.velocity[i], ds.solid, ds.goal_index, starts, ds.voxel_m, speed, angle, repeats, device)
     st_m = voxel_to_metres(starts[:1], ds.origin_m, ds.voxel_m)
     g_m = voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m)
     for s in sources:
-        if isinstance(s, PathNNSource):
+        if s.kind == TRAJECTORY:
             med, mn = median_time(lambda: s.trajectories(speed, angle, st_m, g_m), repeats * 20)
             t.rows.append(["path approximator, one trajectory (130 waypoints)", s.name, "metres (no grid)", med, mn])
     return t
