@@ -24,7 +24,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from planning import DragModel, exact, plan, sample_starts
 from surrogates.cli import whole
-from evaluation.workers import retain_freed_memory
+from evaluation.score.workers import retain_freed_memory
 from planning.reference import csgraph
 from surrogates.data.sampling import synthesize
 

@@ -32,8 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> None:
     import torch
 
-    from evaluation.sources import CheckpointSource
-    from evaluation.timing import hardware_name
+    from evaluation.score.sources import CheckpointSource
+    from evaluation.report.timing import hardware_name
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
     from surrogates.networks.attention_cpu import sdpa_attention

@@ -77,8 +77,8 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     import torch
     from torchmetrics.functional.image import structural_similarity_index_measure
 
-    from evaluation.benchmark import _score_paths
-    from evaluation.reconstruction import field_scores
+    from evaluation.score.benchmark import _score_paths
+    from evaluation.score.reconstruction import field_scores
     from planning import DragModel, FieldThresholds, condition_starts, exact, plan
 
     def drag_force(field, solid):
@@ -133,10 +133,10 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
 
 
 def main() -> None:
-    from evaluation.benchmark import BenchmarkSettings, run_condition
-    from evaluation.sources import CheckpointSource
-    from evaluation.timing import hardware_name
-    from evaluation.workers import retain_freed_memory
+    from evaluation.score.benchmark import BenchmarkSettings, run_condition
+    from evaluation.score.sources import CheckpointSource
+    from evaluation.report.timing import hardware_name
+    from evaluation.score.workers import retain_freed_memory
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 

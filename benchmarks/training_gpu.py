@@ -88,8 +88,8 @@ def main(argv=None) -> int:
     for R in (int(r) for r in a.resolutions.split(",")):
         for model in ("patchgan", "gan2d3d_sa"):
             print(f"{name} | {model} | {R}^3 | batch {a.batch} | {train_step_figures(model, R, a.batch, a.steps)}")
-    from evaluation.benchmark import BenchmarkSettings, run_condition
-    from evaluation.sources import CheckpointSource
+    from evaluation.score.benchmark import BenchmarkSettings, run_condition
+    from evaluation.score.sources import CheckpointSource
     from surrogates.data.build import ensure_synthetic
 
     data = ROOT / "data" / "synthetic_128.h5"

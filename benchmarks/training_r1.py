@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--limit-gb", type=float, default=20.0)
     a = ap.parse_args(argv)
-    from evaluation.timing import hardware_name
+    from evaluation.report.timing import hardware_name
 
     print(f"hardware: {hardware_name()}; bf16 autocast, batch {a.batch}, one D step with R1")
     print("| model | grid | attention tokens | peak resident (GB) | step (s) |")

@@ -46,7 +46,7 @@ eval:
   precision: "32"              # "32" or bf16-mixed: the generators under bf16 autocast (faster on CPUs with
                                # AMX or GPUs; other fields, so other rows: docs/evaluation.md)
   timing_repeats: 5
-  speed_edges: null             # bin edges (m/s); null: the protocol's 0.3, 1, 2, 3, 4, 5 (evaluation/bins.py)
+  speed_edges: null             # bin edges (m/s); null: the protocol's 0.3, 1, 2, 3, 4, 5 (evaluation/report/bins.py)
   angle_edges: null             # bin edges (deg); null: the protocol's 0, 15, 30, 45, 50
   examples: [[2.0, 5.0], [4.0, 45.0]]   # (speed m/s, angle deg) of the trajectory figures
 

@@ -18,10 +18,10 @@ from omegaconf import DictConfig
 
 from surrogates.atomic import staged_folder
 
-from .benchmark import BenchmarkSettings, load_records, run_benchmark
-from .report import write_report
-from .selection import check_eval_options, checkpoint_sources, parse_shard, provenances, resolve_device, select_conditions
-from .sources import PathNNSource, file_fingerprint
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.report.summary import write_report
+from evaluation.score.selection import check_eval_options, checkpoint_sources, parse_shard, provenances, resolve_device, select_conditions
+from evaluation.score.sources import PathNNSource, file_fingerprint
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +36,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 
-    from .conditions import HELD_OUT, condition_splits, describe, select_split
+    from evaluation.score.conditions import HELD_OUT, condition_splits, describe, select_split
     from surrogates.hardware import hardware_name
 
     t_start = time.perf_counter()
@@ -52,7 +52,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
     sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
-    from .ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
 
     sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
     field_sources = list(sources)

@@ -23,12 +23,12 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.bins import Bins
-from evaluation.aggregate import Aggregate
-from evaluation.benefit import cfd_change
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.report.bins import Bins
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.benefit import cfd_change
 
-from evaluation.paper import COLUMNS, PAPER, PAPER_ANGLE_BIN, PAPER_SPEED_GROUPS
+from evaluation.report.paper import COLUMNS, PAPER, PAPER_ANGLE_BIN, PAPER_SPEED_GROUPS
 
 
 def required_within(available: int) -> int:
@@ -125,7 +125,7 @@ def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: 
         settings = BenchmarkSettings(dataset=str(path), tie_break_samples=0)
         from surrogates.data import load_dataset
 
-        from evaluation.selection import select_conditions
+        from evaluation.score.selection import select_conditions
 
         ds = load_dataset(path)
         if ds.resolution != int(resolution):

@@ -27,9 +27,9 @@ import numpy as np
 
 from surrogates.cli import run_cli
 
-from evaluation.ensembles import COMBINES
+from evaluation.score.ensembles import COMBINES
 
-# an ensemble row is named <name>.<combine> (evaluation.ensembles)
+# an ensemble row is named <name>.<combine> (evaluation.score.ensembles)
 EPOCH_NAME = re.compile(rf"^(?P<run>.+?)_epoch(?P<epoch>\d+)(?:-step\d+)?(?P<combine>\.(?:{'|'.join(COMBINES)}))?$")
 
 

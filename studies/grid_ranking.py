@@ -13,8 +13,8 @@ import sys
 
 import numpy as np
 
-from evaluation.bootstrap import hierarchical_draws, percentile_interval
-from evaluation.correlation import rank_correlation
+from evaluation.report.bootstrap import hierarchical_draws, percentile_interval
+from evaluation.report.correlation import rank_correlation
 
 
 def benefits(path: str) -> dict[str, float]:

@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from evaluation.conditions import Provenance, condition_splits
+from evaluation.score.conditions import Provenance, condition_splits
 from surrogates.data import load_dataset
 from surrogates.data.regions import cached_wake_region_mask
 from surrogates.cli import whole

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.sources import CheckpointSource
+from evaluation.score.sources import CheckpointSource
 
 MODES = ("masked", "truth_plain", "truth_masked")
 

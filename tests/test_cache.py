@@ -7,8 +7,8 @@ import logging
 import numpy as np
 import pytest
 
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.cache import check_cfd_optimal, read_entry, write_entry
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.score.cache import check_cfd_optimal, read_entry, write_entry
 
 
 def _settings(ds):
@@ -36,7 +36,7 @@ def test_truncated_edited_and_short_entries_are_recomputed_by_name(small_dataset
         with pytest.raises(ValueError, match=r"cache entry of row 'cfd', condition 3"):
             load_records(settings, [], cache, [3])
         caplog.clear()
-        with caplog.at_level(logging.WARNING, logger="evaluation.benchmark"):
+        with caplog.at_level(logging.WARNING, logger="evaluation.score.benchmark"):
             stats = run_benchmark(settings, [], cache, [3], progress=False)
         assert stats["computed"] == 1, what
         assert str(files["cfd"]) in caplog.text and "computing it again" in caplog.text

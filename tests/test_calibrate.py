@@ -1,8 +1,8 @@
 import pytest
 
-from evaluation.bins import Bins
+from evaluation.report.bins import Bins
 from studies.calibrate import PAPER, calibrate, report, required_within
-from evaluation.aggregate import Aggregate
+from evaluation.report.aggregate import Aggregate
 
 
 def _records(energy_saving, hv_saved=0.5):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from evaluation.conditions import Provenance, combined_split, condition_splits, select_split
+from evaluation.score.conditions import Provenance, combined_split, condition_splits, select_split
 from surrogates.data.datamodule import conditions_record, datamodule_split
 
 

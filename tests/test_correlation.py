@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.stats import kendalltau, spearmanr
 
-from evaluation.bootstrap import bootstrap_interval
-from evaluation.correlation import SweepData, across_checkpoints, rank_correlation, within_checkpoints
+from evaluation.report.bootstrap import bootstrap_interval
+from evaluation.report.correlation import SweepData, across_checkpoints, rank_correlation, within_checkpoints
 
 
 def test_rank_correlation_matches_scipy_on_known_data(rng):
@@ -105,8 +105,8 @@ def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
 def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng):
     """Three runs of six near-identical checkpoints each: over conditions alone the correlation
     looks certain; resampling runs (and checkpoints within them) shows three points are few."""
-    from evaluation.bootstrap import percentile_interval
-    from evaluation.correlation import run_resampled
+    from evaluation.report.bootstrap import percentile_interval
+    from evaluation.report.correlation import run_resampled
 
     data, _ = _sweep(rng, n_ckpt=3, n_cond=30)
     rep = lambda a: np.repeat(a, 6, axis=0) * (1 + 1e-3 * rng.normal(size=(18, a.shape[1])))  # noqa: E731
@@ -123,8 +123,8 @@ def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng
 
 
 def test_one_unit_gives_no_interval_not_an_error():
-    from evaluation.bootstrap import bootstrap_interval, resample_distribution
-    from evaluation.headline import fmt_interval
+    from evaluation.report.bootstrap import bootstrap_interval, resample_distribution
+    from evaluation.report.headline import fmt_interval
 
     assert resample_distribution(lambda idx: [1.0, 2.0], 1, 5).shape == (2, 5)
     lo, hi = bootstrap_interval(lambda idx: 3.0, 1, 10)

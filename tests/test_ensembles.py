@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from evaluation.ensembles import EnsembleSource, combine_members, ensemble_sources
+from evaluation.score.ensembles import EnsembleSource, combine_members, ensemble_sources
 from planning import energy_cost, plan
 
 
@@ -90,9 +90,9 @@ def test_bad_ensemble_specs_are_named(tiny_checkpoints, tmp_path):
 
 
 def test_members_differ_by_latent_and_records_keep_member_energies(tiny_checkpoints, small_dataset, tmp_path):
-    from evaluation.aggregate import Aggregate
-    from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-    from evaluation.uncertainty import spread_and_regret
+    from evaluation.report.aggregate import Aggregate
+    from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+    from evaluation.report.uncertainty import spread_and_regret
 
     rows = ensemble_sources({"z": {"ckpt": [str(tiny_checkpoints["patchgan"])], "latents": 3, "combine": ["expected_energy"]}}, str(tiny_checkpoints["slice2d"]))
     fields, _ = rows[0].member_fields(2.0, 20.0, 32)

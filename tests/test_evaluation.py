@@ -3,13 +3,13 @@ import math
 import numpy as np
 import pytest
 
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.bins import Bins
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.report.bins import Bins
 from evaluation.run import evaluate
-from evaluation.sources import CurrentSource, TruthSource
-from evaluation.aggregate import Aggregate
-from evaluation.benefit import benefit_recovered
-from evaluation.tables import benefit_table
+from evaluation.score.sources import CurrentSource, TruthSource
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.benefit import benefit_recovered
+from evaluation.report.tables import benefit_table
 from tests.hydra_utils import compose_cfg
 
 pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
@@ -167,8 +167,8 @@ def test_comparison_conditions_skip_the_paper_astar(small_dataset, tmp_path):
     """A condition scored only for the side-by-side headline gets no paper-A* row (its gap table
     is on the held-out conditions); the held-out ones keep it, and loading asks for neither more
     nor less."""
-    from evaluation.benchmark import COMPARISON_SKIPS
-    from evaluation.sources import PAPER_ASTAR
+    from evaluation.score.benchmark import COMPARISON_SKIPS
+    from evaluation.score.sources import PAPER_ASTAR
 
     assert PAPER_ASTAR in COMPARISON_SKIPS
     settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=6, paper_heuristic=True, tie_break_samples=1)

@@ -46,7 +46,7 @@ def test_pipeline_on_cuda_matches_the_cpu(tiny_checkpoints):
 def test_reconstruction_scores_on_cuda_match_the_cpu(rng):
     import numpy as np
 
-    from evaluation.reconstruction import field_scores
+    from evaluation.score.reconstruction import field_scores
 
     truth = (1 + 0.05 * rng.standard_normal((48, 48, 48))).astype(np.float32)
     pred = truth + 0.02 * rng.standard_normal(truth.shape).astype(np.float32)

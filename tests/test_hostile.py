@@ -136,7 +136,7 @@ def test_a_killed_writers_partial_report_is_swept_by_the_next_success(tmp_path):
 
 
 def test_report_folders_and_cache_files_are_readable_by_others(tmp_path):
-    from evaluation.cache import write_entry
+    from evaluation.score.cache import write_entry
     from surrogates.atomic import staged_folder
 
     old = os.umask(0o022)

@@ -2,8 +2,8 @@
 
 import pytest
 
-from evaluation.aggregate import Aggregate
-from evaluation.headline import headline_interval_table, paired_difference_table
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.headline import headline_interval_table, paired_difference_table
 
 
 def _records(rng, n_cond=40, K=12, shares=None):
@@ -40,7 +40,7 @@ def test_interval_contains_the_known_share_and_the_paired_sign_is_right(rng):
 def test_batched_benefit_matches_one_resample_at_a_time(rng, with_ties):
     import numpy as np
 
-    from evaluation.benefit import BenefitArrays, batched_benefit
+    from evaluation.report.benefit import BenefitArrays, batched_benefit
 
     n, K, S = 30, 12, 4
     cur = rng.normal(100, 5, (n, K))

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.sources import CheckpointSource, PathNNSource
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.score.sources import CheckpointSource, PathNNSource
 from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts, tie_break_spread, waypoint_path_metrics
 from surrogates.data.build import build_synthetic
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from evaluation.selection import checkpoint_sources
+from evaluation.score.selection import checkpoint_sources
 from surrogates.checkpoints import CheckpointError, check_unpacked_size, read_checkpoint
 from surrogates.names import check_name, check_overrides, check_unique
 
@@ -69,7 +69,7 @@ def test_run_name_override_is_checked_before_hydra_makes_a_folder(tmp_path):
 
 
 def test_an_ensemble_name_is_checked(tmp_path):
-    from evaluation.ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
 
     with pytest.raises(ValueError, match=r"ensemble\.\.\./x: the ensemble's name"):
         ensemble_sources({"../x": {"ckpt": ["a.ckpt"]}}, "slice.ckpt")
@@ -110,7 +110,7 @@ def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_find
 @pytest.mark.parametrize("key,value,match", [("latents", 2.7, "latents=2.7"), ("latents", "two", "latents='two'"),
                                              ("seed", 1e30, "seed=1e\\+30"), ("latents", 100000, "latents=100000")])
 def test_ensemble_counts_are_whole_and_bounded(tmp_path, key, value, match):
-    from evaluation.ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
 
     ck = _ckpt_named(tmp_path, "m")
     with pytest.raises(ValueError, match=match):
@@ -118,7 +118,7 @@ def test_ensemble_counts_are_whole_and_bounded(tmp_path, key, value, match):
 
 
 def test_an_ensemble_member_listed_twice_is_refused(tmp_path):
-    from evaluation.ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
 
     ck = _ckpt_named(tmp_path, "m")
     with pytest.raises(ValueError, match="listed twice"):
@@ -129,7 +129,7 @@ def test_an_ensemble_member_listed_twice_is_refused(tmp_path):
 def test_count_options_are_bounded_and_named(override):
     from omegaconf import OmegaConf
 
-    from evaluation.selection import check_eval_options
+    from evaluation.score.selection import check_eval_options
 
     key, _, value = override.partition("=")
     ev = OmegaConf.create({"n_starts": 36, "tie_break_samples": 5, "n_jobs": 2, "timing_repeats": 5, "bootstrap": 1000,
@@ -161,7 +161,7 @@ def test_predict_far_outside_any_range_is_refused_by_name(tiny_checkpoints):
 def test_nan_ranges_and_examples_are_named():
     from omegaconf import OmegaConf
 
-    from evaluation.selection import check_eval_options
+    from evaluation.score.selection import check_eval_options
     from surrogates.data.ranges import parse_range
 
     with pytest.raises(ValueError, match="--speeds: expected finite numbers"):

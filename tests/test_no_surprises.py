@@ -75,7 +75,7 @@ def test_report_folder_is_swapped_in_whole(tmp_path):
 def test_temporary_names_are_unique_per_writer(tmp_path):
     import threading
 
-    from evaluation.table import Table
+    from evaluation.report.table import Table
 
     t = Table("x", ["a"], [[1.0]])
     errors = []

@@ -35,7 +35,7 @@ def test_wrong_checkpoint_kind(tiny_checkpoints):
 
 
 def test_wrong_kind_for_fid_encoder_and_path_nn_is_named(tiny_checkpoints):
-    from evaluation.sources import PathNNSource
+    from evaluation.score.sources import PathNNSource
     from surrogates.checkpoints import CheckpointError, load_module
 
     with pytest.raises(CheckpointError, match=r"given as fid_encoder\): a 3D generator.*expected a FID encoder"):
@@ -101,7 +101,7 @@ def test_latent_samples_in_one_batch_match_one_at_a_time(tiny_checkpoints):
 def test_bf16_precision_is_opt_in_close_and_its_own_row(tiny_checkpoints):
     """eval.precision=bf16-mixed runs both generators under bf16 autocast: a nearby field, not
     the fp32 one, so its rows never share the fp32 rows' cache entries."""
-    from evaluation.sources import CheckpointSource
+    from evaluation.score.sources import CheckpointSource
 
     fp32 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
     bf16 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True, precision="bf16-mixed")

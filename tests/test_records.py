@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import planning
-from evaluation.aggregate import Aggregate
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.records import decode_paths, encode_paths
-from evaluation.sources import BASELINE, FIELD, CurrentSource, TruthSource
+from evaluation.report.aggregate import Aggregate
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.score.records import decode_paths, encode_paths
+from evaluation.score.sources import BASELINE, FIELD, CurrentSource, TruthSource
 
 
 def test_paths_round_trip_exactly(rng):
@@ -52,7 +52,7 @@ def test_one_notion_of_a_rows_kind(oracle_records):
 
 
 def test_example_figures_read_paths_and_never_plan(oracle_records, small_dataset, tmp_path, monkeypatch):
-    from evaluation.examples import example_trajectories
+    from evaluation.report.examples import example_trajectories
     from surrogates.data import load_dataset
 
     _, records = oracle_records
@@ -62,7 +62,7 @@ def test_example_figures_read_paths_and_never_plan(oracle_records, small_dataset
         raise AssertionError("the report planned again")
 
     monkeypatch.setattr(planning, "plan", no_planning)
-    monkeypatch.setattr("evaluation.plots.trajectory_figure", lambda truth, solid, paths, title, out: drawn.update(paths))
+    monkeypatch.setattr("evaluation.report.figures.trajectory_figure", lambda truth, solid, paths, title, out: drawn.update(paths))
     ds = load_dataset(small_dataset)
     example_trajectories(ds, records, [TruthSource(), CurrentSource()], [(float(ds.speed[5]), float(ds.angle[5]))], tmp_path / "figures", among=[0, 5], n_shown=3)
     assert set(drawn) == {"current", "cfd", "oracle_truth", "oracle_current"}
@@ -74,8 +74,8 @@ def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_d
     there are the default path's, to the bit."""
     import torch
 
-    from evaluation.reconstruction import field_scores
-    from evaluation.selection import resolve_device
+    from evaluation.score.reconstruction import field_scores
+    from evaluation.score.selection import resolve_device
     from surrogates.data import load_dataset
 
     if not torch.cuda.is_available():
@@ -91,7 +91,7 @@ def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_d
 def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_dataset, tmp_path):
     import os
 
-    from evaluation.cache import cache_path
+    from evaluation.score.cache import cache_path
 
     enc = tmp_path / "fid" / "model.ckpt"
     enc.parent.mkdir()

@@ -89,7 +89,7 @@ def test_card_of_a_checkpoint_saved_before_its_epochs_validation_claims_no_row(t
 def test_the_128_ensemble_config_names_shipped_members():
     """`+ensemble=patchgan128` (make demo's 128^3 row) composes to shipped checkpoints: the
     resized 64^3 PatchGAN and the grown one whose solid mask came with its weights."""
-    from evaluation.ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
     from tests.hydra_utils import compose_cfg
 
     cfg = compose_cfg("evaluate", ["resolution=128", "+ensemble=patchgan128", f"paths.checkpoint_dir={ROOT}"])
@@ -104,7 +104,7 @@ def test_the_64_ensemble_config_names_two_warmup_seeds_on_one_split():
     """`+ensemble=patchgan_warmup2` composes to the two shipped seeds of the warm-up recipe: both
     averaged from the hold's end, trained on the same conditions (so its held-out rows are the
     other models' held-out conditions), and different weights."""
-    from evaluation.ensembles import ensemble_sources
+    from evaluation.score.ensembles import ensemble_sources
     from tests.hydra_utils import compose_cfg
 
     cfg = compose_cfg("evaluate", ["+ensemble=patchgan_warmup2", f"paths.checkpoint_dir={ROOT}"])

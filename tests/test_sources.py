@@ -6,12 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evaluation.aggregate import Aggregate
-from evaluation.benchmark import BenchmarkSettings, load_records, run_benchmark
-from evaluation.bins import Bins
-from evaluation.selection import provenances
-from evaluation.sources import FIELD, CurrentSource, Source, TruthSource
-from evaluation.tables import benefit_table
+from evaluation.report.aggregate import Aggregate
+from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
+from evaluation.report.bins import Bins
+from evaluation.score.selection import provenances
+from evaluation.score.sources import FIELD, CurrentSource, Source, TruthSource
+from evaluation.report.tables import benefit_table
 from planning import current_field
 
 

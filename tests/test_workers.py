@@ -1,4 +1,4 @@
-"""evaluation.workers.retain_freed_memory: freed activations are reused, not faulted in again."""
+"""evaluation.score.workers.retain_freed_memory: freed activations are reused, not faulted in again."""
 
 import subprocess
 import sys
@@ -11,7 +11,7 @@ import numpy as np
 # transparent huge pages (THP 'always') would serve a fresh 8 MiB block in 4 faults instead of
 # 2048, so whether the default allocator faults it in afresh could not be told: off for this process
 ctypes.CDLL(None, use_errno=True).prctl(41, 1, 0, 0, 0)  # PR_SET_THP_DISABLE
-from evaluation.workers import retain_freed_memory
+from evaluation.score.workers import retain_freed_memory
 print(retain_freed_memory(sys.argv[1] == "on"))
 np.ones(2 << 20, np.float32)  # 8 MiB, as one 64^3 x 8-channel activation
 before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt

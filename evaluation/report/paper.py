@@ -1,7 +1,7 @@
 """The source paper's published numbers, in one place (RANS CFD at 128^3; docs/evaluation.md).
 
 Used by the calibration of the synthetic wakes (``studies.calibrate``) and by the
-paper-comparison table of every report (``evaluation.report``).
+paper-comparison table of every report (``evaluation.report.summary``).
 """
 
 from __future__ import annotations

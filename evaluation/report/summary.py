@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from . import paper
-from .bins import Bins
-from .sources import FIELD
+from evaluation.report import paper
+from evaluation.report.bins import Bins
+from evaluation.score.sources import FIELD
 
 CONDITION_LABELS = {
     "test": "held-out (test and unseen) conditions",
@@ -32,12 +32,12 @@ def training_runs(sources) -> dict[str, str]:
 
 
 def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: dict | None = None) -> dict[str, Any]:
-    from . import plots
-    from .aggregate import Aggregate
-    from .examples import example_trajectories
-    from .reconstruction_vs_utility import utility_table
-    from .table import write_rows_csv
-    from .tables import METRIC_LABELS, METRICS, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows
+    from evaluation.report import figures as plots
+    from evaluation.report.aggregate import Aggregate
+    from evaluation.report.examples import example_trajectories
+    from evaluation.report.reconstruction_vs_utility import utility_table
+    from evaluation.report.table import write_rows_csv
+    from evaluation.report.tables import METRIC_LABELS, METRICS, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows
 
     context = context or {}
     ev = cfg.eval
@@ -57,7 +57,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         groups[label] = Aggregate([r for r in records if r["index"] in comp_set], bins)
     if agg.surrogates():
         tables["headline_benefit"] = split_benefit_table(groups)
-        from .headline import headline_interval_table, paired_difference_table
+        from evaluation.report.headline import headline_interval_table, paired_difference_table
 
         first = next(iter(groups))
         n_boot = int(ev.get("bootstrap", 1000))
@@ -65,7 +65,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         paired = paired_difference_table(agg, first, n_boot)
         if paired is not None:
             tables["table_paired_differences"] = paired
-        from .uncertainty import uncertainty_table
+        from evaluation.report.uncertainty import uncertainty_table
 
         unc = uncertainty_table(agg, first, n_boot)
         if unc is not None:
@@ -101,7 +101,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         if len(summaries) >= 3:
             plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation", label=next(iter(groups)))
     example_trajectories(ds, plan_records, sources, ev.examples, figs, plan_idx)
-    from .timing import report_timing
+    from evaluation.report.timing import report_timing
 
     timing = report_timing(ds, sources, int(ev.timing_repeats), ev.device, settings.n_starts, settings.seed)
     timing.write(report / "tables", "table_timing")
@@ -112,7 +112,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
 
 def paper_comparison(agg) -> str:
     """Our headline beside the paper's (docs/evaluation.md), as Markdown."""
-    from .benefit import bin_benefit, cfd_change
+    from evaluation.report.benefit import bin_benefit, cfd_change
 
     lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]
     per_angle = []

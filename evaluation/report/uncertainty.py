@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .aggregate import Aggregate
-from .bootstrap import bootstrap_interval, interval_text
-from .correlation import rank_correlation
-from .table import Table
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.bootstrap import bootstrap_interval, interval_text
+from evaluation.report.correlation import rank_correlation
+from evaluation.report.table import Table
 
 RANGE = (0.05, 0.95)
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .aggregate import Aggregate
-from .bootstrap import interval_text
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.bootstrap import interval_text
 
 
 def _plt():

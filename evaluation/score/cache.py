@@ -16,7 +16,7 @@ from planning.metrics import PathMetrics
 from surrogates.atomic import atomic_write_text
 from surrogates.data.dataset import dataset_fingerprint
 
-from .sources import file_fingerprint
+from evaluation.score.sources import file_fingerprint
 
 SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import ListConfig
 
-from .sources import CheckpointSource
+from evaluation.score.sources import CheckpointSource
 
 
 def _as_list(x) -> list[str]:
@@ -131,7 +131,7 @@ def resolve_device(device) -> str:
 
 def provenances(sources) -> dict[str, list]:
     """{planner name: the Provenance of every checkpoint it uses} for the checkpoint rows."""
-    from .conditions import Provenance
+    from evaluation.score.conditions import Provenance
 
     cache: dict[str, Provenance] = {}
     get = lambda p: cache.setdefault(str(p), Provenance.of(p))  # noqa: E731

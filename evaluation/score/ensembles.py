@@ -31,7 +31,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from .sources import FIELD, Source, device_suffix, file_fingerprint, precision_suffix
+from evaluation.score.sources import FIELD, Source, device_suffix, file_fingerprint, precision_suffix
 
 COMBINES = ("expected_energy", "mean_field", "risk_q90")
 RISK_QUANTILE = 0.9

@@ -9,10 +9,10 @@ import numpy as np
 
 from planning.metrics import PathMetrics
 
-from .aggregate import Aggregate
-from .benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
-from .sources import PAPER_ASTAR
-from .table import Table
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
+from evaluation.score.sources import PAPER_ASTAR
+from evaluation.report.table import Table
 
 # every per-path figure the planner reports, in PathMetrics' order (collision is a share, tabled apart)
 METRICS = tuple(f.name for f in fields(PathMetrics) if f.name != "collision")

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aggregate import Aggregate
+from evaluation.report.aggregate import Aggregate
 
 
 def pct(a: float, b: float) -> float:
@@ -120,7 +120,7 @@ def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0
     report."""
     import zlib
 
-    from .bootstrap import resample_distribution
+    from evaluation.report.bootstrap import resample_distribution
 
     n, K = arrays[0].cur.shape
 

@@ -3,7 +3,7 @@ One concept over 300 lines: computing and caching the (condition, row) records.
 
 For each condition: 36 seeded starts on the face x = R-1, the same for every row; rows from the
 baseline sources (``current``, ``cfd``, the paper's A*) and the given surrogate sources
-(``evaluation/sources.py``); every path scored on the ground truth and kept in the record. Each
+(``evaluation/score/sources.py``); every path scored on the ground truth and kept in the record. Each
 (condition, planner) result is a small JSON file named by a key over everything it depends on
 (dataset, condition, starts, source fingerprint, settings), written atomically, so an
 interrupted run resumes where it stopped and gives identical tables.
@@ -23,10 +23,10 @@ import numpy as np
 
 from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, voxel_to_metres, waypoint_path_metrics
 
-from .cache import cache_path, check_cfd_optimal, read_entry, write_entry
-from .records import encode_paths
-from .workers import retain_freed_memory, start_worker
-from .sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
+from evaluation.score.cache import cache_path, check_cfd_optimal, read_entry, write_entry
+from evaluation.score.records import encode_paths
+from evaluation.score.workers import retain_freed_memory, start_worker
+from evaluation.score.sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
 
 
 
@@ -95,7 +95,7 @@ def _fid_features(settings):
 def _lpips(settings):
     st = _state(settings)
     if st["lpips"] is None and st["lpips_reason"] is None:
-        from .reconstruction import load_lpips
+        from evaluation.score.reconstruction import load_lpips
 
         st["lpips"], st["lpips_reason"] = load_lpips(settings.lpips_net)
         if st["lpips"] is not None:
@@ -201,7 +201,7 @@ def _trajectory_columns(src, ds, speed, angle, starts, truth, thresholds) -> dic
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
     from surrogates.data.regions import cached_wake_region_mask
 
-    from .reconstruction import field_scores, fid_feature_vectors, lpips_values, masked_pair
+    from evaluation.score.reconstruction import field_scores, fid_feature_vectors, lpips_values, masked_pair
 
     wake = cached_wake_region_mask(R, float(angle), float(settings.wake_radius_m), float(domain_m))
     scores = field_scores(pred, truth, solid, wake, settings.data_range, settings.device)

@@ -12,11 +12,11 @@ import itertools
 
 import numpy as np
 
-from .aggregate import Aggregate
-from .benefit import BenefitArrays, benefit_draws
-from .bootstrap import interval_text, percentile_interval
-from .sources import TRAJECTORY
-from .table import Table
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.benefit import BenefitArrays, benefit_draws
+from evaluation.report.bootstrap import interval_text, percentile_interval
+from evaluation.score.sources import TRAJECTORY
+from evaluation.report.table import Table
 
 RULE = "— reference path approximators —"
 MAX_ALL_PAIRS = 6  # up to this many rows every pair is compared; above it, each row against the best

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .records import decode_paths
-from .sources import FIELD, PAPER_ASTAR
+from evaluation.score.records import decode_paths
+from evaluation.score.sources import FIELD, PAPER_ASTAR
 
 log = logging.getLogger(__name__)
 
@@ -25,7 +25,7 @@ def example_trajectories(ds, records, sources, examples, figs: Path, among=None,
     again (for the .vti files); the paper's A* is left out (it is the cfd field's other search)."""
     from planning import current_field
 
-    from . import plots
+    from evaluation.report import figures as plots
 
     by: dict[int, list] = {}
     for r in records:

@@ -10,7 +10,7 @@ import numpy as np
 
 from surrogates.hardware import hardware_name
 
-from .table import Table
+from evaluation.report.table import Table
 
 
 def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 2, sync: Callable[[], None] | None = None) -> tuple[float, float]:
@@ -67,8 +67,8 @@ def report_timing(ds, sources, repeats: int, device: str, n_starts: int, seed: i
     pipeline and the search (:func:`timing_table`), and one trajectory of each path approximator."""
     from planning import condition_starts, voxel_to_metres
 
-    from .examples import nearest_condition
-    from .sources import TRAJECTORY
+    from evaluation.report.examples import nearest_condition
+    from evaluation.score.sources import TRAJECTORY
 
     i = nearest_condition(ds, 2.5, 20.0)
     speed, angle = float(ds.speed[i]), float(ds.angle[i])

@@ -6,11 +6,11 @@ from typing import Sequence
 
 import numpy as np
 
-from .reconstruction import frechet_distance
-from .aggregate import Aggregate
-from .benefit import bin_benefit
-from .bootstrap import interval_text, percentile_interval
-from .table import Table
+from evaluation.score.reconstruction import frechet_distance
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.benefit import bin_benefit
+from evaluation.report.bootstrap import interval_text, percentile_interval
+from evaluation.report.table import Table
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
 
@@ -53,7 +53,7 @@ UTILITY_METRICS = {"energy_benefit": "energy_j", "high_velocity_benefit": "high_
 def sweep_data(records: Sequence[dict], names: Sequence[str], runs: dict[str, str] | None = None) -> "SweepData | None":
     """Per-condition arrays of the held-out conditions every checkpoint was reconstructed and
     planned on; None when there is none."""
-    from .correlation import SweepData
+    from evaluation.report.correlation import SweepData
 
     by = {(r["planner"], r["index"]): r for r in records}
     conds = sorted({r["index"] for r in records if r.get("recon")})
@@ -82,7 +82,7 @@ def sweep_data(records: Sequence[dict], names: Sequence[str], runs: dict[str, st
 def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_boot: int) -> Table | None:
     """|rho| of the strongest metric minus |rho| of each other, energy benefit, with intervals
     from the same nested draws (runs, checkpoints within runs, conditions)."""
-    from .correlation import rank_correlation
+    from evaluation.report.correlation import rank_correlation
 
     point = {k: rank_correlation(data.metric_values(k), data.utility_values("energy_benefit")) for k in metrics if k not in data.features}
     point = {k: v for k, v in point.items() if np.isfinite(v)}
@@ -105,7 +105,7 @@ def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_b
 def correlation_tables(data, n_boot: int = 1000, seed: int = 0, label: str = "held-out") -> tuple[Table, Table, list, Table | None]:
     """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a
     sweep; ``label`` names the conditions scored (``held-out``, ``val``)."""
-    from .correlation import across_checkpoints, run_resampled, within_checkpoints
+    from evaluation.report.correlation import across_checkpoints, run_resampled, within_checkpoints
 
     metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
     corr = Table(

@@ -8,7 +8,7 @@ does a worse-reconstructed condition plan worse? Rank correlation across conditi
 metric and the energy regret against ``cfd``.
 
 Pure functions on numpy arrays (the Frechet distance's statistic on features); scipy does the rank
-statistics and the resampling (``evaluation.bootstrap``).
+statistics and the resampling (``evaluation.report.bootstrap``).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Sequence
 import numpy as np
 from scipy.stats import kendalltau, spearmanr
 
-from .bootstrap import bootstrap_interval
+from evaluation.report.bootstrap import bootstrap_interval
 
 METHODS = ("spearman", "kendall")
 SET_STATISTIC_BOOTSTRAP = 200  # resamples for the Frechet distance's interval
@@ -79,7 +79,7 @@ class SweepData:
         """(N,) the metric per checkpoint over conditions ``idx`` (all when None)."""
         idx = np.arange(self.n_conditions) if idx is None else idx
         if metric in self.features:
-            from .reconstruction import frechet_distance
+            from evaluation.score.reconstruction import frechet_distance
 
             real, fake = self.features[metric]
             return np.array([frechet_distance(real[n, idx], fake[n, idx]) for n in range(len(self.names))])
@@ -111,7 +111,7 @@ def run_resampled(data: SweepData, metrics: Sequence[str], utility: str, method:
     resampling (runs, checkpoints within runs, conditions), paired across metrics: the same draws
     for every metric, so differences between metrics have honest intervals. Set statistics (the
     Frechet distance) are left out (nan)."""
-    from .bootstrap import hierarchical_draws
+    from evaluation.report.bootstrap import hierarchical_draws
 
     runs = data.runs or list(data.names)
 

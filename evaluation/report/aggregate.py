@@ -6,8 +6,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .bins import Bins
-from .sources import BASELINE, TRAJECTORY
+from evaluation.report.bins import Bins
+from evaluation.score.sources import BASELINE, TRAJECTORY
 
 
 class Aggregate:
@@ -20,7 +20,7 @@ class Aggregate:
             by.setdefault(r["planner"], {})[r["index"]] = r
         self.planners = list(by)
         self.by = by
-        # a row's kind (evaluation/sources.py) travels in its records
+        # a row's kind (evaluation/score/sources.py) travels in its records
         self.kind = {p: next(iter(rs.values())).get("kind", "field") for p, rs in by.items()}
         ref = by["current"]
         self.conditions = sorted(ref)
