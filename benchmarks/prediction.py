@@ -8,10 +8,10 @@ resize) on one thread, as an evaluation worker runs it, timed in rotation on eve
 process:
 - "per convolution": each convolution converted to channels-last and back, torch's trilinear
   resize, ATen's attention (``per_convolution_layout`` and ``sdpa_attention``);
-- "blocks": whole blocks channels-last (``surrogates.networks.channels_last``), ATen's attention;
-- "blocks + attention": and the numba narrow-head attention (``surrogates.networks.attention_cpu``);
+- "blocks": whole blocks channels-last (``surrogates.cpu_kernels.channels_last``), ATen's attention;
+- "blocks + attention": and the numba narrow-head attention (``surrogates.cpu_kernels.attention``);
 - "now": and the first convolution of each upsampling block at the low resolution
-  (``surrogates.networks.subpixel``).
+  (``surrogates.cpu_kernels.subpixel``).
 Prints the medians, the ratio of "now" to each, and the largest difference between the fields
 of the first path and "now" (m/s).
 """
@@ -36,9 +36,9 @@ def main() -> None:
     from evaluation.report.timing import hardware_name
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
-    from surrogates.networks.attention_cpu import sdpa_attention
-    from surrogates.networks.channels_last import per_convolution_layout
-    from surrogates.networks.subpixel import upsample_then_convolve
+    from surrogates.cpu_kernels.attention import sdpa_attention
+    from surrogates.cpu_kernels.channels_last import per_convolution_layout
+    from surrogates.cpu_kernels.subpixel import upsample_then_convolve
 
     def together(*ctxs):
         @contextlib.contextmanager

@@ -85,7 +85,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         return DragModel().force(field[~solid])
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.metrics import ssim_map
-    from surrogates.networks.channels_last import per_convolution_layout
+    from surrogates.cpu_kernels.channels_last import per_convolution_layout
     from surrogates.networks.conv import aten_dispatch
 
     rows: dict[str, list[float]] = {}

@@ -45,6 +45,8 @@ eval:
   device: cpu                  # cpu, cuda, cuda:N or auto (GPU when visible); the search stays on CPU workers
   precision: "32"              # "32" or bf16-mixed: the generators under bf16 autocast (faster on CPUs with
                                # AMX or GPUs; other fields, so other rows: docs/evaluation.md)
+  cpu_kernels: true            # false: plain torch everywhere (models and SSIM), no numba/oneDNN inference kernels
+                               # (surrogates/cpu_kernels; WAKEPLAN_CPU_KERNELS=0 for library use); other low bits, other cache entries
   timing_repeats: 5
   speed_edges: null             # bin edges (m/s); null: the protocol's 0.3, 1, 2, 3, 4, 5 (evaluation/report/bins.py)
   angle_edges: null             # bin edges (deg); null: the protocol's 0, 15, 30, 45, 50

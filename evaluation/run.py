@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,16 @@ def row_provenance(src) -> dict[str, Any]:
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    """Score every row of ``cfg`` and write the report (the module's pipeline); returns run.json's content."""
+    from surrogates.cpu_kernels import process_setting
+
+    check_eval_options(cfg.eval)
+    # before the rows' fingerprints are taken, and inherited by the worker processes
+    with process_setting(bool(cfg.eval.get("cpu_kernels", True))):
+        return _evaluate(cfg)
+
+
+def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 
@@ -41,7 +52,6 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     t_start = time.perf_counter()
     ev = cfg.eval
-    check_eval_options(ev)
     ev.device = resolve_device(ev.get("device", "cpu"))
     from surrogates.hardware import eval_precision
 
@@ -124,9 +134,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
         label = f"{len(sources)}_rows_{hashlib.sha1(label.encode()).hexdigest()[:8]}"
     report = run_dir / "report" / label
-    records = load_records(settings, sources, cache, all_idx, recon_idx, comparison_only)
-    for r in records:
-        r["split"] = str(planner_splits.get(r["planner"], splits)[r["index"]])
+    records = [replace(r, split=str(planner_splits.get(r.planner, splits)[r.index]))
+               for r in load_records(settings, sources, cache, all_idx, recon_idx, comparison_only)]
     result["dataset"] = {"path": str(Path(cfg.dataset).resolve()), "source": ds.source, "sha1": file_fingerprint(cfg.dataset)}
     result["rows"] = [row_provenance(s) for s in sources]
     context = {"rows": result["rows"], "dataset_sha1": result["dataset"]["sha1"], "conditions": chosen, "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}

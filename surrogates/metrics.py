@@ -3,7 +3,7 @@ separable Gaussian filter it is built on, on (B, C, *spatial) tensors (2D slices
 
 One definition for both sides, so the SSIM a model is trained on is the SSIM it is scored with.
 On a CPU with no gradient wanted, the 3D filter and SSIM take the fused numba passes of
-``surrogates.separable`` (the same numbers, several times faster).
+``surrogates.cpu_kernels.separable`` (the same numbers, several times faster).
 """
 
 from __future__ import annotations
@@ -70,8 +70,10 @@ class _ValidFilter1d(torch.autograd.Function):
 
 def _fused_cpu_path(*xs: torch.Tensor) -> bool:
     """Volumes on a CPU that no gradient will flow through: the numba passes of
-    ``surrogates.separable`` serve them (the same numbers, several times faster)."""
-    return all(x.dim() == 5 and x.device.type == "cpu" and not (torch.is_grad_enabled() and x.requires_grad) for x in xs)
+    ``surrogates.cpu_kernels.separable`` serve them (the same numbers, several times faster)."""
+    from .cpu_kernels import enabled
+
+    return enabled() and all(x.dim() == 5 and x.device.type == "cpu" and not (torch.is_grad_enabled() and x.requires_grad) for x in xs)
 
 
 def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], padding: str = "reflect") -> torch.Tensor:
@@ -85,8 +87,8 @@ def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], 
     dims = x.dim() - 2
     r = len(taps) // 2
     if padding == "reflect" and dims == 3 and x.dtype == torch.float32 and _fused_cpu_path(x):
-        # no gradient wanted on a CPU: one fused pass per axis (surrogates.separable), 7x faster
-        from .separable import filter3d
+        # no gradient wanted on a CPU: one fused pass per axis (surrogates.cpu_kernels.separable), 7x faster
+        from .cpu_kernels.separable import filter3d
 
         B, C = x.shape[:2]
         out = filter3d(x.detach().reshape(B * C, *x.shape[2:]).numpy(), np.asarray(taps))
@@ -115,7 +117,7 @@ def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, 
     c1, c2 = (k1 * data_range) ** 2, (k2 * data_range) ** 2
     dtype = torch.float32 if pred.dtype in (torch.float16, torch.bfloat16) else pred.dtype
     if _fused_cpu_path(pred, target) and dtype == torch.float32:
-        from .separable import ssim_map3d
+        from .cpu_kernels.separable import ssim_map3d
 
         kern = gaussian_kernel1d(sigma, kernel_size // 2, dtype=torch.float64).numpy()
         B, C = pred.shape[:2]

@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from .checkpoints import load_module
-from .networks.channels_last import resize_trilinear
+from .cpu_kernels.channels_last import resize_trilinear
 
 
 @dataclass

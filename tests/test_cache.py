@@ -9,6 +9,7 @@ import pytest
 
 from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
 from evaluation.score.cache import check_cfd_optimal, read_entry, write_entry
+from tests.record_factory import make_record
 
 
 def _settings(ds):
@@ -20,7 +21,7 @@ def test_truncated_edited_and_short_entries_are_recomputed_by_name(small_dataset
     settings = _settings(small_dataset)
     cache = tmp_path / "cache"
     run_benchmark(settings, [], cache, [3], progress=False)
-    first = {r["planner"]: r for r in load_records(settings, [], cache, [3])}
+    first = {r.planner: r for r in load_records(settings, [], cache, [3])}
     files = {p.parent.name: p for p in cache.rglob("*.json")}
     good = files["cfd"].read_text()
     damages = {
@@ -40,8 +41,8 @@ def test_truncated_edited_and_short_entries_are_recomputed_by_name(small_dataset
             stats = run_benchmark(settings, [], cache, [3], progress=False)
         assert stats["computed"] == 1, what
         assert str(files["cfd"]) in caplog.text and "computing it again" in caplog.text
-        again = {r["planner"]: r for r in load_records(settings, [], cache, [3])}
-        assert again["cfd"]["energy_j"] == first["cfd"]["energy_j"]
+        again = {r.planner: r for r in load_records(settings, [], cache, [3])}
+        assert np.array_equal(again["cfd"].energy_j, first["cfd"].energy_j)
 
 
 def test_entries_carry_a_checksum_and_keep_the_users_permissions(tmp_path):
@@ -51,9 +52,7 @@ def test_entries_carry_a_checksum_and_keep_the_users_permissions(tmp_path):
 
 
 def _rec(planner, energies, collision=None, index=0):
-    n = len(energies)
-    return {"planner": planner, "index": index, "speed": 2.0, "angle": 10.0, "energy_j": list(energies),
-            "collision": collision or [False] * n}
+    return make_record(planner, index, 2.0, 10.0, energies, collision=collision or [False] * len(energies))
 
 
 def test_a_row_below_cfd_stops_the_report():

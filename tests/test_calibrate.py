@@ -3,6 +3,7 @@ import pytest
 from evaluation.report.bins import Bins
 from studies.calibrate import PAPER, calibrate, report, required_within
 from evaluation.report.aggregate import Aggregate
+from tests.record_factory import make_record
 
 
 def _records(energy_saving, hv_saved=0.5):
@@ -10,10 +11,10 @@ def _records(energy_saving, hv_saved=0.5):
     recs, idx = [], 0
     for speed in (0.5, 1.5, 2.5, 3.5, 4.5):
         for angle in (0, 5, 10, 20, 35, 45, 50):
-            base = {"index": idx, "speed": speed, "angle": angle}
-            cur = {"energy_j": [100.0] * 4, "length_m": [100.0] * 4, "high_velocity_cells": [4] * 4, "turbulent_cells": [10] * 4}
-            cfd = {"energy_j": [100.0 * (1 - energy_saving(angle))] * 4, "length_m": [103.0] * 4, "high_velocity_cells": [4 * (1 - hv_saved)] * 4, "turbulent_cells": [14] * 4}
-            recs += [dict(base, planner="current", **cur), dict(base, planner="cfd", **cfd)]
+            cur = {"length_m": [100.0] * 4, "high_velocity_cells": [4] * 4, "turbulent_cells": [10] * 4}
+            cfd = {"length_m": [103.0] * 4, "high_velocity_cells": [4 * (1 - hv_saved)] * 4, "turbulent_cells": [14] * 4}
+            recs += [make_record("current", idx, speed, angle, [100.0] * 4, "baseline", **cur),
+                     make_record("cfd", idx, speed, angle, [100.0 * (1 - energy_saving(angle))] * 4, "baseline", **cfd)]
             idx += 1
     return recs
 

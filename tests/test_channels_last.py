@@ -1,4 +1,4 @@
-"""surrogates.networks.channels_last: whole blocks channels-last in float32 CPU inference, the
+"""surrogates.cpu_kernels.channels_last: whole blocks channels-last in float32 CPU inference, the
 same maths as their plain forward (float64 reference), and nothing else changed."""
 
 from pathlib import Path
@@ -10,7 +10,7 @@ from torch import nn
 from torch.profiler import profile
 
 from surrogates.networks.blocks import OutputHead, UpBlock
-from surrogates.networks.channels_last import CHANNELS_LAST, ChannelsLastSequential, group_norm_channels_last, group_norm_coefficients, per_convolution_layout
+from surrogates.cpu_kernels.channels_last import CHANNELS_LAST, ChannelsLastSequential, group_norm_channels_last, group_norm_coefficients, per_convolution_layout
 from surrogates.networks.conv import Conv3d, aten_dispatch
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,7 +125,7 @@ def test_grown_generator_prediction_unchanged():
 
 @pytest.mark.parametrize("shape", [(1, 8, 12, 12, 12), (2, 1, 7, 7, 7)])
 def test_x2_resize_matches_torch_trilinear(shape):
-    from surrogates.networks.channels_last import resize_trilinear, upsample2_channels_last
+    from surrogates.cpu_kernels.channels_last import resize_trilinear, upsample2_channels_last
 
     torch.manual_seed(4)
     x = torch.randn(*shape) * 5 + 2
@@ -152,7 +152,7 @@ def test_x2_resize_matches_torch_trilinear(shape):
 
 @pytest.mark.parametrize("batch,cin,shape,bias", [(1, 8, (16, 16, 16), True), (2, 9, (7, 12, 5), False), (1, 1, (4, 3, 2), True)])
 def test_convolution_to_one_channel_matches_conv3d(batch, cin, shape, bias):
-    from surrogates.networks.channels_last import conv3_to_one, is_conv3_to_one
+    from surrogates.cpu_kernels.channels_last import conv3_to_one, is_conv3_to_one
 
     torch.manual_seed(5)
     conv = Conv3d(cin, 1, 3, padding=1, bias=bias)
@@ -172,7 +172,7 @@ def test_narrow_head_attention_matches_float64(heads, width, queries, keys):
     (exponentials down to e^-30) and as close as ATen's kernel is."""
     import torch.nn.functional as F
 
-    from surrogates.networks.attention_cpu import attention
+    from surrogates.cpu_kernels.attention import attention
 
     g = torch.Generator().manual_seed(heads * 100 + width)
     q = torch.randn(2, heads, queries, width, generator=g) * 3
@@ -187,7 +187,7 @@ def test_narrow_head_attention_matches_float64(heads, width, queries, keys):
 
 
 def test_cross_attention_takes_numba_only_in_float32_inference():
-    from surrogates.networks.attention_cpu import sdpa_attention, takes_numba_attention
+    from surrogates.cpu_kernels.attention import sdpa_attention, takes_numba_attention
     from surrogates.networks.blocks import CrossAttention
 
     torch.manual_seed(0)
@@ -217,7 +217,7 @@ def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape
     edges included; a changed weight is folded again."""
     import torch.nn.functional as F
 
-    from surrogates.networks.subpixel import conv_of_upsampled, folds, upsample_then_convolve
+    from surrogates.cpu_kernels.subpixel import conv_of_upsampled, folds, upsample_then_convolve
 
     torch.manual_seed(batch + cin)
     conv = nn.Conv3d(cin, cout, 3, padding=1, bias=bias)
@@ -239,7 +239,7 @@ def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape
 def test_adding_an_upsampled_volume_in_place_matches_torch():
     import torch.nn.functional as F
 
-    from surrogates.networks.subpixel import add_upsampled_
+    from surrogates.cpu_kernels.subpixel import add_upsampled_
 
     torch.manual_seed(4)
     x = torch.randn(2, 5, 3, 4, 2).contiguous(memory_format=CHANNELS_LAST)

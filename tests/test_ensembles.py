@@ -100,7 +100,7 @@ def test_members_differ_by_latent_and_records_keep_member_energies(tiny_checkpoi
     settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=4, tie_break_samples=0)
     run_benchmark(settings, rows, tmp_path, [0, 7], progress=False)
     recs = load_records(settings, rows, tmp_path, [0, 7])
-    rec = next(r for r in recs if r["planner"] == "z.expected_energy")
-    assert np.array(rec["member_energy_j"]).shape == (3, 4)
+    rec = next(r for r in recs if r.planner == "z.expected_energy")
+    assert rec.member_energy_j.shape == (3, 4) and rec.n_members == 3
     d = spread_and_regret(Aggregate(recs), "z.expected_energy")
     assert d["spread"].shape == (2, 4) and (d["spread"] >= 0).all() and (d["regret"] >= -1e-9).all()  # cfd is the optimum

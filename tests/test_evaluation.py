@@ -159,7 +159,7 @@ def test_parallel_jobs_match_serial(small_dataset, tmp_path):
     run_benchmark(settings, [], tmp_path / "b", idx, n_jobs=2, progress=False)
     a = load_records(settings, [], tmp_path / "a", idx)
     b = load_records(settings, [], tmp_path / "b", idx)
-    strip = lambda r: {k: v for k, v in r.items() if k not in ("search_seconds", "field_seconds")}  # noqa: E731
+    strip = lambda r: {k: v for k, v in r.to_entry().items() if k not in ("search_seconds", "field_seconds")}  # noqa: E731
     assert [strip(r) for r in a] == [strip(r) for r in b]
 
 
@@ -175,7 +175,7 @@ def test_comparison_conditions_skip_the_paper_astar(small_dataset, tmp_path):
     held_out, comparison = [0, 5], [7, 11]
     run_benchmark(settings, [], tmp_path, held_out + comparison, progress=False, comparison_indices=comparison)
     recs = load_records(settings, [], tmp_path, held_out + comparison, comparison_indices=comparison)
-    rows = {(r["index"], r["planner"]) for r in recs}
+    rows = {(r.index, r.planner) for r in recs}
     assert {(i, PAPER_ASTAR) for i in held_out} <= rows
     assert not {(i, PAPER_ASTAR) for i in comparison} & rows
     assert {(i, "cfd") for i in comparison} <= rows and {(i, "current") for i in comparison} <= rows

@@ -4,6 +4,7 @@ import pytest
 
 from evaluation.report.aggregate import Aggregate
 from evaluation.report.headline import headline_interval_table, paired_difference_table
+from tests.record_factory import make_record
 
 
 def _records(rng, n_cond=40, K=12, shares=None):
@@ -13,12 +14,12 @@ def _records(rng, n_cond=40, K=12, shares=None):
     for c in range(n_cond):
         cur = rng.normal(100, 5, K)
         saving = rng.normal(10, 3, K)
-        base = {"index": c, "speed": 2.0, "angle": float(5 + 10 * (c % 5)), "starts": [[0, 0, k] for k in range(K)]}
+        angle = float(5 + 10 * (c % 5))
         rows = {"current": ("baseline", cur), "cfd": ("baseline", cur - saving)}
         for name, s in shares.items():
             rows[name] = ("field", cur - s * saving + rng.normal(0, 1, K))
         for name, (kind, e) in rows.items():
-            recs.append({**base, "planner": name, "kind": kind, "energy_j": e.tolist(), "high_velocity_cells": e.tolist(), "collision": [False] * K})
+            recs.append(make_record(name, c, 2.0, angle, e.tolist(), kind, high_velocity_cells=e.tolist()))
     return recs
 
 

@@ -78,19 +78,19 @@ def test_no_row_beats_cfd_on_the_default_dataset(tmp_path):
     idx = [0, 1, 2, 3]
     run_benchmark(settings, sources, tmp_path / "cache", idx, progress=False)
     recs = load_records(settings, sources, tmp_path / "cache", idx)
-    by = {(r["planner"], r["index"]): r for r in recs}
+    by = {(r.planner, r.index): r for r in recs}
     checked = 0
     for i in idx:
-        cfd = np.array(by[("cfd", i)]["energy_j"])
-        assert np.allclose(cfd, by[("cfd", i)]["planned_cost_j"], rtol=1e-12)
+        cfd = by[("cfd", i)].energy_j
+        assert np.allclose(cfd, by[("cfd", i)].planned_cost_j, rtol=1e-12)
         for r in recs:
-            if r["index"] != i:
+            if r.index != i:
                 continue
-            e = np.array(r["energy_j"])
-            free = ~np.array(r["collision"], bool)
-            assert (e[free] >= cfd[free] * (1 - REL)).all(), f"{r['planner']} at condition {i} beats cfd"
+            e = r.energy_j
+            free = ~r.collision
+            assert (e[free] >= cfd[free] * (1 - REL)).all(), f"{r.planner} at condition {i} beats cfd"
             checked += int(free.sum())
-            if r["planner"] == "current":
-                tb = np.array(r["energy_j_tie_breaks"])
+            if r.planner == "current":
+                tb = r.energy_j_tie_breaks
                 assert (tb >= cfd * (1 - REL)).all()
     assert checked > 36 * 4 * 5

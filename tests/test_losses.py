@@ -163,9 +163,9 @@ def test_separable_filter_matches_dense_convolution_and_its_gradient(dims):
 
 def test_cpu_forward_filter_equals_the_autograd_path():
     """Without a gradient on a CPU, 3D fp32 filtering takes the fused numba passes
-    (surrogates.separable): the same numbers as the in-place torch path, edges included
+    (surrogates.cpu_kernels.separable): the same numbers as the in-place torch path, edges included
     (axes of 6 to 19 samples, an 11-tap window reflected at both ends)."""
-    from surrogates.separable import filter3d
+    from surrogates.cpu_kernels.separable import filter3d
 
     torch.manual_seed(0)
     x = torch.rand(2, 3, 6, 13, 19)

@@ -32,15 +32,15 @@ def test_records_keep_the_paths_the_scores_came_from(oracle_records, small_datas
 
     settings, records = oracle_records
     ds = load_dataset(small_dataset)
-    cfd = next(r for r in records if r["planner"] == "cfd" and r["index"] == 5)
-    paths = decode_paths(cfd["paths"])
-    assert len(paths) == len(cfd["starts"]) == 6
-    for p, s, e in zip(paths, cfd["starts"], cfd["energy_j"]):
-        assert p[0].tolist() == s and p[-1].tolist() == list(ds.goal_index)
+    cfd = next(r for r in records if r.planner == "cfd" and r.index == 5)
+    paths = decode_paths(cfd.paths)
+    assert len(paths) == cfd.n_starts == 6
+    for p, s, e in zip(paths, cfd.starts, cfd.energy_j):
+        assert p[0].tolist() == s.tolist() and p[-1].tolist() == list(ds.goal_index)
         assert planning.path_metrics(p, ds.velocity[5], ds.solid, ds.voxel_m, float(ds.speed[5])).energy_j == pytest.approx(e, rel=1e-12)
     # the oracle that plans on the truth took the same paths as cfd
-    oracle = next(r for r in records if r["planner"] == "oracle_truth" and r["index"] == 5)
-    assert all(np.array_equal(a, b) for a, b in zip(decode_paths(oracle["paths"]), paths))
+    oracle = next(r for r in records if r.planner == "oracle_truth" and r.index == 5)
+    assert all(np.array_equal(a, b) for a, b in zip(decode_paths(oracle.paths), paths))
 
 
 def test_one_notion_of_a_rows_kind(oracle_records):
@@ -104,3 +104,25 @@ def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_da
     assert key() != first
     # planning-only records do not depend on the encoder at all
     assert cache_path(tmp_path, settings, 3, 2.0, 20.0, "cfd", "cfd", False) == cache_path(tmp_path, BenchmarkSettings(dataset=str(small_dataset)), 3, 2.0, 20.0, "cfd", "cfd", False)
+
+
+def test_a_record_is_typed_frozen_and_refuses_unknown_or_missing_keys(oracle_records):
+    import dataclasses
+
+    from evaluation.score.records import Record
+
+    _, records = oracle_records
+    r = records[0]
+    e = r.to_entry()
+    back = Record.from_entry(e)
+    assert np.array_equal(back.energy_j, r.energy_j) and np.array_equal(back.starts, r.starts) and back.planner == r.planner
+    assert r.high_velocity_cells.dtype == np.int64 and r.collision.dtype == bool and r.starts.shape == (r.n_starts, 3)
+    with pytest.raises(ValueError, match=r"x\.json: unknown key\(s\) \['bogus'\]"):
+        Record.from_entry({**e, "bogus": 1}, "x.json")
+    del e["energy_j"]
+    with pytest.raises(ValueError, match=r"x\.json: key\(s\) \['energy_j'\] missing"):
+        Record.from_entry(e, "x.json")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.planner = "other"
+    with pytest.raises(KeyError, match="expected one of"):
+        r.per_start("collision")

@@ -28,7 +28,7 @@ class HalfwaySource(Source):
         return 0.5 * (np.asarray(truth) + current_field(truth, solid)), time.perf_counter() - t0
 
     def record_extras(self, paths, speed, angle, resolution, voxel_m):
-        return {"n_paths": len(paths)}
+        return {"n_members": len(paths)}  # a column the record type declares
 
 
 def test_a_new_source_class_is_scored_aggregated_and_tabled(small_dataset, tmp_path):
@@ -37,14 +37,14 @@ def test_a_new_source_class_is_scored_aggregated_and_tabled(small_dataset, tmp_p
     idx = [0, 5, 11]
     run_benchmark(settings, sources, tmp_path, idx, progress=False)
     records = load_records(settings, sources, tmp_path, idx)
-    mine = [r for r in records if r["planner"] == "halfway"]
-    assert len(mine) == 3 and all(r["kind"] == FIELD and r["n_paths"] == 8 for r in mine)
+    mine = [r for r in records if r.planner == "halfway"]
+    assert len(mine) == 3 and all(r.kind == FIELD and r.n_members == r.n_starts == 8 for r in mine)
     agg = Aggregate(records, Bins())
     assert agg.kind["halfway"] == FIELD
     t = benefit_table(agg)
     assert any(c.startswith("halfway ") for c in t.columns)
     # a halfway field plans no worse than current on the truth, and no better than cfd
-    e = {p: np.mean([np.mean(agg.by[p][i]["energy_j"]) for i in idx]) for p in ("current", "cfd", "halfway")}
+    e = {p: np.mean([np.mean(agg.by[p][i].energy_j) for i in idx]) for p in ("current", "cfd", "halfway")}
     assert e["cfd"] <= e["halfway"] <= e["current"] + 1e-9
 
 

@@ -7,25 +7,26 @@ from typing import Sequence
 import numpy as np
 
 from evaluation.report.bins import Bins
-from evaluation.score.sources import BASELINE, TRAJECTORY
+from evaluation.score.records import Record
+from evaluation.score.sources import BASELINE, REFERENCE, TRAJECTORY
 
 
 class Aggregate:
     """Records indexed by planner, with per-trajectory arrays aligned across planners."""
 
-    def __init__(self, records: Sequence[dict], bins: Bins = Bins()):
+    def __init__(self, records: Sequence[Record], bins: Bins = Bins()):
         self.bins = bins
-        by = {}
+        by: dict[str, dict[int, Record]] = {}
         for r in records:
-            by.setdefault(r["planner"], {})[r["index"]] = r
+            by.setdefault(r.planner, {})[r.index] = r
         self.planners = list(by)
         self.by = by
         # a row's kind (evaluation/score/sources.py) travels in its records
-        self.kind = {p: next(iter(rs.values())).get("kind", "field") for p, rs in by.items()}
-        ref = by["current"]
+        self.kind = {p: next(iter(rs.values())).kind for p, rs in by.items()}
+        ref = by[REFERENCE]
         self.conditions = sorted(ref)
-        self.speed = np.array([ref[i]["speed"] for i in self.conditions])
-        self.angle = np.array([ref[i]["angle"] for i in self.conditions])
+        self.speed = np.array([ref[i].speed for i in self.conditions])
+        self.angle = np.array([ref[i].angle for i in self.conditions])
         self.sbin = bins.speed_bin(self.speed)
         self.abin = bins.angle_bin(self.angle)
 
@@ -33,13 +34,13 @@ class Aggregate:
         """(n_conditions_in_mask, n_starts) per-trajectory values, or (n,) for search_seconds."""
         conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
         if metric == "search_seconds":
-            return np.array([self.by[planner][c]["search_seconds"] for c in conds], float)
-        return np.array([self.by[planner][c][metric] for c in conds], float)
+            return np.array([self.by[planner][c].search_seconds for c in conds], float)
+        return np.array([self.by[planner][c].per_start(metric) for c in conds], float)
 
     def valid(self, planner: str, mask: np.ndarray | None = None) -> np.ndarray:
         """(n_conditions_in_mask, n_starts) bool: collision-free trajectories of ``planner``."""
         conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
-        return np.array([~np.asarray(self.by[planner][c].get("collision") or [False] * len(self.by[planner][c]["starts"]), bool) for c in conds]).reshape(len(conds), -1)
+        return np.array([~self.by[planner][c].collision for c in conds]).reshape(len(conds), -1)
 
     def can_collide(self, planner: str) -> bool:
         """Trajectory rows (path approximators) can collide; the planners' paths cannot."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.report.aggregate import Aggregate
+from evaluation.score.sources import REFERENCE
 
 
 def pct(a: float, b: float) -> float:
@@ -50,7 +51,6 @@ def benefit_recovered(current: np.ndarray, cfd: np.ndarray, surrogate: np.ndarra
     return Benefit(float(ds.mean() / denom), True)
 
 
-TIE_BREAK_COLUMNS = {"energy_j": "energy_j_tie_breaks", "high_velocity_cells": "high_velocity_cells_tie_breaks"}
 BENEFIT_METRICS = ("energy_j", "high_velocity_cells")
 
 
@@ -63,11 +63,11 @@ def tie_break_means(agg: Aggregate, metric: str, mask: np.ndarray) -> np.ndarray
 
 def tie_break_array(agg: Aggregate, metric: str, mask: np.ndarray) -> np.ndarray | None:
     """(n, S, K) ``metric`` of ``current`` under its S random tie-breaks, or None when not run."""
-    key = TIE_BREAK_COLUMNS.get(metric)
     conds = [c for c, k in zip(agg.conditions, mask) if k]
-    if key is None or not conds or any(key not in agg.by["current"][c] for c in conds):
+    arrays = [agg.by[REFERENCE][c].tie_breaks(metric) for c in conds]
+    if not conds or any(a is None for a in arrays):
         return None
-    return np.array([agg.by["current"][c][key] for c in conds], float)
+    return np.array(arrays, float)
 
 
 @dataclass(frozen=True)

@@ -29,16 +29,16 @@ def example_trajectories(ds, records, sources, examples, figs: Path, among=None,
 
     by: dict[int, list] = {}
     for r in records:
-        by.setdefault(int(r["index"]), []).append(r)
+        by.setdefault(r.index, []).append(r)
     field_sources = [s for s in sources if s.kind == FIELD]
     for sp, an in examples:
         i = nearest_condition(ds, sp, an, among)
         truth = ds.velocity[i]
         speed, angle = float(ds.speed[i]), float(ds.angle[i])
-        paths = {r["planner"]: decode_paths(r["paths"])[:n_shown] for r in by.get(i, []) if r["planner"] != PAPER_ASTAR}
+        paths = {r.planner: decode_paths(r.paths)[:n_shown] for r in by.get(i, []) if r.planner != PAPER_ASTAR}
         fields = {"current": current_field(truth, ds.solid), "cfd": truth}
         fields.update({s.name: s.predict(speed, angle, ds.resolution, truth, ds.solid)[0] for s in field_sources})
-        plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, {n_shown} of the {len(by[i][0]['starts'])} starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
+        plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, {n_shown} of the {by[i][0].n_starts} starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
         _vtk_example(figs.parent / "vtk", f"U{speed:.1f}_theta{angle:.0f}", truth, ds, fields, paths)
 
 

@@ -11,30 +11,31 @@ from evaluation.report.aggregate import Aggregate
 from evaluation.report.benefit import bin_benefit
 from evaluation.report.bootstrap import interval_text, percentile_interval
 from evaluation.report.table import Table
+from evaluation.score.records import Record
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")
 
 
-def reconstruction_summary(records: Sequence[dict], planner: str) -> dict[str, float]:
+def reconstruction_summary(records: Sequence[Record], planner: str) -> dict[str, float]:
     """Mean field scores over the held-out conditions a planner was scored on, FD and LPIPS."""
-    recs = [r for r in records if r["planner"] == planner and r.get("recon")]
+    recs = [r for r in records if r.planner == planner and r.recon]
     out = {k: float("nan") for k in RECON_KEYS}
     out["n_conditions"] = len(recs)
     out["lpips_reason"] = ""
     if not recs:
         return out
     for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim"):
-        out[k] = float(np.mean([r["recon"][k] for r in recs]))
-    if all(r.get("fid_features") for r in recs):
+        out[k] = float(np.mean([r.recon[k] for r in recs]))
+    if all(r.fid_features for r in recs):
         for suffix, key in (("", "fd"), ("_wake", "fd_wake")):
-            real = np.array([r["fid_features"]["real" + suffix] for r in recs])
-            fake = np.array([r["fid_features"]["fake" + suffix] for r in recs])
+            real = np.array([r.fid_features["real" + suffix] for r in recs])
+            fake = np.array([r.fid_features["fake" + suffix] for r in recs])
             out[key] = frechet_distance(real, fake)
-    if all(r.get("lpips") for r in recs):
-        out["lpips"] = float(np.mean([r["lpips"]["all"] for r in recs]))
-        out["lpips_wake"] = float(np.mean([r["lpips"]["wake"] for r in recs]))
+    if all(r.lpips for r in recs):
+        out["lpips"] = float(np.mean([r.lpips["all"] for r in recs]))
+        out["lpips_wake"] = float(np.mean([r.lpips["wake"] for r in recs]))
     else:
-        out["lpips_reason"] = recs[0].get("lpips_reason") or ""
+        out["lpips_reason"] = recs[0].lpips_reason or ""
     return out
 
 
@@ -50,32 +51,32 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
 UTILITY_METRICS = {"energy_benefit": "energy_j", "high_velocity_benefit": "high_velocity_cells"}
 
 
-def sweep_data(records: Sequence[dict], names: Sequence[str], runs: dict[str, str] | None = None) -> "SweepData | None":
+def sweep_data(records: Sequence[Record], names: Sequence[str], runs: dict[str, str] | None = None) -> "SweepData | None":
     """Per-condition arrays of the held-out conditions every checkpoint was reconstructed and
     planned on; None when there is none."""
     from evaluation.report.correlation import SweepData
 
-    by = {(r["planner"], r["index"]): r for r in records}
-    conds = sorted({r["index"] for r in records if r.get("recon")})
-    conds = [i for i in conds if ("current", i) in by and ("cfd", i) in by and all(by.get((n, i), {}).get("recon") for n in names)]
+    by = {(r.planner, r.index): r for r in records}
+    conds = sorted({r.index for r in records if r.recon})
+    conds = [i for i in conds if ("current", i) in by and ("cfd", i) in by and all((n, i) in by and by[(n, i)].recon for n in names)]
     if not conds or not names:
         return None
-    recon = {k: np.array([[by[(n, i)]["recon"][k] for i in conds] for n in names], float) for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim")}
-    if all(by[(n, i)].get("lpips") for n in names for i in conds):
-        recon["lpips"] = np.array([[by[(n, i)]["lpips"]["all"] for i in conds] for n in names])
-        recon["lpips_wake"] = np.array([[by[(n, i)]["lpips"]["wake"] for i in conds] for n in names])
+    recon = {k: np.array([[by[(n, i)].recon[k] for i in conds] for n in names], float) for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim")}
+    if all(by[(n, i)].lpips for n in names for i in conds):
+        recon["lpips"] = np.array([[by[(n, i)].lpips["all"] for i in conds] for n in names])
+        recon["lpips_wake"] = np.array([[by[(n, i)].lpips["wake"] for i in conds] for n in names])
     features = {}
-    if all(by[(n, i)].get("fid_features") for n in names for i in conds):
+    if all(by[(n, i)].fid_features for n in names for i in conds):
         for key, suffix in (("fd", ""), ("fd_wake", "_wake")):
-            features[key] = tuple(np.array([[by[(n, i)]["fid_features"][side + suffix] for i in conds] for n in names]) for side in ("real", "fake"))
+            features[key] = tuple(np.array([[by[(n, i)].fid_features[side + suffix] for i in conds] for n in names]) for side in ("real", "fake"))
     gain, cfd_gain = {}, {}
     for u, met in UTILITY_METRICS.items():
-        cur = np.array([by[("current", i)][met] for i in conds], float)  # (C, K)
-        cfd = np.array([by[("cfd", i)][met] for i in conds], float)
+        cur = np.array([by[("current", i)].per_start(met) for i in conds], float)  # (C, K)
+        cfd = np.array([by[("cfd", i)].per_start(met) for i in conds], float)
         cfd_gain[u] = np.repeat((cur - cfd).sum(1)[None], len(names), 0)
-        gain[u] = np.array([(cur - np.array([by[(n, i)][met] for i in conds], float)).sum(1) for n in names])
-    e_cfd = np.array([np.mean(by[("cfd", i)]["energy_j"]) for i in conds])
-    regret = np.array([[100 * (np.mean(by[(n, i)]["energy_j"]) / e - 1) for i, e in zip(conds, e_cfd)] for n in names])
+        gain[u] = np.array([(cur - np.array([by[(n, i)].per_start(met) for i in conds], float)).sum(1) for n in names])
+    e_cfd = np.array([np.mean(by[("cfd", i)].energy_j) for i in conds])
+    regret = np.array([[100 * (np.mean(by[(n, i)].energy_j) / e - 1) for i, e in zip(conds, e_cfd)] for n in names])
     return SweepData(list(names), recon, features, gain, cfd_gain, regret, [str((runs or {}).get(n, n)) for n in names])
 
 

@@ -43,7 +43,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     ev = cfg.eval
     bins = Bins.of(ev.get("speed_edges"), ev.get("angle_edges"))
     plan_set = set(int(i) for i in plan_idx)
-    plan_records = [r for r in records if r["index"] in plan_set]
+    plan_records = [r for r in records if r.index in plan_set]
     agg = Aggregate(plan_records, bins)
     tables = {}
     for m in METRICS + ("search_seconds",):
@@ -54,7 +54,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     if len(compare_idx):
         comp_set = set(int(i) for i in compare_idx)
         label = {"train": "training", "val": "in-distribution (val)"}[context.get("compare_split", "train")]
-        groups[label] = Aggregate([r for r in records if r["index"] in comp_set], bins)
+        groups[label] = Aggregate([r for r in records if r.index in comp_set], bins)
     if agg.surrogates():
         tables["headline_benefit"] = split_benefit_table(groups)
         from evaluation.report.headline import headline_interval_table, paired_difference_table

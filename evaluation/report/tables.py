@@ -13,6 +13,7 @@ from evaluation.report.aggregate import Aggregate
 from evaluation.report.benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
 from evaluation.score.sources import PAPER_ASTAR
 from evaluation.report.table import Table
+from evaluation.score.records import Record
 
 # every per-path figure the planner reports, in PathMetrics' order (collision is a share, tabled apart)
 METRICS = tuple(f.name for f in fields(PathMetrics) if f.name != "collision")
@@ -25,30 +26,28 @@ METRIC_LABELS = {
 }
 
 
-def trajectory_rows(records: Sequence[dict]) -> list[dict]:
+def trajectory_rows(records: Sequence[Record]) -> list[dict]:
     """One row per (condition, planner, start), with the condition's split for that planner
     (``train``, ``val``, ``test`` or ``unseen``) and whether the trajectory collided."""
     rows = []
     for r in records:
-        n = len(r["starts"])
-        coll = r.get("collision") or [False] * n
-        for k in range(n):
+        for k in range(r.n_starts):
             rows.append(
                 {
-                    "condition": r["index"],
-                    "speed": r["speed"],
-                    "angle": r["angle"],
-                    "split": r.get("split", ""),
-                    "planner": r["planner"],
+                    "condition": r.index,
+                    "speed": r.speed,
+                    "angle": r.angle,
+                    "split": r.split,
+                    "planner": r.planner,
                     "start": k,
-                    "start_i": r["starts"][k][0],
-                    "start_j": r["starts"][k][1],
-                    "start_k": r["starts"][k][2],
-                    **{m: r[m][k] for m in METRICS},
-                    "collision": bool(coll[k]),
-                    "planned_cost_j": r["planned_cost_j"][k],
-                    "search_seconds_condition": r["search_seconds"],
-                    "field_seconds": r["field_seconds"],
+                    "start_i": int(r.starts[k][0]),
+                    "start_j": int(r.starts[k][1]),
+                    "start_k": int(r.starts[k][2]),
+                    **{m: r.per_start(m)[k].item() for m in METRICS},
+                    "collision": bool(r.collision[k]),
+                    "planned_cost_j": float(r.planned_cost_j[k]),
+                    "search_seconds_condition": r.search_seconds,
+                    "field_seconds": r.field_seconds,
                 }
             )
     return rows
@@ -166,8 +165,8 @@ def optimality_gap_table(agg: Aggregate) -> Table | None:
     t = Table("Paper mean-drag A* against the exact planner on the cfd field (planned cost)", ["speed", "angle", "suboptimal / trajectories", "mean gap %", "max gap %"])
     for si, ai, m in agg.cells():
         conds = [c for c, k in zip(agg.conditions, m) if k]
-        ex = np.array([agg.by["cfd"][c]["planned_cost_j"] for c in conds]).ravel()
-        pa = np.array([agg.by[PAPER_ASTAR][c]["planned_cost_j"] for c in conds]).ravel()
+        ex = np.array([agg.by["cfd"][c].planned_cost_j for c in conds]).ravel()
+        pa = np.array([agg.by[PAPER_ASTAR][c].planned_cost_j for c in conds]).ravel()
         gap = 100 * (pa / ex - 1)
         t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), f"{int((gap > 1e-7).sum())} / {len(gap)}", float(gap.mean()), float(gap.max())])
     return t

@@ -23,12 +23,12 @@ def spread_and_regret(agg: Aggregate, planner: str, mask: np.ndarray | None = No
     """(n, K) arrays of an ensemble row: spread %, regret %, and whether the truth is covered."""
     conds = [c for c, k in zip(agg.conditions, mask if mask is not None else np.ones(len(agg.conditions), bool)) if k]
     recs = [agg.by[planner][c] for c in conds]
-    if not recs or any("member_energy_j" not in r for r in recs):
+    if not recs or any(r.member_energy_j is None for r in recs):
         return None
-    members = np.array([r["member_energy_j"] for r in recs], float)  # (n, M, K)
+    members = np.array([r.member_energy_j for r in recs], float)  # (n, M, K)
     lo, hi = np.quantile(members, RANGE[0], axis=1), np.quantile(members, RANGE[1], axis=1)
-    true = np.array([r["energy_j"] for r in recs], float)
-    cfd = np.array([agg.by["cfd"][c]["energy_j"] for c in conds], float)
+    true = np.array([r.energy_j for r in recs], float)
+    cfd = np.array([agg.by["cfd"][c].energy_j for c in conds], float)
     return {
         "spread": 100 * (hi - lo) / members.mean(1),
         "regret": 100 * (true - cfd) / cfd,

@@ -24,7 +24,7 @@ import numpy as np
 from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, voxel_to_metres, waypoint_path_metrics
 
 from evaluation.score.cache import cache_path, check_cfd_optimal, read_entry, write_entry
-from evaluation.score.records import encode_paths
+from evaluation.score.records import Record, encode_paths
 from evaluation.score.workers import retain_freed_memory, start_worker
 from evaluation.score.sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
 
@@ -144,7 +144,8 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     head = {"index": index, "speed": speed, "angle": angle, "starts": starts.tolist()}
     for src, path, rec in todo:
         if src.kind == TRAJECTORY:
-            write_entry(path, {"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)})
+            rec = Record.from_entry({"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)}, str(path))
+            write_entry(path, rec.to_entry())
             continue
         field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
         seeds = range(src.tie_break_samples)  # current's noise floor, from its own search
@@ -167,7 +168,7 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
             out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
-        write_entry(path, out)
+        write_entry(path, Record.from_entry(out, str(path)).to_entry())
     return [src.name for src, _, _ in todo]
 
 
@@ -281,7 +282,7 @@ def _needed(group: list[str], comparison: bool) -> list[str]:
     return [n for n in group if n not in COMPARISON_SKIPS] if comparison else group
 
 
-def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = (), comparison_indices: Sequence[int] = ()) -> list[dict]:
+def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = (), comparison_indices: Sequence[int] = ()) -> list[Record]:
     """Every cached record for ``indices`` (without :data:`COMPARISON_SKIPS` on
     ``comparison_indices``); raises if one is missing (run the benchmark first)."""
     from surrogates.data import load_dataset
@@ -302,7 +303,7 @@ def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str 
             entry, why = read_entry(p, settings.n_starts)
             if entry is None:
                 raise ValueError(f"{p}: cache entry of row '{name}', condition {i}: {why}; run the evaluation again to recompute it")
-            out.append(entry)
+            out.append(Record.from_entry(entry, str(p)))
     ds.close()
     check_cfd_optimal(out)
     return out

@@ -93,21 +93,21 @@ def read_entry(path: Path, n_starts: int) -> tuple[dict | None, str]:
     return obj, ""
 
 
-def check_cfd_optimal(records: list[dict], rel: float = 1e-9) -> None:
+def check_cfd_optimal(records, rel: float = 1e-9) -> None:
     """The invariant every report keeps: ``cfd`` is the exact optimum on the truth, so no
     collision-free path of any row costs less from the same start. ValueError naming the row,
     condition and start when a record breaks it (a damaged cache or a scoring defect)."""
-    cfd = {r["index"]: np.asarray(r["energy_j"], float) for r in records if r["planner"] == "cfd"}
+    cfd = {r.index: r.energy_j for r in records if r.planner == "cfd"}
     for r in records:
-        base = cfd.get(r["index"])
-        if base is None or r["planner"] == "cfd":
+        base = cfd.get(r.index)
+        if base is None or r.planner == "cfd":
             continue
-        e = np.asarray(r["energy_j"], float)
-        ok = ~np.asarray(r["collision"], bool)
+        e = r.energy_j
+        ok = ~r.collision
         bad = np.flatnonzero(ok & (e < base * (1 - rel)))
         if bad.size:
             k = int(bad[0])
             raise ValueError(
-                f"row '{r['planner']}', condition {r['index']} (U={r['speed']:g} m/s, {r['angle']:g} deg), start {k}: "
+                f"row '{r.planner}', condition {r.index} (U={r.speed:g} m/s, {r.angle:g} deg), start {k}: "
                 f"energy {e[k]:.6g} J below cfd's {base[k]:.6g} J, which is the exact optimum; the report is not written"
             )

@@ -31,7 +31,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from evaluation.score.sources import FIELD, Source, device_suffix, file_fingerprint, precision_suffix
+from evaluation.score.sources import FIELD, Source, device_suffix, file_fingerprint, kernels_suffix, precision_suffix
 
 COMBINES = ("expected_energy", "mean_field", "risk_q90")
 RISK_QUANTILE = 0.9
@@ -116,7 +116,7 @@ class EnsembleSource(Source):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
         if not self.fingerprint:
-            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision)])
+            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()])
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
             self.fingerprint = f"{self.members_fingerprint}-{self.combine}"
         else:

@@ -109,6 +109,8 @@ def check_eval_options(ev) -> None:
             raise ValueError(f"eval.examples: expected [speed m/s, angle deg] pairs of finite numbers, got {list(ex) if hasattr(ex, '__iter__') else ex!r}")
     if str(ev.get("precision", "32")) not in ("32", "bf16-mixed"):
         raise ValueError(f"eval.precision={ev.get('precision')!r}: expected \"32\" or bf16-mixed")
+    if not isinstance(ev.get("cpu_kernels", True), bool):
+        raise ValueError(f"eval.cpu_kernels={ev.get('cpu_kernels')!r}: expected true (the CPU inference kernels) or false (plain torch)")
 
 
 def resolve_device(device) -> str:

@@ -30,6 +30,7 @@ import numpy as np
 from planning import current_field
 
 BASELINE, FIELD, TRAJECTORY = "baseline", "field", "trajectory"
+REFERENCE = "current"   # the row every benefit is measured from (0 %), and its noise floor
 PAPER_ASTAR = "cfd_paper_astar"
 
 
@@ -86,6 +87,14 @@ def device_suffix(device) -> str:
     return "" if str(device) == "cpu" else f"-{str(device).replace(':', '')}-fp32"
 
 
+def kernels_suffix() -> str:
+    """Plain-torch predictions (``eval.cpu_kernels=false``) differ from the kernels' in their low
+    bits: the two never share a cache entry (the default keys stay as they always were)."""
+    from surrogates.cpu_kernels import enabled
+
+    return "" if enabled() else "-plain-torch"
+
+
 def precision_suffix(precision: str) -> str:
     """bf16 predictions are other fields: they never share a cache entry with fp32 ones (fp32
     keys stay as they always were)."""
@@ -112,7 +121,7 @@ class CheckpointSource(Source):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
         if not self.fingerprint:
-            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device) + precision_suffix(self.precision)
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()
 
     def __getstate__(self):
         d = self.__dict__.copy()

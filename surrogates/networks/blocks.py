@@ -3,7 +3,7 @@
 Attention is computed with ``torch.nn.functional.scaled_dot_product_attention``, which
 on CPU and GPU uses fused kernels that never materialise the (tokens x tokens) matrix; the paper's
 2D3DGAN-SA needed 25.7 GB for that matrix at 32^3 tokens. In float32 CPU inference the
-cross-attention's narrow heads take a numba kernel instead (:mod:`.attention_cpu`), which keeps
+cross-attention's narrow heads take a numba kernel instead (:mod:`surrogates.cpu_kernels.attention`), which keeps
 one query's row of scores at a time.
 """
 
@@ -16,11 +16,11 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.parametrizations import spectral_norm
 
-from .channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_channels_last, conv_channels_last, group_norm_channels_last, group_norm_coefficients, scale_shift
-from .attention_cpu import attention as numba_attention
-from .attention_cpu import takes_numba_attention
+from ..cpu_kernels.channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_channels_last, conv_channels_last, group_norm_channels_last, group_norm_coefficients, scale_shift
+from ..cpu_kernels.attention import attention as numba_attention
+from ..cpu_kernels.attention import takes_numba_attention
 from .conv import Conv3d
-from .subpixel import add_upsampled_, conv_of_upsampled, folds
+from ..cpu_kernels.subpixel import add_upsampled_, conv_of_upsampled, folds
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
 ANGLE_SCALE = 30.0  # deg
@@ -156,7 +156,7 @@ class UpBlock(nn.Module):
 
     def _forward_channels_last(self, x: torch.Tensor, e: torch.Tensor | None) -> torch.Tensor:
         """The same maths in float32 CPU inference, channels-last throughout
-        (:mod:`surrogates.networks.channels_last`); the second norm and FiLM fold into one
+        (:mod:`surrogates.cpu_kernels.channels_last`); the second norm and FiLM fold into one
         per-channel scale and shift."""
         x = x.contiguous(memory_format=CHANNELS_LAST)
         # both paths from the upsampled volume run at the low resolution when they can: the

@@ -19,7 +19,7 @@ that lost precision (shipped PatchGAN at 64^3: its last GroupNorm off by 1.6e-2 
 the predicted field by 6e-3 m/s, against 1.2e-5 m/s channels-first; both against float64).
 The generators' upsampling blocks and output heads skip those copies: they stay channels-last
 from input to output with their own float64 GroupNorm statistics
-(:mod:`surrogates.networks.channels_last`).
+(:mod:`surrogates.cpu_kernels.channels_last`).
 Larger batches, which ATen sends to oneDNN channels-first, gain too: the shipped PatchGAN's 3D
 generator per condition, batch 1 / 3 / 5, 0.079 / 0.109 / 0.132 s with only batches of one
 taken directly, 0.077 / 0.076 / 0.116 s with every batch (ensemble members and latents are
@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from torch import nn
 
-from .channels_last import aten_dispatch, conv_channels_last, takes_channels_last
+from ..cpu_kernels.channels_last import aten_dispatch, conv_channels_last, takes_channels_last
 
 __all__ = ["Conv3d", "aten_dispatch"]
 

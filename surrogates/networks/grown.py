@@ -33,7 +33,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .channels_last import ChannelsLastSequential, block_takes_channels_last, resize_trilinear, upsample2_channels_last
+from ..cpu_kernels.channels_last import ChannelsLastSequential, block_takes_channels_last, resize_trilinear, upsample2_channels_last
 from .conv import Conv3d
 from .blocks import groups_for
 from .patchgan import PatchGANGenerator

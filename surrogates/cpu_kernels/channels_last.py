@@ -37,6 +37,8 @@ import torch.nn.functional as F
 from numba import njit
 from torch import nn
 
+from . import enabled
+
 CHANNELS_LAST = torch.channels_last_3d
 _DIRECT = [True]
 _BLOCKS = [True]
@@ -71,6 +73,7 @@ def takes_channels_last(x: torch.Tensor, weight: torch.Tensor) -> bool:
     dispatch, which a direct call would bypass), and not inside ``conv.aten_dispatch()``."""
     return (
         _DIRECT[-1]
+        and enabled()
         and x.device.type == "cpu"
         and x.dtype == torch.float32
         and weight.dtype == torch.float32
@@ -257,7 +260,7 @@ def resize_trilinear(x: torch.Tensor, size: int) -> torch.Tensor:
     """``F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)`` for x
     (B, C, r, r, r), channels-first out; an exact x2 in float32 CPU inference takes
     :func:`upsample2_channels_last` (1.6 ms against 25 ms for one channel at 128^3 here)."""
-    if size == 2 * x.shape[-1] and x.shape[-3] == x.shape[-2] == x.shape[-1] and _BLOCKS[-1] and _DIRECT[-1] and x.device.type == "cpu" and x.dtype == torch.float32 and not torch.is_autocast_enabled("cpu") and not (torch.is_grad_enabled() and x.requires_grad):
+    if size == 2 * x.shape[-1] and x.shape[-3] == x.shape[-2] == x.shape[-1] and _BLOCKS[-1] and _DIRECT[-1] and enabled() and x.device.type == "cpu" and x.dtype == torch.float32 and not torch.is_autocast_enabled("cpu") and not (torch.is_grad_enabled() and x.requires_grad):
         return upsample2_channels_last([x]).contiguous()
     return F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)
 

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from numba import njit
 
+from . import enabled
 from .channels_last import switched_off
 
 _NUMBA = [True]
@@ -38,6 +39,7 @@ def takes_numba_attention(q: torch.Tensor) -> bool:
     :data:`MAX_HEAD_DIM` wide, outside :func:`sdpa_attention`."""
     return (
         _NUMBA[-1]
+        and enabled()
         and q.device.type == "cpu"
         and q.dtype == torch.float32
         and q.dim() == 4
