@@ -14,3 +14,5 @@ build_if_missing: true
 build_speeds: "0.1:5.0:0.1"  # quoted: YAML reads unquoted 1:4:1 as a base-60 number
 build_angles: "0:50:5"
 max_conditions: null
+split_file: null      # a recorded split (JSON {train: [[U, theta], ...], val: [...], test: [...]} naming every condition
+                      # of the file), e.g. datasets/rans/split_128.json; overrides fractions, seed and holdout_*

@@ -80,6 +80,10 @@ def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
     """The split a :class:`WakeDataModule` with these hyperparameters uses (``max_conditions``
     thins every split evenly, for quick CPU runs on a big file)."""
     get = hparams.get if hasattr(hparams, "get") else lambda k, d=None: getattr(hparams, k, d)
+    if get("split_file"):
+        from .split_file import read_split_file
+
+        return read_split_file(get("split_file"), speed, angle)
     split = split_conditions(speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle"))
     mc = get("max_conditions")
     if mc:
@@ -138,6 +142,9 @@ class WakeVolumes(Dataset):
 class WakeDataModule(L.LightningDataModule):
     """Condition-split data for the surrogates; builds the synthetic file when missing.
 
+    ``split_file``: a recorded split (:mod:`surrogates.data.split_file`) in place of
+    ``fractions``/``seed``/``holdout_*``.
+
     ``build_speeds`` / ``build_angles`` (inclusive LO:HI:STEP) say which conditions a missing file
     is built with; the default is the paper's 550. ``max_conditions`` thins every split evenly.
     """
@@ -158,6 +165,7 @@ class WakeDataModule(L.LightningDataModule):
         build_speeds: str = "0.1:5.0:0.1",
         build_angles: str = "0:50:5",
         max_conditions: int | None = None,
+        split_file: str | None = None,
     ):
         super().__init__()
         # plain lists, not Hydra's ListConfig, so checkpoints load with weights_only=True
