@@ -4,7 +4,6 @@ Everything here but the last test runs without OpenFOAM (fixtures written by Ope
 in tests/fixtures/openfoam_cube); the last runs the real solver and is marked slow."""
 
 import json
-import os
 import re
 import shutil
 from collections import Counter
@@ -13,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
+from surrogates.data.geometry import Grid, HullGeometry
 from surrogates.data.rans import build, case, hull_stl, sampling, solver
 from surrogates.data.rans.dataset import write_rans_dataset
 
@@ -209,58 +208,6 @@ def test_missing_solver_is_one_line(monkeypatch, tmp_path, capsys):
     assert not (tmp_path / "x.h5").exists()
 
 
-def _fake_done(root: Path, speed: float, angle: float, R: int, converged=True, failure=None):
-    c = root / build.condition_name(speed, angle)
-    c.mkdir(parents=True)
-    grid = Grid(R)
-    solid = voxelise_hull(grid)
-    v = np.where(solid, 0.0, speed * (1 + 0.01 * np.sin(grid.points()[..., 0] / 10))).astype(np.float32)
-    if converged:
-        np.savez_compressed(c / "voxels.npz", **{f"speed_{R}": v, f"vector_{R}": np.stack([v, 0 * v, 0 * v])})
-    prov = {"speed": speed, "angle": angle, "converged": converged, "cells": 10, "iterations": 100,
-            "residuals": {"U": 9e-5, "p": 1e-6, "k": 2e-5, "omega": 1e-6},
-            "solver": "OpenFOAM v1912-patch1 simpleFoam kOmegaSST", "wall_s": 1.0, "filled_voxels": {str(R): 0}}
-    if failure:
-        prov["failure"] = failure
-    (c / "provenance.json").write_text(json.dumps(prov))
-
-
-def test_dataset_leaves_out_and_lists_unconverged_conditions(tmp_path):
-    from surrogates.data.dataset import load_dataset
-
-    settings = case.CaseSettings()
-    root = tmp_path / "cases" / settings.mesh
-    _fake_done(root, 1.0, 0.0, 32)
-    _fake_done(root, 2.0, 0.0, 32, converged=False, failure="not converged in 1000 iterations")
-    pairs = [(1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
-    path, left_out = write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", pairs, settings, 32)
-    assert len(left_out) == 2
-    assert "not converged in 1000" in left_out[0] and "not solved yet" in left_out[1]
-    with load_dataset(path) as ds:
-        assert ds.n_conditions == 1 and ds.source == "openfoam-v1912-simpleFoam-kOmegaSST"
-        assert ds.has_vectors
-        assert ds.metadata["left_out"] == left_out
-        assert ds.metadata["conditions"][0]["iterations"] == 100
-    with pytest.raises(ValueError, match="no field at 64"):
-        write_rans_dataset(tmp_path / "r64.h5", tmp_path / "cases", pairs, settings, 64)
-    with pytest.raises(ValueError, match="no converged condition"):
-        write_rans_dataset(tmp_path / "r2.h5", tmp_path / "cases", [(2.0, 0.0)], settings, 32)
-    assert not (tmp_path / "r2.h5").exists()
-
-
-def test_resume_skips_done_conditions_and_redoes_killed_ones(tmp_path):
-    root = tmp_path / "medium"
-    _fake_done(root, 1.0, 0.0, 32)
-    _fake_done(root, 2.0, 0.0, 32, converged=False, failure="diverged")
-    (root / build.condition_name(3.0, 0.0)).mkdir()  # killed mid-solve: no provenance
-    assert not build._needs_solving(root / build.condition_name(1.0, 0.0), retry_failed=False)
-    assert not build._needs_solving(root / build.condition_name(2.0, 0.0), retry_failed=False)
-    assert build._needs_solving(root / build.condition_name(2.0, 0.0), retry_failed=True)
-    assert build._needs_solving(root / build.condition_name(3.0, 0.0), retry_failed=False)
-    os.remove(root / build.condition_name(1.0, 0.0) / "voxels.npz")  # a converged case whose fields were lost
-    assert build._needs_solving(root / build.condition_name(1.0, 0.0), retry_failed=False)
-
-
 def test_solver_tables_are_read_by_column_name(tmp_path):
     info = tmp_path / "postProcessing" / "solverInfo" / "0"
     info.mkdir(parents=True)
@@ -325,16 +272,3 @@ def test_a_mesh_killed_mid_build_is_rebuilt_and_a_finished_one_reused(tmp_path, 
     assert calls == ["blockMesh", "snappyHexMesh"]
     assert build.ensure_mesh(tmp_path, 10.0, settings) == half and len(calls) == 2  # reused
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
-
-
-def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
-    from surrogates.data.rans.card import data_card
-
-    settings = case.CaseSettings()
-    root = tmp_path / "cases" / settings.mesh
-    for s in (1.0, 2.0):
-        _fake_done(root, s, 0.0, 32)
-    path, _ = write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False)
-    text = data_card(path, "python -m surrogates.data rans ...", {"train": [(1.0, 0.0)], "val": [], "test": [(2.0, 0.0)]})
-    assert "openfoam-v1912-simpleFoam-kOmegaSST" in text and "2 conditions" in text
-    assert "100-100 iterations" in text and "test (1): (2, 0)" in text

@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--keep-fields", action="store_true", help="keep each case's mesh and time folders")
     r.add_argument("--retry-failed", action="store_true", help="solve again the conditions that did not converge")
     r.add_argument("--no-vectors", action="store_true", help="leave velocity_vector out of the file")
+    r.add_argument("--collect", action="store_true", help="solve nothing: write --out from the conditions solved so far (the rest listed as left out)")
     r.add_argument("--dtype", choices=("float16", "float32"), default="float16")
 
     j = sub.add_parser("merge", help="join dataset files of one grid (a build made in parts) into one")
@@ -135,7 +136,7 @@ def _run(a) -> int:
 def _rans(a) -> int:
     from pathlib import Path
 
-    from .rans.build import plan_conditions, run_conditions
+    from .rans.build import plan_conditions, read_provenance, run_conditions
     from .rans.dataset import write_rans_dataset
     from .rans.case import CaseSettings
 
@@ -150,8 +151,15 @@ def _rans(a) -> int:
         raise ValueError(f"--cases {a.cases}: is a file; expected the folder of the case folders")
     settings = CaseSettings(mesh=a.mesh, residual=a.residual, max_iterations=a.max_iterations, procs=a.procs)
     pairs = plan_conditions(a.speeds, a.angles, a.shard)
-    provs = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,
-                           keep_fields=a.keep_fields, retry_failed=a.retry_failed, timeout=a.timeout)
+    if a.collect:
+        if a.out is None:
+            raise ValueError("--collect: expected --out, the dataset file to write")
+        if not (Path(a.cases) / settings.mesh).is_dir():
+            raise FileNotFoundError(f"--cases {a.cases}: no {settings.mesh} case folders to collect")
+        provs = read_provenance(Path(a.cases) / settings.mesh, pairs)
+    else:
+        provs = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,
+                               keep_fields=a.keep_fields, retry_failed=a.retry_failed, timeout=a.timeout)
     bad = [p for p in provs.values() if not p.get("converged")]
     for p in bad:
         print(f"left out: U={p['speed']:g} m/s, angle={p['angle']:g} deg: {p.get('failure', 'not converged')}")
@@ -161,7 +169,7 @@ def _rans(a) -> int:
               f"({min(walls):.0f}-{max(walls):.0f} s)")
     if a.out is None:
         return 0
-    if a.shard is not None:
+    if a.shard is not None and not a.collect:
         everything = plan_conditions(a.speeds, a.angles)
         if len(everything) != len(pairs):
             pairs = everything
