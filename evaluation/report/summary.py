@@ -70,6 +70,13 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         unc = uncertainty_table(agg, first, n_boot)
         if unc is not None:
             tables["table_ensemble_uncertainty"] = unc
+        val = groups.get("in-distribution (val)")  # eval.compare_split=val: the calibration conditions
+        if val is not None:
+            from evaluation.report.uncertainty import calibrated_coverage_table
+
+            cal = calibrated_coverage_table(val, agg, n_boot=n_boot)
+            if cal is not None:
+                tables["table_calibrated_coverage"] = cal
     tb = tie_break_table(agg)
     if tb is not None:
         tables["table_tie_break_spread"] = tb
@@ -172,7 +179,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_calibrated_coverage", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

@@ -51,3 +51,54 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
         lo, hi = bootstrap_interval(lambda idx: rank_correlation(cs[idx], cr[idx]), len(cs), n_boot, seed=seed) if np.isfinite(rho_c) else (np.nan, np.nan)
         t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), rho_c, interval_text(lo, hi), 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
     return t
+
+
+def member_energies(agg: Aggregate, planner: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(members (n, M, K) J, true energy (n, K) J) of an ensemble row over the aggregate's
+    conditions, or None when the row has no member energies."""
+    if planner not in agg.by:
+        return None
+    recs = [agg.by[planner][c] for c in agg.conditions]
+    if not recs or any(r.member_energy_j is None for r in recs):
+        return None
+    return np.array([r.member_energy_j for r in recs], float), np.array([r.energy_j for r in recs], float)
+
+
+def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level: float = 0.9, n_boot: int = 1000, seed: int = 0) -> Table | None:
+    """Split-conformal intervals (:mod:`evaluation.report.conformal`) fitted on ``calibration``
+    (the validation conditions) and their coverage on ``held_out``, per angle bin with a 95 %
+    interval over conditions, and in the bottom and top quarter of the spread. None when no
+    ensemble row has member energies on both."""
+    from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals, spread_quartile_coverage
+
+    rows = []
+    for p in held_out.surrogates():
+        cal, held = member_energies(calibration, p), member_energies(held_out, p)
+        if cal is None or held is None:
+            continue
+        c, s = centre_and_scale(cal[0])
+        scale = fit_scale(normalised_residuals(c, s, cal[1]), level)
+        hc, hs = centre_and_scale(held[0])
+        hit = covered(scale, hc, hs, held[1])  # (n, K)
+        cells = []
+        for ai in range(held_out.bins.shape[1]):
+            m = held_out.abin == ai
+            if not m.any():
+                cells.append("no conditions")
+                continue
+            h = hit[m].mean(1)
+            lo, hi = bootstrap_interval(lambda idx: float(h[idx].mean()), len(h), n_boot, seed=seed)
+            cells.append(f"{100 * h.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)} ({int(m.sum())} cond.)")
+        per = hit.mean(1)
+        lo, hi = bootstrap_interval(lambda idx: float(per[idx].mean()), len(per), n_boot, seed=seed)
+        bottom, top = spread_quartile_coverage(hit, hs)
+        rows.append([p, scale.quantile, scale.n_calibration, *cells, f"{100 * per.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)}", bottom, top])
+    if not rows:
+        return None
+    bins = [held_out.bins.angle_label(ai) for ai in range(held_out.bins.shape[1])]
+    t = Table(
+        f"Calibrated {100 * level:g} % intervals of the chosen route's true energy (split conformal: members' mean +- q x their standard deviation, q fitted on the validation conditions' trajectories), coverage on the held-out conditions with 95 % intervals over conditions ({n_boot} resamples), and in the bottom / top quarter of the spread",
+        ["row", "q", "calibration trajectories", *bins, "all angles", "coverage %, lowest-spread quarter", "coverage %, highest-spread quarter"],
+    )
+    t.rows = rows
+    return t

@@ -1,0 +1,75 @@
+"""Split conformal calibration of an ensemble's spread: coverage on exchangeable data, the
+conditional check, and a calibration that reads the validation conditions only."""
+
+import numpy as np
+import pytest
+
+from evaluation.report.aggregate import Aggregate
+from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals, spread_quartile_coverage
+from evaluation.report.uncertainty import calibrated_coverage_table
+from tests.record_factory import make_record
+
+
+def _exchangeable(rng, n, M=4):
+    """Members around a centre; the truth off the centre by heavy-tailed noise times a spread
+    that varies by trajectory (so the spread carries information)."""
+    centre = rng.uniform(80, 120, n)
+    sd = rng.uniform(0.5, 5.0, n)
+    members = centre[:, None] + sd[:, None] * rng.standard_normal((n, M))
+    truth = centre + 2.0 * sd * rng.standard_t(3, n)
+    return members.T[None], truth[None]  # (1, M, n), (1, n)
+
+
+def test_coverage_on_exchangeable_data_is_the_target_within_sampling_error(rng):
+    hits = []
+    for _ in range(40):
+        cal_m, cal_t = _exchangeable(rng, 500)
+        test_m, test_t = _exchangeable(rng, 2000)
+        c, s = centre_and_scale(cal_m)
+        q = fit_scale(normalised_residuals(c, s, cal_t), 0.9)
+        tc, ts = centre_and_scale(test_m)
+        hits.append(covered(q, tc, ts, test_t).mean())
+    hits = np.array(hits)
+    # marginal guarantee: E[coverage] >= 0.9, and at most 0.9 + 1/(n+1) above it
+    assert 0.895 <= hits.mean() <= 0.9 + 1 / 501 + 0.005
+    assert hits.min() > 0.85 and hits.max() < 0.95
+
+
+def test_too_few_calibration_points_give_an_infinite_interval():
+    q = fit_scale(np.array([0.1, 0.2, 0.3]), 0.9)  # ceil(4 x 0.9) = 4 > 3
+    assert q.quantile == np.inf and q.n_calibration == 3
+    with pytest.raises(ValueError, match="expected a coverage in"):
+        fit_scale(np.ones(10), 1.0)
+    with pytest.raises(ValueError, match="at least 2 members"):
+        centre_and_scale(np.ones((1, 5)))
+
+
+def test_quartile_coverage_sees_where_the_spread_fails():
+    spread = np.arange(100.0)
+    hit = spread >= 50  # covered only where the spread is wide
+    assert spread_quartile_coverage(hit, spread) == (0.0, 100.0)
+
+
+def _aggregate(rng, n_cond, shift=0.0):
+    recs = []
+    for c in range(n_cond):
+        angle = float(5 + 10 * (c % 5))
+        members, truth = _exchangeable(rng, 6)
+        truth = truth[0] + shift
+        base = truth.min() - 5.0
+        recs += [make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
+                 make_record("cfd", c, 2.0, angle, [base] * 6, "baseline"),
+                 make_record("ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members[0].tolist(), n_members=4)]
+    return Aggregate(recs)
+
+
+def test_the_calibration_reads_the_validation_conditions_only(rng):
+    val = _aggregate(np.random.default_rng(1), 60)
+    held = _aggregate(np.random.default_rng(2), 40)
+    far = _aggregate(np.random.default_rng(2), 40, shift=1e4)  # held-out truths moved far away
+    a = calibrated_coverage_table(val, held, n_boot=50)
+    b = calibrated_coverage_table(val, far, n_boot=50)
+    assert a.rows[0][1] == b.rows[0][1] and a.rows[0][2] == 60 * 6  # the same q, from the 360 val trajectories
+    assert a.rows[0][-3].startswith(("8", "9", "100")) and b.rows[0][-3].startswith("0.0 %")
+    assert len(a.columns) == 3 + 4 + 3 and "deg" in a.columns[3]
+    assert calibrated_coverage_table(val, Aggregate([r for rs in held.by.values() for r in rs.values() if r.planner != "ens.expected_energy"])) is None
