@@ -86,7 +86,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.metrics import ssim_map
     from surrogates.cpu_kernels.channels_last import per_convolution_layout
-    from surrogates.networks.conv import aten_dispatch
+    from surrogates.cpu_kernels.channels_last import aten_dispatch
 
     rows: dict[str, list[float]] = {}
     for i in indices:

@@ -47,6 +47,7 @@ class ResizedSource(CheckpointSource):
         import torch
         import torch.nn.functional as F
 
+        from surrogates.cpu_kernels.channels_last import resize_trilinear
         from surrogates.networks.grown import base_fluid, masked_upsample
 
         t0 = time.perf_counter()
@@ -58,7 +59,7 @@ class ResizedSource(CheckpointSource):
         else:
             coarse = torch.from_numpy(self.pipeline.predict(speed, angle, None).velocity)[None, None]
         if self.mode.endswith("masked"):
-            out = masked_upsample(coarse, fluid, int(resolution))
+            out = masked_upsample(coarse, fluid, int(resolution), resize_trilinear)
         else:
             out = F.interpolate(coarse, size=(int(resolution),) * 3, mode="trilinear", align_corners=False)
         return out[0, 0].numpy(), time.perf_counter() - t0

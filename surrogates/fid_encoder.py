@@ -16,8 +16,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from .config import plain
+from .cpu_kernels.install import install_cpu_kernels
 from .networks.blocks import groups_for
-from .networks.conv import Conv3d
 
 
 class VolumeEncoder(nn.Module):
@@ -27,7 +27,7 @@ class VolumeEncoder(nn.Module):
         layers: list[nn.Module] = []
         c_in, c, r = 1, width, resolution
         while r > 4:
-            layers += [Conv3d(c_in, c, 4, stride=2, padding=1), nn.GroupNorm(groups_for(c), c), nn.SiLU()]
+            layers += [nn.Conv3d(c_in, c, 4, stride=2, padding=1), nn.GroupNorm(groups_for(c), c), nn.SiLU()]
             c_in, c, r = c, min(max_width, c * 2), r // 2
         self.net = nn.Sequential(*layers)
         self.channels = c_in
@@ -47,9 +47,9 @@ class VolumeDecoder(nn.Module):
         c, r = channels, 4
         while r < resolution:
             c2 = max(min_width, c // 2)
-            layers += [nn.Upsample(scale_factor=2, mode="nearest"), Conv3d(c, c2, 3, padding=1), nn.GroupNorm(groups_for(c2), c2), nn.SiLU()]
+            layers += [nn.Upsample(scale_factor=2, mode="nearest"), nn.Conv3d(c, c2, 3, padding=1), nn.GroupNorm(groups_for(c2), c2), nn.SiLU()]
             c, r = c2, r * 2
-        layers.append(Conv3d(c, 1, 3, padding=1))
+        layers.append(nn.Conv3d(c, 1, 3, padding=1))
         self.net = nn.Sequential(*layers)
 
     def forward(self, f: torch.Tensor) -> torch.Tensor:
@@ -64,6 +64,7 @@ class FIDEncoderModule(L.LightningModule):
         self.save_hyperparameters(plain({"resolution": resolution, "width": width, "max_width": max_width, "num_features": num_features, "lr": lr, "name": name}))
         self.encoder = VolumeEncoder(resolution, width, max_width, num_features)
         self.decoder = VolumeDecoder(resolution, self.encoder.channels, num_features)
+        install_cpu_kernels(self)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.decoder(self.encoder(x))

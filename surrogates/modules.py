@@ -25,6 +25,7 @@ from torchmetrics.image import PeakSignalNoiseRatio, StructuralSimilarityIndexMe
 from . import losses as Lf
 from .metrics import full_precision
 from .averaging import averaged_copy
+from .cpu_kernels.install import install_cpu_kernels
 from .config import instantiate_safe, plain
 from .gan_options import DEFAULT_LOSS, check_options  # noqa: F401  (DEFAULT_LOSS: the loss terms and their defaults)
 from .perceptual import build_perceptual
@@ -86,6 +87,7 @@ class GANModule(L.LightningModule):
         self.ema = averaged_copy(self.generator, ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)
         self.perceptual = build_perceptual(loss) if loss["perceptual"] > 0 else None  # the backbone loads when fitting starts
         self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
+        install_cpu_kernels(self)  # float32 CPU inference takes them; training and GPUs never do
         metrics = MetricCollection(
             {
                 "mse": MeanSquaredError(),

@@ -11,7 +11,10 @@ from torch.profiler import profile
 
 from surrogates.networks.blocks import OutputHead, UpBlock
 from surrogates.cpu_kernels.channels_last import CHANNELS_LAST, ChannelsLastSequential, group_norm_channels_last, group_norm_coefficients, per_convolution_layout
-from surrogates.networks.conv import Conv3d, aten_dispatch
+from surrogates.cpu_kernels.channels_last import aten_dispatch
+from surrogates.cpu_kernels.install import install_cpu_kernels
+
+Conv3d = nn.Conv3d
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,7 +55,7 @@ def _ref(module, *args):
 @pytest.mark.parametrize("cin,cout,film", [(16, 8, True), (8, 8, False), (32, 16, True)])
 def test_upblock_inference_matches_its_plain_forward(cin, cout, film):
     torch.manual_seed(1)
-    blk = UpBlock(cin, cout, dims=3, embed_dim=12 if film else None).eval()
+    blk = install_cpu_kernels(UpBlock(cin, cout, dims=3, embed_dim=12 if film else None).eval())
     if film:
         nn.init.normal_(blk.film.proj.weight, std=0.3)  # a FiLM that modulates, not the zero init
     with torch.no_grad():
@@ -79,13 +82,13 @@ def test_upblock_inference_matches_its_plain_forward(cin, cout, film):
 
 def test_sequential_head_matches_and_falls_back():
     torch.manual_seed(2)
-    head = ChannelsLastSequential(Conv3d(9, 8, 3, padding=1), nn.GroupNorm(4, 8), nn.SiLU(), Conv3d(8, 1, 3, padding=1))
+    head = install_cpu_kernels(ChannelsLastSequential(Conv3d(9, 8, 3, padding=1), nn.GroupNorm(4, 8), nn.SiLU(), Conv3d(8, 1, 3, padding=1)))
     x = torch.randn(1, 9, 16, 16, 16) * 4 + 60
     want = _ref(head, x)
     with torch.no_grad():
         got = head(x)
     assert got.is_contiguous() and (got.double() - want).abs().max() < 1e-4
-    out = OutputHead(8)
+    out = install_cpu_kernels(OutputHead(8))
     assert set(out.state_dict()) == {"0.weight", "0.bias", "2.weight", "2.bias"}  # the old Sequential's keys
     y = torch.randn(1, 8, 12, 12, 12)
     with torch.no_grad():
@@ -99,7 +102,7 @@ def test_sequential_head_matches_and_falls_back():
 
 def test_training_keeps_the_plain_path():
     torch.manual_seed(3)
-    blk = UpBlock(8, 8, dims=3, embed_dim=4)
+    blk = install_cpu_kernels(UpBlock(8, 8, dims=3, embed_dim=4))
     x = torch.randn(1, 8, 6, 6, 6, requires_grad=True)
     out = blk(x, torch.randn(1, 4))
     out.square().sum().backward()
@@ -191,7 +194,7 @@ def test_cross_attention_takes_numba_only_in_float32_inference():
     from surrogates.networks.blocks import CrossAttention
 
     torch.manual_seed(0)
-    att = CrossAttention(16, 32, heads=4)
+    att = install_cpu_kernels(CrossAttention(16, 32, heads=4))
     nn.init.normal_(att.out.weight)  # zero-initialised: the attention would not show
     x, tokens = torch.randn(1, 16, 8, 8, 8), torch.randn(1, 40, 32)
     with torch.no_grad():

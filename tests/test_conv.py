@@ -1,4 +1,5 @@
-"""surrogates.networks.conv.Conv3d: oneDNN, channels-last, in CPU inference; nothing else changed."""
+"""The 3D convolution kernel (surrogates.cpu_kernels.install.conv3d_forward): oneDNN, channels-last,
+in CPU inference once installed; nothing else changed."""
 
 from pathlib import Path
 
@@ -7,7 +8,8 @@ import torch
 from torch import nn
 from torch.profiler import profile
 
-from surrogates.networks.conv import Conv3d, aten_dispatch
+from surrogates.cpu_kernels.channels_last import aten_dispatch
+from surrogates.cpu_kernels.install import install_cpu_kernels
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -15,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _pair(cin, cout, k, **kw):
     torch.manual_seed(0)
     ref = nn.Conv3d(cin, cout, k, **kw)
-    ours = Conv3d(cin, cout, k, **kw)
+    ours = install_cpu_kernels(nn.Conv3d(cin, cout, k, **kw))
     ours.load_state_dict(ref.state_dict())  # the same keys
     return ref, ours
 
@@ -41,12 +43,13 @@ def test_inference_matches_nn_conv3d_and_avoids_the_reference_kernel(cin, cout, 
 
 
 def test_aten_dispatch_restores_atens_choice():
-    _, ours = _pair(16, 8, 3, padding=1)
+    ref, ours = _pair(16, 8, 3, padding=1)
     x = torch.randn(1, 16, 32, 32, 32)  # 1 x 16 x 32 x 32 = 16384 < 20480: ATen's reference kernel
     with torch.no_grad(), aten_dispatch():
         assert "aten::slow_conv3d_forward" in _kernels(lambda: ours(x))
     with torch.no_grad():
         assert "aten::slow_conv3d_forward" not in _kernels(lambda: ours(x))
+        assert "aten::slow_conv3d_forward" in _kernels(lambda: ref(x))  # the plain module: ATen's choice
 
 
 def test_training_and_autocast_keep_atens_path():

@@ -107,3 +107,22 @@ def test_plain_torch_rows_get_their_own_cache_keys():
     with kernels(False):
         plain = CheckpointSource(*args).fingerprint
     assert plain == fast + "-plain-torch"
+
+
+def test_installed_kernels_survive_a_deep_copy_and_leave_the_state_dict_alone():
+    import copy
+
+    from surrogates.cpu_kernels.install import install_cpu_kernels
+    from surrogates.networks.blocks import OutputHead, UpBlock
+
+    torch.manual_seed(0)
+    plain = torch.nn.Sequential(UpBlock(8, 8, dims=3, embed_dim=None), OutputHead(8))
+    keys = list(plain.state_dict())
+    fast = install_cpu_kernels(copy.deepcopy(plain))
+    assert list(fast.state_dict()) == keys and "forward" not in vars(plain[0])
+    twin = copy.deepcopy(fast)  # the weight average is a deep copy
+    assert twin[0].forward.__self__ is twin[0] and twin[1].forward.__self__ is twin[1]
+    x = torch.randn(1, 8, 8, 8, 8)
+    with torch.no_grad():
+        a, b, c = plain(x), fast(x), twin(x)
+    assert torch.equal(b, c) and float((a - b).abs().max()) < 1e-4

@@ -22,15 +22,15 @@ def _write(tmp_path, rec):
 def test_a_written_split_reads_back_the_same_indices(tmp_path):
     split = split_conditions(SPEED, ANGLE, (0.5, 0.25, 0.25), seed=3)
     got = read_split_file(_write(tmp_path, split_record(SPEED, ANGLE, split)), SPEED, ANGLE)
-    for name in ("train", "val", "test"):
-        assert np.array_equal(getattr(got, name), getattr(split, name))
+    for i, name in enumerate(("train", "val", "test")):
+        assert np.array_equal(got[i], getattr(split, name))
 
 
 def test_a_grown_dataset_keeps_the_old_labels(tmp_path):
     old = {"train": [[1, 0], [2, 0]], "val": [[1, 30]], "test": [[2, 30]]}
     grown = {k: v + ([[3, 0]] if k == "train" else [[3, 30]] if k == "test" else []) for k, v in old.items()}
-    s = read_split_file(_write(tmp_path, grown), SPEED, ANGLE)
-    assert s.train.tolist() == [0, 2, 4] and s.val.tolist() == [1] and s.test.tolist() == [3, 5]
+    train, val, test = read_split_file(_write(tmp_path, grown), SPEED, ANGLE)
+    assert train.tolist() == [0, 2, 4] and val.tolist() == [1] and test.tolist() == [3, 5]
 
 
 @pytest.mark.parametrize("rec, match", [

@@ -38,3 +38,20 @@ def test_the_rules_see_what_they_check(tmp_path):
     # the walk covers every package and the top-level scripts, so a rule cannot pass by seeing nothing
     seen = {p.parts[0] for p in _python_files()}
     assert {"surrogates", "planning", "evaluation", "benchmarks", "studies", "tests", "train.py", "evaluate.py"} <= seen
+
+
+def test_the_networks_are_plain_torch():
+    """The CPU kernels are swapped in at build time (surrogates.cpu_kernels.install): no network
+    module imports them, or numba."""
+    offenders = []
+    for p in (ROOT / "surrogates" / "networks").rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                name = ("." * node.level) + (node.module or "")
+            elif isinstance(node, ast.Import):
+                name = ",".join(a.name for a in node.names)
+            else:
+                continue
+            if "cpu_kernels" in name or "numba" in name:
+                offenders.append(f"{p.name}: {name}")
+    assert not offenders, offenders

@@ -3,7 +3,9 @@ forward (and SSIM's filters) in float32 inference on a CPU, with the same number
 rounding. Modules: ``channels_last`` (convolution blocks kept channels-last, GroupNorm
 statistics, the one-channel output convolution, x2 resize), ``subpixel`` (a convolution of an
 upsampled field folded into the low-resolution one), ``attention`` (narrow-head attention),
-``separable`` (SSIM's Gaussian filter and map).
+``separable`` (SSIM's Gaussian filter and map). ``surrogates/networks/`` is plain torch:
+``install.install_cpu_kernels`` swaps the kernels into a built model (every Lightning module of
+the project calls it when it is built), leaving its parameters and state-dict keys as they are.
 
 **One switch** turns every one of them off, so the models run their plain torch forward and SSIM
 its torch filters: ``eval.cpu_kernels=false`` for ``evaluate.py``, the environment variable

@@ -1,6 +1,6 @@
 """Float32 CPU inference of the 3D generators' blocks in the channels-last layout.
 
-:class:`~surrogates.networks.conv.Conv3d` runs oneDNN in the channels-last layout, but alone it
+:func:`surrogates.cpu_kernels.install.conv3d_forward` runs oneDNN in the channels-last layout, but alone it
 converts every input to that layout and every output back, because ATen's channels-last
 GroupNorm loses precision (below). At 64^3 the shipped PatchGAN spent a fifth of its prediction
 in those copies (cProfile, 2-core AMD EPYC, one thread). Here a whole upsampling block, or an
@@ -179,20 +179,26 @@ class ChannelsLastSequential(nn.Sequential):
     it is given: ATen's kernel channels-first, :func:`group_norm_channels_last` channels-last."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        conv = next((m for m in self if isinstance(m, nn.Conv3d)), None)
-        known = all(isinstance(m, (nn.Conv3d, nn.GroupNorm, nn.SiLU)) for m in self)
-        if conv is None or not known or not block_takes_channels_last(x, conv.weight):
-            return super().forward(x)
-        for m in self:
-            if is_conv3_to_one(m):
-                x = conv3_to_one(m, x)
-            elif isinstance(m, nn.Conv3d):
-                x = conv_channels_last(m, x)
-            elif isinstance(m, nn.GroupNorm):
-                x = group_norm_channels_last(x, m) if not x.is_contiguous() else m(x)
-            else:
-                x = F.silu(x, inplace=True)
-        return x.contiguous()
+        return channels_last_sequential_forward(self, x)
+
+
+def channels_last_sequential_forward(self: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """The forward of :class:`ChannelsLastSequential`, for any ``nn.Sequential`` (the generators'
+    output heads take it through ``install_cpu_kernels``)."""
+    conv = next((m for m in self if isinstance(m, nn.Conv3d)), None)
+    known = all(isinstance(m, (nn.Conv3d, nn.GroupNorm, nn.SiLU)) for m in self)
+    if conv is None or not known or not block_takes_channels_last(x, conv.weight):
+        return nn.Sequential.forward(self, x)
+    for m in self:
+        if is_conv3_to_one(m):
+            x = conv3_to_one(m, x)
+        elif isinstance(m, nn.Conv3d):
+            x = conv_channels_last(m, x)
+        elif isinstance(m, nn.GroupNorm):
+            x = group_norm_channels_last(x, m) if not x.is_contiguous() else m(x)
+        else:
+            x = F.silu(x, inplace=True)
+    return x.contiguous()
 
 
 @njit(cache=True)

@@ -83,7 +83,7 @@ def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
     if get("split_file"):
         from .split_file import read_split_file
 
-        return read_split_file(get("split_file"), speed, angle)
+        return Split(*read_split_file(get("split_file"), speed, angle))
     split = split_conditions(speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle"))
     mc = get("max_conditions")
     if mc:

@@ -17,12 +17,10 @@ def _key(speed: float, angle: float) -> tuple[float, float]:
     return (round(float(speed), 3), round(float(angle), 3))
 
 
-def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray):
-    """The :class:`~surrogates.data.datamodule.Split` of a dataset's conditions (``speed``,
-    ``angle`` (N,)) that ``path`` records. ValueError naming the file when it lists a condition
-    twice, lists one the dataset lacks, or leaves one of the dataset's conditions out."""
-    from .datamodule import Split
-
+def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(train, val, test) index arrays of a dataset's conditions (``speed``, ``angle`` (N,)) that
+    ``path`` records. ValueError naming the file when it lists a condition twice, lists one the
+    dataset lacks, or leaves one of the dataset's conditions out."""
     path = Path(path)
     try:
         rec = json.loads(path.read_text())
@@ -50,8 +48,7 @@ def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray):
     missing = sorted(set(label) - set(keys))
     if missing:
         raise ValueError(f"{path}: lists {len(missing)} conditions the dataset lacks (first: U={missing[0][0]:g} m/s, {missing[0][1]:g} deg)")
-    idx = {name: np.array([i for i, k in enumerate(keys) if label[k] == name], int) for name in SPLITS}
-    return Split(idx["train"], idx["val"], idx["test"])
+    return tuple(np.array([i for i, k in enumerate(keys) if label[k] == name], int) for name in SPLITS)
 
 
 def split_record(speed: np.ndarray, angle: np.ndarray, split) -> dict:

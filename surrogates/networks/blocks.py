@@ -4,7 +4,8 @@ Attention is computed with ``torch.nn.functional.scaled_dot_product_attention``,
 on CPU and GPU uses fused kernels that never materialise the (tokens x tokens) matrix; the paper's
 2D3DGAN-SA needed 25.7 GB for that matrix at 32^3 tokens. In float32 CPU inference the
 cross-attention's narrow heads take a numba kernel instead (:mod:`surrogates.cpu_kernels.attention`), which keeps
-one query's row of scores at a time.
+one query's row of scores at a time. This package is plain torch: the CPU kernels are swapped into
+a built model by :func:`surrogates.cpu_kernels.install.install_cpu_kernels`.
 """
 
 from __future__ import annotations
@@ -16,11 +17,6 @@ import torch.nn.functional as F
 from torch import nn
 from torch.nn.utils.parametrizations import spectral_norm
 
-from ..cpu_kernels.channels_last import CHANNELS_LAST, ChannelsLastSequential, block_takes_channels_last, conv_channels_last, group_norm_channels_last, group_norm_coefficients, scale_shift
-from ..cpu_kernels.attention import attention as numba_attention
-from ..cpu_kernels.attention import takes_numba_attention
-from .conv import Conv3d
-from ..cpu_kernels.subpixel import add_upsampled_, conv_of_upsampled, folds
 
 SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to about [-1, 1]
 ANGLE_SCALE = 30.0  # deg
@@ -112,6 +108,7 @@ class CrossAttention(nn.Module):
         self.out = nn.Linear(channels, channels)
         nn.init.zeros_(self.out.weight)
         nn.init.zeros_(self.out.bias)
+        self.attend = F.scaled_dot_product_attention  # (q, k, v) -> out; the CPU kernels may swap in a faster one
 
     def forward(self, x: torch.Tensor, tokens: torch.Tensor) -> torch.Tensor:
         B, C = x.shape[:2]
@@ -121,8 +118,7 @@ class CrossAttention(nn.Module):
         k, v = self.kv(tokens).chunk(2, dim=-1)
         k = k.reshape(B, -1, h, C // h).transpose(1, 2)
         v = v.reshape(B, -1, h, C // h).transpose(1, 2)
-        attend = numba_attention if takes_numba_attention(q) else F.scaled_dot_product_attention
-        out = attend(q, k, v).transpose(1, 2).reshape(B, -1, C)
+        out = self.attend(q, k, v).transpose(1, 2).reshape(B, -1, C)
         return x + self.out(out).transpose(1, 2).view_as(x)
 
 
@@ -135,7 +131,7 @@ class UpBlock(nn.Module):
 
     def __init__(self, cin: int, cout: int, dims: int = 3, embed_dim: int | None = None):
         super().__init__()
-        Conv = Conv3d if dims == 3 else nn.Conv2d
+        Conv = nn.Conv3d if dims == 3 else nn.Conv2d
         self.dims = dims
         self.conv1 = Conv(cin, cout, 3, padding=1)
         self.norm1 = nn.GroupNorm(groups_for(cout), cout)
@@ -145,8 +141,6 @@ class UpBlock(nn.Module):
         self.film = FiLM(embed_dim, cout) if embed_dim else None
 
     def forward(self, x: torch.Tensor, e: torch.Tensor | None = None) -> torch.Tensor:
-        if self.dims == 3 and block_takes_channels_last(x, self.conv1.weight):
-            return self._forward_channels_last(x, e).contiguous()
         x = F.interpolate(x, scale_factor=2, mode="nearest")
         h = F.silu(self.norm1(self.conv1(x)))
         h = self.norm2(self.conv2(h))
@@ -154,38 +148,14 @@ class UpBlock(nn.Module):
             h = self.film(h, e)
         return F.silu(h + self.skip(x))
 
-    def _forward_channels_last(self, x: torch.Tensor, e: torch.Tensor | None) -> torch.Tensor:
-        """The same maths in float32 CPU inference, channels-last throughout
-        (:mod:`surrogates.cpu_kernels.channels_last`); the second norm and FiLM fold into one
-        per-channel scale and shift."""
-        x = x.contiguous(memory_format=CHANNELS_LAST)
-        # both paths from the upsampled volume run at the low resolution when they can: the
-        # first convolution folded (.subpixel), the 1x1 skip before the upsampling it commutes with
-        low = folds(self.conv1)
-        if low:
-            h = conv_of_upsampled(self.conv1, x)
-        else:
-            x = F.interpolate(x, scale_factor=2, mode="nearest")
-            h = conv_channels_last(self.conv1, x)
-        h = F.silu(group_norm_channels_last(h, self.norm1), inplace=True)
-        h = conv_channels_last(self.conv2, h)
-        scale, shift = group_norm_coefficients(h, self.norm2)
-        if self.film is not None:
-            gamma, beta = (u.double() for u in self.film.proj(e).chunk(2, dim=1))
-            scale, shift = scale * (1 + gamma), shift * (1 + gamma) + beta
-        skip = x if isinstance(self.skip, nn.Identity) else conv_channels_last(self.skip, x)
-        h = scale_shift(h, scale, shift)
-        h = add_upsampled_(h, skip) if low else h.add_(skip)
-        return F.silu(h, inplace=True)
 
-
-class OutputHead(ChannelsLastSequential):
+class OutputHead(nn.Sequential):
     """GroupNorm, SiLU, then a 3x3x3 convolution to ``cout`` channels: a generator's last layers,
     (B, C, D, H, W) -> (B, cout, D, H, W). State-dict keys ``0.*`` (norm) and ``2.*`` (conv), as
     the ``nn.Sequential`` it replaced."""
 
     def __init__(self, channels: int, cout: int = 1):
-        super().__init__(nn.GroupNorm(groups_for(channels), channels), nn.SiLU(), Conv3d(channels, cout, 3, padding=1))
+        super().__init__(nn.GroupNorm(groups_for(channels), channels), nn.SiLU(), nn.Conv3d(channels, cout, 3, padding=1))
 
 
 class SliceEncoder(nn.Module):

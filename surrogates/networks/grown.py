@@ -33,8 +33,6 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..cpu_kernels.channels_last import ChannelsLastSequential, block_takes_channels_last, resize_trilinear, upsample2_channels_last
-from .conv import Conv3d
 from .blocks import groups_for
 from .patchgan import PatchGANGenerator
 
@@ -45,12 +43,17 @@ def base_fluid(solid: torch.Tensor) -> torch.Tensor:
     return 1.0 - F.max_pool3d(torch.as_tensor(solid, dtype=torch.float32)[None, None], 2)
 
 
-def masked_upsample(x: torch.Tensor, fluid: torch.Tensor, size: int) -> torch.Tensor:
+def trilinear(x: torch.Tensor, size: int) -> torch.Tensor:
+    """(B, C, r, r, r) -> (B, C, size, size, size), trilinear, align_corners False (the pipeline's resize)."""
+    return F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)
+
+
+def masked_upsample(x: torch.Tensor, fluid: torch.Tensor, size: int, resize=trilinear) -> torch.Tensor:
     """Trilinear resize of (B, C, r, r, r) to ``size``^3 without the solid voxels: ``up(x * fluid)
     / up(fluid)``, and plain ``up(x)`` where no fluid voxel contributes. fluid: (1, 1, r, r, r)."""
     fluid = fluid.to(x.dtype)
-    weight = resize_trilinear(fluid, size)
-    return torch.where(weight > 1e-6, resize_trilinear(x * fluid, size) / weight.clamp_min(1e-6), resize_trilinear(x, size))
+    weight = resize(fluid, size)
+    return torch.where(weight > 1e-6, resize(x * fluid, size) / weight.clamp_min(1e-6), resize(x, size))
 
 
 class GrownPatchGANGenerator(nn.Module):
@@ -72,12 +75,13 @@ class GrownPatchGANGenerator(nn.Module):
         if not self.train_base:
             self.base.requires_grad_(False)
         c = self.base.out[-1].in_channels
-        self.head = ChannelsLastSequential(
-            Conv3d(c + 1, head_channels, 3, padding=1),
+        self.head = nn.Sequential(
+            nn.Conv3d(c + 1, head_channels, 3, padding=1),
             nn.GroupNorm(groups_for(head_channels), head_channels),
             nn.SiLU(),
-            Conv3d(head_channels, 1, 3, padding=1),
+            nn.Conv3d(head_channels, 1, 3, padding=1),
         )
+        self.resize = trilinear  # (x, size) -> x at size^3; the CPU kernels may swap in a faster one
         nn.init.zeros_(self.head[-1].weight)
         nn.init.zeros_(self.head[-1].bias)
 
@@ -96,7 +100,11 @@ class GrownPatchGANGenerator(nn.Module):
         self.fluid.copy_(base_fluid(solid))
 
     def _up(self, x: torch.Tensor) -> torch.Tensor:
-        return resize_trilinear(x, self.resolution)
+        return self.resize(x, self.resolution)
+
+    def head_input(self, f: torch.Tensor, coarse_up: torch.Tensor) -> torch.Tensor:
+        """[up(f), up(coarse)] along channels: (B, C + 1, R, R, R)."""
+        return torch.cat([self._up(f), coarse_up], 1)
 
     def _to_base(self, s: torch.Tensor) -> torch.Tensor:
         if s.shape[-1] == self.base_resolution:
@@ -113,9 +121,5 @@ class GrownPatchGANGenerator(nn.Module):
             f = self.base.features(self._to_base(horizontal), self._to_base(vertical), speed, angle, z)
             coarse = self.base.out(f)
         # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
-        coarse_up = masked_upsample(coarse, self.fluid, self.resolution) if self.masked_resize else self._up(coarse)
-        if block_takes_channels_last(f, self.head[0].weight):  # f is at base_resolution = resolution / 2
-            up = upsample2_channels_last([f], append=coarse_up)  # the head's input, already channels-last
-        else:
-            up = torch.cat([self._up(f), coarse_up], 1)
-        return 1.0 + coarse_up + self.head(up)
+        coarse_up = masked_upsample(coarse, self.fluid, self.resolution, self.resize) if self.masked_resize else self._up(coarse)
+        return 1.0 + coarse_up + self.head(self.head_input(f, coarse_up))

@@ -14,7 +14,6 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .conv import Conv3d
 from .blocks import (
     ConditionEmbedding,
     CrossAttention,
@@ -60,7 +59,7 @@ class PatchGANGenerator(nn.Module):
         # Kept small: cat -> bottleneck -> start_channels x 4^3, then a 1x1x1 convolution widens
         # it to base_channels (a plain cat -> 256 x 4^3 linear would hold most of the network).
         self.project = nn.Sequential(nn.Linear(cat, bottleneck_dim), nn.SiLU(), nn.Linear(bottleneck_dim, start_channels * 64))
-        self.widen = Conv3d(start_channels, base_channels, 1)
+        self.widen = nn.Conv3d(start_channels, base_channels, 1)
         self.start_channels = start_channels
         chans = [max(min_channels, base_channels >> k) for k in range(n + 1)]
         self.blocks = nn.ModuleList(
@@ -103,14 +102,14 @@ class PatchDiscriminator3D(nn.Module):
         self.attention_index = None
         res = resolution
         for i in range(n):
-            mods.append(nn.Sequential(maybe_sn(Conv3d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2)))
+            mods.append(nn.Sequential(maybe_sn(nn.Conv3d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2)))
             res //= 2
             if self.attention_index is None and res <= attention_resolution:
                 self.attention_index = i
                 self.attention = SelfAttention(c, sn=spectral)
             prev, c = c, min(max_channels, c * 2)
         self.convs = nn.ModuleList(mods)
-        self.head = maybe_sn(Conv3d(prev, 1, 3, padding=1), spectral)
+        self.head = maybe_sn(nn.Conv3d(prev, 1, 3, padding=1), spectral)
 
     def forward(self, volume, speed, angle):
         B = volume.shape[0]
