@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 
 
-def data_card(path: str | Path, rebuild_command: str, split: dict | None = None) -> str:
+def data_card(path: str | Path, rebuild_command: str, split: dict | None = None,
+              how_run: str = "two cases at once on a 2-core AMD EPYC, often beside other jobs") -> str:
     """Markdown: source, solver and case settings, mesh sizes, convergence, wall time per
-    condition, the conditions, and (``split``) the train/val/test conditions of a training split."""
+    condition (``how_run``: on what and beside what the cases ran), the conditions, the files it
+    was merged from, and (``split``) the train/val/test conditions of a training split."""
     from ..dataset import load_dataset
 
     with load_dataset(path) as ds:
@@ -34,11 +36,12 @@ def data_card(path: str | Path, rebuild_command: str, split: dict | None = None)
         f"converged when every initial residual is below {case.get('residual')} (cap {case.get('max_iterations')} iterations).",
         f"* Convergence: every condition converged; {it.min()}-{it.max()} iterations (median {int(np.median(it))}); "
         f"the largest final initial residuals over all conditions: " + ", ".join(f"{k} {v:.4g}" for k, v in res.items()) + ".",
-        f"* Wall time per condition (solve, sampling and case set-up; two cases at once on a 2-core AMD EPYC, often beside other jobs): "
+        f"* Wall time per condition (solve, sampling and case set-up; {how_run}): "
         f"{wall.min():.0f}-{wall.max():.0f} s, median {np.median(wall):.0f} s; {restarted} of {n} started from a "
         "neighbouring speed's scaled fields; each heading's mesh is built once (blockMesh, snappyHexMesh, checkMesh) and not included.",
         f"* Bay: {meta.get('bay', '')}; voxels filled that way: {sum(c.get('filled_voxels') or 0 for c in conds)}.",
         f"* Left out: {', '.join(meta.get('left_out', [])) or 'none'}.",
+        *([f"* Merged (`python -m surrogates.data merge`) from: " + "; ".join(f"`{Path(m['file']).name}` ({m['conditions']} conditions)" for m in meta["merged_from"]) + "."] if meta.get("merged_from") else []),
         f"* Rebuild: `{rebuild_command}` (cases under `--cases`; a rerun resumes).",
         "* Velocity magnitude only, float16 (a rebuild without `--no-vectors` stores `velocity_vector` too).",
     ]
