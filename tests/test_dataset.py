@@ -145,3 +145,22 @@ def test_ensure_synthetic_rebuilds_files_of_an_older_generator(tiny_dataset, tmp
         f.attrs["source"] = "wakeset-csv"
     ensure_synthetic(other, 32, speeds="2.0", angles="0")
     assert load_dataset(other).n_conditions == 6 and not (tmp_path / "mine.wakeset-csv.h5").exists()
+
+
+def test_a_file_replaced_while_open_is_named_with_the_sample(tiny_dataset, tmp_path):
+    import shutil
+
+    from surrogates.data.dataset import DatasetError, load_dataset
+
+    p = tmp_path / "d.h5"
+    shutil.copy(tiny_dataset, p)
+    ds = load_dataset(p)
+    ds.velocity[0]  # the file is open
+    with open(p, "r+b") as fh:  # its chunks overwritten under the reader
+        size = fh.seek(0, 2)
+        fh.seek(size // 2)
+        fh.write(b"\x00" * (size // 2 - 16))
+    with pytest.raises(DatasetError, match=r"d\.h5: velocity\[\d\] could not be read .*replaced or truncated"):
+        for i in range(len(ds)):
+            ds.velocity[i]
+    ds.close()

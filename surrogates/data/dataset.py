@@ -56,7 +56,11 @@ class VelocityView:
         i = int(i)
         if not -n <= i < n:
             raise IndexError(f"{self._ds.path}: key '{self._key}': index {i} outside 0..{n - 1}")
-        arr = np.asarray(self._ds._file()[self._key][i % n], dtype=np.float32)
+        try:
+            arr = np.asarray(self._ds._file()[self._key][i % n], dtype=np.float32)
+        except OSError as exc:  # HDF5's own words name neither the file nor the sample
+            raise DatasetError(f"{self._ds.path}: {self._key}[{i % n}] could not be read ({exc}); "
+                               "was the file replaced or truncated while it was open?") from exc
         if not np.isfinite(arr).all():
             bad = int((~np.isfinite(arr)).sum())
             raise _err(self._ds.path, f"{self._key}[{i % n}]", "finite values (no NaN or inf)", f"{bad} non-finite values")
