@@ -182,3 +182,16 @@ def test_hyperparameters_declaring_a_huge_network_are_refused_before_it_is_built
     torch.save(ck, bad)
     with pytest.raises(CheckpointError, match=r"declare a VolumeGAN of [\d,]+ MiB, but the file stores 16.\d MiB"):
         load_module(bad)
+
+
+def test_shipped_files_of_one_model_are_told_apart_by_their_folder(tmp_path):
+    import shutil
+
+    from evaluation.score.selection import checkpoint_sources
+
+    root = Path(__file__).resolve().parents[1] / "checkpoints"
+    for folder in ("patchgan", "patchgan_rans", "other"):
+        (tmp_path / folder).mkdir()
+        shutil.copy(root / "patchgan" / "model.ckpt", tmp_path / folder / "model.ckpt")
+    rows = checkpoint_sources([str(tmp_path / f / "model.ckpt") for f in ("patchgan", "patchgan_rans", "other")], str(root / "slice2d" / "model.ckpt"))
+    assert [r.name for r in rows] == ["patchgan", "patchgan_rans", "patchgan_other"]

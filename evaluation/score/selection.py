@@ -45,10 +45,15 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: st
     runs = {n: {Path(p).resolve().parent.parent for p, m in zip(paths, names) if m == n} for n in set(names)}
     full = []
     for p, n in zip(paths, names):
+        stems = [Path(q).stem for q, m in zip(paths, names) if m == n]
         if names.count(n) == 1:
             full.append(n)
-        elif len(runs[n]) == 1:
+        elif len(runs[n]) == 1 and stems.count(Path(p).stem) == 1:
             full.append(f"{n}_{Path(p).stem}")
+        elif len(runs[n]) == 1:
+            # shipped files side by side (checkpoints/<folder>/model.ckpt): the folder tells them apart
+            folder = Path(p).resolve().parent.name
+            full.append(folder if folder.startswith(n) else f"{n}_{folder}")
         else:
             full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
     return [CheckpointSource(check_name(n, f"{p}: row name"), slice_ckpt, p, device, precision=precision) for n, p in zip(full, paths)]
