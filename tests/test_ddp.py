@@ -24,7 +24,8 @@ def test_train_ddp_two_cpu_processes(small_dataset, tmp_path, model):
     log = out.stdout + out.stderr
     assert out.returncode == 0, log[-3000:]
     for rank in (0, 1):
-        assert f"rank {rank} of 2 finished training {model}" in log, log[-3000:]
+        assert f"[rank {rank}] finished training {model} (2 ranks)" in log, log[-3000:]
+    assert log.count(f"training {model} at 32^3") == 1, log[-3000:]  # said once, by rank zero
     ckpts = list((tmp_path / "outputs" / "train" / model).glob("*/checkpoints/last.ckpt"))
     assert len(ckpts) == 1, ckpts
     pngs = list((tmp_path / "outputs" / "train" / model).rglob("val_slices/*.png"))
