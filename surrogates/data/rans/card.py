@@ -41,7 +41,7 @@ def data_card(path: str | Path, rebuild_command: str, split: dict | None = None,
         "neighbouring speed's scaled fields; each heading's mesh is built once (blockMesh, snappyHexMesh, checkMesh) and not included.",
         f"* Bay: {meta.get('bay', '')}; voxels filled that way: {sum(c.get('filled_voxels') or 0 for c in conds)}.",
         f"* Left out: {', '.join(meta.get('left_out', [])) or 'none'}.",
-        *([f"* Merged (`python -m surrogates.data merge`) from: " + "; ".join(f"`{Path(m['file']).name}` ({m['conditions']} conditions)" for m in meta["merged_from"]) + "."] if meta.get("merged_from") else []),
+        *(["* Merged (`python -m surrogates.data merge`) from: " + "; ".join(f"`{Path(m['file']).name}` ({m['conditions']} conditions)" for m in meta["merged_from"]) + "."] if meta.get("merged_from") else []),
         f"* Rebuild: `{rebuild_command}` (cases under `--cases`; a rerun resumes).",
         "* Velocity magnitude only, float16 (a rebuild without `--no-vectors` stores `velocity_vector` too).",
     ]
