@@ -21,20 +21,22 @@ RANGE = (0.05, 0.95)
 
 def spread_and_regret(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> dict[str, np.ndarray] | None:
     """(n, K) arrays of an ensemble row: spread %, regret %, and whether the truth is covered."""
-    conds = [c for c, k in zip(agg.conditions, mask if mask is not None else np.ones(len(agg.conditions), bool)) if k]
-    recs = [agg.by[planner][c] for c in conds]
-    if not recs or any(r.member_energy_j is None for r in recs):
+    got = member_energies(agg, planner, mask)
+    if got is None:
         return None
-    members = np.array([r.member_energy_j for r in recs], float)  # (n, M, K)
+    members, true = got  # (n, M, K), (n, K)
     lo, hi = np.quantile(members, RANGE[0], axis=1), np.quantile(members, RANGE[1], axis=1)
-    true = np.array([r.energy_j for r in recs], float)
-    cfd = np.array([agg.by["cfd"][c].energy_j for c in conds], float)
+    cfd = np.array([agg.by["cfd"][c].energy_j for c in _conditions(agg, mask)], float)
     return {
         "spread": 100 * (hi - lo) / members.mean(1),
         "regret": 100 * (true - cfd) / cfd,
         "covered": (true >= lo) & (true <= hi),
-        "members": np.full(len(recs), members.shape[1]),
+        "members": np.full(len(true), members.shape[1]),
     }
+
+
+def _conditions(agg: Aggregate, mask: np.ndarray | None) -> list[int]:
+    return [c for c, k in zip(agg.conditions, mask if mask is not None else np.ones(len(agg.conditions), bool)) if k]
 
 
 def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0) -> Table | None:
@@ -53,12 +55,12 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
     return t
 
 
-def member_energies(agg: Aggregate, planner: str) -> tuple[np.ndarray, np.ndarray] | None:
+def member_energies(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """(members (n, M, K) J, true energy (n, K) J) of an ensemble row over the aggregate's
-    conditions, or None when the row has no member energies."""
+    conditions (those of ``mask``), or None when the row has no member energies."""
     if planner not in agg.by:
         return None
-    recs = [agg.by[planner][c] for c in agg.conditions]
+    recs = [agg.by[planner][c] for c in _conditions(agg, mask)]
     if not recs or any(r.member_energy_j is None for r in recs):
         return None
     return np.array([r.member_energy_j for r in recs], float), np.array([r.energy_j for r in recs], float)

@@ -15,13 +15,11 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from surrogates.data.ranges import condition_key as _key
+
 SPLITS = ("train", "val", "test", "unseen")
 HELD_OUT = ("test", "unseen")
 CONDITION_SETS = ("test", "train", "val", "all")
-
-
-def _key(speed: float, angle: float) -> tuple[float, float]:
-    return (round(float(speed), 3), round(float(angle), 3))
 
 
 @dataclass(frozen=True)

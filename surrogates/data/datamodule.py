@@ -22,6 +22,7 @@ from torch.utils.data import DataLoader, Dataset
 from .build import ensure_synthetic
 from .dataset import load_dataset
 from .slices import axis_slices
+from .split_file import read_split_file, split_record
 
 
 @dataclass(frozen=True)
@@ -81,8 +82,6 @@ def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
     thins every split evenly, for quick CPU runs on a big file)."""
     get = hparams.get if hasattr(hparams, "get") else lambda k, d=None: getattr(hparams, k, d)
     if get("split_file"):
-        from .split_file import read_split_file
-
         return Split(*read_split_file(get("split_file"), speed, angle))
     split = split_conditions(speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle"))
     mc = get("max_conditions")
@@ -96,8 +95,7 @@ def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
 def conditions_record(source: str, resolution: int, speed: np.ndarray, angle: np.ndarray, split: Split) -> dict:
     """Plain-container record of a run's conditions: ``{"source", "resolution", "train": [[U m/s,
     theta deg], ...], "val": [...], "test": [...]}`` (loads with ``weights_only=True``)."""
-    pairs = lambda idx: [[round(float(speed[i]), 4), round(float(angle[i]), 4)] for i in idx]  # noqa: E731
-    return {"source": str(source), "resolution": int(resolution), "train": pairs(split.train), "val": pairs(split.val), "test": pairs(split.test)}
+    return {"source": str(source), "resolution": int(resolution), **split_record(speed, angle, split)}
 
 
 class WakeVolumes(Dataset):

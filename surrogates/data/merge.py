@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .dataset import DatasetError, DatasetHeader, WakeDataset, dataset_fingerprint, load_dataset, write_dataset
+from .ranges import condition_key as _key
 
 
 @dataclass
@@ -33,10 +34,6 @@ class MergeReport:
                  + ", ".join(f"{n} of {p}" for p, n in self.per_file)]
         lines += [f"  duplicate: {d}" for d in self.duplicates]
         return "\n".join(lines)
-
-
-def _key(speed: float, angle: float) -> tuple[float, float]:
-    return (round(float(speed), 3), round(float(angle), 3))
 
 
 def _check_same_grid(first: WakeDataset, other: WakeDataset) -> None:

@@ -5,6 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 
+def condition_key(speed: float, angle: float) -> tuple[float, float]:
+    """(speed m/s, angle deg) rounded to 1e-3: one condition, whichever file or record it came from."""
+    return (round(float(speed), 3), round(float(angle), 3))
+
+
 def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple[np.ndarray, np.ndarray]:
     """All (speed, angle) pairs of two inclusive ``LO:HI:STEP`` ranges, speed-major order."""
     s = parse_range(speeds, "speeds")

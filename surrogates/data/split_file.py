@@ -10,11 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .ranges import condition_key as _key
+
 SPLITS = ("train", "val", "test")
-
-
-def _key(speed: float, angle: float) -> tuple[float, float]:
-    return (round(float(speed), 3), round(float(angle), 3))
 
 
 def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,6 +50,7 @@ def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> t
 
 
 def split_record(speed: np.ndarray, angle: np.ndarray, split) -> dict:
-    """The JSON-able form :func:`read_split_file` reads."""
+    """The JSON-able form :func:`read_split_file` reads (a checkpoint's conditions record holds
+    it too): ``{"train": [[U, theta], ...], "val": [...], "test": [...]}``."""
     pairs = lambda idx: [[round(float(speed[i]), 4), round(float(angle[i]), 4)] for i in idx]  # noqa: E731
     return {"train": pairs(split.train), "val": pairs(split.val), "test": pairs(split.test)}
