@@ -58,3 +58,26 @@ def test_batched_benefit_matches_one_resample_at_a_time(rng, with_ties):
     assert np.isnan(want).any() and np.isfinite(want).any()  # both kinds of resample occur
     np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
     np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], rtol=1e-12)
+
+
+def test_a_path_approximator_reads_as_energy_against_current_with_its_collision_share(rng):
+    """A trajectory row 12 % above current on its collision-free starts, a quarter of its
+    starts colliding at a far higher energy: the cell says +12 %, 25 % collide, never a benefit."""
+    recs = _records(rng, n_cond=20, K=8, shares={"good": 0.9})
+    for c in range(20):
+        cur = next(r for r in recs if r.planner == "current" and r.index == c).energy_j
+        e = 1.12 * cur
+        hit = [k % 4 == 0 for k in range(8)]
+        e = [1e6 if h else float(x) for h, x in zip(hit, e)]
+        recs.append(make_record("cfd_nn", c, 2.0, float(5 + 10 * (c % 5)), e, "trajectory", collision=hit, planned_cost_j=[float("nan")] * 8))
+    from evaluation.report.benefit import BenefitArrays, change_against_current
+
+    agg = Aggregate(recs)
+    assert change_against_current(BenefitArrays.of(agg, "cfd_nn", "energy_j", agg.bin_mask(None, None))) == pytest.approx(0.12, abs=1e-9)
+    head = headline_interval_table(agg, "synthetic", n_boot=200)
+    names = [r[0] for r in head.rows]
+    assert names.index("good") < names.index("cfd_nn") and any(n.startswith("— reference path approximators") for n in names)
+    cell = dict((r[0], r[-1]) for r in head.rows)["cfd_nn"]
+    assert cell.startswith("energy vs current +12.0 % [+12.0, +12.0]") and cell.endswith("; 25 % collide")
+    good = dict((r[0], r[-1]) for r in head.rows)["good"]
+    assert "energy vs current" not in good and good.endswith("]")

@@ -110,14 +110,15 @@ def bin_benefit(agg: Aggregate, planner: str, metric: str, mask: np.ndarray) -> 
     return BenefitArrays.of(agg, planner, metric, mask).benefit()
 
 
-def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0, statistic=None) -> np.ndarray:
     """(len(arrays), n_boot) bootstrap values of each row's benefit recovered (%, nan where
     undefined), paired: every resample draws the same conditions, and within each drawn
     condition the same starts, for every row (and so for ``current`` and ``cfd``).
 
     All resamples at once (:func:`batched_benefit`): the same values as :meth:`BenefitArrays.benefit`
     per resample to summation order (tested), 115 000 calls of it took 23 s of a 19-checkpoint
-    report."""
+    report. ``statistic``: another batched statistic of the same resamples (default
+    :func:`batched_benefit`; :func:`batched_change` for the path approximators)."""
     import zlib
 
     from evaluation.report.bootstrap import resample_distribution
@@ -127,7 +128,7 @@ def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0
     def stat(idx):  # idx (B, n): B resamples of the conditions
         # the starts' draw is a function of the conditions' draw: the same for every row
         starts = np.stack([np.random.default_rng(zlib.crc32(np.asarray(r, np.int64).tobytes())).integers(0, K, (len(r), K)) for r in idx])
-        return np.stack([100 * batched_benefit(a, idx, starts) for a in arrays])
+        return np.stack([100 * (statistic or batched_benefit)(a, idx, starts) for a in arrays])
 
     return resample_distribution(stat, n, n_boot, seed, vectorized=True).reshape(len(arrays), -1)
 
@@ -153,3 +154,23 @@ def batched_benefit(a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray
         spread = np.where(n_ok > 0, np.ptp(means, axis=1), 0.0)
     defined = (n_ok > 0) & (denom > 0) & (denom > noise_sigmas * se) & (denom > spread)
     return np.where(defined, ds.sum((1, 2)) / safe_n / np.where(defined, denom, 1.0), np.nan)
+
+
+def change_against_current(a: BenefitArrays) -> float:
+    """The row's mean ``metric`` over its collision-free trajectories against ``current``'s on
+    the same starts, as a fraction (+0.10: 10 % more energy than ``current``); nan when none is
+    collision-free. The figure the paper reports for its path approximators (CFD_NN: +9.96 to
+    +13.22 % energy), where a benefit recovered of minus hundreds of percent says the same less
+    readably."""
+    return float(batched_change(a, np.arange(a.cur.shape[0])[None], np.tile(np.arange(a.cur.shape[1]), (a.cur.shape[0], 1))[None])[0])
+
+
+def batched_change(a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """(B,) :func:`change_against_current` of B resamples (``conditions`` (B, m), ``starts``
+    (B, m, K), as :func:`batched_benefit`)."""
+    rows = np.asarray(conditions)[..., None]
+    cols = np.asarray(starts)
+    ok = a.ok[rows, cols]
+    cur = np.where(ok, a.cur[rows, cols], 0.0).sum((1, 2))
+    sur = np.where(ok, a.sur[rows, cols], 0.0).sum((1, 2))
+    return np.where(cur > 0, (sur - cur) / np.where(cur > 0, cur, 1.0), np.nan)

@@ -13,7 +13,7 @@ import itertools
 import numpy as np
 
 from evaluation.report.aggregate import Aggregate
-from evaluation.report.benefit import BenefitArrays, benefit_draws
+from evaluation.report.benefit import BenefitArrays, batched_change, benefit_draws, change_against_current
 from evaluation.report.bootstrap import interval_text, percentile_interval
 from evaluation.score.sources import TRAJECTORY
 from evaluation.report.table import Table
@@ -30,6 +30,21 @@ def fmt_interval(value: float, lo: float, hi: float, n_conditions: int | None = 
     why = "one condition" if n_conditions == 1 else "undefined in most resamples"
     iv = f" [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else f" [n/a: {why}]"
     return f"{value:.1f} %" + iv
+
+
+def fmt_change(value: float, lo: float, hi: float, collided: float) -> str:
+    """A path approximator's cell: energy against ``current`` (+: more) and its collision share."""
+    if not np.isfinite(value):
+        return f"n/a ({collided:.0f} % collide)"
+    iv = f" [{lo:+.1f}, {hi:+.1f}]" if np.isfinite(lo) else ""
+    return f"energy vs current {100 * value:+.1f} %{iv}; {collided:.0f} % collide"
+
+
+def change_with_intervals(agg: Aggregate, rows: list[str], mask: np.ndarray, metric: str = "energy_j", n_boot: int = 1000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(values (N,) fraction, draws (N, n_boot) %) of the rows' ``metric`` against ``current``
+    over ``mask``, on the benefit's paired resamples."""
+    arrays = [BenefitArrays.of(agg, r, metric, mask) for r in rows]
+    return np.array([change_against_current(a) for a in arrays]), benefit_draws(arrays, n_boot, seed, statistic=batched_change)
 
 
 def _columns(agg: Aggregate) -> list[tuple[str, np.ndarray]]:
@@ -49,26 +64,34 @@ def benefit_with_intervals(agg: Aggregate, rows: list[str], mask: np.ndarray, me
     return values, benefit_draws(arrays, n_boot, seed)
 
 
-def headline_interval_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0) -> Table:
-    """The lead table of summary.md (see the module)."""
+def headline_interval_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0, trust: dict | None = None) -> Table:
+    """The lead table of summary.md (see the module); ``trust`` (row -> :class:`evaluation.report.trust.Trust`)
+    adds a last column, the conditions where the row's calibrated interval clears ``current``."""
     fields, trajectories = _ordered_rows(agg)
     cols = _columns(agg)
     t = Table(
         f"Energy benefit recovered on {label} conditions, % [95 % interval: {n_boot} paired bootstrap resamples of conditions and of starts within them]; n/a: undefined (noise rule)",
-        ["row"] + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols],
+        ["row"] + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols] + (["trust (calibrated bound below current)"] if trust else []),
     )
-    rows = fields + trajectories
-    cells = {r: [] for r in rows}
+    cells = {r: [] for r in fields + trajectories}
     for _, m in cols:
-        values, draws = benefit_with_intervals(agg, rows, m, n_boot=n_boot, seed=seed)
-        for r, v, d in zip(rows, values, draws):
-            cells[r].append(fmt_interval(v, *percentile_interval(d), n_conditions=int(m.sum())))
+        if fields:
+            values, draws = benefit_with_intervals(agg, fields, m, n_boot=n_boot, seed=seed)
+            for r, v, d in zip(fields, values, draws):
+                cells[r].append(fmt_interval(v, *percentile_interval(d), n_conditions=int(m.sum())))
+        if trajectories:
+            values, draws = change_with_intervals(agg, trajectories, m, n_boot=n_boot, seed=seed)
+            for r, v, d in zip(trajectories, values, draws):
+                collided = 100 * float((~agg.valid(r, m)).mean())
+                cells[r].append(fmt_change(v, *percentile_interval(d), collided))
     for r in fields:
-        t.rows.append([r] + cells[r])
+        t.rows.append([r] + cells[r] + ([trust[r].summary() if r in trust else ""] if trust else []))
     if trajectories:
-        t.rows.append([RULE] + [""] * len(cols))
+        # a path approximator is rarely near cfd: its energy against current's reads better than
+        # a benefit recovered of minus thousands of percent (the paper's own figure for CFD_NN)
+        t.rows.append([RULE + " energy vs current (collision-free trajectories, 95 % interval) and collision share"] + [""] * (len(cols) + bool(trust)))
         for r in trajectories:
-            t.rows.append([r] + cells[r])
+            t.rows.append([r] + cells[r] + ([""] if trust else []))
     return t
 
 

@@ -29,3 +29,10 @@ CFD_LENGTH = "+2 to +8.5 %"
 CFD_TURBULENT = "+14 to +59 %"
 # Benefit recovered by the paper's surrogates in its hardest bin (4-5 m/s, 45-50 deg), energy
 SURROGATE_BENEFIT_HARDEST_BIN = "45-60 % (PatchGAN 44.9 %, 2D3DGAN-SA 47.1 % energy)"
+# The path approximators' energy against the current-only A* (table "Energy expenditure", all
+# 20 speed x angle cells). The text says CFD_NN spends 9.96-13.22 % more; in the table those are
+# Current_NN's figures, and CFD_NN is within a few percent of current (mostly below it).
+PATH_NN_ENERGY_VS_CURRENT = {
+    "cfd_nn": "-3.38 to +0.30 % (table; the text's +9.96 to +13.22 % is the table's Current_NN column)",
+    "current_nn": "+8.48 to +13.22 %",
+}

@@ -61,7 +61,15 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
 
         first = next(iter(groups))
         n_boot = int(ev.get("bootstrap", 1000))
-        tables["headline_intervals"] = headline_interval_table(agg, first, n_boot)
+        val = groups.get("in-distribution (val)")  # eval.compare_split=val: the calibration conditions
+        trust = {}
+        if val is not None:
+            from evaluation.report.trust import calibrated_trust, trust_table
+
+            trust = calibrated_trust(val, agg)
+            if trust:
+                tables["table_trust"] = trust_table(agg, trust)
+        tables["headline_intervals"] = headline_interval_table(agg, first, n_boot, trust=trust)
         paired = paired_difference_table(agg, first, n_boot)
         if paired is not None:
             tables["table_paired_differences"] = paired
@@ -70,7 +78,11 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         unc = uncertainty_table(agg, first, n_boot)
         if unc is not None:
             tables["table_ensemble_uncertainty"] = unc
-        val = groups.get("in-distribution (val)")  # eval.compare_split=val: the calibration conditions
+        from evaluation.report.regret_tail import regret_tail_table
+
+        tail = regret_tail_table(agg, first, n_boot)
+        if tail is not None:
+            tables["table_regret_tail"] = tail
         if val is not None:
             from evaluation.report.uncertainty import calibrated_coverage_table
 
@@ -136,8 +148,13 @@ def paper_comparison(agg) -> str:
     lines.append(f"| high-velocity cells, cfd vs current | {paper.CFD_HIGH_VELOCITY} | {min(finite(hv)):+.1f} % to {max(finite(hv)):+.1f} % over bins |")
     lines.append(f"| path length, cfd vs current | {paper.CFD_LENGTH} | {min(finite(ln)):+.1f} % to {max(finite(ln)):+.1f} % |")
     lines.append(f"| turbulent cells, cfd vs current | {paper.CFD_TURBULENT} | {min(finite(tu)):+.1f} % to {max(finite(tu)):+.1f} % |")
+    for s in agg.surrogates():
+        if agg.can_collide(s):
+            lines.append(path_approximator_line(agg, s))
     hi = agg.bin_mask(agg.bins.shape[0] - 1, agg.bins.shape[1] - 1)
     for s in agg.surrogates():
+        if agg.can_collide(s):
+            continue
         if not hi.any():
             break
         e = bin_benefit(agg, s, "energy_j", hi)
@@ -145,6 +162,21 @@ def paper_comparison(agg) -> str:
         fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else f"undefined ({b.reason})"  # noqa: E731
         lines.append(f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, {agg.bins.angle_label(agg.bins.shape[1] - 1)} | {paper.SURROGATE_BENEFIT_HARDEST_BIN} | energy {fmt(e)}, high-velocity {fmt(h)} |")
     return "\n".join(lines) + "\n"
+
+
+def path_approximator_line(agg, row: str) -> str:
+    """A path approximator's energy against ``current`` per angle bin, beside the paper's."""
+    from evaluation.report.benefit import BenefitArrays, change_against_current
+
+    cells = []
+    for ai in range(agg.bins.shape[1]):
+        m = agg.bin_mask(None, ai)
+        if m.any():
+            v = change_against_current(BenefitArrays.of(agg, row, "energy_j", m))
+            cells.append(f"{agg.bins.angle_label(ai)}: {100 * v:+.1f} %")
+    collided = 100 * float((~agg.valid(row, agg.bin_mask(None, None))).mean())
+    theirs = paper.PATH_NN_ENERGY_VS_CURRENT.get(row, "n/a")
+    return f"| {row} energy vs current (collision-free trajectories) | {theirs} | " + ", ".join(cells) + f"; {collided:.0f} % of trajectories collide |"
 
 
 def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "", context: dict | None = None, n_compare: int = 0) -> None:
@@ -179,7 +211,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_calibrated_coverage", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_calibrated_coverage", "table_trust", "table_regret_tail", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")
