@@ -145,6 +145,11 @@ class WakeDataModule(L.LightningDataModule):
 
     ``build_speeds`` / ``build_angles`` (inclusive LO:HI:STEP) say which conditions a missing file
     is built with; the default is the paper's 550. ``max_conditions`` thins every split evenly.
+
+    ``bootstrap``: bagging. An integer seeds a bootstrap resample of the training conditions (as
+    many draws as conditions, with replacement: about 63 % of them, some several times) that the
+    run trains on; validation and test are unchanged, and the checkpoint records the whole
+    training split as seen, so no condition it could have drawn counts as held out.
     """
 
     def __init__(
@@ -164,6 +169,7 @@ class WakeDataModule(L.LightningDataModule):
         build_angles: str = "0:50:5",
         max_conditions: int | None = None,
         split_file: str | None = None,
+        bootstrap: int | None = None,
     ):
         super().__init__()
         # plain lists, not Hydra's ListConfig, so checkpoints load with weights_only=True
@@ -217,8 +223,19 @@ class WakeDataModule(L.LightningDataModule):
             generator=torch.Generator().manual_seed(p.seed) if shuffle else None,
         )
 
+    def training_indices(self) -> np.ndarray:
+        """The training conditions' indices a run draws from: the split's, or its bootstrap resample."""
+        self.setup()
+        idx = np.asarray(self.split.train)
+        b = self.hparams.get("bootstrap")
+        if b is None:
+            return idx
+        if isinstance(b, bool) or not isinstance(b, int):
+            raise ValueError(f"data.bootstrap={b!r}: expected an integer seed or null")
+        return np.sort(np.random.default_rng(b).choice(idx, size=len(idx), replace=True))
+
     def train_dataloader(self) -> DataLoader:
-        return self._loader(self.split.train, True, mirror=self.hparams.mirror)
+        return self._loader(self.training_indices(), True, mirror=self.hparams.mirror)
 
     def val_dataloader(self) -> DataLoader:
         return self._loader(self.split.val, False)
