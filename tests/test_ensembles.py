@@ -57,6 +57,23 @@ def test_combines_per_voxel():
     assert np.allclose(combine_members(m, "risk_q90"), np.sqrt(1 + 0.9 * 8))
     with pytest.raises(ValueError, match="combine"):
         combine_members(m, "median")
+    # v^2 = 1 and 9: mean 5, std (ddof 1) 5.66; q = 0 is expected_energy, q = 1 adds one spread
+    assert np.allclose(combine_members(m, "calibrated_upper", 0.0), np.sqrt(5.0))
+    assert np.allclose(combine_members(m, "calibrated_upper", 1.0), np.sqrt(5.0 + np.std([1.0, 9.0], ddof=1)))
+    with pytest.raises(ValueError, match="calibrated_q"):
+        combine_members(m, "calibrated_upper")
+
+
+def test_the_calibrated_row_needs_its_quantile_and_keys_its_cache_by_it(tiny_checkpoints):
+    ck = [str(tiny_checkpoints["patchgan"])]
+    with pytest.raises(ValueError, match="calibrated_q=None: combine calibrated_upper needs"):
+        ensemble_sources({"e": {"ckpt": ck, "combine": ["calibrated_upper"]}}, str(tiny_checkpoints["slice2d"]))
+    with pytest.raises(ValueError, match="calibrated_q='x'"):
+        ensemble_sources({"e": {"ckpt": ck, "calibrated_q": "x"}}, str(tiny_checkpoints["slice2d"]))
+    # without a quantile the default rows leave it out; with one they include it
+    assert [r.name for r in ensemble_sources({"e": {"ckpt": ck}}, str(tiny_checkpoints["slice2d"]))] == ["e.expected_energy", "e.mean_field", "e.risk_q90"]
+    a, b = (ensemble_sources({"e": {"ckpt": ck, "calibrated_q": q, "combine": ["calibrated_upper"]}}, str(tiny_checkpoints["slice2d"]))[0] for q in (1.3, 2.0))
+    assert a.name == "e.calibrated_upper" and a.fingerprint != b.fingerprint
 
 
 def test_fingerprint_changes_with_any_member_and_names_its_rows(tiny_checkpoints, tmp_path):

@@ -14,6 +14,12 @@ member field v_m is (R, R, R) m/s on the planning grid. One ensemble gives three
   against, up to direction).
 * ``<name>.risk_q90``: risk-averse, planned on sqrt(q90_m v_m^2), the per-voxel 90th
   percentile of the members' v^2: a voxel is as expensive as its bad case.
+* ``<name>.calibrated_upper``: risk-aware on the calibrated scale: planned on
+  sqrt(mean_m v_m^2 + q x std_m v_m^2), q the ensemble's split-conformal quantile
+  (``calibrated_q``, fitted on the validation conditions: ``table_calibrated_coverage``). A
+  path's energy on it is the members' mean energy plus q x the sum of the per-voxel spreads along
+  it, at least centre + q x the path's own spread (a sum's standard deviation is at most the sum
+  of its parts'): the search minimises an upper bound of the calibrated interval's top.
 
 Every record of an ensemble row also keeps each chosen path's energy on every member
 (``member_energy_j``, (M, K) J), the spread the uncertainty table compares with regret.
@@ -33,15 +39,21 @@ from planning import energy_cost
 
 from evaluation.score.sources import FIELD, Source, device_suffix, file_fingerprint, kernels_suffix, precision_suffix
 
-COMBINES = ("expected_energy", "mean_field", "risk_q90")
+COMBINES = ("expected_energy", "mean_field", "risk_q90", "calibrated_upper")
 RISK_QUANTILE = 0.9
 
 _MEMBER_CACHE: dict = {}  # (ensemble fingerprint, speed, angle, R) -> (fields, seconds): one entry
 
 
-def combine_members(fields: np.ndarray, how: str) -> np.ndarray:
-    """(M, R, R, R) member fields (m/s) -> the (R, R, R) float32 field a row plans on."""
+def combine_members(fields: np.ndarray, how: str, calibrated_q: float | None = None) -> np.ndarray:
+    """(M, R, R, R) member fields (m/s) -> the (R, R, R) float32 field a row plans on
+    (``calibrated_q``: the conformal quantile, for ``calibrated_upper`` only)."""
     f = np.asarray(fields, np.float64)
+    if how == "calibrated_upper":
+        if calibrated_q is None or not np.isfinite(calibrated_q) or calibrated_q < 0:
+            raise ValueError(f"ensemble combine calibrated_upper: expected calibrated_q >= 0 (the ensemble's conformal quantile), got {calibrated_q!r}")
+        sq = f * f
+        return np.sqrt(sq.mean(0) + float(calibrated_q) * sq.std(0, ddof=1)).astype(np.float32)
     if how == "expected_energy":
         out = np.sqrt((f * f).mean(0))
     elif how == "mean_field":
@@ -103,6 +115,7 @@ class EnsembleSource(Source):
     method: str = "exact"
     heuristic: str = "admissible"
     precision: str = "32"  # as CheckpointSource.precision (eval.precision)
+    calibrated_q: float | None = None  # the conformal quantile, for combine calibrated_upper
     _pipes: list = field(default_factory=list, repr=False, compare=False)
 
     def __post_init__(self):
@@ -115,10 +128,13 @@ class EnsembleSource(Source):
         for p in (self.slice_ckpt, *self.volume_ckpts):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
+        if self.combine == "calibrated_upper" and (self.calibrated_q is None or not float(self.calibrated_q) >= 0):
+            raise ValueError(f"ensemble.{self.group or self.name}.calibrated_q={self.calibrated_q!r}: combine calibrated_upper needs the ensemble's conformal quantile "
+                             "(q of table_calibrated_coverage, from a run with eval.compare_split=val), a number >= 0")
         if not self.fingerprint:
             key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()])
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
-            self.fingerprint = f"{self.members_fingerprint}-{self.combine}"
+            self.fingerprint = f"{self.members_fingerprint}-{self.combine}" + (f"{float(self.calibrated_q):g}" if self.combine == "calibrated_upper" else "")
         else:
             self.members_fingerprint = self.fingerprint.rsplit("-", 1)[0]
 
@@ -162,7 +178,7 @@ class EnsembleSource(Source):
     def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
         fields, secs = self.member_fields(speed, angle, resolution)
         t0 = time.perf_counter()
-        return combine_members(fields, self.combine), secs + time.perf_counter() - t0
+        return combine_members(fields, self.combine, self.calibrated_q), secs + time.perf_counter() - t0
 
     def record_extras(self, paths, speed: float, angle: float, resolution: int, voxel_m: float) -> dict:
         """Each chosen path's energy on every member field: (M, K) J."""
@@ -186,13 +202,19 @@ def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str 
         check_name(name, f"{where}: the ensemble's name")
         if not hasattr(e, "get") or e.get("ckpt") is None:
             raise ValueError(f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)")
-        unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine"}
+        unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine", "calibrated_q"}
         if unknown:
-            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine")
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine, calibrated_q")
         ckpts = expand_checkpoints(e.get("ckpt"), f"{where}.ckpt")
-        combines = e.get("combine") or list(COMBINES)
+        q = e.get("calibrated_q")
+        if q is not None:
+            try:
+                q = float(q)
+            except (TypeError, ValueError):
+                raise ValueError(f"{where}.calibrated_q={q!r}: expected a number >= 0") from None
+        combines = e.get("combine") or [c for c in COMBINES if c != "calibrated_upper" or q is not None]
         combines = [combines] if isinstance(combines, str) else list(combines)
         latents, seed = (_whole(e.get(k, d), f"{where}.{k}") for k, d in (("latents", 1), ("seed", 0)))
         for how in combines:
-            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), device, group=str(name), precision=precision))
+            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), device, group=str(name), precision=precision, calibrated_q=q))
     return rows
