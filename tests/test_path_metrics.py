@@ -78,3 +78,23 @@ def test_waypoints_through_the_hull_collide_and_are_not_cheap():
 
     best = plan(v, solid, goal, [start], 1.0)
     assert ok.energy_j >= best.costs[0] * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("clearance_m, collides_at_64, collides_at_128", [(1.0, True, False), (3.5, False, False)])
+def test_a_trajectory_beside_the_hull_collides_on_the_coarse_grid_only(clearance_m, collides_at_64, collides_at_128):
+    """Why the path approximators collide at 64^3 (docs/findings.md, "Path approximators"): the
+    hull's mask there is 4.8 m square (the axis rule marks the 2 x 2 voxels around the hull axis,
+    which lies on voxel corners), over twice the 2.2 m beam, so a trajectory 1 m clear of the
+    real hull runs through hull voxels at 64^3 and not at 128^3. Rasterised from the same metres."""
+    from planning import rasterize_waypoints
+    from surrogates.data.geometry import Grid, HullGeometry, voxelise_hull
+
+    hull = HullGeometry()
+    y = 0.5 * hull.beam + clearance_m
+    xs = np.linspace(hull.bow_x + 4.0, hull.stern_x - 6.0, 130)  # along the parallel midbody
+    way = np.column_stack([xs, np.full_like(xs, y), np.zeros_like(xs)])
+    for R, expected in ((64, collides_at_64), (128, collides_at_128)):
+        grid = Grid(R)
+        solid = voxelise_hull(grid, hull)
+        path = rasterize_waypoints(way, grid.origin_m, grid.voxel_m, solid.shape).path
+        assert bool(solid[path[:, 0], path[:, 1], path[:, 2]].any()) is expected, R
