@@ -95,7 +95,7 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
         lines += [f"* Precision: `{run['trainer']['precision']}`."]
     data = ck.get("datamodule_hyper_parameters") or {}
     if data:
-        lines += [f"* Data: `{data.get('path')}` ({_source_of(data.get('path'))}, {data.get('resolution')}^3), condition split fractions {data.get('fractions')}, seed {data.get('seed')}" + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + (f"; bagging: trained on the bootstrap resample {data.get('bootstrap')} of the training conditions" if data.get("bootstrap") is not None else "") + "."]
+        lines += [f"* Data: `{data.get('path')}` ({_source_of(data.get('path'))}, {data.get('resolution')}^3), " + (f"condition split from `{data.get('split_file')}`" if data.get("split_file") else f"condition split fractions {data.get('fractions')}, seed {data.get('seed')}") + (f", planner `{data.get('planner')}`, {data.get('extra_starts')} extra starts per condition" if "planner" in data else "") + (f"; bagging: trained on the bootstrap resample {data.get('bootstrap')} of the training conditions" if data.get("bootstrap") is not None else "") + "."]
     cond = ck.get("conditions")
     if cond:
         lines += [f"* Conditions (source `{cond['source']}`): {len(cond['train'])} trained on, {len(cond['val'])} validated on, {len(cond.get('test', []))} held out as test (recorded in the checkpoint; `evaluate.py` plans on held-out conditions by default)."]

@@ -165,6 +165,27 @@ class FlowFeatureLoss(nn.Module):
         return {"backbone": "flow_encoder", "file": self.path, "sha256": self.sha256, "active": bool(self._encoder)}
 
 
+def check_encoder_conditions(encoder_path: str, encoder_record: dict, run_record: dict) -> None:
+    """Refuse a flow encoder that would leak this run's held-out conditions into its loss: it must
+    come from the same data source (a synthetic-trained encoder on RANS fields measures the wrong
+    physics) and none of the conditions it trained or validated on may be a test condition of this
+    run. Records are :func:`surrogates.checkpoints.checkpoint_conditions` dicts."""
+    if encoder_record.get("source") != run_record.get("source"):
+        raise ValueError(
+            f"model.loss.flow_encoder={encoder_path}: trained on source {encoder_record.get('source')!r}, "
+            f"expected this run's data source {run_record.get('source')!r}; train one on these training conditions "
+            "(python train.py model=fid_encoder data.path=<the same file> [data.split_file=<the same split>])"
+        )
+    key = lambda c: (round(float(c[0]), 3), round(float(c[1]), 3))  # noqa: E731
+    seen = {key(c) for c in list(encoder_record.get("train", [])) + list(encoder_record.get("val", []))}
+    leaked = sorted(seen & {key(c) for c in run_record.get("test", [])})
+    if leaked:
+        raise ValueError(
+            f"model.loss.flow_encoder={encoder_path}: the encoder trained or validated on {len(leaked)} of this run's "
+            f"held-out conditions (speed m/s, angle deg), e.g. {leaked[:3]}; expected none: retrain it on this run's split"
+        )
+
+
 def build_perceptual(loss: dict) -> nn.Module:
     """The perceptual term a ``model.loss`` config asks for (its weight > 0)."""
     backbone = loss.get("perceptual_backbone", "flow_encoder")

@@ -94,3 +94,47 @@ def test_the_shipped_encoder_never_saw_the_held_out_conditions():
         rec = checkpoint_conditions(REPO / "checkpoints" / model / "model.ckpt")
         held_out = {(round(float(s), 3), round(float(a), 3)) for s, a in rec["test"]}
         assert len(held_out) == 55 and not (held_out & seen), model
+
+
+RANS_ENCODER = REPO / "checkpoints" / "fid_encoder_rans" / "model.ckpt"
+
+
+def test_the_rans_encoder_trained_on_the_rans_training_split_only():
+    """The RANS flow encoder's record names the RANS source, and none of the conditions it trained
+    or validated on is a held-out condition of either shipped RANS split (64^3 or 128^3)."""
+    import json
+
+    from surrogates.checkpoints import checkpoint_conditions
+
+    rec = checkpoint_conditions(RANS_ENCODER)
+    assert rec["source"].startswith("openfoam-"), rec["source"]
+    seen = {(round(float(s), 3), round(float(a), 3)) for s, a in list(rec["train"]) + list(rec["val"])}
+    assert len(rec["train"]) == 66, len(rec["train"])
+    for res in (64, 128):
+        split = json.loads((REPO / "datasets" / "rans" / f"split_{res}.json").read_text())
+        held_out = {(round(float(s), 3), round(float(a), 3)) for s, a in split["test"]}
+        assert len(held_out) == 22 and not (held_out & seen), res
+
+
+def test_an_encoder_from_another_source_or_that_saw_held_out_conditions_is_refused():
+    from surrogates.perceptual import check_encoder_conditions
+
+    run = {"source": "openfoam-v1912-simpleFoam-kOmegaSST", "train": [[1.0, 0.0]], "val": [[2.0, 0.0]], "test": [[3.0, 10.0], [4.0, 20.0]]}
+    own = {"source": run["source"], "train": [[1.0, 0.0]], "val": [[2.0, 0.0]], "test": [[3.0, 10.0]]}
+    check_encoder_conditions("enc.ckpt", own, run)  # its own split: accepted
+    with pytest.raises(ValueError, match=r"enc\.ckpt.*source 'synthetic-wake-v3'.*expected this run's data source 'openfoam"):
+        check_encoder_conditions("enc.ckpt", {**own, "source": "synthetic-wake-v3"}, run)
+    with pytest.raises(ValueError, match=r"1 of this run's held-out conditions.*\(4\.0, 20\.0\)"):
+        check_encoder_conditions("enc.ckpt", {**own, "val": [[2.0, 0.0], [4.0, 20.0]]}, run)
+
+
+@pytest.mark.slow  # a train.py subprocess: about a minute on 2 cores
+def test_training_refuses_an_encoder_from_another_source(tmp_path):
+    """The RANS encoder on synthetic fields stops train.py before the first step, in one line."""
+    r = subprocess.run([sys.executable, "train.py", "model=patchgan", "experiment=smoke", f"paths.root_dir={tmp_path}",
+                        "model.loss.perceptual=1.0", f"model.loss.flow_encoder={RANS_ENCODER}", "trainer.max_steps=2", "~logger"],
+                       cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2, r.stderr[-800:]
+    err = [l for l in r.stderr.splitlines() if l.startswith("train.py: error")]
+    assert len(err) == 1 and "fid_encoder_rans" in err[0] and "expected this run's data source 'synthetic-wake-v3'" in err[0], err
+    assert "Traceback" not in r.stderr

@@ -9,7 +9,7 @@ from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
 SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
-EXPECTED = {"slice2d", "patchgan", "patchgan_grown", "patchgan_grown_rans", "gan2d3d_sa", "fid_encoder", "current_nn", "cfd_nn"}
+EXPECTED = {"slice2d", "patchgan", "patchgan_grown", "patchgan_grown_rans", "gan2d3d_sa", "fid_encoder", "fid_encoder_rans", "current_nn", "cfd_nn"}
 
 
 def test_every_model_is_shipped_under_100_mb():
@@ -38,7 +38,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
             s = torch.ones(1, 1, R, R)
             out = m.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]))
             assert out.shape == (1, 1, R, R, R) and torch.isfinite(out).all()
-        elif name == "fid_encoder":
+        elif name in ("fid_encoder", "fid_encoder_rans"):
             R = m.hparams.resolution
             assert m.encoder(torch.ones(2, 1, R, R, R)).shape == (2, m.hparams.num_features)
         else:
