@@ -80,6 +80,53 @@ def test_waypoints_through_the_hull_collide_and_are_not_cheap():
     assert ok.energy_j >= best.costs[0] * (1 - 1e-12)
 
 
+@pytest.mark.parametrize("direction", [(1, 1, 0), (1, 1, 1), (2, 1, 0)])
+def test_a_finely_sampled_diagonal_is_not_a_staircase(direction):
+    """130 waypoints along a straight diagonal (a path approximator's spacing, 0.2 voxel): the
+    raster follows the diagonal, within one voxel of the shortest 26-connected path between its
+    ends (what a planner pays in free water), not the axis staircase the uncut walk takes."""
+    from planning import rasterize_waypoints, waypoint_path_metrics
+
+    R = 40
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    a = np.array([2.5, 2.2, 2.7])  # off the voxel centres: the walk's steps fall out of phase
+    b = a + 30.0 * d
+    ways = a + np.linspace(0, 1, 130)[:, None] * (b - a)
+    start, goal = np.floor(a).astype(int), np.floor(b).astype(int)
+    r = rasterize_waypoints(ways, (0, 0, 0), 1.0, (R, R, R), start, goal)
+    steps = np.diff(r.path, axis=0)
+    assert np.abs(steps).max() == 1 and (np.abs(steps).sum(1) > 0).all()  # 26-connected, no stalls
+    walk_len = np.linalg.norm(np.diff(r.walk, axis=0), axis=1).sum()
+    path_len = np.linalg.norm(steps, axis=1).sum()
+    d1, d2, d3 = np.sort(np.abs(goal - start))
+    octile = np.sqrt(3) * d1 + np.sqrt(2) * (d2 - d1) + (d3 - d2)  # shortest 26-connected length
+    assert octile - 1e-9 <= path_len <= octile + 1.0
+    assert walk_len >= 1.1 * octile  # what the uncut walk would have charged (+11 % to +70 % here)
+    # the path is a subsequence of the walk: it visits no voxel the trajectory did not
+    pos = 0
+    for q in r.path:
+        while not (r.walk[pos] == q).all():
+            pos += 1
+    v = np.full((R, R, R), 2.0)
+    m = waypoint_path_metrics(ways, v, np.zeros((R, R, R), bool), (0, 0, 0), 1.0, 2.0, start, goal)
+    assert not m.collision and m.length_m == pytest.approx(path_len)
+
+
+def test_a_cut_corner_in_the_hull_still_collides():
+    """The walk's corner voxel is the hull: the cut path steps past it diagonally, and the
+    trajectory is still a collision (the walk decides)."""
+    from planning import rasterize_waypoints, waypoint_path_metrics
+
+    R = 8
+    solid = np.zeros((R, R, R), bool)
+    ways = np.array([[1.5, 1.5, 1.5], [2.5, 1.5, 1.5], [2.5, 2.5, 1.5], [3.5, 2.5, 1.5]])  # corner at (2, 1, 1)
+    r = rasterize_waypoints(ways, (0, 0, 0), 1.0, solid.shape)
+    assert [2, 1, 1] in r.walk.tolist() and [2, 1, 1] not in r.path.tolist()
+    solid[2, 1, 1] = True
+    m = waypoint_path_metrics(ways, np.full(solid.shape, 2.0), solid, (0, 0, 0), 1.0, 2.0, (1, 1, 1), (3, 2, 1))
+    assert m.collision
+
+
 @pytest.mark.parametrize("clearance_m, collides_at_64, collides_at_128", [(1.0, True, False), (3.5, False, False)])
 def test_a_trajectory_beside_the_hull_collides_on_the_coarse_grid_only(clearance_m, collides_at_64, collides_at_128):
     """Why the path approximators collide at 64^3 (docs/findings.md, "Path approximators"): the

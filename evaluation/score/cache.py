@@ -18,7 +18,7 @@ from surrogates.data.dataset import dataset_fingerprint
 
 from evaluation.score.sources import file_fingerprint
 
-SCORING_VERSION = 3  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept
+SCORING_VERSION = 4  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept; 4: waypoint rasters without staircase corners
 
 def _encoder_fingerprint(path: str | None) -> str | None:
     """The FID encoder enters the cache key by content: a retrained encoder is new features."""
