@@ -228,13 +228,13 @@ class GANModule(L.LightningModule):
         if self.trainer.world_size > 1 and self.global_rank > 0:
             torch.manual_seed((torch.initial_seed() + 1_000_003 * self.global_rank) % 2**63)
         dm = getattr(self.trainer, "datamodule", None)
-        if getattr(self.perceptual, "path", None) and hasattr(dm, "conditions_record"):
+        encoder_record = getattr(self.perceptual, "conditions", None)  # set by train() when it loads the encoder
+        if encoder_record is not None and hasattr(dm, "conditions_record"):
             # here the data exist (prepare_data has run): a flow encoder that saw this run's
             # held-out conditions, or another source's fields, would leak them into the loss
-            from .checkpoints import checkpoint_conditions
             from .perceptual import check_encoder_conditions
 
-            check_encoder_conditions(self.perceptual.path, checkpoint_conditions(self.perceptual.path), dm.conditions_record())
+            check_encoder_conditions(self.perceptual.path, encoder_record, dm.conditions_record())
 
     def inference_generator(self) -> nn.Module:
         return self.ema.module if self.ema is not None else self.generator

@@ -111,6 +111,7 @@ class FlowFeatureLoss(nn.Module):
         self.layer_weights = weights  # None: every stage, weight 1
         self._encoder: tuple = ()
         self.sha256: str | None = None
+        self.conditions: dict | None = None  # the encoder's conditions record, set by train(): checked against the run's split
         self.active = True  # a missing encoder is an error, never a silent zero
         self.reason = None
 

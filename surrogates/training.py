@@ -114,6 +114,11 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
         from .checkpoints import load_module
 
         model.perceptual.prepare(load_module)  # a missing flow encoder stops here, by name, not at step 1
+        if getattr(model.perceptual, "path", None):
+            from .checkpoints import checkpoint_conditions
+
+            # checked against the run's split when fitting starts (VolumeGAN.on_fit_start)
+            model.perceptual.conditions = checkpoint_conditions(model.perceptual.path)
     ckpt_path = resolve_last(cfg.get("ckpt_path"), cfg.paths.output_dir, cfg.model.get("name"))
     check_resume_kind(ckpt_path, model, cfg.model.get("name"))
     if cfg.get("train", True):
