@@ -11,6 +11,7 @@ KIND_LABELS = {
     "VolumeGAN": "3D generator (python train.py model=patchgan or model=gan2d3d_sa)",
     "FIDEncoderModule": "FID encoder (python train.py model=fid_encoder)",
     "PathNNModule": "path approximator (python train.py experiment=path_nn)",
+    "VarianceHeadModule": "variance head of a 3D generator (python train.py model=variance_head)",
 }
 
 
@@ -19,5 +20,7 @@ def module_classes() -> dict:
     from .fid_encoder import FIDEncoderModule
     from .modules import SliceGAN, VolumeGAN
     from .path_nn import PathNNModule
+    from .variance_head import VarianceHeadModule
 
-    return {"SliceGAN": SliceGAN, "VolumeGAN": VolumeGAN, "FIDEncoderModule": FIDEncoderModule, "PathNNModule": PathNNModule}
+    return {"SliceGAN": SliceGAN, "VolumeGAN": VolumeGAN, "FIDEncoderModule": FIDEncoderModule, "PathNNModule": PathNNModule,
+            "VarianceHeadModule": VarianceHeadModule}

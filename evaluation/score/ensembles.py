@@ -23,6 +23,10 @@ member field v_m is (R, R, R) m/s on the planning grid. One ensemble gives three
 
 Every record of an ensemble row also keeps each chosen path's energy on every member
 (``member_energy_j``, (M, K) J), the spread the uncertainty table compares with regret.
+
+A checkpoint may come with a variance head (``variance_head: [one per ckpt]``, model=variance_head,
+trained on that very file): it is then two members, mu - sigma and mu + sigma per voxel
+(``surrogates.variance_head.sigma_points``): a heteroscedastic member.
 """
 
 from __future__ import annotations
@@ -116,7 +120,9 @@ class EnsembleSource(Source):
     heuristic: str = "admissible"
     precision: str = "32"  # as CheckpointSource.precision (eval.precision)
     calibrated_q: float | None = None  # the conformal quantile, for combine calibrated_upper
+    variance_heads: tuple[str, ...] = ()  # a variance head per volume checkpoint (or none)
     _pipes: list = field(default_factory=list, repr=False, compare=False)
+    _heads: list = field(default_factory=list, repr=False, compare=False)
 
     def __post_init__(self):
         if self.combine not in COMBINES:
@@ -125,14 +131,18 @@ class EnsembleSource(Source):
             raise ValueError(f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole number in 1..{MAX_LATENTS} (1: the zero latent)")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**31:
             raise ValueError(f"ensemble.{self.group or self.name}.seed={self.seed!r}: expected a whole number in 0..{2**31 - 1}")
-        for p in (self.slice_ckpt, *self.volume_ckpts):
+        for p in (self.slice_ckpt, *self.volume_ckpts, *self.variance_heads):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
+        if self.variance_heads and (len(self.variance_heads) != len(self.volume_ckpts) or self.latents != 1):
+            raise ValueError(f"ensemble.{self.group or self.name}.variance_head: expected one head per ckpt ({len(self.volume_ckpts)}), "
+                             f"got {len(self.variance_heads)}, and latents 1 (got {self.latents}): a head describes the zero-latent field")
         if self.combine == "calibrated_upper" and (self.calibrated_q is None or not float(self.calibrated_q) >= 0):
             raise ValueError(f"ensemble.{self.group or self.name}.calibrated_q={self.calibrated_q!r}: combine calibrated_upper needs the ensemble's conformal quantile "
                              "(q of table_calibrated_coverage, from a run with eval.compare_split=val), a number >= 0")
         if not self.fingerprint:
-            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()])
+            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts),
+                            *(f"head={file_fingerprint(p)}" for p in self.variance_heads), f"latents={self.latents}", f"seed={self.seed}", device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()])
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
             self.fingerprint = f"{self.members_fingerprint}-{self.combine}" + (f"{float(self.calibrated_q):g}" if self.combine == "calibrated_upper" else "")
         else:
@@ -141,11 +151,12 @@ class EnsembleSource(Source):
     def __getstate__(self):
         d = self.__dict__.copy()
         d["_pipes"] = []
+        d["_heads"] = []
         return d
 
     @property
     def n_members(self) -> int:
-        return len(self.volume_ckpts) * self.latents
+        return len(self.volume_ckpts) * self.latents * (2 if self.variance_heads else 1)
 
     def _latent_seeds(self) -> list[int | None]:
         return [None] if self.latents == 1 else [self.seed * 1_000_003 + j for j in range(self.latents)]
@@ -161,6 +172,10 @@ class EnsembleSource(Source):
 
             role = f"ensemble.{self.group or self.name}.ckpt"
             self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True, precision=self.precision, role=role) for p in self.volume_ckpts]
+            if self.variance_heads:
+                from surrogates.variance_head import load_head
+
+                self._heads = [load_head(h, p, f"ensemble.{self.group or self.name}.variance_head") for h, p in zip(self.variance_heads, self.volume_ckpts)]
         need = self.n_members * int(resolution) ** 3 * 4
         if need > MEMBER_BYTES:
             raise ValueError(f"ensemble.{self.group or self.name}: {self.n_members} members at {resolution}^3 need "
@@ -168,8 +183,13 @@ class EnsembleSource(Source):
         t0 = time.perf_counter()
         # a checkpoint's latent samples go through its generators in batches of LATENT_BATCH
         seeds = self._latent_seeds()
-        fields = np.concatenate([pipe.predict_many(speed, angle, resolution, seeds[i : i + LATENT_BATCH])[0]
-                                 for pipe in self._pipes for i in range(0, len(seeds), LATENT_BATCH)])
+        if self._heads:
+            from surrogates.variance_head import member_sigma_points
+
+            fields = np.concatenate([member_sigma_points(pipe, head, speed, angle, resolution) for pipe, head in zip(self._pipes, self._heads)])
+        else:
+            fields = np.concatenate([pipe.predict_many(speed, angle, resolution, seeds[i : i + LATENT_BATCH])[0]
+                                     for pipe in self._pipes for i in range(0, len(seeds), LATENT_BATCH)])
         out = (fields, time.perf_counter() - t0)
         _MEMBER_CACHE.clear()
         _MEMBER_CACHE[key] = out
@@ -202,10 +222,11 @@ def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str 
         check_name(name, f"{where}: the ensemble's name")
         if not hasattr(e, "get") or e.get("ckpt") is None:
             raise ValueError(f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)")
-        unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine", "calibrated_q"}
+        unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine", "calibrated_q", "variance_head"}
         if unknown:
-            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine, calibrated_q")
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine, calibrated_q, variance_head")
         ckpts = expand_checkpoints(e.get("ckpt"), f"{where}.ckpt")
+        heads = tuple(expand_checkpoints(e.get("variance_head"), f"{where}.variance_head")) if e.get("variance_head") else ()
         q = e.get("calibrated_q")
         if q is not None:
             try:
@@ -216,5 +237,5 @@ def ensemble_sources(spec, slice_ckpt: str, device: str = "cpu", precision: str 
         combines = [combines] if isinstance(combines, str) else list(combines)
         latents, seed = (_whole(e.get(k, d), f"{where}.{k}") for k, d in (("latents", 1), ("seed", 0)))
         for how in combines:
-            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), device, group=str(name), precision=precision, calibrated_q=q))
+            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), device, group=str(name), precision=precision, calibrated_q=q, variance_heads=heads))
     return rows
