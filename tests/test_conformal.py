@@ -73,3 +73,29 @@ def test_the_calibration_reads_the_validation_conditions_only(rng):
     assert a.rows[0][-3].startswith(("8", "9", "100")) and b.rows[0][-3].startswith("0.0 %")
     assert len(a.columns) == 3 + 4 + 3 and "deg" in a.columns[3]
     assert calibrated_coverage_table(val, Aggregate([r for rs in held.by.values() for r in rs.values() if r.planner != "ens.expected_energy"])) is None
+
+
+def _binned(rng, n_cond, starts=40):
+    """Conditions at 5-45 deg whose truth strays 4x further (per unit of spread) below 15 deg."""
+    recs = []
+    for c in range(n_cond):
+        angle = float(5 + 10 * (c % 5))
+        centre = rng.uniform(80, 120, starts)
+        sd = rng.uniform(0.5, 5.0, starts)
+        members = centre[None] + sd[None] * rng.standard_normal((4, starts))
+        truth = centre + (8.0 if angle < 15 else 2.0) * sd * rng.standard_normal(starts)
+        recs += [make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
+                 make_record("cfd", c, 2.0, angle, [truth.min() - 5.0] * starts, "baseline"),
+                 make_record("ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members.tolist(), n_members=4)]
+    return Aggregate(recs)
+
+
+def test_a_q_per_angle_bin_holds_coverage_in_each_bin(rng):
+    val, held = _binned(np.random.default_rng(3), 100), _binned(np.random.default_rng(4), 100)
+    t = calibrated_coverage_table(val, held, n_boot=50)
+    pooled, mondrian = t.rows
+    assert mondrian[0] == "ens.expected_energy (q per angle bin)" and mondrian[1].count(" / ") == 3
+    pct = lambda cell: float(cell.split(" %")[0])  # noqa: E731
+    first_bin = [pct(pooled[3]), pct(mondrian[3])]
+    assert first_bin[0] < 80 and 86 < first_bin[1] < 94  # one pooled q fails the wide bin; its own q does not
+    assert all(86 < pct(c) < 94 for c in mondrian[3:5])

@@ -71,7 +71,7 @@ def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level
     (the validation conditions) and their coverage on ``held_out``, per angle bin with a 95 %
     interval over conditions, and in the bottom and top quarter of the spread. None when no
     ensemble row has member energies on both."""
-    from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals, spread_quartile_coverage
+    from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals
 
     rows = []
     for p in held_out.surrogates():
@@ -79,28 +79,48 @@ def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level
         if cal is None or held is None:
             continue
         c, s = centre_and_scale(cal[0])
-        scale = fit_scale(normalised_residuals(c, s, cal[1]), level)
         hc, hs = centre_and_scale(held[0])
+        cal_res = normalised_residuals(c, s, cal[1])
+        scale = fit_scale(cal_res, level)
         hit = covered(scale, hc, hs, held[1])  # (n, K)
-        cells = []
-        for ai in range(held_out.bins.shape[1]):
-            m = held_out.abin == ai
-            if not m.any():
-                cells.append("no conditions")
-                continue
-            h = hit[m].mean(1)
-            lo, hi = bootstrap_interval(lambda idx: float(h[idx].mean()), len(h), n_boot, seed=seed)
-            cells.append(f"{100 * h.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)} ({int(m.sum())} cond.)")
-        per = hit.mean(1)
-        lo, hi = bootstrap_interval(lambda idx: float(per[idx].mean()), len(per), n_boot, seed=seed)
-        bottom, top = spread_quartile_coverage(hit, hs)
-        rows.append([p, scale.quantile, scale.n_calibration, *cells, f"{100 * per.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)}", bottom, top])
+        rows.append(_coverage_row(p, f"{scale.quantile:.3g}", scale.n_calibration, hit, hs, held_out, n_boot, seed))
+        # Mondrian (group-conditional) split conformal: one q per angle bin, each fitted on that
+        # bin's validation trajectories only, so each bin's coverage holds on its own (Vovk et al.
+        # 2005, ch. 4): the bin of a condition is known before its truth is
+        nb = held_out.bins.shape[1]
+        if nb > 1 and all((calibration.abin == ai).any() for ai in range(nb)):
+            qs = [fit_scale(cal_res[calibration.abin == ai], level) for ai in range(nb)]
+            hit_b = np.zeros_like(hit)
+            for ai in range(nb):
+                m = held_out.abin == ai
+                hit_b[m] = covered(qs[ai], hc[m], hs[m], held[1][m])
+            rows.append(_coverage_row(f"{p} (q per angle bin)", " / ".join(f"{q.quantile:.3g}" for q in qs), sum(q.n_calibration for q in qs), hit_b, hs, held_out, n_boot, seed))
     if not rows:
         return None
     bins = [held_out.bins.angle_label(ai) for ai in range(held_out.bins.shape[1])]
     t = Table(
         f"Calibrated {100 * level:g} % intervals of the chosen route's true energy (split conformal: members' mean +- q x their standard deviation, q fitted on the validation conditions' trajectories), coverage on the held-out conditions with 95 % intervals over conditions ({n_boot} resamples), and in the bottom / top quarter of the spread",
-        ["row", "q", "calibration trajectories", *bins, "all angles", "coverage %, lowest-spread quarter", "coverage %, highest-spread quarter"],
+        ["row", "q (per angle bin: one per bin)", "calibration trajectories", *bins, "all angles", "coverage %, lowest-spread quarter", "coverage %, highest-spread quarter"],
     )
     t.rows = rows
     return t
+
+
+def _coverage_row(name: str, q_text: str, n_cal: int, hit: np.ndarray, spread: np.ndarray, held_out: Aggregate, n_boot: int, seed: int) -> list:
+    """One row of the calibrated-coverage table: held-out coverage per angle bin and overall with
+    95 % intervals over conditions, then in the bottom / top quarter of the spread."""
+    from evaluation.report.conformal import spread_quartile_coverage
+
+    cells = []
+    for ai in range(held_out.bins.shape[1]):
+        m = held_out.abin == ai
+        if not m.any():
+            cells.append("no conditions")
+            continue
+        h = hit[m].mean(1)
+        lo, hi = bootstrap_interval(lambda idx: float(h[idx].mean()), len(h), n_boot, seed=seed)
+        cells.append(f"{100 * h.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)} ({int(m.sum())} cond.)")
+    per = hit.mean(1)
+    lo, hi = bootstrap_interval(lambda idx: float(per[idx].mean()), len(per), n_boot, seed=seed)
+    bottom, top = spread_quartile_coverage(hit, spread)
+    return [name, q_text, n_cal, *cells, f"{100 * per.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)}", bottom, top]
