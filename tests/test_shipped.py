@@ -41,6 +41,15 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
         elif name in ("fid_encoder", "fid_encoder_rans"):
             R = m.hparams.resolution
             assert m.encoder(torch.ones(2, 1, R, R, R)).shape == (2, m.hparams.num_features)
+        elif name == "variance_head":
+            from surrogates.variance_head import file_sha256
+
+            # each head names the shipped generator it describes, and that file is the one here
+            base = ckpt.parent.parent / Path(m.hparams.base).relative_to("checkpoints")
+            assert file_sha256(base) == m.hparams.base_sha256
+            R = m.hparams.resolution
+            log_var = m(torch.ones(1, 1, R, R, R), torch.tensor([2.0]), torch.tensor([20.0]))
+            assert log_var.shape == (1, 1, R, R, R) and torch.isfinite(log_var).all()
         else:
             out = m(torch.tensor([2.0]), torch.tensor([20.0]), torch.tensor([[76.0, 0.0, 0.0]]), torch.tensor([[-4.0, 0.0, -2.0]]))
             assert out.shape == (1, 130, 3)
