@@ -130,6 +130,20 @@ def test_the_64_ensemble_config_names_two_warmup_seeds_on_one_split():
     assert not all(torch.equal(a[k], b[k]) for k in a if k.startswith("ema."))
 
 
+def test_the_64_ensemble_with_heads_pairs_each_seed_with_its_own_head():
+    """`+ensemble=patchgan_warmup2_het`: the two warm-up seeds, each beside the variance head
+    trained on that file (the sha256 each head records), four members in all."""
+    from evaluation.score.ensembles import ensemble_sources
+    from surrogates.variance_head import file_sha256
+    from tests.hydra_utils import compose_cfg
+
+    cfg = compose_cfg("evaluate", ["+ensemble=patchgan_warmup2_het", f"paths.checkpoint_dir={ROOT}"])
+    (row,) = ensemble_sources(cfg.ensemble, cfg.slice_ckpt)
+    assert row.name == "patchgan_warmup2_het.expected_energy" and row.n_members == 4
+    for ckpt, head in zip(row.volume_ckpts, row.variance_heads):
+        assert read_checkpoint(head)["hyper_parameters"]["base_sha256"] == file_sha256(ckpt)
+
+
 def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoints, tmp_path):
     """No adversarial term: the module builds no discriminator, a checkpoint that still carries
     one loads, and its export leaves those weights out, the generator's untouched."""
