@@ -119,6 +119,10 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
 
             # checked against the run's split when fitting starts (VolumeGAN.on_fit_start)
             model.perceptual.conditions = checkpoint_conditions(model.perceptual.path)
+    if hasattr(model, "attach_base"):
+        from .checkpoints import load_module
+
+        model.attach_base(load_module)  # the frozen generator a variance head describes (model.base)
     ckpt_path = resolve_last(cfg.get("ckpt_path"), cfg.paths.output_dir, cfg.model.get("name"))
     check_resume_kind(ckpt_path, model, cfg.model.get("name"))
     if cfg.get("train", True):

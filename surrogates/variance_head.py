@@ -20,15 +20,12 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import lightning as L
 import torch
 import torch.nn.functional as F
 from torch import nn
-
-if TYPE_CHECKING:
-    import numpy as np
 
 from .config import plain
 
@@ -89,19 +86,19 @@ class VarianceHeadModule(L.LightningModule):
 
     def setup(self, stage: str) -> None:
         if stage in ("fit", "validate") and not self._base:
-            self._base = (self.load_base(),)
+            raise RuntimeError("variance_head: its frozen generator (model.base) is not loaded; train() loads it (attach_base)")
 
-    def load_base(self) -> nn.Module:
-        """The generator the head describes; a file whose sha256 differs from the recorded one is refused."""
-        from .checkpoints import CheckpointError, load_module
-
+    def attach_base(self, load_module) -> None:
+        """Load the generator the head describes with ``load_module`` (surrogates.checkpoints',
+        given by train(): the loader's module table imports this class, so this file cannot
+        import the loader); a file whose sha256 differs from the recorded one is refused."""
         path = self.hparams.base
         if not Path(path).is_file():
             raise FileNotFoundError(f"model.base={path}: the 3D generator checkpoint the variance head is trained on was not found")
         sha = file_sha256(path)
         if self.hparams.base_sha256 and self.hparams.base_sha256 != sha:
-            raise CheckpointError(f"model.base={path}: sha256 {sha[:16]}..., but this head was trained on {self.hparams.base_sha256[:16]}...; "
-                                  "a variance head describes one generator file only")
+            raise ValueError(f"model.base={path}: sha256 {sha[:16]}..., but this head was trained on {self.hparams.base_sha256[:16]}...; "
+                             "a variance head describes one generator file only")
         self.hparams.base_sha256 = sha
         module = load_module(path, expect="VolumeGAN", role="model.base")
         if int(module.hparams.resolution) != int(self.hparams.resolution):
@@ -110,7 +107,7 @@ class VarianceHeadModule(L.LightningModule):
         net = module.inference_generator().eval()
         for p in net.parameters():
             p.requires_grad_(False)
-        return net
+        self._base = (net,)
 
     def forward(self, mean: torch.Tensor, speed: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
         return self.head(mean, speed, angle)
@@ -165,30 +162,3 @@ def sigma_points(head: VarianceHeadModule, fields_ms: torch.Tensor, speed: float
     sigma = float(speed) * (0.5 * head(fields_ms.float() / float(speed), s, a)).exp()
     lo, hi = (fields_ms - sigma).clamp_min(0.0), fields_ms + sigma
     return torch.stack([lo, hi], 1).flatten(0, 1)
-
-
-def load_head(path: str | Path, base_ckpt: str | Path, role: str = "variance_head") -> VarianceHeadModule:
-    """The head at ``path``, refused unless it was trained on the generator file ``base_ckpt``."""
-    from .checkpoints import CheckpointError, load_module
-
-    head = load_module(path, expect="VarianceHeadModule", role=role)
-    want, got = head.hparams.get("base_sha256"), file_sha256(base_ckpt)
-    if want != got:
-        raise CheckpointError(f"{path} (given as {role}): a variance head of the generator with sha256 {str(want)[:16]}..., "
-                              f"but it is paired with {base_ckpt} ({got[:16]}...); train one with model=variance_head model.base={base_ckpt}")
-    return head
-
-
-def member_sigma_points(pipe, head: VarianceHeadModule, speed: float, angle: float, resolution: int | None) -> "np.ndarray":
-    """One checkpoint's heteroscedastic member: its zero-latent field through ``pipe`` (a
-    ``SurrogatePipeline``) and its head, as (2, R, R, R) float32 m/s fields at ``resolution``
-    (mu - sigma, mu + sigma; the resize is the pipeline's)."""
-    from .cpu_kernels.channels_last import resize_trilinear
-
-    if int(head.hparams.resolution) != pipe.resolution:
-        raise ValueError(f"variance head of {head.hparams.resolution}^3 beside a {pipe.resolution}^3 generator ({pipe._where})")
-    mu, _ = pipe.predict_many(speed, angle, None, [None])
-    pts = sigma_points(head, torch.from_numpy(mu).unsqueeze(1), speed, angle)
-    if resolution is not None and int(resolution) != pts.shape[-1]:
-        pts = resize_trilinear(pts, int(resolution))
-    return pts[:, 0].float().numpy()

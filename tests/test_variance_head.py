@@ -8,7 +8,7 @@ import torch
 import torch.nn.functional as F
 
 from evaluation.score.ensembles import combine_members, ensemble_sources
-from surrogates.checkpoints import CheckpointError, read_checkpoint
+from surrogates.checkpoints import CheckpointError, load_module, read_checkpoint
 from surrogates.variance_head import VarianceNet, sigma_points
 from tests.conftest import run_checkpoint
 
@@ -101,5 +101,5 @@ def test_training_refuses_a_base_that_changed(trained_head, tiny_checkpoints, tm
     moved = tmp_path / "base.ckpt"
     shutil.copy(tiny_checkpoints["gan2d3d_sa"], moved)
     hp = dict(read_checkpoint(trained_head[0])["hyper_parameters"], base=str(moved))
-    with pytest.raises(CheckpointError, match="a variance head describes one generator file only"):
-        VarianceHeadModule(**hp).load_base()
+    with pytest.raises(ValueError, match="a variance head describes one generator file only"):
+        VarianceHeadModule(**hp).attach_base(load_module)

@@ -173,7 +173,7 @@ class EnsembleSource(Source):
             role = f"ensemble.{self.group or self.name}.ckpt"
             self._pipes = [SurrogatePipeline(self.slice_ckpt, p, self.device, allow_extrapolation=True, precision=self.precision, role=role) for p in self.volume_ckpts]
             if self.variance_heads:
-                from surrogates.variance_head import load_head
+                from surrogates.heteroscedastic import load_head
 
                 self._heads = [load_head(h, p, f"ensemble.{self.group or self.name}.variance_head") for h, p in zip(self.variance_heads, self.volume_ckpts)]
         need = self.n_members * int(resolution) ** 3 * 4
@@ -184,7 +184,7 @@ class EnsembleSource(Source):
         # a checkpoint's latent samples go through its generators in batches of LATENT_BATCH
         seeds = self._latent_seeds()
         if self._heads:
-            from surrogates.variance_head import member_sigma_points
+            from surrogates.heteroscedastic import member_sigma_points
 
             fields = np.concatenate([member_sigma_points(pipe, head, speed, angle, resolution) for pipe, head in zip(self._pipes, self._heads)])
         else:
