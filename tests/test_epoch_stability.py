@@ -48,6 +48,18 @@ def test_shipped_warm_study_rows_give_the_documented_figures():
     assert (round(s1.mean, 1), round(s1.sd, 1), round(s1.worst, 1), s1.worst_epoch) == (86.9, 4.9, 77.0, 3)
 
 
+def test_perceptual_ablation_rows_give_the_documented_figures():
+    """docs/findings.md ("A perceptual term on the project's flow encoder") quotes these: the
+    last-epoch benefit of the two seeds with the term off (vm-2219, vm-2707) and on (vm-2220,
+    vm-2708), held out at 64^3, and the reconstruction that the term improves for both seeds."""
+    scores = read_scores(DOCS / "abl41_table_reconstruction_vs_utility.csv", "energy benefit %")
+    last = {run[-7:]: round(epochs[11], 1) for run, epochs in scores.items() if run.startswith("patchgan_")}
+    assert last == {"vm-2219": 93.8, "vm-2707": 90.0, "vm-2220": 92.1, "vm-2708": 92.1}
+    mse = read_scores(DOCS / "abl41_table_reconstruction_vs_utility.csv", "MSE")
+    m = {run[-7:]: epochs[11] for run, epochs in mse.items() if run.startswith("patchgan_")}
+    assert m["vm-2220"] < m["vm-2219"] and m["vm-2708"] < m["vm-2707"]
+
+
 def test_bad_csv_names_file_and_field(tmp_path, capsys):
     p = write_csv(tmp_path / "t.csv", [("run_epoch0001", "50")], column="MSE")
     with pytest.raises(ValueError, match=r"t.csv: no field 'energy benefit %'"):
