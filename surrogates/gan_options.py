@@ -20,6 +20,10 @@ DEFAULT_LOSS = {
     "under_weight": 0.0,
     "over_weight": 0.0,
     "wake_radius_m": 10.0,
+    # the least share of the GMSE weight on the truth's shear layer (|1 - v/U| > shear_threshold);
+    # 0: off (surrogates/losses.py, with_shear_share)
+    "shear_share": 0.0,
+    "shear_threshold": 0.02,
     "vgg_weights": None,
     # adversarial warm-up, in generator steps (batches): none for the first `adversarial_hold`,
     # then rising linearly to its weight over `adversarial_ramp` (SRGAN/ESRGAN pre-train the
@@ -35,7 +39,7 @@ def check_options(loss: dict, ema_decay, ema_rampup, ema_after_hold, r1_gamma, r
     unknown = set(loss) - set(DEFAULT_LOSS)
     if unknown:
         raise ValueError(f"model.loss: unknown term(s) {sorted(unknown)}; expected some of {sorted(DEFAULT_LOSS)}")
-    for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m", "adversarial_hold", "adversarial_ramp"):
+    for k in ("adversarial", "mse", "gmse", "ssim", "perceptual", "wake_weight", "under_weight", "over_weight", "gmse_sigma", "gmse_gamma", "wake_radius_m", "adversarial_hold", "adversarial_ramp", "shear_share", "shear_threshold"):
         v = loss[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise ValueError(f"model.loss.{k}={v!r}: expected a finite number >= 0")
@@ -48,6 +52,10 @@ def check_options(loss: dict, ema_decay, ema_rampup, ema_after_hold, r1_gamma, r
     for k, v in (("r1_gamma", r1_gamma), ("r1_every", r1_every)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0 or (k == "r1_every" and v < 1):
             raise ValueError(f"model.{k}={v!r}: expected {'a whole number >= 1' if k == 'r1_every' else 'a number >= 0'}")
+    if not 0 <= loss["shear_share"] < 1:
+        raise ValueError(f"model.loss.shear_share={loss['shear_share']!r}: expected a number in [0, 1) (0: off)")
+    if not 0 < loss["shear_threshold"] < 1:
+        raise ValueError(f"model.loss.shear_threshold={loss['shear_threshold']!r}: expected a number in (0, 1), in units of U")
     if loss["perceptual_backbone"] not in ("flow_encoder", "vgg19"):
         raise ValueError(f"model.loss.perceptual_backbone={loss['perceptual_backbone']!r}: expected flow_encoder or vgg19")
     return loss

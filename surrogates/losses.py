@@ -79,13 +79,16 @@ def sided_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float,
     return 1.0 + under_weight * slow + over_weight * fast
 
 
-def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, extra: torch.Tensor | None = None, extra_weight: float = 0.0) -> torch.Tensor:
+def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, extra: torch.Tensor | None = None, extra_weight: float = 0.0,
+                 shear_share: float = 0.0, shear_threshold: float = 0.02) -> torch.Tensor:
     """Per-voxel GMSE weight map from the ground truth (no gradient flows through it).
 
     |grad target| by central finite differences along each spatial axis, Gaussian blurred
     (``sigma`` voxels), raised to ``gamma``, optionally multiplied by (1 + extra_weight x extra)
     for a region mask ``extra`` (same spatial shape, broadcastable), then normalised to mean 1
-    per sample.
+    per sample. With ``shear_share`` > 0, a sample whose :func:`shear_layer_mask` voxels hold
+    less than that share of its total weight is reweighted (:func:`with_shear_share`) so that
+    they hold exactly that share.
     """
     with torch.no_grad(), full_precision(target):
         t = target.float()
@@ -97,8 +100,42 @@ def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, e
         w = (g + 1e-12) ** gamma
         if extra is not None and extra_weight > 0:
             w = w * (1.0 + extra_weight * extra.to(w.dtype))
+        if shear_share > 0:
+            w = with_shear_share(w, shear_layer_mask(t, shear_threshold), shear_share)
         w = w / w.flatten(1).mean(1).view(-1, *([1] * (w.dim() - 1)))
     return w.to(target.dtype)
+
+
+def shear_layer_mask(target: torch.Tensor, threshold: float = 0.02) -> torch.Tensor:
+    """Bool mask, same shape as ``target`` (v / U), of the voxels where the truth departs from the
+    free stream by more than ``threshold``: |1 - v/U| > threshold, solid voxels (v = 0 in the
+    data format) left out. On RANS this is the wake's shear layer and the hull's boundary layer:
+    about 400 voxels of 128^3 at 0 deg, 6000 at 50 deg (datasets/rans/rans_128.h5, U = 2 m/s)."""
+    return ((1.0 - target).abs() > threshold) & (target > 0)
+
+
+def with_shear_share(weights: torch.Tensor, region: torch.Tensor, share: float) -> torch.Tensor:
+    """``weights`` (B, C, *spatial) rescaled per sample so that the voxels of ``region`` (bool,
+    same shape) hold at least ``share`` (0 < share < 1) of the sample's total weight: a sample
+    below it gets factor a inside and b outside, a x W_in = share x W and b x (W - W_in) =
+    (1 - share) x W, which keeps its total W; a sample at or above it, or with an empty region,
+    is unchanged.
+
+    Why a share and not a fixed factor: the GMSE map (blurred gradient, 10 m wake cylinder x 5)
+    puts 15 % of its weight on the |1 - v/U| > 0.02 voxels of a 0 deg RANS wake and 41 % at
+    50 deg, and the RANS fine-tune recovers least of the benefit exactly where that share is
+    lowest (docs/rans.md); a share is the same at every heading.
+    """
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"model.loss.shear_share={share!r}: expected a number in (0, 1), or 0 for off")
+    r = region.to(weights.dtype)
+    total = weights.flatten(1).sum(1)
+    inside = (weights * r).flatten(1).sum(1)
+    raise_it = (inside > 0) & (inside < share * total)
+    a = torch.where(raise_it, share * total / inside.clamp_min(1e-30), torch.ones_like(total))
+    b = torch.where(raise_it, (1.0 - share) * total / (total - inside).clamp_min(1e-30), torch.ones_like(total))
+    shape = (-1,) + (1,) * (weights.dim() - 1)
+    return weights * (a.view(shape) * r + b.view(shape) * (1.0 - r))
 
 
 def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0) -> torch.Tensor:

@@ -144,7 +144,7 @@ class GANModule(L.LightningModule):
             extra = None
             if w["wake_weight"] > 0:
                 extra = Lf.wake_masks(batch["angle"], real.shape[-1], w["wake_radius_m"], self.hparams.domain_m, dims=self.dims)
-            weights = Lf.gmse_weights(real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"])
+            weights = Lf.gmse_weights(real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"], w["shear_share"], w["shear_threshold"])
             terms["gmse"] = Lf.gmse(fake, real, weights, w["under_weight"], w["over_weight"])
         if w["ssim"] > 0:
             terms["ssim"] = Lf.ssim_loss(fake, real, self.hparams.data_range)

@@ -222,3 +222,58 @@ def test_under_weight_counts_too_slow_voxels_more():
     assert torch.allclose(g[:32], 4 * -g[32:])  # the too-slow half pulls four times harder
     assert torch.allclose(Lf.mse(fast, t, over_weight=2.0), 3 * Lf.mse(fast, t))
     assert torch.allclose(Lf.mse(slow, t, over_weight=2.0), Lf.mse(slow, t))
+
+
+def _thin_wake(batch: int = 2, n: int = 24) -> torch.Tensor:
+    """v / U volumes: free stream 1, a solid block (v = 0), and a thin slow line (the wake)."""
+    t = torch.ones(batch, 1, n, n, n)
+    t[:, :, 4:8, 10:14, 10:14] = 0.0  # solid
+    t[:, :, 8:, 11:13, 11:13] = 0.9   # the wake, 2 x 2 voxels wide
+    t[1, :, 8:, 10:14, 10:14] = 0.95  # the second sample's wake is wider
+    return t
+
+
+def test_shear_layer_mask_is_the_departure_from_the_free_stream_without_the_solid():
+    t = _thin_wake()
+    m = L.shear_layer_mask(t, 0.02)
+    assert m.dtype == torch.bool and m.shape == t.shape
+    assert not m[:, :, 4:8, 10:14, 10:14].any()  # solid voxels are not shear layer
+    assert m[0].sum() == 16 * 4 and m[1].sum() == 16 * 16
+    assert not L.shear_layer_mask(t, 0.2).any()  # a 10 % deficit is below a 20 % threshold
+
+
+def test_shear_share_puts_exactly_the_share_on_the_shear_layer_and_keeps_the_mean():
+    t = _thin_wake()
+    plain = L.gmse_weights(t, 1.0, 0.5)
+    m = L.shear_layer_mask(t, 0.02).float()
+    before = (plain * m).flatten(1).sum(1) / plain.flatten(1).sum(1)
+    assert (before < 0.5).all()  # the thin wake holds little of the plain map's weight
+    w = L.gmse_weights(t, 1.0, 0.5, shear_share=0.5)
+    share = (w * m).flatten(1).sum(1) / w.flatten(1).sum(1)
+    assert torch.allclose(share, torch.full_like(share, 0.5), atol=1e-5)
+    assert torch.allclose(w.flatten(1).mean(1), torch.ones(2), atol=1e-5)
+    # the weights' ranking inside and outside the region is kept (one factor each)
+    inside = (m[0] > 0)
+    ratio = w[0][inside] / plain[0][inside]
+    assert torch.allclose(ratio, ratio[0].expand_as(ratio), rtol=1e-4)
+
+
+def test_shear_share_leaves_a_sample_already_above_it_or_without_a_shear_layer_unchanged():
+    t = _thin_wake()
+    w = torch.rand_like(t) + 0.5
+    region = L.shear_layer_mask(t, 0.02)
+    out = L.with_shear_share(w, region, 1e-4)  # both samples already hold more than 0.01 %
+    assert torch.equal(out, w)
+    empty = torch.zeros_like(region)
+    assert torch.equal(L.with_shear_share(w, empty, 0.5), w)
+    with pytest.raises(ValueError, match="shear_share"):
+        L.with_shear_share(w, region, 1.0)
+
+
+def test_shear_share_option_is_checked_by_name():
+    from surrogates.gan_options import check_options
+
+    assert check_options({"shear_share": 0.5}, None, None, False, 1.0, 4)["shear_threshold"] == 0.02
+    for bad in ({"shear_share": 1.0}, {"shear_share": -0.1}, {"shear_threshold": 0.0}):
+        with pytest.raises(ValueError, match="model.loss.shear"):
+            check_options(bad, None, None, False, 1.0, 4)

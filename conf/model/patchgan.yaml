@@ -45,6 +45,8 @@ loss:
   under_weight: 0.0    # extra MSE/GMSE weight where the prediction is slower than the truth
   over_weight: 0.0     # ... and where it is faster (a wake predicted too fast hides the water the planner uses)
   wake_radius_m: 10.0
+  shear_share: 0.0     # least share of the GMSE weight on the truth's shear layer, |1 - v/U| > shear_threshold (RANS: docs/rans.md); 0: off
+  shear_threshold: 0.02
   adversarial_hold: 0  # batches trained on the content losses alone before the adversarial term
   adversarial_ramp: 0  # then batches over which it rises linearly to its weight
   vgg_weights: null
