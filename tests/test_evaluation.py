@@ -125,6 +125,11 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     for stem in ("table_reconstruction_vs_utility", "table_correlation"):
         text = (report / "tables" / f"{stem}.md").read_text()
         assert "(val conditions" in text and "held-out" not in text, stem
+    # an ensemble scored beside the validation conditions: its spread-regret table on those too
+    r4 = evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=val", f"+ensemble.pair.ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]"))
+    assert "table_ensemble_uncertainty_val" in r4["tables"] and "table_ensemble_uncertainty" in r4["tables"]
+    (val_row,) = [r for r in r4["tables"]["table_ensemble_uncertainty_val"] if r[0] == "pair.expected_energy"]
+    assert val_row[1] == 2 and val_row[2] == 36  # two members, the val condition's 36 trajectories
 
 
 def test_shards_then_aggregate(small_dataset, tmp_path):
