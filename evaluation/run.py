@@ -115,7 +115,11 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
         cap = ev.get("compare_max")
         if cap and len(compare_idx) > int(cap):  # thinned evenly over the condition grid
             compare_idx = compare_idx[np.linspace(0, len(compare_idx) - 1, int(cap)).round().astype(int)]
-    recon_idx = sel[np.isin(splits[sel], HELD_OUT)] if field_sources else np.array([], int)
+    # fields are scored on the conditions the report plans on when those are the validation ones
+    # (so its reconstruction-vs-utility table pairs the two on the same conditions), else on the
+    # held-out ones: never on training conditions
+    recon_split = ("val",) if chosen == "val" else HELD_OUT
+    recon_idx = sel[np.isin(splits[sel], recon_split)] if field_sources else np.array([], int)
     all_idx = np.union1d(np.union1d(plan_idx, recon_idx), compare_idx).astype(int)
     run_dir = Path(ev.run_dir)
     cache = run_dir / "cache"

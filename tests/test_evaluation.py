@@ -121,7 +121,11 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
         evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=test"))
     assert "Reconstruction (held-out conditions" in (report / "tables" / "table_reconstruction_vs_utility.md").read_text()
     # scored on the validation conditions: every reconstruction table says so
-    evaluate(eval_cfg(small_dataset, run, *extra, "eval.conditions=val", "eval.compare_train=false"))
+    r_val = evaluate(eval_cfg(small_dataset, run, *extra, "eval.conditions=val", "eval.compare_train=false"))
+    # ... and the fields are scored on the validation condition itself, not on the held-out one
+    assert r_val["n_conditions"]["reconstruction"] == 1
+    mse = lambda r: {row[0]: row[1] for row in r["tables"]["table_reconstruction_vs_utility"]}["patchgan"]  # noqa: E731
+    assert np.isfinite(mse(r_val)) and mse(r_val) != mse(r1)
     for stem in ("table_reconstruction_vs_utility", "table_correlation"):
         text = (report / "tables" / f"{stem}.md").read_text()
         assert "(val conditions" in text and "held-out" not in text, stem

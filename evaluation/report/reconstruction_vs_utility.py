@@ -134,15 +134,16 @@ def correlation_tables(data, n_boot: int = 1000, seed: int = 0, label: str = "he
     return corr, per, found, differences
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None, label: str = "held-out") -> tuple[Table, Table, list[dict], Table | None, list]:
+def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None, label: str = "held-out", recon_label: str | None = None) -> tuple[Table, Table, list[dict], Table | None, list]:
     """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
-    correlations) for field surrogates ``names``, scored on the ``label`` conditions."""
+    correlations) for field surrogates ``names``, planned on the ``label`` conditions and their
+    fields scored on the ``recon_label`` ones (default: the same)."""
     summaries = []
     for s in names if names is not None else agg.surrogates():
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
     cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]
-    t = Table(f"Reconstruction ({label} conditions, v / U) against planning utility (benefit recovered, all {label} bins)", cols)
+    t = Table(f"Reconstruction ({recon_label or label} conditions, v / U) against planning utility (benefit recovered, all {label} bins)", cols)
     for r in summaries:
         t.rows.append([r["checkpoint"], r["mse"], r["psnr"], r["ssim"], r["fd"], r["lpips"], r["wake_mse"], r["energy_benefit"], r["high_velocity_benefit"]])
     data = sweep_data(records, [r["checkpoint"] for r in summaries], runs)
