@@ -107,7 +107,7 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
     summaries = []
     field_rows = [s.name for s in sources if s.kind == FIELD]
     if field_rows:
-        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)), training_runs(sources), label=next(iter(groups)), recon_label="val" if context.get("conditions", "test") == "val" else "held-out")
+        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, int(ev.get("bootstrap", 1000)), training_runs(sources), label=next(iter(groups)), recon_label=context.get("reconstruction_conditions", "held-out"))
         if diff is not None:
             tables["table_metric_differences"] = diff
         tables["table_reconstruction_vs_utility"] = ut
