@@ -90,3 +90,35 @@ def test_activation_checkpointing_gives_the_same_gradients(model):
         G(h, v, torch.tensor([1.0, 3.0]), torch.tensor([0.0, 40.0]), z).square().mean().backward()
         grads.append(torch.cat([p.grad.flatten() for p in G.parameters() if p.grad is not None]))
     assert grads[0].numel() == grads[1].numel() and torch.allclose(grads[0], grads[1], rtol=1e-5, atol=1e-7)
+
+
+def test_about_freestream_sums_in_float32():
+    from surrogates.networks.blocks import about_freestream
+
+    r = torch.full((1, 1, 2, 2, 2), 0.01, dtype=torch.bfloat16)
+    out = about_freestream(r, r)
+    assert out.dtype == torch.float32
+    # 1 + 0.02 is not a bf16 value (its step near 1 is 2^-7); float32 keeps it to bf16's rounding of 0.01
+    torch.testing.assert_close(out, torch.full_like(out, 1.0 + 2 * float(r.flatten()[0].float())), atol=1e-7, rtol=0)
+    assert float(out.flatten()[0].bfloat16().float()) != float(out.flatten()[0])
+
+
+def _bf16_rounded_share(out: torch.Tensor) -> float:
+    """Share of the voxels whose value is exactly a bf16 number."""
+    return float((out == out.bfloat16().float()).float().mean())
+
+
+@pytest.mark.parametrize("model", MODELS + ["patchgan_grown"])
+def test_under_bf16_autocast_the_field_is_not_rounded_to_bf16(model):
+    """bf16 has 8 significant bits: near v / U = 1 its step is 0.0078 U, coarser than a RANS
+    wake's deficit at 128^3; the generators add their residual to the free stream in float32."""
+    R = 32
+    extra = ["model.generator.base_resolution=16"] if model == "patchgan_grown" else []
+    cfg = compose_cfg(overrides=[f"model={model}", f"data.resolution={R}", *extra])
+    torch.manual_seed(0)
+    G = instantiate_safe(cfg.model.generator).eval()
+    speed, angle = torch.tensor([0.5, 4.5]), torch.tensor([0.0, 45.0])
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        out = G(speed, angle) if model == "slice2d" else G(torch.ones(2, 1, R, R), torch.ones(2, 1, R, R), speed, angle)
+    assert out.dtype == torch.float32
+    assert _bf16_rounded_share(out) < 0.5, f"{model}: {_bf16_rounded_share(out):.0%} of the voxels are bf16 values"

@@ -22,6 +22,20 @@ SPEED_CENTRE, SPEED_SCALE = 2.55, 1.45  # m/s: maps the paper's 0.1-5.0 m/s to a
 ANGLE_SCALE = 30.0  # deg
 
 
+def about_freestream(*residuals: torch.Tensor) -> torch.Tensor:
+    """v / U = 1 + the sum of ``residuals`` (each (B, 1, ...) v / U), always summed in float32.
+
+    Under bf16 autocast a residual comes out of its convolution in bf16, and ``1.0 + r`` stays
+    bf16: near 1 its step is 2^-7 = 0.0078 U (0.0039 U just below 1), coarser than the RANS wake's
+    deficit at 128^3 (a shear layer of a few hundredths of U), so the loss saw the field rounded to
+    a handful of levels. The residuals themselves are small and keep bf16's relative precision.
+    """
+    out = residuals[0].float()
+    for r in residuals[1:]:
+        out = out + r.float()
+    return 1.0 + out
+
+
 def normalise_condition(speed: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
     """(B,) speed m/s and (B,) angle deg -> (B, 4) features [U_n, theta_n, sin theta, cos theta]."""
     th = torch.deg2rad(angle)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .blocks import CrossAttention, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, maybe_checkpoint, n_upsamplings
+from .blocks import CrossAttention, about_freestream, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, maybe_checkpoint, n_upsamplings
 from .patchgan import PatchDiscriminator3D
 
 
@@ -71,7 +71,7 @@ class Gan2D3DGenerator(nn.Module):
             x = maybe_checkpoint(ck, blk, x, e)
             if k == 0:
                 x = maybe_checkpoint(ck, self.attention, x)
-        return 1.0 + self.out(x)
+        return about_freestream(self.out(x))
 
 
 class Gan2D3DDiscriminator(PatchDiscriminator3D):

@@ -33,7 +33,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .blocks import groups_for
+from .blocks import about_freestream, groups_for
 from .patchgan import PatchGANGenerator
 
 
@@ -122,4 +122,4 @@ class GrownPatchGANGenerator(nn.Module):
             coarse = self.base.out(f)
         # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
         coarse_up = masked_upsample(coarse, self.fluid, self.resolution, self.resize) if self.masked_resize else self._up(coarse)
-        return 1.0 + coarse_up + self.head(self.head_input(f, coarse_up))
+        return about_freestream(coarse_up, self.head(self.head_input(f, coarse_up)))

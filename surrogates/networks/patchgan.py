@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from .blocks import (
+    about_freestream,
     ConditionEmbedding,
     CrossAttention,
     OutputHead,
@@ -72,7 +73,7 @@ class PatchGANGenerator(nn.Module):
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
         """horizontal, vertical: (B, 1, R, R) v / U; speed (B,) m/s; angle (B,) deg."""
-        return 1.0 + self.out(self.features(horizontal, vertical, speed, angle, z))
+        return about_freestream(self.out(self.features(horizontal, vertical, speed, angle, z)))
 
     def features(self, horizontal, vertical, speed, angle, z=None):
         """The last upsampling block's output, (B, C, R, R, R), before the output head."""

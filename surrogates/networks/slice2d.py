@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .blocks import ConditionEmbedding, SelfAttention, UpBlock, groups_for, maybe_sn, n_upsamplings, normalise_condition
+from .blocks import ConditionEmbedding, about_freestream, SelfAttention, UpBlock, groups_for, maybe_sn, n_upsamplings, normalise_condition
 
 
 class SliceGenerator(nn.Module):
@@ -47,7 +47,7 @@ class SliceGenerator(nn.Module):
             x = blk(x, e)
             if k == self.attention_after:
                 x = self.attention(x)
-        return 1.0 + self.out(x)  # residual about the freestream (v / U = 1)
+        return about_freestream(self.out(x))
 
 
 class SliceDiscriminator(nn.Module):

@@ -1,0 +1,136 @@
+"""Reynolds similarity as a surrogate: the nearest training condition, rescaled by the speed.
+
+    python -m studies.similarity_baseline --dataset datasets/rans/rans_128.h5 \
+        --split datasets/rans/split_128.json [--checkpoint checkpoints/patchgan_grown_rans/model.ckpt] \
+        [--conditions test] [--resolution 128]
+
+At these Reynolds numbers (1e7-1e8) the RANS field normalised by the free stream, v / U, depends
+on U only weakly (docs/rans.md, "Speed similarity": 0.013 U at most between 1.5 and 5 m/s at
+0 deg). A CFD user with a table of solved conditions would therefore answer a new speed at a
+solved heading by rescaling the nearest solved speed: ``v(U, theta) = v(U', theta') * U / U'``,
+with ``theta'`` the nearest training heading and ``U'`` the nearest training speed there. This
+study scores that rule beside a checkpoint with ``evaluate.py``'s own benchmark, report and
+conditions (held-out by default; 36 starts, 3 random tie-breaks), as the row
+``similarity_nearest``. It reads only the training conditions of the split file, so on held-out
+conditions it is a fair baseline for a surrogate trained on the same ones; at a heading absent
+from training it takes the nearest heading, unrotated (no interpolation between headings).
+
+The checkpoint supplies the held-out split and a row to compare against.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from evaluation.score.sources import FIELD, Source, file_fingerprint
+
+
+def nearest_condition(speed: float, angle: float, train_speed: np.ndarray, train_angle: np.ndarray) -> int:
+    """Index into the training arrays of the nearest heading (deg), then the nearest speed (m/s)
+    at it; ties go to the lower index."""
+    train_speed = np.asarray(train_speed, float)
+    train_angle = np.asarray(train_angle, float)
+    if train_speed.size == 0:
+        raise ValueError("similarity baseline: the split has no training conditions")
+    d_angle = np.abs(train_angle - float(angle))
+    at = np.flatnonzero(np.isclose(d_angle, d_angle.min()))
+    return int(at[np.argmin(np.abs(train_speed[at] - float(speed)))])
+
+
+def similarity_field(speed: float, train_field: np.ndarray, train_speed: float) -> np.ndarray:
+    """A training field (R, R, R) m/s at ``train_speed`` rescaled to ``speed`` (m/s):
+    v * U / U'."""
+    if not train_speed > 0:
+        raise ValueError(f"similarity baseline: training speed must be > 0 m/s, got {train_speed}")
+    return np.asarray(train_field, np.float32) * np.float32(float(speed) / float(train_speed))
+
+
+@dataclass
+class SimilaritySource(Source):
+    """The row ``similarity_nearest``: the nearest training condition's field times U / U'."""
+
+    dataset: str = ""
+    split_file: str = ""
+    name: str = "similarity_nearest"
+    fingerprint: str = ""
+    kind: str = FIELD
+    method: str = "exact"
+    heuristic: str = "admissible"
+    _train: tuple | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self):
+        for p in (self.dataset, self.split_file):
+            if not Path(p).is_file():
+                raise FileNotFoundError(f"{p}: file not found (row '{self.name}')")
+        if not self.fingerprint:
+            self.fingerprint = "similarity-" + file_fingerprint(self.dataset, self.split_file)
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_train"] = None
+        return d
+
+    def _training(self):
+        if self._train is None:
+            from surrogates.data.dataset import load_dataset
+            from surrogates.data.split_file import read_split_file
+
+            ds = load_dataset(self.dataset)
+            idx, _, _ = read_split_file(self.split_file, np.asarray(ds.speed), np.asarray(ds.angle))
+            self._train = (idx, np.asarray(ds.speed)[idx], np.asarray(ds.angle)[idx], ds)
+        return self._train
+
+    def predict(self, speed, angle, resolution, truth, solid):
+        t0 = time.perf_counter()
+        idx, sp, an, ds = self._training()
+        k = nearest_condition(speed, angle, sp, an)
+        v = similarity_field(speed, ds.velocity[int(idx[k])], float(sp[k]))
+        if v.shape != np.shape(truth):
+            raise ValueError(f"{self.dataset}: velocity grid {v.shape} differs from the planning grid {np.shape(truth)}")
+        return np.where(solid, 0.0, v).astype(np.float32), time.perf_counter() - t0
+
+    # checkpoint_files() stays empty: the provenance stage reads checkpoints, and this row has none
+    # (its training conditions are the split file's, which the fingerprint covers).
+
+
+def with_similarity_row(checkpoint_sources, dataset: str, split_file: str):
+    def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
+        return checkpoint_sources(ckpt, slice_ckpt, device, precision) + [SimilaritySource(dataset=dataset, split_file=split_file)]
+
+    return sources
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", default="checkpoints/patchgan_grown_rans/model.ckpt")
+    ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
+    ap.add_argument("--split", default="datasets/rans/split_128.json")
+    ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--conditions", default="test", help="test (held-out, default) or val")
+    ap.add_argument("--run-name", default="similarity_baseline")
+    ap.add_argument("--n-jobs", type=int, default=2)
+    args = ap.parse_args()
+
+    from surrogates.config import compose_cfg
+
+    import evaluation.run as run
+
+    run.checkpoint_sources = with_similarity_row(run.checkpoint_sources, args.dataset, args.split)
+    overrides = [
+        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]",
+        f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}", "eval.compare_train=false",
+        "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
+        "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",
+    ]
+    cfg = compose_cfg("evaluate", overrides)
+    result = run.evaluate(cfg)
+    print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""The Reynolds-similarity baseline: the nearest training heading, then speed, rescaled by U / U'."""
+
+import json
+
+import numpy as np
+import pytest
+
+from studies.similarity_baseline import SimilaritySource, nearest_condition, similarity_field
+
+
+def test_the_nearest_heading_comes_before_the_nearest_speed():
+    speed = np.array([2.0, 4.9, 1.0, 3.0])
+    angle = np.array([10.0, 20.0, 30.0, 30.0])
+    assert nearest_condition(5.0, 29.0, speed, angle) == 3   # 30 deg beats 20 deg at 4.9 m/s
+    assert nearest_condition(1.2, 30.0, speed, angle) == 2
+    assert nearest_condition(4.0, 12.0, speed, angle) == 0
+    with pytest.raises(ValueError, match="no training conditions"):
+        nearest_condition(1.0, 0.0, np.array([]), np.array([]))
+
+
+def test_the_field_is_rescaled_by_the_speed_ratio():
+    v = np.full((2, 2, 2), 1.5, np.float32)
+    np.testing.assert_allclose(similarity_field(3.0, v, 1.5), 3.0)
+    with pytest.raises(ValueError, match="> 0 m/s"):
+        similarity_field(3.0, v, 0.0)
+
+
+def test_the_row_reads_only_training_conditions(small_dataset, tmp_path):
+    """Asked for a validation condition, it answers with a training one rescaled, never the truth."""
+    from surrogates.data.dataset import load_dataset
+
+    ds = load_dataset(small_dataset)
+    speed, angle = np.asarray(ds.speed, float), np.asarray(ds.angle, float)
+    vel = [np.asarray(ds.velocity[i], np.float32) for i in range(len(speed))]
+    solid = np.asarray(ds.solid)
+    ds.close()
+    n = len(speed)
+    pairs = [[float(s), float(a)] for s, a in zip(speed, angle)]
+    split = {"train": pairs[: n - 2], "val": pairs[n - 2: n - 1], "test": pairs[n - 1:]}
+    sf = tmp_path / "split.json"
+    sf.write_text(json.dumps(split))
+    src = SimilaritySource(dataset=str(small_dataset), split_file=str(sf))
+    q = n - 2
+    out, _ = src.predict(speed[q], angle[q], vel[q].shape[0], vel[q], solid)
+    k = nearest_condition(speed[q], angle[q], speed[: n - 2], angle[: n - 2])
+    expected = np.where(solid, 0.0, vel[k] * np.float32(speed[q] / speed[k]))
+    np.testing.assert_allclose(out, expected, rtol=1e-6)
+    assert not np.allclose(out, vel[q])
