@@ -47,7 +47,7 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     from surrogates.data import load_dataset
     from surrogates.data.build import ensure_synthetic
 
-    from evaluation.score.conditions import HELD_OUT, condition_splits, describe, select_split
+    from evaluation.score.conditions import HELD_OUT, condition_splits, describe, mixed_sources, select_split
     from surrogates.hardware import hardware_name
 
     t_start = time.perf_counter()
@@ -93,6 +93,8 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     )
     # which conditions each checkpoint has seen: the headline is on those none of them saw
     provs = provenances(sources)
+    for line in mixed_sources(provs):
+        log.warning(line)
     every = list({p.path: p for ps in provs.values() for p in ps}.values())
     splits = condition_splits(every, ds.source, ds.speed, ds.angle)
     planner_splits = {name: condition_splits(ps, ds.source, ds.speed, ds.angle) for name, ps in provs.items()}

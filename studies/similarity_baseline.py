@@ -10,12 +10,17 @@ on U only weakly (docs/rans.md, "Speed similarity": 0.013 U at most between 1.5 
 solved heading by rescaling the nearest solved speed: ``v(U, theta) = v(U', theta') * U / U'``,
 with ``theta'`` the nearest training heading and ``U'`` the nearest training speed there. This
 study scores that rule beside a checkpoint with ``evaluate.py``'s own benchmark, report and
-conditions (held-out by default; 36 starts, 3 random tie-breaks), as the row
-``similarity_nearest``. It reads only the training conditions of the split file, so on held-out
-conditions it is a fair baseline for a surrogate trained on the same ones; at a heading absent
-from training it takes the nearest heading, unrotated (no interpolation between headings).
+conditions (held-out by default; 36 starts, 3 random tie-breaks), as two rows:
 
-The checkpoint supplies the held-out split and a row to compare against.
+* ``similarity_nearest``: the nearest heading's field, unrotated;
+* ``similarity_interpolated``: between the two training headings that bracket theta, the two
+  rescaled fields blended linearly in theta (a table's linear interpolation; the nearest heading
+  at a training heading or outside their range).
+
+Both read only the training conditions of ``--split``, so on conditions outside them they are a
+fair baseline for a surrogate trained on the same ones. ``--split`` may differ from the
+checkpoint's: with ``--angles`` and ``--conditions all`` a heading hold-out is scored (the
+checkpoint's row is then not held out, and says so in its report's split labels).
 """
 
 from __future__ import annotations
@@ -42,6 +47,20 @@ def nearest_condition(speed: float, angle: float, train_speed: np.ndarray, train
     return int(at[np.argmin(np.abs(train_speed[at] - float(speed)))])
 
 
+def bracketing_headings(angle: float, train_angle: np.ndarray) -> tuple[float, float, float]:
+    """(lower heading, upper heading, weight of the lower) of the training headings (deg) that
+    bracket ``angle``; at a training heading or outside their range, that or the nearest heading
+    with weight 1."""
+    h = np.unique(np.asarray(train_angle, float))
+    a = float(angle)
+    at = h[np.isclose(h, a)]
+    if at.size or a <= h[0] or a >= h[-1]:
+        near = float(at[0]) if at.size else float(h[np.argmin(np.abs(h - a))])
+        return near, near, 1.0
+    lo, hi = float(h[h < a].max()), float(h[h > a].min())
+    return lo, hi, (hi - a) / (hi - lo)
+
+
 def similarity_field(speed: float, train_field: np.ndarray, train_speed: float) -> np.ndarray:
     """A training field (R, R, R) m/s at ``train_speed`` rescaled to ``speed`` (m/s):
     v * U / U'."""
@@ -52,11 +71,13 @@ def similarity_field(speed: float, train_field: np.ndarray, train_speed: float) 
 
 @dataclass
 class SimilaritySource(Source):
-    """The row ``similarity_nearest``: the nearest training condition's field times U / U'."""
+    """The row ``similarity_<mode>``: the nearest training condition's field times U / U'
+    (``mode="nearest"``), or the two bracketing headings' blended linearly (``"interpolated"``)."""
 
     dataset: str = ""
     split_file: str = ""
-    name: str = "similarity_nearest"
+    mode: str = "nearest"
+    name: str = ""
     fingerprint: str = ""
     kind: str = FIELD
     method: str = "exact"
@@ -64,11 +85,14 @@ class SimilaritySource(Source):
     _train: tuple | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
+        if self.mode not in ("nearest", "interpolated"):
+            raise ValueError(f"similarity baseline: mode must be 'nearest' or 'interpolated', got {self.mode!r}")
+        self.name = self.name or f"similarity_{self.mode}"
         for p in (self.dataset, self.split_file):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: file not found (row '{self.name}')")
         if not self.fingerprint:
-            self.fingerprint = "similarity-" + file_fingerprint(self.dataset, self.split_file)
+            self.fingerprint = f"similarity-{self.mode}-" + file_fingerprint(self.dataset, self.split_file)
 
     def __getstate__(self):
         d = self.__dict__.copy()
@@ -88,8 +112,16 @@ class SimilaritySource(Source):
     def predict(self, speed, angle, resolution, truth, solid):
         t0 = time.perf_counter()
         idx, sp, an, ds = self._training()
-        k = nearest_condition(speed, angle, sp, an)
-        v = similarity_field(speed, ds.velocity[int(idx[k])], float(sp[k]))
+
+        def rescaled(heading: float) -> np.ndarray:
+            k = nearest_condition(speed, heading, sp, an)
+            return similarity_field(speed, ds.velocity[int(idx[k])], float(sp[k]))
+
+        if self.mode == "nearest":
+            v = rescaled(angle)
+        else:
+            lo, hi, w = bracketing_headings(angle, an)
+            v = rescaled(lo) if w == 1.0 else np.float32(w) * rescaled(lo) + np.float32(1.0 - w) * rescaled(hi)
         if v.shape != np.shape(truth):
             raise ValueError(f"{self.dataset}: velocity grid {v.shape} differs from the planning grid {np.shape(truth)}")
         return np.where(solid, 0.0, v).astype(np.float32), time.perf_counter() - t0
@@ -100,7 +132,9 @@ class SimilaritySource(Source):
 
 def with_similarity_row(checkpoint_sources, dataset: str, split_file: str):
     def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
-        return checkpoint_sources(ckpt, slice_ckpt, device, precision) + [SimilaritySource(dataset=dataset, split_file=split_file)]
+        return checkpoint_sources(ckpt, slice_ckpt, device, precision) + [
+            SimilaritySource(dataset=dataset, split_file=split_file, mode=m) for m in ("nearest", "interpolated")
+        ]
 
     return sources
 
@@ -111,7 +145,8 @@ def main() -> None:
     ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
     ap.add_argument("--split", default="datasets/rans/split_128.json")
     ap.add_argument("--resolution", type=int, default=128)
-    ap.add_argument("--conditions", default="test", help="test (held-out, default) or val")
+    ap.add_argument("--conditions", default="test", help="test (the checkpoint's held-out ones, default), val or all")
+    ap.add_argument("--angles", default=None, help="LO:HI:STEP subset of the headings (deg), e.g. 15:35:10")
     ap.add_argument("--run-name", default="similarity_baseline")
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args()
@@ -126,7 +161,7 @@ def main() -> None:
         f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}", "eval.compare_train=false",
         "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
         "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",
-    ]
+    ] + ([f"eval.angles='{args.angles}'"] if args.angles else [])
     cfg = compose_cfg("evaluate", overrides)
     result = run.evaluate(cfg)
     print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())

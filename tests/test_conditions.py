@@ -47,3 +47,14 @@ def test_evaluate_refuses_when_no_condition_is_held_out(small_dataset, tiny_chec
     ])
     with pytest.raises(ValueError, match=r"eval.conditions=test: none of the 2 selected conditions .* qualifies .*train"):
         evaluate(cfg)
+
+
+def test_a_row_mixing_data_sources_is_named():
+    from evaluation.score.conditions import mixed_sources
+
+    rans = Provenance("volume.ckpt", "openfoam-v1912", frozenset(), frozenset())
+    synth = Provenance("slice.ckpt", "synthetic-wake-v3", frozenset(), frozenset())
+    synth_3d = Provenance("patchgan.ckpt", "synthetic-wake-v3", frozenset(), frozenset())
+    lines = mixed_sources({"grown_rans": [synth, rans], "patchgan": [synth, synth_3d]})
+    assert len(lines) == 1
+    assert "grown_rans" in lines[0] and "slice.ckpt on synthetic-wake-v3" in lines[0] and "volume.ckpt on openfoam-v1912" in lines[0]

@@ -46,3 +46,33 @@ def test_the_row_reads_only_training_conditions(small_dataset, tmp_path):
     expected = np.where(solid, 0.0, vel[k] * np.float32(speed[q] / speed[k]))
     np.testing.assert_allclose(out, expected, rtol=1e-6)
     assert not np.allclose(out, vel[q])
+
+
+def test_bracketing_headings():
+    from studies.similarity_baseline import bracketing_headings
+
+    h = np.array([0.0, 10.0, 10.0, 30.0])
+    assert bracketing_headings(10.0, h) == (10.0, 10.0, 1.0)
+    assert bracketing_headings(15.0, h) == (10.0, 30.0, 0.75)
+    assert bracketing_headings(45.0, h) == (30.0, 30.0, 1.0)
+    assert bracketing_headings(-3.0, h) == (0.0, 0.0, 1.0)
+
+
+def test_the_interpolated_row_blends_the_bracketing_headings(small_dataset, tmp_path):
+    from surrogates.data.dataset import load_dataset
+
+    ds = load_dataset(small_dataset)
+    speed, angle = np.asarray(ds.speed, float), np.asarray(ds.angle, float)
+    solid = np.asarray(ds.solid)
+    pairs = [[float(s), float(a)] for s, a in zip(speed, angle)]
+    sf = tmp_path / "split.json"
+    sf.write_text(json.dumps({"train": [p for p in pairs if p[1] != 20.0], "test": [p for p in pairs if p[1] == 20.0]}))
+    q = int(np.flatnonzero((angle == 20.0) & (speed == 2.0))[0])
+    lo, hi = (int(np.flatnonzero((angle == a) & (speed == 2.0))[0]) for a in (0.0, 40.0))
+    expected = np.where(solid, 0.0, 0.5 * np.asarray(ds.velocity[lo], np.float32) + 0.5 * np.asarray(ds.velocity[hi], np.float32))
+    truth = np.asarray(ds.velocity[q], np.float32)
+    ds.close()
+    out, _ = SimilaritySource(dataset=str(small_dataset), split_file=str(sf), mode="interpolated").predict(2.0, 20.0, 32, truth, solid)
+    np.testing.assert_allclose(out, expected, rtol=1e-6)
+    with pytest.raises(ValueError, match="mode"):
+        SimilaritySource(dataset=str(small_dataset), split_file=str(sf), mode="cubic")

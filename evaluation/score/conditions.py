@@ -45,6 +45,19 @@ class Provenance:
         return "train" if k in self.train else "val" if k in self.val else "test"
 
 
+def mixed_sources(provenances: dict[str, Sequence[Provenance]]) -> list[str]:
+    """One line per row whose checkpoints were trained on different data sources (e.g. a 3D model
+    trained on RANS fed a slice model trained on synthetic wakes: its planes then hold the other
+    source's wake, measured on RANS at 8 points of benefit, docs/rans.md)."""
+    out = []
+    for name, ps in provenances.items():
+        sources = {p.source: p.path for p in ps}
+        if len(sources) > 1:
+            shown = "; ".join(f"{Path(path).name} on {src}" for src, path in sources.items())
+            out.append(f"row {name!r} combines checkpoints trained on different data ({shown}): pass a slice_ckpt trained on the same source")
+    return out
+
+
 def combined_split(provenances: Iterable[Provenance], source: str, speed: float, angle: float) -> str:
     """The split of a condition for a group of checkpoints used together (a pipeline, or every
     checkpoint of a run): ``train`` if any trained on it, else ``val`` if any validated on it,

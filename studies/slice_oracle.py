@@ -1,0 +1,90 @@
+"""How much of a 3D model's error is its slice model's? The same 3D checkpoint fed the truth's planes.
+
+    python -m studies.slice_oracle --checkpoint checkpoints/patchgan_grown_rans/model.ckpt \
+        --dataset datasets/rans/rans_128.h5 [--conditions val] [--slice-ckpt checkpoints/slice2d/model.ckpt]
+
+The 3D models are trained on the true horizontal and vertical planes of each condition and, in the
+pipeline, fed the slice model's planes (docs/evaluation.md). This study scores, with
+``evaluate.py``'s own benchmark, report and conditions (36 starts, 3 random tie-breaks), the
+checkpoint as the pipeline runs it beside ``<name>_truth_slices``: the same 3D generator (zero
+latent) fed the truth's own planes (v / U) of the condition. The gap between the two rows is what
+a perfect slice model would add; the second row is not a surrogate (it reads the truth).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from evaluation.score.sources import CheckpointSource
+
+
+@dataclass
+class TruthSlicesSource(CheckpointSource):
+    """The checkpoint's 3D generator fed the truth's planes instead of the slice model's."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        self.fingerprint += "-truth-slices"
+
+    def predict(self, speed, angle, resolution, truth, solid):
+        import torch
+
+        from surrogates.data.slices import axis_slices
+
+        pipe = self.pipeline
+        t0 = time.perf_counter()
+        net = pipe.volume_net
+        vol = torch.from_numpy(np.asarray(truth, np.float32) / np.float32(speed))[None, None]
+        h, v = axis_slices(vol)
+        s, a = torch.tensor([float(speed)]), torch.tensor([float(angle)])
+        with torch.no_grad():
+            out = net(h.contiguous(), v.contiguous(), s, a, torch.zeros(1, net.latent_dim)).float()
+        out = (out * float(speed)).clamp_min(0.0)[0, 0].numpy()
+        if out.shape != np.shape(truth):
+            raise ValueError(f"{self.volume_ckpt}: the generator's grid {out.shape} differs from the planning grid {np.shape(truth)}")
+        return out, time.perf_counter() - t0
+
+
+def with_truth_slices_row(checkpoint_sources):
+    def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
+        base = checkpoint_sources(ckpt, slice_ckpt, device, precision)
+        b = base[0]
+        return base + [TruthSlicesSource(f"{b.name}_truth_slices", b.slice_ckpt, b.volume_ckpt)]
+
+    return sources
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", default="checkpoints/patchgan_grown_rans/model.ckpt")
+    ap.add_argument("--slice-ckpt", default="checkpoints/slice2d/model.ckpt")
+    ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
+    ap.add_argument("--resolution", type=int, default=128)
+    ap.add_argument("--conditions", default="val", help="val (default), test or train")
+    ap.add_argument("--run-name", default="slice_oracle")
+    ap.add_argument("--n-jobs", type=int, default=1)
+    args = ap.parse_args()
+
+    from surrogates.config import compose_cfg
+
+    import evaluation.run as run
+
+    run.checkpoint_sources = with_truth_slices_row(run.checkpoint_sources)
+    overrides = [
+        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]",
+        f"slice_ckpt={args.slice_ckpt}", f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}",
+        "eval.compare_train=false", "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null",
+        "path_nn.cfd_nn=null", "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",
+    ]
+    cfg = compose_cfg("evaluate", overrides)
+    result = run.evaluate(cfg)
+    print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
