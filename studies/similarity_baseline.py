@@ -2,7 +2,7 @@
 
     python -m studies.similarity_baseline --dataset datasets/rans/rans_128.h5 \
         --split datasets/rans/split_128.json [--checkpoint checkpoints/patchgan_grown_rans/model.ckpt] \
-        [--conditions test] [--resolution 128]
+        [--slice-ckpt checkpoints/slice2d_rans/model.ckpt] [--conditions test] [--resolution 128]
 
 At these Reynolds numbers (1e7-1e8) the RANS field normalised by the free stream, v / U, depends
 on U only weakly (docs/rans.md, "Speed similarity": 0.013 U at most between 1.5 and 5 m/s at
@@ -142,6 +142,7 @@ def with_similarity_row(checkpoint_sources, dataset: str, split_file: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", default="checkpoints/patchgan_grown_rans/model.ckpt")
+    ap.add_argument("--slice-ckpt", default="checkpoints/slice2d_rans/model.ckpt", help="the checkpoint row's slice model")
     ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
     ap.add_argument("--split", default="datasets/rans/split_128.json")
     ap.add_argument("--resolution", type=int, default=128)
@@ -157,7 +158,7 @@ def main() -> None:
 
     run.checkpoint_sources = with_similarity_row(run.checkpoint_sources, args.dataset, args.split)
     overrides = [
-        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]",
+        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]", f"slice_ckpt={args.slice_ckpt}",
         f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}", "eval.compare_train=false",
         "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
         "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",

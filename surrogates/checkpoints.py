@@ -77,6 +77,31 @@ def load_module(path: str | Path, eval_mode: bool = True, expect: str | tuple[st
     return module_from_checkpoint(read_checkpoint(path), path, eval_mode, expect, role)
 
 
+AVERAGED, RAW = "ema.module.", "generator."
+
+
+def full_state_dict(ckpt: dict) -> dict:
+    """The checkpoint's weights as the module holds them. A file exported with
+    ``averaged_only`` stores the averaged generator once (``ema.module.*``): the raw generator's
+    weights (``generator.*``, used by nothing after training) are rebuilt as a copy of it."""
+    sd = ckpt.get("state_dict")
+    if not ckpt.get("averaged_only") or not isinstance(sd, dict):
+        return sd
+    full = dict(sd)
+    for k, v in sd.items():
+        if k.startswith(AVERAGED):
+            full.setdefault(RAW + k[len(AVERAGED):], v)
+    return full
+
+
+def averaged_only_state_dict(state_dict: dict) -> dict:
+    """``state_dict`` without the raw generator's weights that the averaged copy also holds."""
+    averaged = {k[len(AVERAGED):] for k in state_dict if k.startswith(AVERAGED)}
+    if not averaged:
+        raise CheckpointError("--averaged-only: the checkpoint has no averaged generator (ema.module.*); export it without the flag")
+    return {k: v for k, v in state_dict.items() if not (k.startswith(RAW) and k[len(RAW):] in averaged)}
+
+
 def check_declared_size(cls, hp: dict, ckpt: dict, path) -> None:
     """Build the network the hyperparameters declare on the meta device (no memory) and refuse it
     before the real build when it is over the budget or larger than the weights stored: a file's
@@ -92,7 +117,7 @@ def check_declared_size(cls, hp: dict, ckpt: dict, path) -> None:
     except Exception:  # a constructor that needs real tensors: no dry run; the stored sizes still bound the load
         return
     declared = sum(t.numel() * t.element_size() for t in probe.state_dict().values())
-    stored = sum(t.numel() * t.element_size() for t in (ckpt.get("state_dict") or {}).values() if hasattr(t, "numel"))
+    stored = sum(t.numel() * t.element_size() for t in (full_state_dict(ckpt) or {}).values() if hasattr(t, "numel"))
     if declared > MAX_CHECKPOINT_BYTES or declared > 2 * stored + 1024**2:
         raise CheckpointError(
             f"{path}: hyper_parameters declare a {cls.__name__} of {declared / 1024**2:,.0f} MiB, but the file stores "
@@ -125,7 +150,7 @@ def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True,
     if not isinstance(ckpt.get("state_dict"), dict):
         raise CheckpointError(f"{path}: key 'state_dict' missing")
     try:
-        module.load_state_dict(ckpt["state_dict"], strict=True)
+        module.load_state_dict(full_state_dict(ckpt), strict=True)
     except RuntimeError as err:
         raise CheckpointError(f"{path}: weights do not fit the {name} its hyper_parameters describe ({str(err).splitlines()[0]})") from None
     if eval_mode:
@@ -133,10 +158,10 @@ def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True,
     return module
 
 
-EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "warm_start", "hardware")
+EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "averaged_only", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "warm_start", "hardware")
 
 
-def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None = None, wall_seconds: float | None = None, weaknesses: list[str] | tuple = (), force: bool = False) -> tuple[Path, Path]:
+def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None = None, wall_seconds: float | None = None, weaknesses: list[str] | tuple = (), force: bool = False, averaged_only: bool = False) -> tuple[Path, Path]:
     """Ship ``src`` as ``dst`` (weights only: no optimiser or loop state) with its model card.
 
     All or nothing: the new weights are written and rebuilt under a temporary name, the card is
@@ -145,6 +170,8 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
     pair and the folder as they were (a folder this call created is removed again). Replacing an
     existing ``dst`` needs ``force``. The card is ``MODEL_CARD.md`` for ``model.ckpt`` and
     ``<stem>.MODEL_CARD.md`` otherwise, and quotes the file name and its sha256.
+    ``averaged_only``: store the averaged generator alone (half the file of a generator with a
+    weight average); it loads as before, the raw generator a copy of the averaged one.
     """
     import hashlib
     import os
@@ -164,7 +191,12 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
         raise FileExistsError(f"--to {dst}: already exists (with {card.name}); pass --force to replace both")
     keep = {k: ckpt[k] for k in EXPORT_KEYS if k in ckpt}
     own = rebuilt.state_dict().keys()  # what the model holds: weights it dropped on load are not shipped
-    keep["state_dict"] = {k: v for k, v in ckpt["state_dict"].items() if k in own}
+    keep["state_dict"] = {k: v for k, v in full_state_dict(ckpt).items() if k in own}
+    if averaged_only:
+        keep["state_dict"] = averaged_only_state_dict(keep["state_dict"])
+        keep["averaged_only"] = True
+    else:
+        keep.pop("averaged_only", None)
     if "conditions" not in keep and "datamodule_hyper_parameters" in keep:
         keep["conditions"] = checkpoint_conditions(src, ckpt)
     created = [p for p in [dst.parent, *dst.parent.parents] if not p.exists()]
@@ -278,6 +310,7 @@ def main(argv=None) -> int:
     ex.add_argument("--metrics", default=None, help="the run's csv/version_0/metrics.csv (found beside the run when omitted)")
     ex.add_argument("--wall-seconds", type=float, default=None)
     ex.add_argument("--weakness", action="append", default=[])
+    ex.add_argument("--averaged-only", action="store_true", help="store the averaged generator alone (the raw one is rebuilt from it on load)")
     a = ap.parse_args(argv)
 
     def export() -> int:
@@ -289,7 +322,7 @@ def main(argv=None) -> int:
             raise FileNotFoundError(f"--metrics {metrics}: file not found")
         if a.wall_seconds is not None and not a.wall_seconds > 0:
             raise ValueError(f"--wall-seconds: expected a positive number of seconds, got {a.wall_seconds}")
-        weights, card = export_checkpoint(src, Path(a.to), metrics, a.wall_seconds, a.weakness, force=a.force)
+        weights, card = export_checkpoint(src, Path(a.to), metrics, a.wall_seconds, a.weakness, force=a.force, averaged_only=a.averaged_only)
         print(f"{weights}\n{card}")
         return 0
 

@@ -78,7 +78,7 @@ def card_text(ck: dict, n_params: int, weights_name: str, size_bytes: int, sha25
     lines = [f"# Model card: {hp.get('name', ck['module_class'])}", ""]
     lines += [f"* Module: `{ck['module_class']}`, {n_params / 1e6:.2f} M parameters, file `{weights_name}` ({size_bytes / 1e6:.1f} MB, weights only, sha256 `{sha256[:16]}`)."]
     if hp.get("ema_decay"):
-        lines += [f"* Generator weight average: on (decay {hp['ema_decay']}, rampup {hp.get('ema_rampup')}{', from the end of the adversarial hold' if hp.get('ema_after_hold') else ''}); evaluation and export use the averaged generator (`ema.module`)."]
+        lines += [f"* Generator weight average: on (decay {hp['ema_decay']}, rampup {hp.get('ema_rampup')}{', from the end of the adversarial hold' if hp.get('ema_after_hold') else ''}); evaluation and export use the averaged generator (`ema.module`)" + ("; this file stores it alone (`--averaged-only`)" if ck.get("averaged_only") else "") + "."]
     hold, ramp = ((hp.get("loss") or {}).get(k, 0) for k in ("adversarial_hold", "adversarial_ramp"))
     if hold or ramp:
         lines += [f"* Adversarial warm-up: the content losses alone for {hold} batches, then the adversarial weight rising linearly over {ramp}."]

@@ -9,7 +9,7 @@ from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
 SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
-EXPECTED = {"slice2d", "patchgan", "patchgan_grown", "patchgan_grown_rans", "gan2d3d_sa", "fid_encoder", "fid_encoder_rans", "current_nn", "cfd_nn"}
+EXPECTED = {"slice2d", "slice2d_rans", "patchgan", "patchgan_grown", "patchgan_grown_rans", "gan2d3d_sa", "fid_encoder", "fid_encoder_rans", "current_nn", "cfd_nn"}
 
 
 def test_every_model_is_shipped_under_100_mb():
@@ -30,7 +30,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
         assert f"file `{ckpt.name}`" in card
     name = ckpt.parent.name
     with torch.no_grad():
-        if name == "slice2d":
+        if name in ("slice2d", "slice2d_rans"):
             out = m.inference_generator()(torch.tensor([2.0]), torch.tensor([20.0]))
             assert out.shape[:2] == (1, 2)
         elif name in ("patchgan", "patchgan_grown", "patchgan_grown_rans", "patchgan_warmup", "gan2d3d_sa"):
@@ -162,3 +162,28 @@ def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoint
     assert shipped.keys() == {k for k in ck["state_dict"] if not k.startswith("discriminator.")}
     assert all(torch.equal(shipped[k], ck["state_dict"][k]) for k in shipped)
     assert weights.stat().st_size < src.stat().st_size
+
+
+def test_an_averaged_only_export_predicts_the_same_from_half_the_weights(tiny_checkpoints, tmp_path):
+    from surrogates.checkpoints import CheckpointError, averaged_only_state_dict, export_checkpoint
+
+    src = Path(tiny_checkpoints["patchgan"])
+    full, _ = export_checkpoint(src, tmp_path / "full" / "model.ckpt")
+    half, card = export_checkpoint(src, tmp_path / "half" / "model.ckpt", averaged_only=True)
+    stored = read_checkpoint(half)
+    assert stored["averaged_only"] is True
+    assert not any(k.startswith("generator.") for k in stored["state_dict"])
+    assert half.stat().st_size < 0.6 * full.stat().st_size
+    assert "stores it alone" in card.read_text()
+    a, b = load_module(full), load_module(half)
+    for k, v in a.state_dict().items():
+        if k.startswith("ema.module."):
+            torch.testing.assert_close(b.state_dict()[k], v, rtol=0, atol=0)
+    R = a.hparams.resolution
+    s = torch.ones(1, 1, R, R)
+    z = torch.zeros(1, a.inference_generator().latent_dim)
+    with torch.no_grad():
+        torch.testing.assert_close(b.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z),
+                                   a.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z), rtol=0, atol=0)
+    with pytest.raises(CheckpointError, match="no averaged generator"):
+        averaged_only_state_dict({"generator.w": torch.zeros(1)})
