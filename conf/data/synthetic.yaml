@@ -16,4 +16,5 @@ build_angles: "0:50:5"
 max_conditions: null
 split_file: null      # a recorded split (JSON {train: [[U, theta], ...], val: [...], test: [...]} naming every condition
                       # of the file), e.g. datasets/rans/split_128.json; overrides fractions, seed and holdout_*
+balance_headings: false   # true: repeat the training conditions of sparsely sampled headings (equal draws per heading)
 bootstrap: null       # bagging: an integer seeds a bootstrap resample of the training conditions (an ensemble member)

@@ -98,6 +98,18 @@ def conditions_record(source: str, resolution: int, speed: np.ndarray, angle: np
     return {"source": str(source), "resolution": int(resolution), **split_record(speed, angle, split)}
 
 
+def balanced_by_heading(idx: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """``idx`` with each condition repeated round(n_max / n_heading) times, where n_heading counts
+    the entries of ``idx`` at its heading (``angle`` (N,) deg, indexed by ``idx``) and n_max is
+    the largest such count: a heading with few training conditions is not seen less often."""
+    idx = np.asarray(idx, int)
+    if not idx.size:
+        return idx
+    headings, inverse, counts = np.unique(np.round(np.asarray(angle, float)[idx], 6), return_inverse=True, return_counts=True)
+    repeats = np.rint(counts.max() / counts).astype(int)[inverse]
+    return np.repeat(idx, repeats)
+
+
 class WakeVolumes(Dataset):
     """Samples of a dataset file, normalised by U, with optional port/starboard mirroring.
 
@@ -150,6 +162,9 @@ class WakeDataModule(L.LightningDataModule):
     many draws as conditions, with replacement: about 63 % of them, some several times) that the
     run trains on; validation and test are unchanged, and the checkpoint records the whole
     training split as seen, so no condition it could have drawn counts as held out.
+
+    ``balance_headings``: repeat the training conditions of headings that have fewer of them
+    (:func:`balanced_by_heading`), so each heading is drawn about equally often per epoch.
     """
 
     def __init__(
@@ -170,6 +185,7 @@ class WakeDataModule(L.LightningDataModule):
         max_conditions: int | None = None,
         split_file: str | None = None,
         bootstrap: int | None = None,
+        balance_headings: bool = False,
     ):
         super().__init__()
         # plain lists, not Hydra's ListConfig, so checkpoints load with weights_only=True
@@ -224,15 +240,19 @@ class WakeDataModule(L.LightningDataModule):
         )
 
     def training_indices(self) -> np.ndarray:
-        """The training conditions' indices a run draws from: the split's, or its bootstrap resample."""
+        """The training conditions' indices a run draws from: the split's, or its bootstrap
+        resample; with ``balance_headings`` each condition repeated so every heading is drawn
+        about as often as the most frequent one."""
         self.setup()
         idx = np.asarray(self.split.train)
         b = self.hparams.get("bootstrap")
-        if b is None:
-            return idx
-        if isinstance(b, bool) or not isinstance(b, int):
-            raise ValueError(f"data.bootstrap={b!r}: expected an integer seed or null")
-        return np.sort(np.random.default_rng(b).choice(idx, size=len(idx), replace=True))
+        if b is not None:
+            if isinstance(b, bool) or not isinstance(b, int):
+                raise ValueError(f"data.bootstrap={b!r}: expected an integer seed or null")
+            idx = np.sort(np.random.default_rng(b).choice(idx, size=len(idx), replace=True))
+        if self.hparams.get("balance_headings"):
+            idx = balanced_by_heading(idx, np.asarray(self.angle))
+        return idx
 
     def train_dataloader(self) -> DataLoader:
         return self._loader(self.training_indices(), True, mirror=self.hparams.mirror)
