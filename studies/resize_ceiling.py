@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -83,20 +82,9 @@ def main() -> None:
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args()
 
-    from surrogates.config import compose_cfg
+    from studies.extra_rows import evaluate_with_rows
 
-    import evaluation.run as run
-
-    run.checkpoint_sources = with_resized_rows(run.checkpoint_sources)
-    overrides = [
-        f"dataset={args.dataset}", "resolution=128", f"ckpt=[{args.checkpoint}]", f"eval.run_name={args.run_name}",
-        f"eval.conditions={args.conditions}", "eval.compare_train=false", "eval.paper_heuristic=false", "eval.tie_break_samples=3",
-        "path_nn.current_nn=null", "path_nn.cfd_nn=null", "eval.progress=false", f"eval.n_jobs={args.n_jobs}",
-    ]
-    cfg = compose_cfg("evaluate", overrides)
-    result = run.evaluate(cfg)
-    print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
-
+    print(evaluate_with_rows(with_resized_rows, args.dataset, 128, args.checkpoint, args.run_name, args.conditions, args.n_jobs))
 
 if __name__ == "__main__":
     main()

@@ -152,21 +152,13 @@ def main() -> None:
     ap.add_argument("--n-jobs", type=int, default=2)
     args = ap.parse_args()
 
-    from surrogates.config import compose_cfg
+    from studies.extra_rows import evaluate_with_rows
 
-    import evaluation.run as run
+    def wrap(checkpoint_sources):
+        return with_similarity_row(checkpoint_sources, args.dataset, args.split)
 
-    run.checkpoint_sources = with_similarity_row(run.checkpoint_sources, args.dataset, args.split)
-    overrides = [
-        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]", f"slice_ckpt={args.slice_ckpt}",
-        f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}", "eval.compare_train=false",
-        "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
-        "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",
-    ] + ([f"eval.angles='{args.angles}'"] if args.angles else [])
-    cfg = compose_cfg("evaluate", overrides)
-    result = run.evaluate(cfg)
-    print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
-
+    extra = ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"] + ([f"eval.angles='{args.angles}'"] if args.angles else [])
+    print(evaluate_with_rows(wrap, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions, args.n_jobs, extra))
 
 if __name__ == "__main__":
     main()

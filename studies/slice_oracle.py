@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -70,21 +69,10 @@ def main() -> None:
     ap.add_argument("--n-jobs", type=int, default=1)
     args = ap.parse_args()
 
-    from surrogates.config import compose_cfg
+    from studies.extra_rows import evaluate_with_rows
 
-    import evaluation.run as run
-
-    run.checkpoint_sources = with_truth_slices_row(run.checkpoint_sources)
-    overrides = [
-        f"dataset={args.dataset}", f"resolution={args.resolution}", "build_if_missing=false", f"ckpt=[{args.checkpoint}]",
-        f"slice_ckpt={args.slice_ckpt}", f"eval.run_name={args.run_name}", f"eval.conditions={args.conditions}",
-        "eval.compare_train=false", "eval.paper_heuristic=false", "eval.tie_break_samples=3", "path_nn.current_nn=null",
-        "path_nn.cfd_nn=null", "eval.progress=false", f"eval.n_jobs={args.n_jobs}", "fid_encoder=null",
-    ]
-    cfg = compose_cfg("evaluate", overrides)
-    result = run.evaluate(cfg)
-    print((Path(result["report"]) / "tables" / "headline_intervals.md").read_text())
-
+    print(evaluate_with_rows(with_truth_slices_row, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions,
+                             args.n_jobs, ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"]))
 
 if __name__ == "__main__":
     main()
