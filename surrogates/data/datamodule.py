@@ -105,7 +105,7 @@ def balanced_by_heading(idx: np.ndarray, angle: np.ndarray) -> np.ndarray:
     idx = np.asarray(idx, int)
     if not idx.size:
         return idx
-    headings, inverse, counts = np.unique(np.round(np.asarray(angle, float)[idx], 6), return_inverse=True, return_counts=True)
+    _, inverse, counts = np.unique(np.round(np.asarray(angle, float)[idx], 6), return_inverse=True, return_counts=True)
     repeats = np.rint(counts.max() / counts).astype(int)[inverse]
     return np.repeat(idx, repeats)
 
