@@ -112,6 +112,10 @@ class SimilaritySource(Source):
     def predict(self, speed, angle, resolution, truth, solid):
         t0 = time.perf_counter()
         idx, sp, an, ds = self._training()
+        if np.any(np.isclose(sp, float(speed)) & np.isclose(an, float(angle))):
+            # the lookup would hand back the truth itself: never a score
+            raise ValueError(f"{self.split_file}: (U={float(speed):g} m/s, {float(angle):g} deg) is one of the row's training conditions; "
+                             "score it on conditions outside them (eval.compare_train=false)")
 
         def rescaled(heading: float) -> np.ndarray:
             k = nearest_condition(speed, heading, sp, an)

@@ -46,6 +46,8 @@ def test_the_row_reads_only_training_conditions(small_dataset, tmp_path):
     expected = np.where(solid, 0.0, vel[k] * np.float32(speed[q] / speed[k]))
     np.testing.assert_allclose(out, expected, rtol=1e-6)
     assert not np.allclose(out, vel[q])
+    with pytest.raises(ValueError, match="training conditions"):
+        src.predict(speed[0], angle[0], vel[0].shape[0], vel[0], solid)
 
 
 def test_bracketing_headings():
