@@ -86,5 +86,6 @@ def main() -> None:
 
     print(evaluate_with_rows(with_resized_rows, args.dataset, 128, args.checkpoint, args.run_name, args.conditions, args.n_jobs))
 
+
 if __name__ == "__main__":
     main()

@@ -164,5 +164,6 @@ def main() -> None:
     extra = ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"] + ([f"eval.angles='{args.angles}'"] if args.angles else [])
     print(evaluate_with_rows(wrap, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions, args.n_jobs, extra))
 
+
 if __name__ == "__main__":
     main()

@@ -35,9 +35,8 @@ class TruthSlicesSource(CheckpointSource):
 
         from surrogates.data.slices import axis_slices
 
-        pipe = self.pipeline
+        net = self.pipeline.volume_net  # loaded before the clock starts, as the pipeline row's is
         t0 = time.perf_counter()
-        net = pipe.volume_net
         vol = torch.from_numpy(np.asarray(truth, np.float32) / np.float32(speed))[None, None]
         h, v = axis_slices(vol)
         s, a = torch.tensor([float(speed)]), torch.tensor([float(angle)])
@@ -73,6 +72,7 @@ def main() -> None:
 
     print(evaluate_with_rows(with_truth_slices_row, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions,
                              args.n_jobs, ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"]))
+
 
 if __name__ == "__main__":
     main()
