@@ -99,3 +99,25 @@ def test_a_q_per_angle_bin_holds_coverage_in_each_bin(rng):
     first_bin = [pct(pooled[3]), pct(mondrian[3])]
     assert first_bin[0] < 80 and 86 < first_bin[1] < 94  # one pooled q fails the wide bin; its own q does not
     assert all(86 < pct(c) < 94 for c in mondrian[3:5])
+
+
+def test_the_spread_regret_table_ranks_by_range_and_by_deviation():
+    """Five members 100 + (-e, -m, 0, m, e) J with the outer pair e closing in and the inner pair
+    m opening out as the condition's regret grows: the 90 % range (driven by the outer pair)
+    shrinks, the standard deviation (all members) grows, and the table ranks the regret by each."""
+    from evaluation.report.uncertainty import spread_and_regret, uncertainty_table
+
+    recs, K = [], 6
+    t = np.linspace(0.4, 1.0, 12)
+    for c, (e, m) in enumerate(zip(10 - 2.5 * t, 7.5 * t)):
+        members = [np.full(K, 100 + x).tolist() for x in (-e, -m, 0.0, m, e)]
+        truth = np.full(K, 100 + 0.5 * c)
+        recs += [make_record("current", c, 2.0, 10.0, (truth + 10).tolist(), "baseline"),
+                 make_record("cfd", c, 2.0, 10.0, [100.0] * K, "baseline"),
+                 make_record("ens.expected_energy", c, 2.0, 10.0, truth.tolist(), member_energy_j=members, n_members=5)]
+    agg = Aggregate(recs)
+    d = spread_and_regret(agg, "ens.expected_energy")
+    np.testing.assert_allclose(d["scale"][:, 0], np.sqrt(((10 - 2.5 * t) ** 2 + (7.5 * t) ** 2) / 2))  # % of a 100 J mean
+    np.testing.assert_allclose(d["spread"][:, 0], 16 - t)
+    row = uncertainty_table(agg, "held-out", n_boot=50).rows[0]
+    assert row[4] == pytest.approx(-1.0) and row[6] == pytest.approx(1.0)

@@ -4,7 +4,10 @@ For every trajectory of an ensemble row: the spread of the chosen path's energy 
 members (width of the members' 90 % range, q05 to q95, as % of their mean) and its regret (true
 energy minus the ``cfd`` energy from the same start, as % of the latter). Spearman's rho
 between the two over trajectories and over conditions (condition means), and the coverage: the
-share of trajectories whose true energy lies inside the members' 90 % range.
+share of trajectories whose true energy lies inside the members' 90 % range. Beside it the same
+Spearman for the members' standard deviation (% of their mean), the scale the calibrated
+interval multiplies by its q (:mod:`evaluation.report.conformal`): with two members the two
+spreads rank alike; with more, the range follows the extreme members and the deviation all.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import numpy as np
 
 from evaluation.report.aggregate import Aggregate
 from evaluation.report.bootstrap import bootstrap_interval, interval_text
+from evaluation.report.conformal import centre_and_scale
 from evaluation.report.correlation import rank_correlation
 from evaluation.report.table import Table
 
@@ -20,15 +24,18 @@ RANGE = (0.05, 0.95)
 
 
 def spread_and_regret(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> dict[str, np.ndarray] | None:
-    """(n, K) arrays of an ensemble row: spread %, regret %, and whether the truth is covered."""
+    """(n, K) arrays of an ensemble row: spread % (90 % range), scale % (standard deviation),
+    regret %, and whether the truth is covered by the range."""
     got = member_energies(agg, planner, mask)
     if got is None:
         return None
     members, true = got  # (n, M, K), (n, K)
     lo, hi = np.quantile(members, RANGE[0], axis=1), np.quantile(members, RANGE[1], axis=1)
     cfd = np.array([agg.by["cfd"][c].energy_j for c in _conditions(agg, mask)], float)
+    centre, scale = centre_and_scale(members)
     return {
         "spread": 100 * (hi - lo) / members.mean(1),
+        "scale": 100 * scale / centre,
         "regret": 100 * (true - cfd) / cfd,
         "covered": (true >= lo) & (true <= hi),
         "members": np.full(len(true), members.shape[1]),
@@ -45,14 +52,20 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
         return None
     t = Table(
         f"Ensemble spread against regret on {label} conditions: spread = width of the members' 90 % range of the chosen path's energy (% of their mean); regret = true energy above cfd's from the same start (%); Spearman with a 95 % interval over conditions ({n_boot} resamples); coverage = true energy inside the members' 90 % range",
-        ["row", "members", "trajectories", "Spearman, trajectories", "Spearman, conditions", "95 % interval (conditions)", "coverage %", "mean spread %", "mean regret %"],
+        ["row", "members", "trajectories", "Spearman, trajectories", "Spearman, conditions", "95 % interval (conditions)", "Spearman, conditions (standard deviation)", "95 % interval (standard deviation)", "coverage %", "mean spread %", "mean regret %"],
     )
     for p, d in found.items():
-        cs, cr = d["spread"].mean(1), d["regret"].mean(1)
-        rho_c = rank_correlation(cs, cr)
-        lo, hi = bootstrap_interval(lambda idx: rank_correlation(cs[idx], cr[idx]), len(cs), n_boot, seed=seed) if np.isfinite(rho_c) else (np.nan, np.nan)
-        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), rho_c, interval_text(lo, hi), 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
+        cr = d["regret"].mean(1)
+        by_spread = [_condition_rank_correlation(d[k].mean(1), cr, n_boot, seed) for k in ("spread", "scale")]
+        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), *by_spread[0], *by_spread[1], 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
     return t
+
+
+def _condition_rank_correlation(x: np.ndarray, y: np.ndarray, n_boot: int, seed: int) -> tuple[float, str]:
+    """Spearman of condition means with its 95 % bootstrap interval over conditions (text)."""
+    rho = rank_correlation(x, y)
+    lo, hi = bootstrap_interval(lambda idx: rank_correlation(x[idx], y[idx]), len(x), n_boot, seed=seed) if np.isfinite(rho) else (np.nan, np.nan)
+    return rho, interval_text(lo, hi)
 
 
 def member_energies(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -71,7 +84,7 @@ def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level
     (the validation conditions) and their coverage on ``held_out``, per angle bin with a 95 %
     interval over conditions, and in the bottom and top quarter of the spread. None when no
     ensemble row has member energies on both."""
-    from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals
+    from evaluation.report.conformal import covered, fit_scale, normalised_residuals
 
     rows = []
     for p in held_out.surrogates():
