@@ -45,6 +45,10 @@ eval:
   device: cpu                  # cpu, cuda, cuda:N or auto (GPU when visible); the search stays on CPU workers
   precision: "32"              # "32" or bf16-mixed: the generators under bf16 autocast (faster on CPUs with
                                # AMX or GPUs; other fields, so other rows: docs/evaluation.md)
+  impose_slices: false         # true: set the volume's two axis planes to the slice model's prediction (full
+                               # resolution; a grown generator reads them coarser): docs/evaluation.md
+  symmetry: []                 # mirror planes averaged into every prediction: z (top/bottom, every heading), y
+                               # (port/starboard, heading 0); refused unless the solid and training fields have them
   cpu_kernels: true            # false: plain torch everywhere (models and SSIM), no numba/oneDNN inference kernels
                                # (surrogates/cpu_kernels; WAKEPLAN_CPU_KERNELS=0 for library use); other low bits, other cache entries
   timing_repeats: 5

@@ -61,10 +61,13 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     if cfg.get("build_if_missing", True):
         ensure_synthetic(cfg.dataset, int(cfg.resolution))
     ds = load_dataset(cfg.dataset)
-    sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
+    from surrogates.symmetry import check_symmetry, symmetry_names
+
+    inference = {"precision": str(ev.get("precision", "32")), "impose_slices": bool(ev.get("impose_slices", False)), "symmetry": symmetry_names(ev.get("symmetry"), "eval.symmetry")}
+    sources = checkpoint_sources(cfg.get("ckpt"), cfg.slice_ckpt, ev.device, **inference)
     from evaluation.score.ensembles import ensemble_sources
 
-    sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device, str(ev.get("precision", "32")))
+    sources += ensemble_sources(cfg.get("ensemble"), cfg.slice_ckpt, ev.device, **inference)
     field_sources = list(sources)
     from surrogates.names import check_name, check_unique
 
@@ -98,6 +101,10 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     every = list({p.path: p for ps in provs.values() for p in ps}.values())
     splits = condition_splits(every, ds.source, ds.speed, ds.angle)
     planner_splits = {name: condition_splits(ps, ds.source, ds.speed, ds.angle) for name, ps in provs.items()}
+    if inference["symmetry"]:
+        # the symmetry is a property of the body and the physics: read off the solid mask and
+        # the checkpoints' training fields, never off the conditions being scored
+        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, np.flatnonzero(splits == "train"), inference["symmetry"], f"{cfg.dataset} (eval.symmetry)")
     chosen = str(ev.get("conditions", "test"))
     sel = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
     plan_idx = sel[select_split(splits[sel], chosen)]

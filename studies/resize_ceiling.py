@@ -65,8 +65,8 @@ class ResizedSource(CheckpointSource):
 
 
 def with_resized_rows(checkpoint_sources):
-    def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
-        base = checkpoint_sources(ckpt, slice_ckpt, device, precision)
+    def sources(ckpt, slice_ckpt, device="cpu", **inference):
+        base = checkpoint_sources(ckpt, slice_ckpt, device, **inference)
         b = base[0]
         return base + [ResizedSource(f"{b.name}_{m}", b.slice_ckpt, b.volume_ckpt, mode=m) for m in MODES]
 

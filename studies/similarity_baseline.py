@@ -135,8 +135,8 @@ class SimilaritySource(Source):
 
 
 def with_similarity_row(checkpoint_sources, dataset: str, split_file: str):
-    def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
-        return checkpoint_sources(ckpt, slice_ckpt, device, precision) + [
+    def sources(ckpt, slice_ckpt, device="cpu", **inference):
+        return checkpoint_sources(ckpt, slice_ckpt, device, **inference) + [
             SimilaritySource(dataset=dataset, split_file=split_file, mode=m) for m in ("nearest", "interpolated")
         ]
 
@@ -154,6 +154,7 @@ def main() -> None:
     ap.add_argument("--angles", default=None, help="LO:HI:STEP subset of the headings (deg), e.g. 15:35:10")
     ap.add_argument("--run-name", default="similarity_baseline")
     ap.add_argument("--n-jobs", type=int, default=2)
+    ap.add_argument("--override", action="append", default=[], help="a further evaluate.py override for the checkpoint row, e.g. eval.impose_slices=true (repeatable)")
     args = ap.parse_args()
 
     from studies.extra_rows import evaluate_with_rows
@@ -161,7 +162,7 @@ def main() -> None:
     def wrap(checkpoint_sources):
         return with_similarity_row(checkpoint_sources, args.dataset, args.split)
 
-    extra = ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"] + ([f"eval.angles='{args.angles}'"] if args.angles else [])
+    extra = ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"] + ([f"eval.angles='{args.angles}'"] if args.angles else []) + args.override
     print(evaluate_with_rows(wrap, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions, args.n_jobs, extra))
 
 

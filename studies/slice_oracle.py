@@ -49,8 +49,8 @@ class TruthSlicesSource(CheckpointSource):
 
 
 def with_truth_slices_row(checkpoint_sources):
-    def sources(ckpt, slice_ckpt, device="cpu", precision="32"):
-        base = checkpoint_sources(ckpt, slice_ckpt, device, precision)
+    def sources(ckpt, slice_ckpt, device="cpu", **inference):
+        base = checkpoint_sources(ckpt, slice_ckpt, device, **inference)
         b = base[0]
         return base + [TruthSlicesSource(f"{b.name}_truth_slices", b.slice_ckpt, b.volume_ckpt)]
 

@@ -21,6 +21,8 @@ import torch.nn.functional as F
 
 from .checkpoints import load_module
 from .cpu_kernels.channels_last import resize_trilinear
+from .data.slices import impose_axis_slices
+from .symmetry import mirror_average, symmetry_names
 
 
 @dataclass
@@ -98,7 +100,8 @@ class SurrogatePipeline:
     ``allow_extrapolation=True``.
     """
 
-    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32", role: str = "ckpt"):
+    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32", role: str = "ckpt",
+                 impose_slices: bool = False, symmetry=()):
         from .checkpoints import check_kind
 
         if precision not in PRECISIONS:
@@ -107,6 +110,12 @@ class SurrogatePipeline:
         # CPU with AMX at 64^3; fields differ from fp32 by 0.0015 v / U on average, 0.19 at most):
         # opt-in only (docs/evaluation.md)
         self.precision = precision
+        # the volume's axis planes set to the slice model's (surrogates.data.slices.
+        # impose_axis_slices): the slice model predicts them at its own, full resolution, while
+        # a grown generator reads them at its base one and blurs a wake thinner than its voxels
+        self.impose_slices = bool(impose_slices)
+        # mirror planes of the flow averaged into the volume (surrogates.symmetry), after the planes
+        self.symmetry = symmetry_names(symmetry)
         self.device = torch.device(device)
         self.slice_module = _cached_module(str(slice_ckpt))
         self.volume_module = _cached_module(str(volume_ckpt))
@@ -180,7 +189,8 @@ class SurrogatePipeline:
         _sync(dev)
         t0 = time.perf_counter()
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
-            planes = self.slice_net(s, a, z_slice).float()
+            slice_planes = self.slice_net(s, a, z_slice).float()
+        planes = slice_planes
         # a grown generator reads its planes at its base resolution (surrogates.networks.grown)
         plane_res = int(getattr(self.volume_net, "slice_resolution", self.resolution))
         if planes.shape[-1] != plane_res:
@@ -189,6 +199,10 @@ class SurrogatePipeline:
         t1 = time.perf_counter()
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
             vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, z_volume).float()
+        if self.impose_slices:
+            full = slice_planes if slice_planes.shape[-1] == vol.shape[-1] else F.interpolate(slice_planes, size=vol.shape[-2:], mode="bilinear", align_corners=False)
+            vol = impose_axis_slices(vol, full[:, :1], full[:, 1:])
+        vol = mirror_average(vol, angle, self.symmetry)
         vol = (vol * speed).clamp_min(0.0)
         _sync(dev)
         t2 = time.perf_counter()

@@ -19,7 +19,7 @@ def _as_list(x) -> list[str]:
     return [s for s in str(x).split(",") if s]
 
 
-def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: str = "32") -> list[CheckpointSource]:
+def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: str = "32", impose_slices: bool = False, symmetry: tuple[str, ...] = ()) -> list[CheckpointSource]:
     """3D checkpoints from paths or globs, each paired with the slice model; names from the
     checkpoint's model name, made unique with the file stem when needed."""
     from surrogates.checkpoints import read_checkpoint
@@ -56,7 +56,7 @@ def checkpoint_sources(ckpt, slice_ckpt: str, device: str = "cpu", precision: st
             full.append(folder if folder.startswith(n) else f"{n}_{folder}")
         else:
             full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
-    return [CheckpointSource(check_name(n, f"{p}: row name"), slice_ckpt, p, device, precision=precision) for n, p in zip(full, paths)]
+    return [CheckpointSource(check_name(n, f"{p}: row name"), slice_ckpt, p, device, precision=precision, impose_slices=impose_slices, symmetry=symmetry) for n, p in zip(full, paths)]
 
 
 def select_conditions(speed: np.ndarray, angle: np.ndarray, speeds: str | None, angles: str | None) -> np.ndarray:
@@ -114,6 +114,8 @@ def check_eval_options(ev) -> None:
             raise ValueError(f"eval.examples: expected [speed m/s, angle deg] pairs of finite numbers, got {list(ex) if hasattr(ex, '__iter__') else ex!r}")
     if str(ev.get("precision", "32")) not in ("32", "bf16-mixed"):
         raise ValueError(f"eval.precision={ev.get('precision')!r}: expected \"32\" or bf16-mixed")
+    if not isinstance(ev.get("impose_slices", False), bool):
+        raise ValueError(f"eval.impose_slices={ev.get('impose_slices')!r}: expected true (the volume's axis planes set to the slice model's) or false (the volume model's own)")
     if not isinstance(ev.get("cpu_kernels", True), bool):
         raise ValueError(f"eval.cpu_kernels={ev.get('cpu_kernels')!r}: expected true (the CPU inference kernels) or false (plain torch)")
 

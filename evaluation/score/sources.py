@@ -101,6 +101,12 @@ def precision_suffix(precision: str) -> str:
     return "" if str(precision) == "32" else f"-{precision}"
 
 
+def inference_suffix(impose_slices: bool, symmetry: tuple[str, ...]) -> str:
+    """Cache-key suffix of ``eval.impose_slices`` and ``eval.symmetry`` (off: the keys stay as
+    they always were)."""
+    return ("-slices" if impose_slices else "") + "".join(f"-mirror{n}" for n in symmetry)
+
+
 @dataclass
 class CheckpointSource(Source):
     """The hierarchical pipeline of a slice-model and a 3D-model checkpoint."""
@@ -114,6 +120,8 @@ class CheckpointSource(Source):
     method: str = "exact"
     heuristic: str = "admissible"
     precision: str = "32"  # "bf16-mixed": the generators under bf16 autocast (eval.precision)
+    impose_slices: bool = False  # the volume's axis planes set to the slice model's (eval.impose_slices)
+    symmetry: tuple[str, ...] = ()  # mirror planes averaged into the volume (eval.symmetry)
     _pipe: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
@@ -121,7 +129,7 @@ class CheckpointSource(Source):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (surrogate '{self.name}')")
         if not self.fingerprint:
-            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix()
+            self.fingerprint = file_fingerprint(self.slice_ckpt, self.volume_ckpt) + device_suffix(self.device) + precision_suffix(self.precision) + kernels_suffix() + inference_suffix(self.impose_slices, self.symmetry)
 
     def __getstate__(self):
         d = self.__dict__.copy()
@@ -135,7 +143,7 @@ class CheckpointSource(Source):
             from surrogates.pipeline import SurrogatePipeline
 
             # held-out ranges are the point of an evaluation: the split labels say where it extrapolates
-            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True, precision=self.precision)
+            self._pipe = SurrogatePipeline(self.slice_ckpt, self.volume_ckpt, self.device, allow_extrapolation=True, precision=self.precision, impose_slices=self.impose_slices, symmetry=self.symmetry)
         return self._pipe
 
     def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
