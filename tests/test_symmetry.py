@@ -92,7 +92,6 @@ def test_the_pipeline_imposes_the_slice_models_planes_and_the_mirrors(tiny_check
     c = both.predict(speed, angle).velocity
     R = a.shape[-1]
     layers = sorted(set(axis_layers(R)))
-    off = [k for k in range(R) if k not in layers]
     # equal wherever the clamp at 0 m/s (a barely trained slice model goes negative) left both layers alone
     unclamped = (np.minimum(b[:, :, layers[0]], b[:, :, layers[-1]]) > 0, np.minimum(b[:, layers[0], :], b[:, layers[-1], :]) > 0)
     for got, want, ok in zip(axis_slices(b), planes, unclamped):
