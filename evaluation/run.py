@@ -151,7 +151,7 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
                for r in load_records(settings, sources, cache, all_idx, recon_idx, comparison_only)]
     result["dataset"] = {"path": str(Path(cfg.dataset).resolve()), "source": ds.source, "sha1": file_fingerprint(cfg.dataset)}
     result["rows"] = [row_provenance(s) for s in sources]
-    context = {"rows": result["rows"], "dataset_sha1": result["dataset"]["sha1"], "conditions": chosen, "reconstruction_conditions": "val" if recon_split == ("val",) else "held-out", "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples}
+    context = {"rows": result["rows"], "dataset_sha1": result["dataset"]["sha1"], "conditions": chosen, "reconstruction_conditions": "val" if recon_split == ("val",) else "held-out", "compare_split": compare_split, "splits": describe(splits[plan_idx]), "fid_status": fid_status, "hardware": hardware_name(ev.device), "n_starts": settings.n_starts, "tie_break_samples": settings.tie_break_samples, "inference": inference}
     with staged_folder(report) as stage:
         result.update(write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, stage, context))
         result["report"] = str(report)

@@ -1,5 +1,7 @@
 """The slice model's planes imposed on the volume, and the flow's mirror planes averaged in."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -134,3 +136,14 @@ def test_evaluate_refuses_a_symmetry_the_training_fields_lack(small_dataset, tin
         evaluate(eval_cfg(lopsided, tmp_path / "r", *ckpt, "eval.symmetry=[z]"))
     with pytest.raises(ValueError, match="eval.impose_slices='yes'"):
         evaluate(eval_cfg(small_dataset, tmp_path / "r", *ckpt, "eval.impose_slices=yes"))
+
+
+def test_the_report_says_which_settings_made_the_fields(small_dataset, tiny_checkpoints, tmp_path):
+    from evaluation.run import evaluate
+    from tests.test_evaluation import eval_cfg
+
+    ckpt = [f"ckpt=[{tiny_checkpoints['patchgan']}]", f"slice_ckpt={tiny_checkpoints['slice2d']}", "eval.paper_heuristic=false", "eval.compare_train=false"]
+    r = evaluate(eval_cfg(small_dataset, tmp_path / "r", *ckpt, "eval.impose_slices=true", "eval.symmetry=[y]"))
+    text = (Path(r["report"]) / "summary.md").read_text()
+    assert "each volume's axis planes set to its slice model's (eval.impose_slices)" in text and "about the y plane(s)" in text
+    assert r["rows"][0]["fingerprint"].endswith("-slices-mirrory")

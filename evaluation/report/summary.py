@@ -185,6 +185,14 @@ def path_approximator_line(agg, row: str) -> str:
     return f"| {row} energy vs current (collision-free trajectories) | {theirs} | " + ", ".join(cells) + f"; {collided:.0f} % of trajectories collide |"
 
 
+def _inference_text(inference: dict) -> str:
+    """The settings that change the field of every checkpoint row, in one sentence ('' when none)."""
+    said = ([f"the generators under {inference['precision']} autocast"] if str(inference.get("precision", "32")) != "32" else []) \
+        + (["each volume's axis planes set to its slice model's (eval.impose_slices)"] if inference.get("impose_slices") else []) \
+        + ([f"each field averaged with its mirror image about the {', '.join(inference['symmetry'])} plane(s) (eval.symmetry)"] if inference.get("symmetry") else [])
+    return f" Checkpoint rows: {'; '.join(said)}." if said else ""
+
+
 def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "", context: dict | None = None, n_compare: int = 0) -> None:
     context = context or {}
     chosen = context.get("conditions", "test")
@@ -194,7 +202,8 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
         f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.get('splits', '')}) x {context.get('n_starts', 36)} seeded starts on the face x = R-1, the same starts for every planner"
         + (f"; the side-by-side headline adds {n_compare} {'training' if context.get('compare_split', 'train') == 'train' else 'in-distribution validation (never trained on)'} conditions." if n_compare else ".")
-        + f" Measured on {context.get('hardware', 'this machine')}.",
+        + f" Measured on {context.get('hardware', 'this machine')}."
+        + _inference_text(context.get("inference") or {}),
         "",
         "Definitions (docs/evaluation.md in the repository has them in full): planners differ only in the field they plan on: "
         "`current` (every traversable voxel at the volume-mean speed; equal-cost paths broken by the geometric tie-break, "
