@@ -135,6 +135,11 @@ class SurrogatePipeline:
             torch.backends.cudnn.allow_tf32 = False
         self.slice_net, self.volume_net = (n.to(self.device).eval() for n in nets)
         self.resolution = int(self.volume_net.resolution)
+        slice_res = int(getattr(self.slice_net, "resolution", self.resolution))
+        if self.impose_slices and slice_res < self.resolution:
+            # upsampled planes would replace the volume's own detail with a blur of coarser ones
+            raise ValueError(f"{volume_ckpt} with {slice_ckpt}: impose_slices: the slice model's planes are {slice_res}^2, coarser than the {self.resolution}^3 volume; "
+                             f"expected a slice model at >= {self.resolution} (eval.impose_slices=false for this pair)")
         self.name = self.volume_module.hparams.name
 
     def check_condition(self, speed: float, angle: float) -> None:

@@ -147,3 +147,12 @@ def test_the_report_says_which_settings_made_the_fields(small_dataset, tiny_chec
     text = (Path(r["report"]) / "summary.md").read_text()
     assert "each volume's axis planes set to its slice model's (eval.impose_slices)" in text and "about the y plane(s)" in text
     assert r["rows"][0]["fingerprint"].endswith("-slices-mirrory")
+
+
+def test_planes_coarser_than_the_volume_are_refused():
+    from surrogates.pipeline import SurrogatePipeline
+
+    # the shipped synthetic slice model is 64^2, the grown model 128^3: upsampled planes would blur it
+    with pytest.raises(ValueError, match=r"patchgan_grown.*impose_slices: the slice model's planes are 64\^2, coarser than the 128\^3 volume"):
+        SurrogatePipeline("checkpoints/slice2d/model.ckpt", "checkpoints/patchgan_grown/model.ckpt", impose_slices=True)
+    SurrogatePipeline("checkpoints/slice2d/model.ckpt", "checkpoints/patchgan_grown/model.ckpt")  # without it: as ever
