@@ -121,3 +121,9 @@ def test_the_spread_regret_table_ranks_by_range_and_by_deviation():
     np.testing.assert_allclose(d["spread"][:, 0], 16 - t)
     row = uncertainty_table(agg, "held-out", n_boot=50).rows[0]
     assert row[4] == pytest.approx(-1.0) and row[6] == pytest.approx(1.0)
+    # per angle bin: all 12 conditions sit in 0-15 deg, the other bins have none
+    from evaluation.report.uncertainty import uncertainty_bin_table
+
+    bins = uncertainty_bin_table(agg, "held-out", n_boot=50)
+    assert bins.columns[2] == "0-15 deg (12 cond.)" and [r[1] for r in bins.rows] == ["90 % range", "standard deviation"]
+    assert bins.rows[0][2].startswith("-1.00") and bins.rows[1][2].startswith("+1.00") and bins.rows[0][3] == "n/a"

@@ -73,11 +73,12 @@ def write_report(cfg, ds, settings, sources, records, plan_idx, compare_idx, rep
         paired = paired_difference_table(agg, first, n_boot)
         if paired is not None:
             tables["table_paired_differences"] = paired
-        from evaluation.report.uncertainty import uncertainty_table
+        from evaluation.report.uncertainty import uncertainty_bin_table, uncertainty_table
 
         unc = uncertainty_table(agg, first, n_boot)
         if unc is not None:
             tables["table_ensemble_uncertainty"] = unc
+            tables["table_ensemble_uncertainty_bins"] = uncertainty_bin_table(agg, first, n_boot)
         if val is not None:
             # the same table on the calibration conditions: an ensemble row is chosen on these,
             # so its held-out Spearman is read after the choice, not used to make it
@@ -226,7 +227,7 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_ensemble_uncertainty_val", "table_calibrated_coverage", "table_trust", "table_regret_tail", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_ensemble_uncertainty_bins", "table_ensemble_uncertainty_val", "table_calibrated_coverage", "table_trust", "table_regret_tail", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")

@@ -61,6 +61,29 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
     return t
 
 
+def uncertainty_bin_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0) -> Table | None:
+    """The spread-regret Spearman over conditions within each angle bin (10-20 conditions a bin
+    here: wide intervals), for the members' 90 % range and their standard deviation."""
+    found = {p: d for p in agg.surrogates() if (d := spread_and_regret(agg, p)) is not None}
+    if not found:
+        return None
+    nb = agg.bins.shape[1]
+    t = Table(
+        f"Ensemble spread against regret per angle bin on {label} conditions: Spearman over the bin's conditions of the members' 90 % range (and of their standard deviation) against the regret, each with a 95 % interval over those conditions ({n_boot} resamples)",
+        ["row", "spread", *(f"{agg.bins.angle_label(ai)} ({int((agg.abin == ai).sum())} cond.)" for ai in range(nb))],
+    )
+    for p, d in found.items():
+        cr = d["regret"].mean(1)
+        for key, what in (("spread", "90 % range"), ("scale", "standard deviation")):
+            cells = []
+            for ai in range(nb):
+                m = agg.abin == ai
+                rho, iv = _condition_rank_correlation(d[key].mean(1)[m], cr[m], n_boot, seed) if m.sum() >= 3 else (np.nan, "")
+                cells.append(f"{rho:+.2f} {iv}" if np.isfinite(rho) else "n/a")
+            t.rows.append([p, what, *cells])
+    return t
+
+
 def _condition_rank_correlation(x: np.ndarray, y: np.ndarray, n_boot: int, seed: int) -> tuple[float, str]:
     """Spearman of condition means with its 95 % bootstrap interval over conditions (text)."""
     rho = rank_correlation(x, y)
