@@ -66,3 +66,16 @@ def test_paths_vtp_round_trip(small_dataset, tmp_path):
     assert v.min() >= 0 and v.max() <= truth.max() + 1e-6
     names = poly.GetFieldData().GetAbstractArray("planner_names")
     assert [names.GetValue(i) for i in range(names.GetNumberOfValues())] == ["cfd", "copy"]
+
+
+def test_the_exported_prediction_takes_the_evaluation_settings(small_dataset, tiny_checkpoints, tmp_path):
+    ds = load_dataset(small_dataset)
+    i = int(np.flatnonzero(ds.angle == 0)[0])
+    R = ds.resolution
+    ck = ["--slice-ckpt", str(tiny_checkpoints["slice2d"]), "--ckpt", str(tiny_checkpoints["patchgan"])]
+    plain, mirrored = tmp_path / "plain.vti", tmp_path / "mirrored.vti"
+    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(plain), *ck]) == 0
+    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(mirrored), *ck, "--impose-slices", "--symmetry", "y,z"]) == 0
+    a, b = (_cell(_read_vti(p), "prediction", (R, R, R)) for p in (plain, mirrored))
+    assert np.allclose(b, b[:, ::-1, :], atol=1e-6) and np.allclose(b, b[:, :, ::-1], atol=1e-6) and not np.allclose(a, a[:, ::-1, :], atol=1e-6)
+    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(mirrored), *ck, "--symmetry", "x"]) == 2  # named error

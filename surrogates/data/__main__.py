@@ -78,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--out", required=True, help="FILE.vti")
     v.add_argument("--slice-ckpt", default=None, help="with --ckpt: add the pipeline's prediction and its difference")
     v.add_argument("--ckpt", default=None, help="3D-model checkpoint")
+    v.add_argument("--impose-slices", action="store_true", help="the volume's axis planes set to the slice model's (as eval.impose_slices)")
+    v.add_argument("--symmetry", default="", help="mirror planes averaged in, comma-separated: z, y or z,y (as eval.symmetry)")
 
     argv = list(sys.argv[1:] if argv is None else argv)
     # --origin -12,-12,-12 (a hull-centred export's natural corner) is a value, not an option
@@ -125,7 +127,8 @@ def _run(a) -> int:
     elif a.cmd == "vtk":
         from .paraview import export_condition
 
-        print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt)}")
+        mirrors = [m for m in a.symmetry.split(",") if m]
+        print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt, a.impose_slices, mirrors)}")
     elif a.cmd == "figure":
         from .figures import slice_figure
 

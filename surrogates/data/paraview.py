@@ -124,9 +124,12 @@ def write_paths_vtp(path: str | Path, paths: Mapping[str, Sequence[np.ndarray]],
     return _write(vtk.vtkXMLPolyDataWriter(), poly, Path(path))
 
 
-def export_condition(dataset: str | Path, index: int, out: str | Path, slice_ckpt: str | None = None, volume_ckpt: str | None = None) -> Path:
+def export_condition(dataset: str | Path, index: int, out: str | Path, slice_ckpt: str | None = None, volume_ckpt: str | None = None,
+                     impose_slices: bool = False, symmetry=()) -> Path:
     """``python -m surrogates.data vtk``: one condition's truth and hull (and, given checkpoints,
-    the pipeline's prediction and the difference) as ``.vti``."""
+    the pipeline's prediction and the difference) as ``.vti``; ``impose_slices`` and ``symmetry``
+    as evaluate.py's ``eval.impose_slices`` and ``eval.symmetry`` (the symmetry checked on the
+    solid mask and this condition's field)."""
     from .dataset import load_dataset
 
     ds = load_dataset(dataset)
@@ -140,7 +143,12 @@ def export_condition(dataset: str | Path, index: int, out: str | Path, slice_ckp
 
             if not slice_ckpt:
                 raise ValueError("--ckpt needs --slice-ckpt (the pipeline's slice model)")
-            pred = SurrogatePipeline(slice_ckpt, volume_ckpt, allow_extrapolation=True).predict(float(ds.speed[index]), float(ds.angle[index]), ds.resolution).velocity
+            from surrogates.symmetry import check_symmetry, symmetry_names
+
+            symmetry = symmetry_names(symmetry, "--symmetry")
+            check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, [int(index)], symmetry, str(dataset))
+            pipe = SurrogatePipeline(slice_ckpt, volume_ckpt, allow_extrapolation=True, impose_slices=impose_slices, symmetry=symmetry)
+            pred = pipe.predict(float(ds.speed[index]), float(ds.angle[index]), ds.resolution).velocity
         return write_field_vti(out, truth, ds.solid, ds.voxel_m, ds.origin_m, pred)
     finally:
         ds.close()
