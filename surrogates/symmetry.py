@@ -44,7 +44,7 @@ def applies(name: str, angle: float) -> bool:
 def mirror_average(volume, angle: float, symmetry):
     """``volume`` (..., R, R, R) (numpy or torch) averaged with its mirror image about each plane
     of ``symmetry`` that holds at ``angle`` deg; the input itself when none does."""
-    flip = (lambda t, ax: t.flip(ax)) if hasattr(volume, "flip") and not isinstance(volume, np.ndarray) else np.flip
+    flip = np.flip if isinstance(volume, np.ndarray) else (lambda t, ax: t.flip(ax))  # numpy or torch
     for name in symmetry_names(symmetry):
         if applies(name, angle):
             volume = 0.5 * (volume + flip(volume, MIRRORS[name][0]))
