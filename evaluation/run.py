@@ -101,13 +101,14 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
     every = list({p.path: p for ps in provs.values() for p in ps}.values())
     splits = condition_splits(every, ds.source, ds.speed, ds.angle)
     planner_splits = {name: condition_splits(ps, ds.source, ds.speed, ds.angle) for name, ps in provs.items()}
-    if inference["symmetry"]:
-        # the symmetry is a property of the body and the physics: read off the solid mask and
-        # the checkpoints' training fields, never off the conditions being scored
-        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, np.flatnonzero(splits == "train"), inference["symmetry"], f"{cfg.dataset} (eval.symmetry)")
     chosen = str(ev.get("conditions", "test"))
     sel = select_conditions(ds.speed, ds.angle, ev.get("speeds"), ev.get("angles"))
     plan_idx = sel[select_split(splits[sel], chosen)]
+    if inference["symmetry"]:
+        # the symmetry is a property of the body and the physics: read off the solid mask and
+        # the checkpoints' training fields (or, for checkpoints trained elsewhere, any condition
+        # not scored here), never off the conditions being scored
+        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, _symmetry_witnesses(splits, plan_idx, cfg.dataset), inference["symmetry"], f"{cfg.dataset} (eval.symmetry)")
     if not len(plan_idx):
         raise ValueError(
             f"eval.conditions={chosen}: none of the {len(sel)} selected conditions of {cfg.dataset} qualifies "
@@ -159,3 +160,15 @@ def _evaluate(cfg: DictConfig) -> dict[str, Any]:
         (stage / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
     print(f"report: {report}")
     return result
+
+
+def _symmetry_witnesses(splits: np.ndarray, scored: np.ndarray, dataset) -> np.ndarray:
+    """Conditions whose truth may show a symmetry: the training ones, else any not scored."""
+    train = np.flatnonzero(splits == "train")
+    if len(train):
+        return train
+    rest = np.setdiff1d(np.arange(len(splits)), scored)
+    if not len(rest):
+        raise ValueError(f"{dataset} (eval.symmetry): every condition is scored here and none was trained on, so none can show the symmetry without reading a scored truth; "
+                         "expected a dataset holding conditions outside eval.conditions/eval.speeds/eval.angles")
+    return rest

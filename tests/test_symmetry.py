@@ -156,3 +156,14 @@ def test_planes_coarser_than_the_volume_are_refused():
     with pytest.raises(ValueError, match=r"patchgan_grown.*impose_slices: the slice model's planes are 64\^2, coarser than the 128\^3 volume"):
         SurrogatePipeline("checkpoints/slice2d/model.ckpt", "checkpoints/patchgan_grown/model.ckpt", impose_slices=True)
     SurrogatePipeline("checkpoints/slice2d/model.ckpt", "checkpoints/patchgan_grown/model.ckpt")  # without it: as ever
+
+
+def test_the_symmetry_is_read_off_conditions_that_are_not_scored():
+    from evaluation.run import _symmetry_witnesses
+
+    splits = np.array(["train", "val", "test", "train"], dtype=object)
+    assert list(_symmetry_witnesses(splits, np.array([2]), "d.h5")) == [0, 3]  # the training ones
+    unseen = np.array(["unseen"] * 4, dtype=object)  # checkpoints trained on another dataset
+    assert list(_symmetry_witnesses(unseen, np.array([0, 1]), "d.h5")) == [2, 3]
+    with pytest.raises(ValueError, match=r"d.h5 \(eval.symmetry\): every condition is scored here and none was trained on"):
+        _symmetry_witnesses(unseen, np.arange(4), "d.h5")
