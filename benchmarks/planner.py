@@ -43,7 +43,11 @@ print(time.perf_counter() - t)
 def compile_times() -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        run = lambda: float(subprocess.run([sys.executable, "-c", COMPILE_SNIPPET], env=env, check=True, capture_output=True, text=True).stdout.split()[-1])  # noqa: E731
+        run = lambda: float(
+            subprocess.run(
+                [sys.executable, "-c", COMPILE_SNIPPET], env=env, check=True, capture_output=True, text=True
+            ).stdout.split()[-1]
+        )  # noqa: E731
         return run(), run()
 
 
@@ -59,7 +63,10 @@ def main() -> None:
     f = synthesize(a.speed, a.angle, a.resolution)
     starts = sample_starts(f.solid, 36, seed=0)
     R = a.resolution
-    print(f"field: synthetic wake U={a.speed} m/s theta={a.angle} deg, {R}^3, {int((~f.solid).sum())} traversable voxels, 36 starts on x={R - 1}")
+    print(
+        f"field: synthetic wake U={a.speed} m/s theta={a.angle} deg, {R}^3, "
+        f"{int((~f.solid).sum())} traversable voxels, 36 starts on x={R - 1}"
+    )
 
     cold, cached = compile_times()
     print(f"numba compile + first call: cold {cold:.2f} s, cached {cached:.2f} s (fresh processes, 8^3 call)")
@@ -92,13 +99,29 @@ def main() -> None:
     err = float(np.max(np.abs(ref - r.costs) / ref))
     te, ts, th = float(np.median(exact_t)), float(np.median(scipy_t)), float(np.median(heap_t))
     assert np.array_equal(rh.costs, r.costs), "heap and bucket queues disagree"
-    assert np.allclose(rp.costs, r.costs, rtol=1e-12, atol=0) and all(np.array_equal(p, q) for p, q in zip(rp.paths, r.paths)), "the plane bound changed a result"
-    print(f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of {a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled")
+    assert np.allclose(rp.costs, r.costs, rtol=1e-12, atol=0) and all(
+        np.array_equal(p, q) for p, q in zip(rp.paths, r.paths)
+    ), "the plane bound changed a result"
+    print(
+        f"exact (reverse Dijkstra, all 36 starts, queue={r.queue}): {te:.3f} s median of "
+        f"{a.repeat} (min {min(exact_t):.3f}), {r.expanded} nodes settled"
+    )
     tp = float(np.median(plain_t))
-    print(f"exact without the x-plane bound (PLANE_BOUND_WEIGHT=0, plain Dijkstra order): {tp:.3f} s median (min {min(plain_t):.3f}), {rp.expanded} nodes settled; bound / plain = {te / tp:.2f} (same costs and paths)")
-    print(f"exact, freed memory returned to the kernel (glibc default thresholds): {float(np.median(fresh_t)):.3f} s median; retained / returned = {te / float(np.median(fresh_t)):.2f}")
+    print(
+        "exact without the x-plane bound (PLANE_BOUND_WEIGHT=0, plain Dijkstra order): "
+        f"{tp:.3f} s median (min {min(plain_t):.3f}), {rp.expanded} nodes settled; bound "
+        f"/ plain = {te / tp:.2f} (same costs and paths)"
+    )
+    print(
+        "exact, freed memory returned to the kernel (glibc default thresholds): "
+        f"{float(np.median(fresh_t)):.3f} s median; retained / returned = "
+        f"{te / float(np.median(fresh_t)):.2f}"
+    )
     print(f"exact with the 8-ary indexed heap: {th:.3f} s median; heap/{r.queue} = {th / te:.2f}x; same costs")
-    print(f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}")
+    print(
+        f"scipy csgraph dijkstra, same graph: solve {ts:.3f} s median (build {build:.2f} "
+        f"s apart); ratio scipy/exact = {ts / te:.2f}x; max rel cost diff {err:.1e}"
+    )
 
     k = min(a.astar_starts, 36)
     pm = plan(f.velocity, f.solid, f.goal_index, starts[:k], f.voxel_m, method="astar", heuristic="paper_mean")

@@ -46,7 +46,10 @@ def main(argv=None) -> None:
         return loss, guarded, bare
 
     print(f"{a.data}, condition U = {a.speed} m/s, theta = {a.angle} deg, {truth.shape[0]}^3, truth + 2 % noise")
-    print("| precision | surrogates.metrics.ssim | torchmetrics SSIM (as logged) | torchmetrics SSIM, bare under autocast |")
+    print(
+        "| precision | surrogates.metrics.ssim | torchmetrics SSIM (as logged) | "
+        "torchmetrics SSIM, bare under autocast |"
+    )
     print("|---|---|---|---|")
     for name, dt in (("fp32", None), ("bf16 autocast", torch.bfloat16), ("fp16 autocast", torch.float16)):
         print(f"| {name} | " + " | ".join(f"{v:.4f}" for v in row(dt)) + " |")

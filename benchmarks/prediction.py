@@ -68,8 +68,17 @@ def main() -> None:
         (128, "PatchGAN resized to 128^3", ck / "patchgan" / "model.ckpt"),
         (128, "grown 128^3 PatchGAN", ck / "patchgan_grown" / "model.ckpt"),
     ]
-    print(f"hardware: {hardware_name()}, torch {torch.__version__}, 1 thread; condition {a.condition}, median of {a.repeat} rotations over the paths")
-    print("| model | grid | " + " | ".join(f"{p} (s)" for p in paths) + " | " + " | ".join(f"now / {p}" for p in list(paths)[:-1]) + " | max field difference (m/s) |")
+    print(
+        f"hardware: {hardware_name()}, torch {torch.__version__}, 1 thread; condition "
+        f"{a.condition}, median of {a.repeat} rotations over the paths"
+    )
+    print(
+        "| model | grid | "
+        + " | ".join(f"{p} (s)" for p in paths)
+        + " | "
+        + " | ".join(f"now / {p}" for p in list(paths)[:-1])
+        + " | max field difference (m/s) |"
+    )
     print("|---|---|" + "---|" * (2 * len(paths)))
     for R in (64, 128):
         path = ROOT / "data" / f"synthetic_{R}.h5"
@@ -92,14 +101,20 @@ def main() -> None:
                 times: dict[str, list[float]] = {p: [] for p in paths}
                 order = list(paths)
                 for k in range(a.repeat):
-                    for p in order[k % len(order):] + order[: k % len(order)]:  # rotated: no path always first
+                    for p in order[k % len(order) :] + order[: k % len(order)]:  # rotated: no path always first
                         with paths[p]():
                             t0 = time.perf_counter()
                             src.predict(speed, angle, R, truth, solid)
                             times[p].append(time.perf_counter() - t0)
                 med = {p: statistics.median(t) for p, t in times.items()}
                 diff = np.abs(fields["now"] - fields[order[0]]).max()
-                print(f"| {name} | {R}^3 | " + " | ".join(f"{med[p]:.3f}" for p in order) + " | " + " | ".join(f"{med['now'] / med[p]:.2f}" for p in order[:-1]) + f" | {diff:.1e} |")
+                print(
+                    f"| {name} | {R}^3 | "
+                    + " | ".join(f"{med[p]:.3f}" for p in order)
+                    + " | "
+                    + " | ".join(f"{med['now'] / med[p]:.2f}" for p in order[:-1])
+                    + f" | {diff:.1e} |"
+                )
         finally:
             ds.close()
 

@@ -12,11 +12,11 @@ checkpoints are swept) and one checkpoint on one condition (pipeline prediction,
 search, scoring, reconstruction scores). A sweep of N checkpoints over C conditions costs about
 C x baselines + N x C x per-checkpoint, divided by ``eval.n_jobs``.
 
-Then the stages of one (checkpoint, condition) job, each timed alone (median of the conditions),
-with the paths they replaced timed beside them in the same run: torchmetrics' dense-kernel 3D
-SSIM (what ``field_scores`` called before) against ``surrogates.metrics.ssim_map`` with its in-place torch filters (the path a gradient
-takes) and with the fused numba filters evaluation uses, and the wake
-mask computed per job against the per-worker cache.
+Then the stages of one (checkpoint, condition) job, each timed alone (median of the conditions), with the
+paths they replaced timed beside them in the same run: torchmetrics' dense-kernel 3D SSIM (what
+``field_scores`` called before) against ``surrogates.metrics.ssim_map`` with its in-place torch filters (the
+path a gradient takes) and with the fused numba filters evaluation uses, and the wake mask computed per job
+against the per-worker cache.
 
 Paths that no longer exist, recorded with their commit (this script, this 2-core Intel Xeon, 3
 conditions, a training run on the other core):
@@ -26,14 +26,14 @@ conditions, a training run on the other core):
 | c157e0c (the issue's profile, idle) | 0.78 s | - | 4.68 s | 2.0 s | 0.57 s | 3.22 s (torchmetrics) |
 | ed175a6 | 0.35 s | 0.18 s | 1.57 s | 1.66 s | 0.53 s | 0.30 s (in-place torch) |
 
-and on the 2-core AMD EPYC (AVX2) of 2026-12-18, idle:
+and on the 2-core AMD EPYC (AVX2) of 2026-12-18, idle (every row after the first on the same day):
 
-| at commit | 64^3 job | 64^3 baselines | 128^3 job | 128^3 baselines | 128^3 exact search | 128^3 SSIM |
+| at commit | 64^3 job | 64^3 baselines | 128^3 job | 128^3 baselines | 128^3 exact search | 128^3 SSIM (fused numba) |
 |---|---|---|---|---|---|---|
-| de24c47 (before oneDNN for a batch of one, index gathers, the retained allocator) | 0.34 s | 0.10 s | 0.95 s | 0.72 s | 0.44 s | 0.053 s (fused numba) |
-| after the channels-last blocks (idle, the same day) | 0.14 s | 0.09 s | 0.54 s | 0.63 s | 0.29 s | 0.051 s (fused numba) |
-| after the search without its tree, the numba narrow-head attention and the upsampling blocks' low-resolution convolutions (idle, the same day) | 0.121-0.126 s | 0.08 s | 0.43 s | 0.57 s | 0.25 s | 0.069 s (fused numba) |
-| and the bucket pool's chunks shrunk for many buckets (idle, the same day) | 0.112-0.115 s | 0.08 s | see README | see README | see README | 0.069 s (fused numba) |
+| de24c47 (before batch-1 oneDNN, index gathers, allocator) | 0.34 s | 0.10 s | 0.95 s | 0.72 s | 0.44 s | 0.053 s |
+| channels-last blocks | 0.14 s | 0.09 s | 0.54 s | 0.63 s | 0.29 s | 0.051 s |
+| + treeless search, numba attention, low-res upsampling | 0.121-0.126 s | 0.08 s | 0.43 s | 0.57 s | 0.25 s | 0.069 s |
+| + smaller bucket-pool chunks for many buckets | 0.112-0.115 s | 0.08 s | (README) | (README) | (README) | 0.069 s |
 
 ``benchmarks/planner.py`` times the search on its own against scipy's Dijkstra.
 """
@@ -67,7 +67,9 @@ def batched_generators(pipe, speeds, angles) -> float:
         t0 = time.perf_counter()
         planes = pipe.slice_net(s, a, torch.zeros(K, pipe.slice_net.latent_dim))
         if planes.shape[-1] != pipe.resolution:
-            planes = torch.nn.functional.interpolate(planes, size=(pipe.resolution,) * 2, mode="bilinear", align_corners=False)
+            planes = torch.nn.functional.interpolate(
+                planes, size=(pipe.resolution,) * 2, mode="bilinear", align_corners=False
+            )
         pipe.volume_net(planes[:, :1], planes[:, 1:], s, a, torch.zeros(K, pipe.volume_net.latent_dim))
         return (time.perf_counter() - t0) / K
 
@@ -83,6 +85,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
 
     def drag_force(field, solid):
         return DragModel().force(field[~solid])
+
     from surrogates.data.regions import cached_wake_region_mask, wake_region_mask
     from surrogates.metrics import ssim_map
     from surrogates.cpu_kernels.channels_last import per_convolution_layout
@@ -95,40 +98,67 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
         starts = condition_starts(solid, speed, angle, settings.n_starts, settings.seed)
         thr = FieldThresholds.of(truth, solid, speed)
         with aten_dispatch():
-            rows.setdefault("prediction, ATen's choice of convolution kernel (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
+            rows.setdefault("prediction, ATen's choice of convolution kernel (before)", []).append(
+                _t(src.predict, speed, angle, ds.resolution, truth, solid)[0]
+            )
         with per_convolution_layout():
-            rows.setdefault("prediction, oneDNN channels-last per convolution, converted back after each (before)", []).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
+            rows.setdefault(
+                "prediction, oneDNN channels-last per convolution, converted back after each (before)", []
+            ).append(_t(src.predict, speed, angle, ds.resolution, truth, solid)[0])
         t, (field, _) = _t(src.predict, speed, angle, ds.resolution, truth, solid)
-        rows.setdefault("prediction (slice model + 3D generator + resize), whole blocks channels-last on oneDNN (after)", []).append(t)
-        rows.setdefault("wake-region mask, per job (before)", []).append(_t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
+        rows.setdefault(
+            "prediction (slice model + 3D generator + resize), whole blocks channels-last on oneDNN (after)", []
+        ).append(t)
+        rows.setdefault("wake-region mask, per job (before)", []).append(
+            _t(wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0]
+        )
         cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
-        rows.setdefault("wake-region mask, per-worker cache (after)", []).append(_t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0])
+        rows.setdefault("wake-region mask, per-worker cache (after)", []).append(
+            _t(cached_wake_region_mask, ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])[0]
+        )
         wake = cached_wake_region_mask(ds.resolution, angle, settings.wake_radius_m, ds.domain_m[0])
         p = torch.from_numpy(np.where(solid, truth, field).astype(np.float32) / speed)[None, None]
         q = torch.from_numpy(np.asarray(truth, np.float32) / speed)[None, None]
         with torch.no_grad():
-            rows.setdefault("reconstruction SSIM, torchmetrics 3D dense kernel (before)", []).append(_t(structural_similarity_index_measure, p, q, data_range=1.0, return_full_image=True)[0])
+            rows.setdefault("reconstruction SSIM, torchmetrics 3D dense kernel (before)", []).append(
+                _t(structural_similarity_index_measure, p, q, data_range=1.0, return_full_image=True)[0]
+            )
             with torch.enable_grad():  # an input that wants a gradient takes the in-place torch filters
-                rows.setdefault("reconstruction SSIM, separable ssim_map, torch in-place filters (before)", []).append(_t(ssim_map, p.clone().requires_grad_(True), q)[0])
-            rows.setdefault("reconstruction SSIM, separable ssim_map, fused numba filters (after)", []).append(_t(ssim_map, p, q)[0])
-        rows.setdefault("all reconstruction scores (field_scores)", []).append(_t(field_scores, field / speed, np.asarray(truth) / speed, solid, wake)[0])
+                rows.setdefault("reconstruction SSIM, separable ssim_map, torch in-place filters (before)", []).append(
+                    _t(ssim_map, p.clone().requires_grad_(True), q)[0]
+                )
+            rows.setdefault("reconstruction SSIM, separable ssim_map, fused numba filters (after)", []).append(
+                _t(ssim_map, p, q)[0]
+            )
+        rows.setdefault("all reconstruction scores (field_scores)", []).append(
+            _t(field_scores, field / speed, np.asarray(truth) / speed, solid, wake)[0]
+        )
         # before 0a88472 a predicted field's still voxels sent its search to the heap, and before
         # 7714071 the bucket search was plain Dijkstra: both timed here on the same field
         weight = exact.PLANE_BOUND_WEIGHT
         exact.PLANE_BOUND_WEIGHT = 0.0
         light = exact.choose_queue(drag_force(field, solid), np.array([1.0, 3**0.5]), field.shape)
         old_queue = "buckets" if light is not None and light[2] == 0 else "heap"
-        rows.setdefault(f"exact search ({settings.n_starts} starts), plain Dijkstra, heap when a voxel is still (before)", []).append(_t(plan, field, solid, ds.goal_index, starts, ds.voxel_m, queue=old_queue)[0])
+        rows.setdefault(
+            f"exact search ({settings.n_starts} starts), plain Dijkstra, heap when a voxel is still (before)", []
+        ).append(_t(plan, field, solid, ds.goal_index, starts, ds.voxel_m, queue=old_queue)[0])
         exact.PLANE_BOUND_WEIGHT = weight
         t, res = _t(plan, field, solid, ds.goal_index, starts, ds.voxel_m)
-        rows.setdefault(f"exact search ({settings.n_starts} starts), A* on the x-plane bound, light voxels in the buckets (after)", []).append(t)
-        rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(_t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0])
+        rows.setdefault(
+            f"exact search ({settings.n_starts} starts), A* on the x-plane bound, light voxels in the buckets (after)",
+            [],
+        ).append(t)
+        rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(
+            _t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0]
+        )
     speeds, angles = [float(ds.speed[i]) for i in indices], [float(ds.angle[i]) for i in indices]
     batched_generators(src.pipeline, speeds, angles)  # warm-up at this batch size
     for _ in range(2):  # interleaved, the same calls but for the batch
         one = statistics.median(batched_generators(src.pipeline, [sp], [an]) for sp, an in zip(speeds, angles))
         rows.setdefault(f"generators, one condition per call (at {src.pipeline.resolution}^3)", []).append(one)
-        rows.setdefault(f"generators, {len(indices)} conditions in one call, per condition", []).append(batched_generators(src.pipeline, speeds, angles))
+        rows.setdefault(f"generators, {len(indices)} conditions in one call, per condition", []).append(
+            batched_generators(src.pipeline, speeds, angles)
+        )
     return [(k, statistics.median(v), "") for k, v in rows.items()]
 
 
@@ -170,10 +200,16 @@ def main() -> None:
                     per.append(t2 - t1)
             timed[retained] = (sum(base) / len(base), sum(per) / len(per))
         (b0, p0), (b, p) = timed[False], timed[True]
-        print(f"{R}^3, freed memory returned to the kernel (glibc default, before): baselines {b0:.2f} s, one checkpoint {p0:.2f} s; "
-              f"retained (after): {b:.2f} s, {p:.2f} s; after / before {b / b0:.2f}, {p / p0:.2f}")
-        print(f"{R}^3 planning grid: baselines {b:.3f} s per condition (shared), one checkpoint {p:.3f} s per (checkpoint, condition); "
-              f"ratio {p / b:.2f}; 20 checkpoints x 55 conditions on 2 jobs ~ {(55 * b + 20 * 55 * p) / 2 / 60:.1f} min")
+        print(
+            f"{R}^3, freed memory returned to the kernel (glibc default, before): baselines "
+            f"{b0:.2f} s, one checkpoint {p0:.2f} s; "
+            f"retained (after): {b:.2f} s, {p:.2f} s; after / before {b / b0:.2f}, {p / p0:.2f}"
+        )
+        print(
+            f"{R}^3 planning grid: baselines {b:.3f} s per condition (shared), one checkpoint "
+            f"{p:.3f} s per (checkpoint, condition); "
+            f"ratio {p / b:.2f}; 20 checkpoints x 55 conditions on 2 jobs ~ {(55 * b + 20 * 55 * p) / 2 / 60:.1f} min"
+        )
         ds = load_dataset(data)
         try:
             stages = stage_table(ds, src, settings, idx)
@@ -185,9 +221,17 @@ def main() -> None:
             print(f"| {name} | {secs:.3f} |")
         d = dict((n, s) for n, s, _ in stages)
         after = d["reconstruction SSIM, separable ssim_map, fused numba filters (after)"]
-        print(f"SSIM after / torchmetrics: {after / d['reconstruction SSIM, torchmetrics 3D dense kernel (before)']:.3f}; "
-              f"after / torch in-place separable: {after / d['reconstruction SSIM, separable ssim_map, torch in-place filters (before)']:.3f}; "
-              f"wake mask after / before: {d['wake-region mask, per-worker cache (after)'] / max(d['wake-region mask, per job (before)'], 1e-9):.4f}\n")
+        mask_ratio = d["wake-region mask, per-worker cache (after)"] / max(
+            d["wake-region mask, per job (before)"], 1e-9
+        )
+        print(
+            "SSIM after / torchmetrics: "
+            f"{after / d['reconstruction SSIM, torchmetrics 3D dense kernel (before)']:.3f}; "
+            "after / torch in-place separable: "
+            f"{after / d['reconstruction SSIM, separable ssim_map, torch in-place filters (before)']:.3f}; "
+            "wake mask after / before: "
+            f"{mask_ratio:.4f}\n"
+        )
 
 
 if __name__ == "__main__":

@@ -38,7 +38,8 @@ def perturbed_copies(src: Path, out: Path, n: int) -> list[Path]:
         g = torch.Generator().manual_seed(k)
         ck = dict(raw)
         ck["state_dict"] = {
-            name: t * (1 + 1e-3 * torch.randn(t.shape, generator=g)) if t.is_floating_point() else t for name, t in raw["state_dict"].items()
+            name: t * (1 + 1e-3 * torch.randn(t.shape, generator=g)) if t.is_floating_point() else t
+            for name, t in raw["state_dict"].items()
         }
         p = out / f"copy{k:02d}.ckpt"
         torch.save(ck, p)
@@ -62,12 +63,19 @@ def main(argv=None) -> int:
         copies = perturbed_copies(Path(a.checkpoint), tmp / "ckpt", a.checkpoints)
         run_dir = tmp / "run"
         cmd = [
-            sys.executable, str(ROOT / "evaluate.py"),
-            f"dataset={ROOT / 'data' / f'synthetic_{a.resolution}.h5'}", f"resolution={a.resolution}",
+            sys.executable,
+            str(ROOT / "evaluate.py"),
+            f"dataset={ROOT / 'data' / f'synthetic_{a.resolution}.h5'}",
+            f"resolution={a.resolution}",
             f"ckpt=[{','.join(str(p) for p in copies)}]",
-            f"eval.run_dir={run_dir}", f"eval.n_jobs={a.n_jobs}", "eval.progress=false",
-            "eval.compare_train=false", "eval.paper_heuristic=false",
-            "path_nn.current_nn=null", "path_nn.cfd_nn=null", f"hydra.run.dir={tmp / 'hydra'}",
+            f"eval.run_dir={run_dir}",
+            f"eval.n_jobs={a.n_jobs}",
+            "eval.progress=false",
+            "eval.compare_train=false",
+            "eval.paper_heuristic=false",
+            "path_nn.current_nn=null",
+            "path_nn.cfd_nn=null",
+            f"hydra.run.dir={tmp / 'hydra'}",
         ]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
@@ -76,9 +84,17 @@ def main(argv=None) -> int:
     bench = run["benchmark"]
     n_pairs = a.checkpoints * bench["conditions"]
     print(
-        f"{a.checkpoints} checkpoints x {bench['conditions']} held-out conditions = {n_pairs} (checkpoint, condition) jobs "
+        f"{a.checkpoints} checkpoints x {bench['conditions']} held-out conditions = "
+        f"{n_pairs} (checkpoint, condition) jobs "
         f"+ {bench['conditions']} shared-baseline jobs at {a.resolution}^3, eval.n_jobs={a.n_jobs}, empty cache"
     )
-    print(f"evaluation (cache filling): {bench['seconds']:.0f} s = {bench['seconds'] / 60:.2f} min; per 1000 jobs {bench['seconds'] * 1000 / n_pairs / 60:.2f} min")
-    print(f"whole evaluate.py command (start-up, report included): {whole:.0f} s; per 1000 jobs {whole * 1000 / n_pairs / 60:.2f} min")
+    print(
+        f"evaluation (cache filling): {bench['seconds']:.0f} s = "
+        f"{bench['seconds'] / 60:.2f} min; per 1000 jobs "
+        f"{bench['seconds'] * 1000 / n_pairs / 60:.2f} min"
+    )
+    print(
+        f"whole evaluate.py command (start-up, report included): {whole:.0f} s; per 1000 "
+        f"jobs {whole * 1000 / n_pairs / 60:.2f} min"
+    )
     return 0

@@ -43,8 +43,10 @@ def main() -> None:
         full_s, full = build(r, angles, -1.0)  # every voxel counts as busy
         fast_s, fast = build(r, angles, synthetic.REFINE_TOLERANCE)
         diff = max(float(np.abs(a - b).max()) for a, b in zip(full, fast))
-        print(f"{r}^3, {len(angles)} angles: every voxel {full_s:.2f} s, refined only {fast_s:.2f} s, "
-              f"ratio {full_s / fast_s:.1f}x; largest |v_full - v_refined| / U = {diff:.1e}")
+        print(
+            f"{r}^3, {len(angles)} angles: every voxel {full_s:.2f} s, refined only {fast_s:.2f} s, "
+            f"ratio {full_s / fast_s:.1f}x; largest |v_full - v_refined| / U = {diff:.1e}"
+        )
 
 
 if __name__ == "__main__":

@@ -33,7 +33,13 @@ def train_step_figures(model: str, R: int, batch: int, steps: int) -> str:
     m = instantiate(cfg.model).to(dev)  # the module's maths outside a Trainer: one G and one D step
     opt_g, opt_d = m.configure_optimizers()
     vol = 1 + 0.01 * torch.randn(batch, 1, R, R, R, device=dev)
-    b = {"volume": vol, "horizontal": vol[:, :, :, :, R // 2], "vertical": vol[:, :, :, R // 2, :], "speed": torch.full((batch,), 2.5, device=dev), "angle": torch.full((batch,), 25.0, device=dev)}
+    b = {
+        "volume": vol,
+        "horizontal": vol[:, :, :, :, R // 2],
+        "vertical": vol[:, :, :, R // 2, :],
+        "speed": torch.full((batch,), 2.5, device=dev),
+        "angle": torch.full((batch,), 25.0, device=dev),
+    }
     real = m.target(b)
 
     def step():
@@ -75,13 +81,20 @@ def train_step_figures(model: str, R: int, batch: int, steps: int) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="benchmarks/training.py --gpu-check", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="benchmarks/training.py --gpu-check",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("--resolutions", default="64,128")
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--steps", type=int, default=5)
     a = ap.parse_args(argv)
     if not torch.cuda.is_available():
-        print("--gpu-check: no CUDA device visible (torch.cuda.is_available() is False); nothing measured", file=sys.stderr)
+        print(
+            "--gpu-check: no CUDA device visible (torch.cuda.is_available() is False); nothing measured",
+            file=sys.stderr,
+        )
         return 2
     name = torch.cuda.get_device_name(0)
     print(f"device: {name}, torch {torch.__version__}, CUDA {torch.version.cuda}")
@@ -96,7 +109,12 @@ def main(argv=None) -> int:
     data = ROOT / "data" / "synthetic_128.h5"
     ensure_synthetic(data, 128)
     settings = BenchmarkSettings(dataset=str(data), paper_heuristic=False)
-    src = CheckpointSource("gpu", str(ROOT / "checkpoints/slice2d/model.ckpt"), str(ROOT / "checkpoints/patchgan/model.ckpt"), InferenceSettings(device="cuda"))
+    src = CheckpointSource(
+        "gpu",
+        str(ROOT / "checkpoints/slice2d/model.ckpt"),
+        str(ROOT / "checkpoints/patchgan/model.ckpt"),
+        InferenceSettings(device="cuda"),
+    )
     with tempfile.TemporaryDirectory() as tmp:
         run_condition(settings, [src], tmp, 7, True, only=["gpu"])  # warm-up
         times = []
@@ -104,6 +122,8 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             run_condition(settings, [src], tmp, i, True, only=["gpu"])
             times.append(time.perf_counter() - t0)
-    print(f"{name} | evaluation job at 128^3 (prediction on the GPU, search on the CPU) | {sum(times) / len(times):.2f} s per (checkpoint, condition)")
+    print(
+        f"{name} | evaluation job at 128^3 (prediction on the GPU, search on the CPU) | "
+        f"{sum(times) / len(times):.2f} s per (checkpoint, condition)"
+    )
     return 0
-

@@ -54,12 +54,18 @@ print(json.dumps({{"peak_gb": peak / 1e6, "model_gb": base / 1e6, "seconds": dt}
 
 
 def attention_tokens(model: str, R: int, cap) -> int:
-    side = 8 if model == "patchgan" else (R // 4 if cap is None else min(R // 4, cap))  # PatchGAN: attention_resolution 8
+    side = (
+        8 if model == "patchgan" else (R // 4 if cap is None else min(R // 4, cap))
+    )  # PatchGAN: attention_resolution 8
     return side**3
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="benchmarks/training.py --r1-memory", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="benchmarks/training.py --r1-memory",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("--resolutions", default="64,128")
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--limit-gb", type=float, default=20.0)
@@ -70,16 +76,26 @@ def main(argv=None) -> int:
     print("| model | grid | attention tokens | peak resident (GB) | step (s) |")
     print("|---|---|---|---|---|")
     for R in (int(r) for r in a.resolutions.split(",")):
-        for model, cap, label in (("patchgan", None, "PatchGAN GradNorm"), ("gan2d3d_sa", 16, "2D3DGAN-SA"), ("gan2d3d_sa", None, "2D3DGAN-SA uncapped (before)")):
+        for model, cap, label in (
+            ("patchgan", None, "PatchGAN GradNorm"),
+            ("gan2d3d_sa", 16, "2D3DGAN-SA"),
+            ("gan2d3d_sa", None, "2D3DGAN-SA uncapped (before)"),
+        ):
             n = attention_tokens(model, R, cap)
             est = n * n * 4 * 12 * a.batch / 1e9
             if est > a.limit_gb:
-                print(f"| {label} | {R}^3 | {n} | skipped: attention alone ~{est:.0f} GB > --limit-gb {a.limit_gb:g} | |")
+                print(
+                    f"| {label} | {R}^3 | {n} | skipped: attention alone ~{est:.0f} GB > --limit-gb {a.limit_gb:g} | |"
+                )
                 continue
             code = CHILD.format(root=str(ROOT), model=model, R=R, B=a.batch, cap=cap)
             r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
             if r.returncode:
-                print(f"| {label} | {R}^3 | {n} | failed: {r.stderr.strip().splitlines()[-1][:120] if r.stderr.strip() else r.returncode} | |")
+                print(
+                    f"| {label} | {R}^3 | {n} | failed: "
+                    f"{r.stderr.strip().splitlines()[-1][:120] if r.stderr.strip() else r.returncode} "
+                    "| |"
+                )
                 continue
             out = json.loads(r.stdout.strip().splitlines()[-1])
             print(f"| {label} | {R}^3 | {n} | {out['peak_gb']:.2f} | {out['seconds']:.1f} |")

@@ -41,8 +41,13 @@ log = logging.getLogger(__name__)
 def row_provenance(src) -> dict[str, Any]:
     """Which files a row came from: its kind, every checkpoint it reads, their content hash."""
     files = src.checkpoint_files()
-    return {"row": src.name, "kind": src.kind, "files": [str(Path(f).resolve()) for f in files], "fingerprint": src.fingerprint,
-            **({"run": src.run_record()} if src.run_record() else {})}
+    return {
+        "row": src.name,
+        "kind": src.kind,
+        "files": [str(Path(f).resolve()) for f in files],
+        "fingerprint": src.fingerprint,
+        **({"run": src.run_record()} if src.run_record() else {}),
+    }
 
 
 def evaluate(cfg: DictConfig, extra_rows: Callable[[list], list] | None = None) -> dict[str, Any]:
@@ -61,13 +66,25 @@ def evaluate(cfg: DictConfig, extra_rows: Callable[[list], list] | None = None) 
 def _inference_context(ev: EvalOptions, run_records: dict[str, dict], angles) -> dict:
     """What the report says of the field rows' inference settings: one set when every row ran
     the same (``rows`` empty), else each row's with where it came from."""
-    settings = {json.dumps({k: list(v) if isinstance(v, tuple) else v for k, v in r.items() if k != "slice_ckpt"}, sort_keys=True)
-                for r in run_records.values()}
+    settings = {
+        json.dumps(
+            {k: list(v) if isinstance(v, tuple) else v for k, v in r.items() if k != "slice_ckpt"}, sort_keys=True
+        )
+        for r in run_records.values()
+    }
     common = next(iter(run_records.values()), None) if len(settings) == 1 else None
     base = dict(common) if common else ev.inference.as_record()
-    planes = sorted({n for r in run_records.values() for n in r.get("symmetry", ())}) if run_records else list(base["symmetry"])
-    return {**base, "symmetry": tuple(base.get("symmetry", ())), "symmetry_applied": _mirrors_applied(planes, angles),
-            "rows": {} if common or not run_records else run_records}
+    planes = (
+        sorted({n for r in run_records.values() for n in r.get("symmetry", ())})
+        if run_records
+        else list(base["symmetry"])
+    )
+    return {
+        **base,
+        "symmetry": tuple(base.get("symmetry", ())),
+        "symmetry_applied": _mirrors_applied(planes, angles),
+        "rows": {} if common or not run_records else run_records,
+    }
 
 
 def _mirrors_applied(symmetry, angles) -> dict[str, int]:
@@ -86,9 +103,18 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
     sources, field_sources = _rows(cfg, ev, extra_rows)
     planes_of = {s.name: s.run_record() for s in field_sources if s.run_record()}
     fid, fid_status = _fid_encoder(cfg.fid_encoder)
-    settings = BenchmarkSettings(dataset=str(cfg.dataset), n_starts=ev.n_starts, seed=ev.seed, wake_radius_m=ev.wake_radius_m,
-                                 data_range=ev.data_range, paper_heuristic=ev.paper_heuristic, fid_encoder=fid,
-                                 lpips_net=ev.lpips_net, tie_break_samples=ev.tie_break_samples, device=ev.device)
+    settings = BenchmarkSettings(
+        dataset=str(cfg.dataset),
+        n_starts=ev.n_starts,
+        seed=ev.seed,
+        wake_radius_m=ev.wake_radius_m,
+        data_range=ev.data_range,
+        paper_heuristic=ev.paper_heuristic,
+        fid_encoder=fid,
+        lpips_net=ev.lpips_net,
+        tie_break_samples=ev.tie_break_samples,
+        device=ev.device,
+    )
     # which conditions each checkpoint has seen: the headline is on those none of them saw
     plan = plan_conditions(ev, ds, provenances(sources), bool(field_sources), str(cfg.dataset))
     for line in plan.warnings:
@@ -98,18 +124,54 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
         # the symmetry is a property of the body and the physics: read off the solid mask and
         # the checkpoints' training fields (or, for checkpoints trained elsewhere, any condition
         # not scored here), never off the conditions being scored
-        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, _symmetry_witnesses(plan.splits, plan.plan, cfg.dataset),
-                       planes, f"{cfg.dataset} ({'eval.symmetry' if ev.symmetry is not None else 'symmetry of a checkpoint inference.json'})")
+        check_symmetry(
+            ds.solid,
+            ds.velocity,
+            ds.speed,
+            ds.angle,
+            _symmetry_witnesses(plan.splits, plan.plan, cfg.dataset),
+            planes,
+            f"{cfg.dataset} "
+            f"({'eval.symmetry' if ev.symmetry is not None else 'symmetry of a checkpoint inference.json'})",
+        )
     run_dir = Path(ev.run_dir)
-    log.info("evaluating %d conditions (%d %s, %d %s for comparison, %d reconstruction) with planners current, cfd%s", len(plan.todo),
-             len(plan.plan), plan.conditions, len(plan.compare), plan.compare_split, len(plan.reconstruction), "".join(f", {s.name}" for s in sources))
-    stats = run_benchmark(settings, sources, run_dir / "cache", plan.todo, plan.reconstruction, n_jobs=ev.n_jobs, progress=ev.progress,
-                          comparison_indices=plan.comparison_only)
-    result = {"run_dir": str(run_dir), "benchmark": stats, "sources": [s.name for s in sources], "conditions": plan.conditions,
-              "n_conditions": {"planned": len(plan.plan), "comparison": len(plan.compare), "comparison_split": plan.compare_split,
-                               "reconstruction": len(plan.reconstruction)}}
+    log.info(
+        "evaluating %d conditions (%d %s, %d %s for comparison, %d reconstruction) with planners current, cfd%s",
+        len(plan.todo),
+        len(plan.plan),
+        plan.conditions,
+        len(plan.compare),
+        plan.compare_split,
+        len(plan.reconstruction),
+        "".join(f", {s.name}" for s in sources),
+    )
+    stats = run_benchmark(
+        settings,
+        sources,
+        run_dir / "cache",
+        plan.todo,
+        plan.reconstruction,
+        n_jobs=ev.n_jobs,
+        progress=ev.progress,
+        comparison_indices=plan.comparison_only,
+    )
+    result = {
+        "run_dir": str(run_dir),
+        "benchmark": stats,
+        "sources": [s.name for s in sources],
+        "conditions": plan.conditions,
+        "n_conditions": {
+            "planned": len(plan.plan),
+            "comparison": len(plan.compare),
+            "comparison_split": plan.compare_split,
+            "reconstruction": len(plan.reconstruction),
+        },
+    }
     if plan.shard:
-        print(f"shard {ev.shard}: {len(plan.todo)} conditions cached under {run_dir / 'cache'}; run again without eval.shard to write the tables")
+        print(
+            f"shard {ev.shard}: {len(plan.todo)} conditions cached under {run_dir / 'cache'}; "
+            "run again without eval.shard to write the tables"
+        )
         return result
     return _report(cfg, ev, ds, settings, sources, plan, fid_status, result, t_start, planes_of)
 
@@ -140,28 +202,56 @@ def _fid_encoder(fid) -> tuple[str | None, str]:
     return str(fid), "loaded"
 
 
-def _report(cfg, ev: EvalOptions, ds, settings, sources, plan: ConditionPlan, fid_status: str, result: dict, t_start: float,
-            run_records: dict[str, dict]) -> dict:
+def _report(
+    cfg,
+    ev: EvalOptions,
+    ds,
+    settings,
+    sources,
+    plan: ConditionPlan,
+    fid_status: str,
+    result: dict,
+    t_start: float,
+    run_records: dict[str, dict],
+) -> dict:
     """Load the scored records, write the report into a staged folder that replaces the old one whole."""
     label = "+".join(s.name for s in sources) or "baselines"
     if len(label) > 100:  # a sweep: keep the folder name short, and stable for the same rows
         label = f"{len(sources)}_rows_{hashlib.sha1(label.encode()).hexdigest()[:8]}"
     report = Path(ev.run_dir) / "report" / label
-    records = [replace(r, split=plan.split_of(r.planner, r.index))
-               for r in load_records(settings, sources, Path(ev.run_dir) / "cache", plan.scored, plan.reconstruction, plan.comparison_only)]
-    result["dataset"] = {"path": str(Path(cfg.dataset).resolve()), "source": ds.source, "sha1": file_fingerprint(cfg.dataset)}
+    records = [
+        replace(r, split=plan.split_of(r.planner, r.index))
+        for r in load_records(
+            settings, sources, Path(ev.run_dir) / "cache", plan.scored, plan.reconstruction, plan.comparison_only
+        )
+    ]
+    result["dataset"] = {
+        "path": str(Path(cfg.dataset).resolve()),
+        "source": ds.source,
+        "sha1": file_fingerprint(cfg.dataset),
+    }
     result["rows"] = [row_provenance(s) for s in sources]
-    context = ReportContext(conditions=plan.conditions, compare_split=plan.compare_split,
-                            reconstruction_conditions=plan.reconstruction_label, splits=describe(plan.splits[plan.plan]),
-                            n_starts=settings.n_starts, tie_break_samples=settings.tie_break_samples,
-                            hardware=hardware_name(ev.device), rows=tuple(result["rows"]), dataset_sha1=result["dataset"]["sha1"],
-                            fid_status=fid_status, inference=_inference_context(ev, run_records, ds.angle[plan.plan]),
-                            warnings=plan.warnings)
+    context = ReportContext(
+        conditions=plan.conditions,
+        compare_split=plan.compare_split,
+        reconstruction_conditions=plan.reconstruction_label,
+        splits=describe(plan.splits[plan.plan]),
+        n_starts=settings.n_starts,
+        tie_break_samples=settings.tie_break_samples,
+        hardware=hardware_name(ev.device),
+        rows=tuple(result["rows"]),
+        dataset_sha1=result["dataset"]["sha1"],
+        fid_status=fid_status,
+        inference=_inference_context(ev, run_records, ds.angle[plan.plan]),
+        warnings=plan.warnings,
+    )
     with staged_folder(report) as stage:
         result.update(write_report(ev, ds, settings, sources, records, plan.plan, plan.compare, stage, context))
         result["report"] = str(report)
         result["wall_seconds"] = time.perf_counter() - t_start
-        (stage / "run.json").write_text(json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str))
+        (stage / "run.json").write_text(
+            json.dumps({k: v for k, v in result.items() if k != "tables"}, indent=2, default=str)
+        )
     print(f"report: {report}")
     return result
 
@@ -173,6 +263,9 @@ def _symmetry_witnesses(splits: np.ndarray, scored: np.ndarray, dataset) -> np.n
         return train
     rest = np.setdiff1d(np.arange(len(splits)), scored)
     if not len(rest):
-        raise ValueError(f"{dataset} (eval.symmetry): every condition is scored here and none was trained on, so none can show the symmetry without reading a scored truth; "
-                         "expected a dataset holding conditions outside eval.conditions/eval.speeds/eval.angles")
+        raise ValueError(
+            f"{dataset} (eval.symmetry): every condition is scored here and none was trained "
+            "on, so none can show the symmetry without reading a scored truth; "
+            "expected a dataset holding conditions outside eval.conditions/eval.speeds/eval.angles"
+        )
     return rest

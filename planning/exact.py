@@ -36,7 +36,13 @@ def unit_search(grid, solid, goal, voxel_m, drag):
     the process (the two newest geometries): (force, dist, parent, expanded, queue)."""
     import hashlib
 
-    key = (hashlib.sha1(np.packbits(solid).tobytes()).hexdigest(), solid.shape, tuple(goal), voxel_m, float(drag.factor))
+    key = (
+        hashlib.sha1(np.packbits(solid).tobytes()).hexdigest(),
+        solid.shape,
+        tuple(goal),
+        voxel_m,
+        float(drag.factor),
+    )
     hit = _UNIT_SEARCHES.get(key)
     if hit is None:
         unit = np.where(solid, 0.0, 1.0)
@@ -44,7 +50,9 @@ def unit_search(grid, solid, goal, voxel_m, drag):
         blocked = grid.pad(solid.astype(np.uint8), np.uint8(1))
         lengths = grid.unit_lengths * voxel_m
         g = int(grid.flat(goal)[0])
-        dist, parent, expanded, used = reverse_search(grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto")
+        dist, parent, expanded, used = reverse_search(
+            grid, unit, solid, drag, force, blocked, lengths, g, np.empty(0, np.int64), "auto"
+        )
         hit = (force, dist, parent, expanded, used)
         while len(_UNIT_SEARCHES) >= 2:
             _UNIT_SEARCHES.pop(next(iter(_UNIT_SEARCHES)))
@@ -87,7 +95,24 @@ def bucket_chunk(n_buckets: int) -> int:
     return int(max(64, min(kernels.BUCKET_CHUNK, (1 << 20) // max(1, n_buckets))))
 
 
-def reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targets, queue, n_chunks=None, chunk=None, scratch=None, bound_weight=None, stats=None, want_parent=True):
+def reverse_search(
+    grid,
+    velocity,
+    solid,
+    drag,
+    force,
+    blocked,
+    lengths,
+    g,
+    targets,
+    queue,
+    n_chunks=None,
+    chunk=None,
+    scratch=None,
+    bound_weight=None,
+    stats=None,
+    want_parent=True,
+):
     """The exact reverse search on the queue ``queue`` picks: (dist, parent, expanded, queue used);
     ``want_parent=False`` lets the bucket queue skip its search tree (``parent`` empty).
     velocity, solid: the unpadded (R0, R1, R2) field and mask; force, blocked: their padded flat
@@ -104,10 +129,21 @@ def reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targ
     buckets = None
     if queue != "heap":
         fmin, fmax, n_free, plane_min = stats
-        buckets = _queue_from_stats(fmin, fmax, n_free, lambda floor: kernels.count_free_below(force, blocked, floor), lengths, velocity.shape, queue == "buckets", weight)
+        buckets = _queue_from_stats(
+            fmin,
+            fmax,
+            n_free,
+            lambda floor: kernels.count_free_below(force, blocked, floor),
+            lengths,
+            velocity.shape,
+            queue == "buckets",
+            weight,
+        )
     if buckets is not None and len(targets) and not (force[targets] > 0).all():
         if queue == "buckets":
-            raise PlanningError("queue: 'buckets' needs positive velocity at every start (they are marked by its sign); use 'heap'")
+            raise PlanningError(
+                "queue: 'buckets' needs positive velocity at every start (they are marked by its sign); use 'heap'"
+            )
         buckets = None
     if buckets is None:
         dist, parent, expanded = kernels.reverse_dijkstra(force, blocked, grid.offsets, lengths, g, targets)
@@ -127,7 +163,26 @@ def reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targ
     n_chunks = n_chunks or n_buckets + 64 + force.shape[0] // (8 * chunk)
     scratch = scratch or force.shape[0]  # a bucket holds a thin shell of the grid, far fewer
     while True:
-        dist, parent, expanded, status = kernels.reverse_buckets(vel, float(drag.factor), blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_chunks, chunk, int(grid.strides[1]), scratch, hplane, int(grid.strides[0]), dplane, light_force, want_parent)
+        dist, parent, expanded, status = kernels.reverse_buckets(
+            vel,
+            float(drag.factor),
+            blocked,
+            grid.offsets,
+            lengths,
+            g,
+            targets,
+            delta,
+            n_buckets,
+            n_chunks,
+            chunk,
+            int(grid.strides[1]),
+            scratch,
+            hplane,
+            int(grid.strides[0]),
+            dplane,
+            light_force,
+            want_parent,
+        )
         if status == 0:
             return dist, parent, expanded, "buckets"
         if status == 1:
@@ -136,7 +191,9 @@ def reverse_search(grid, velocity, solid, drag, force, blocked, lengths, g, targ
             scratch *= 2
 
 
-def extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
+def extract_paths(
+    grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, seeds, max_len
+) -> tuple[list[np.ndarray], list[list[np.ndarray]]]:
     """The chosen path of every start under ``tie_break``, and one random optimal path of every
     start per seed of ``seeds``: (K paths, [K paths per seed]). Each start's tight DAG is built
     once for all of its weightings (``kernels.tie_break_paths``). ``parent``: the search's tree
@@ -166,7 +223,24 @@ def extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_b
         paths = []
         pieces: list = []
         if geometric or random_seeds:
-            coords, lens, reached = kernels.tie_break_paths(dist, force, blocked, grid.offsets, lengths, int(t), g, grid.strides, rand_ws, geometric, TIE_REL_TOL, stamp, n + 1, stack, nodes, local)
+            coords, lens, reached = kernels.tie_break_paths(
+                dist,
+                force,
+                blocked,
+                grid.offsets,
+                lengths,
+                int(t),
+                g,
+                grid.strides,
+                rand_ws,
+                geometric,
+                TIE_REL_TOL,
+                stamp,
+                n + 1,
+                stack,
+                nodes,
+                local,
+            )
             pieces = list(zip(np.split(coords, np.cumsum(lens)[:-1]), reached))
         for piece, ok in pieces:
             if not ok:  # zero-drag voxels broke the tight DAG: keep the search's own path
@@ -181,7 +255,9 @@ def extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_b
     return main, spread
 
 
-def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False, bound_weight: float = 0.0) -> tuple[float, int, float] | None:
+def choose_queue(
+    free_force: np.ndarray, lengths: np.ndarray, shape, force: bool = False, bound_weight: float = 0.0
+) -> tuple[float, int, float] | None:
     """Bucket width, bucket count and light-node drag for the exact search's bucket queue, or
     None for the heap.
 
@@ -198,10 +274,21 @@ def choose_queue(free_force: np.ndarray, lengths: np.ndarray, shape, force: bool
     """
     free_force = np.asarray(free_force, np.float64)
     fmin, fmax = (float(free_force.min()), float(free_force.max())) if free_force.size else (np.inf, -np.inf)
-    return _queue_from_stats(fmin, fmax, free_force.size, lambda floor: int(np.count_nonzero(free_force < floor)), lengths, shape, force, bound_weight)
+    return _queue_from_stats(
+        fmin,
+        fmax,
+        free_force.size,
+        lambda floor: int(np.count_nonzero(free_force < floor)),
+        lengths,
+        shape,
+        force,
+        bound_weight,
+    )
 
 
-def _queue_from_stats(fmin: float, fmax: float, n_free: int, count_below, lengths: np.ndarray, shape, force: bool, bound_weight: float) -> tuple[float, int, float] | None:
+def _queue_from_stats(
+    fmin: float, fmax: float, n_free: int, count_below, lengths: np.ndarray, shape, force: bool, bound_weight: float
+) -> tuple[float, int, float] | None:
     """:func:`choose_queue` from the free drag's smallest and largest value (N), the free voxel
     count and ``count_below(floor)``, the number of free voxels under a drag (called only when
     some are)."""
@@ -218,6 +305,8 @@ def _queue_from_stats(fmin: float, fmax: float, n_free: int, count_below, length
         if not force and count_below(floor) > LIGHT_FRACTION * n_free:
             return None
         fmin = floor
-    delta = fmin * float(lengths.min()) * (1.0 - 1e-9) * (1.0 - bound_weight)  # margin keeps rounding out of bucket edges
+    delta = (
+        fmin * float(lengths.min()) * (1.0 - 1e-9) * (1.0 - bound_weight)
+    )  # margin keeps rounding out of bucket edges
     needed = int(np.ceil(fmax * float(lengths.max()) * (1.0 + bound_weight) / delta)) + 2
     return delta, 1 << (needed - 1).bit_length(), light_force  # a power of two: the slot is a mask, not a division

@@ -16,4 +16,6 @@ def voxel_to_metres(idx: np.ndarray, origin_m: Sequence[float], voxel_m: float) 
 def metres_to_voxel(points_m: np.ndarray, origin_m: Sequence[float], voxel_m: float) -> np.ndarray:
     """(..., 3) coordinates (m) -> (..., 3) indices of the voxels containing them, int64
     (the inverse of :func:`voxel_to_metres` on voxel centres; not clipped to the grid)."""
-    return np.floor((np.asarray(points_m, np.float64) - np.asarray(origin_m, np.float64)) / float(voxel_m)).astype(np.int64)
+    return np.floor((np.asarray(points_m, np.float64) - np.asarray(origin_m, np.float64)) / float(voxel_m)).astype(
+        np.int64
+    )

@@ -11,7 +11,9 @@ import numpy as np
 from .drag import DragModel
 
 
-def csgraph(velocity: np.ndarray, solid: np.ndarray, voxel_m: float, drag: DragModel = DragModel(), reverse: bool = False):
+def csgraph(
+    velocity: np.ndarray, solid: np.ndarray, voxel_m: float, drag: DragModel = DragModel(), reverse: bool = False
+):
     """CSR matrix of the 26-connected planning graph over flat C-order voxel indices.
 
     Forward edge n -> n' weighs F_D(n') x step length; ``reverse=True`` stores each edge as

@@ -91,7 +91,9 @@ def _check_inputs(velocity, solid, goal, starts, voxel_m):
     free = ~s
     vf = v[free]
     if not np.isfinite(vf).all():
-        raise PlanningError(f"velocity: expected finite values on traversable voxels, found {int((~np.isfinite(vf)).sum())} NaN/inf")
+        raise PlanningError(
+            f"velocity: expected finite values on traversable voxels, found {int((~np.isfinite(vf)).sum())} NaN/inf"
+        )
     if (vf < 0).any():
         raise PlanningError(f"velocity: expected magnitudes >= 0 m/s, found minimum {float(vf.min())}")
     goal = tuple(int(g) for g in goal)
@@ -129,13 +131,13 @@ def plan(
 ) -> PlanResult:
     """Minimum-energy paths from each start to ``goal``.
 
-    velocity: (R0, R1, R2) m/s, the field planned on; solid: same shape, bool, non-traversable;
-    goal: voxel index; starts: (K, 3) voxel indices; voxel_m: voxel edge (m).
-    ``method="exact"`` solves every start with one Dijkstra search from the goal over reversed
-    edges, on a bucket queue when the drag range allows and an indexed 8-ary heap otherwise
-    (:func:`planning.exact.choose_queue`); both are exact. ``queue="heap"`` or ``"buckets"`` forces one. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"`` (minimum drag
-    over traversable voxels x Euclidean distance: exact) or ``"paper_mean"`` (the paper's mean drag
-    x distance, which can overestimate and return non-optimal paths).
+    velocity: (R0, R1, R2) m/s, the field planned on; solid: same shape, bool, non-traversable; goal: voxel
+    index; starts: (K, 3) voxel indices; voxel_m: voxel edge (m). ``method="exact"`` solves every start with
+    one Dijkstra search from the goal over reversed edges, on a bucket queue when the drag range allows and an
+    indexed 8-ary heap otherwise (:func:`planning.exact.choose_queue`); both are exact. ``queue="heap"`` or
+    ``"buckets"`` forces one. ``method="astar"`` runs one A* per start, with ``heuristic="admissible"``
+    (minimum drag over traversable voxels x Euclidean distance: exact) or ``"paper_mean"`` (the paper's mean
+    drag x distance, which can overestimate and return non-optimal paths).
 
     Equal-cost paths (common: in a uniform field many lattice paths tie exactly) are told apart
     by ``tie_break`` (exact method): ``"geometric"`` (default) takes the optimal path that stays
@@ -158,7 +160,9 @@ def plan(
         raise PlanningError(f"tie_break: expected one of {TIE_BREAKS}, got {tie_break!r}")
     if method == "astar" and heuristic not in HEURISTICS:
         raise PlanningError(f"heuristic: expected one of {HEURISTICS}, got {heuristic!r}")
-    v, s, goal, st, grid, force, blocked, lengths, g, targets, max_len = _prepare(velocity, solid, goal, starts, voxel_m, drag)
+    v, s, goal, st, grid, force, blocked, lengths, g, targets, max_len = _prepare(
+        velocity, solid, goal, starts, voxel_m, drag
+    )
 
     if method == "exact":
         t0 = time.perf_counter()
@@ -174,13 +178,30 @@ def plan(
             # the tie-breaks read their paths off dist; the search's own tree is needed for
             # tie_break="parent" and, rarely, where zero-drag voxels break a tight DAG: then
             # the same search runs again and keeps it
-            dist, parent, expanded, used = reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats, want_parent=tie_break == "parent")
+            dist, parent, expanded, used = reverse_search(
+                grid,
+                v,
+                s,
+                drag,
+                force,
+                blocked,
+                lengths,
+                g,
+                targets,
+                queue,
+                stats=stats,
+                want_parent=tie_break == "parent",
+            )
             if parent.size == 0:
-                parent = lambda: reverse_search(grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats)[1]  # noqa: E731
+                parent = lambda: reverse_search(
+                    grid, v, s, drag, force, blocked, lengths, g, targets, queue, stats=stats
+                )[1]  # noqa: E731
             costs = dist[targets]
         _check_reachable(costs, st)
         t1 = time.perf_counter()
-        paths, spread = extract_paths(grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len)
+        paths, spread = extract_paths(
+            grid, dist, parent, force, blocked, lengths, targets, g, tie_break, tie_seed, tie_break_seeds, max_len
+        )
         # the spread's paths come from the same DAGs; its share of the time is not the search's
         secs = t1 - t0 + (time.perf_counter() - t1) / (1 + len(tie_break_seeds))
         return PlanResult(paths, costs, secs, int(expanded), "exact", None, queue=used, tie_break_paths=spread)
@@ -201,7 +222,24 @@ def plan(
     paths, expanded = [], 0
     for n, t in enumerate(targets):
         t0 = time.perf_counter()
-        c, e, nt = kernels.astar(force, blocked, grid.offsets, lengths, int(t), g, coords, goal_xyz, h_per_m, float(voxel_m), dist, parent, pos, hnode, hkey, touched)
+        c, e, nt = kernels.astar(
+            force,
+            blocked,
+            grid.offsets,
+            lengths,
+            int(t),
+            g,
+            coords,
+            goal_xyz,
+            h_per_m,
+            float(voxel_m),
+            dist,
+            parent,
+            pos,
+            hnode,
+            hkey,
+            touched,
+        )
         per[n] = time.perf_counter() - t0
         costs[n] = c
         expanded += int(e)

@@ -79,7 +79,14 @@ class RasterizedPath:
     walk: np.ndarray
 
 
-def rasterize_waypoints(waypoints_m: np.ndarray, origin_m: Sequence[float], voxel_m: float, shape: Sequence[int], start: Sequence[int] | None = None, goal: Sequence[int] | None = None) -> RasterizedPath:
+def rasterize_waypoints(
+    waypoints_m: np.ndarray,
+    origin_m: Sequence[float],
+    voxel_m: float,
+    shape: Sequence[int],
+    start: Sequence[int] | None = None,
+    goal: Sequence[int] | None = None,
+) -> RasterizedPath:
     """(n, 3) waypoints in metres -> a 26-connected voxel path along the trajectory: the line walk
     through every waypoint's voxel, its corners and back-steps cut (:func:`cut_corners`).
 

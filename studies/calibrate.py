@@ -42,7 +42,12 @@ def bin_changes(agg: Aggregate, si: int, ai: int) -> tuple[float, float, float, 
     m = agg.bin_mask(si, ai)
     if not m.any():
         return None
-    return (-cfd_change(agg, "energy_j", m), cfd_change(agg, "length_m", m), -cfd_change(agg, "high_velocity_cells", m), cfd_change(agg, "turbulent_cells", m))
+    return (
+        -cfd_change(agg, "energy_j", m),
+        cfd_change(agg, "length_m", m),
+        -cfd_change(agg, "high_velocity_cells", m),
+        cfd_change(agg, "turbulent_cells", m),
+    )
 
 
 def representative(agg: Aggregate) -> dict:
@@ -72,7 +77,9 @@ def report(agg: Aggregate) -> tuple[str, dict]:
             cells.append(f"{p:6.1f} | {o:6.1f} | {o / p:5.2f}".rjust(28))
         within = abs(ours[0] / paper[0] - 1) <= 0.30
         energy_ok += within
-        lines.append(f"{key[0]:>8} {key[1]:>6} | " + " | ".join(cells) + ("" if within else "   <- energy outside +-30 %"))
+        lines.append(
+            f"{key[0]:>8} {key[1]:>6} | " + " | ".join(cells) + ("" if within else "   <- energy outside +-30 %")
+        )
     lines.append("")
     lines.append("All bins (ours): energy saving %, length increase %, high-velocity saved %, turbulent increase %")
     signs_ok = True
@@ -92,7 +99,9 @@ def report(agg: Aggregate) -> tuple[str, dict]:
         if lo is not None and hi is not None:
             rises.append(hi[0] > lo[0])
         lines.append(f"{agg.bins.speed_label(si):>12}: " + " | ".join(row))
-    lines.append("  (columns: " + ", ".join(agg.bins.angle_label(a) for a in range(A)) + "; '!' = a sign differs from the paper)")
+    lines.append(
+        "  (columns: " + ", ".join(agg.bins.angle_label(a) for a in range(A)) + "; '!' = a sign differs from the paper)"
+    )
     need = required_within(available)
     verdict = {
         "signs_match_everywhere": bool(signs_ok),
@@ -110,7 +119,15 @@ def report(agg: Aggregate) -> tuple[str, dict]:
     return "\n".join(lines), verdict
 
 
-def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: str | None = None, n_jobs: int = 2, run_dir: str | None = None) -> tuple[str, dict, float]:
+def calibrate(
+    resolution: int,
+    speeds: str,
+    angles: str,
+    params: dict,
+    dataset: str | None = None,
+    n_jobs: int = 2,
+    run_dir: str | None = None,
+) -> tuple[str, dict, float]:
     from surrogates.data.build import build_synthetic
     from surrogates.data.synthetic import WakeParameters
 
@@ -121,7 +138,10 @@ def calibrate(resolution: int, speeds: str, angles: str, params: dict, dataset: 
         if not path.exists():
             build_synthetic(path, resolution, speeds, angles, params=wp)
         elif params:
-            raise ValueError(f"--param: has no effect on the existing --dataset {path} (its fields are already drawn); leave out --dataset to build one")
+            raise ValueError(
+                f"--param: has no effect on the existing --dataset {path} (its fields are already "
+                "drawn); leave out --dataset to build one"
+            )
         settings = BenchmarkSettings(dataset=str(path), tie_break_samples=0)
         from surrogates.data import load_dataset
 
@@ -156,7 +176,9 @@ def _parse_params(items: list[str]) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m studies.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m studies.calibrate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--resolution", type=int, default=64)
     ap.add_argument("--speeds", default="0.1:5.0:0.1", help="LO:HI:STEP or a comma list (m/s)")
     ap.add_argument("--angles", default="0:50:5", help="LO:HI:STEP or a comma list (deg)")
@@ -170,7 +192,9 @@ def main(argv=None) -> int:
 def _run(a) -> int:
     params = _parse_params(a.param)
     if a.dataset and Path(a.dataset).exists() and params:
-        raise ValueError(f"--dataset {a.dataset} exists, so --param would not change it; name a new file or drop --param")
+        raise ValueError(
+            f"--dataset {a.dataset} exists, so --param would not change it; name a new file or drop --param"
+        )
     text, verdict, secs = calibrate(a.resolution, a.speeds, a.angles, params, a.dataset, a.n_jobs)
     print(text)
     print(f"wall time {secs:.1f} s ({a.resolution}^3, speeds {a.speeds}, angles {a.angles})")

@@ -96,7 +96,9 @@ def read_scores(path: Path, column: str) -> dict[str, dict[int, float]]:
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not UTF-8 text; expected a report's table_reconstruction_vs_utility.csv") from None
     except csv.Error as err:
-        raise ValueError(f"{path}: not a readable CSV ({err}); expected a report's table_reconstruction_vs_utility.csv") from None
+        raise ValueError(
+            f"{path}: not a readable CSV ({err}); expected a report's table_reconstruction_vs_utility.csv"
+        ) from None
 
 
 def _read_scores(path: Path, column: str) -> dict[str, dict[int, float]]:
@@ -119,12 +121,17 @@ def _read_scores(path: Path, column: str) -> dict[str, dict[int, float]]:
             try:
                 value = float(raw)
             except ValueError:
-                raise ValueError(f"{path}: field {column!r} of row {row['checkpoint']!r} is {raw!r}; expected a number") from None
+                raise ValueError(
+                    f"{path}: field {column!r} of row {row['checkpoint']!r} is {raw!r}; expected a number"
+                ) from None
             if epoch in scores.setdefault(run, {}):
                 raise ValueError(f"{path}: run {run!r} has epoch {epoch} twice")
             scores[run][epoch] = value
     if not scores:
-        raise ValueError(f"{path}: no row named <run>_epochNNNN[-stepNNNNNN]; evaluate every epoch's checkpoint of a run (experiment=sweep_study keeps them)")
+        raise ValueError(
+            f"{path}: no row named <run>_epochNNNN[-stepNNNNNN]; evaluate every epoch's "
+            "checkpoint of a run (experiment=sweep_study keeps them)"
+        )
     return scores
 
 
@@ -134,13 +141,25 @@ def render(stats: list[EpochStability], column: str) -> str:
         return "no run has a scored epoch at or after --from-epoch\n"
     k = stats[0].from_epoch
     epochs = sorted({e for s in stats for e in s.epochs})
-    lines = [f"{column}, per epoch", "", "| epoch | " + " | ".join(s.run for s in stats) + " |", "|---|" + "---|" * len(stats)]
+    lines = [
+        f"{column}, per epoch",
+        "",
+        "| epoch | " + " | ".join(s.run for s in stats) + " |",
+        "|---|" + "---|" * len(stats),
+    ]
     for e in epochs:
         cells = [f"{dict(zip(s.epochs, s.values))[e]:.1f}" if e in s.epochs else "" for s in stats]
         lines.append(f"| {e} | " + " | ".join(cells) + " |")
-    lines += ["", f"| run | mean, epochs {k}+ | sd, epochs {k}+ | worst, epochs {k}+ (epoch) | largest drop between epochs ({k}+) |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"| run | mean, epochs {k}+ | sd, epochs {k}+ | worst, epochs {k}+ (epoch) | "
+        f"largest drop between epochs ({k}+) |",
+        "|---|---|---|---|---|",
+    ]
     for s in stats:
-        lines.append(f"| {s.run} | {s.mean:.1f} | {s.sd:.1f} | {s.worst:.1f} ({s.worst_epoch}) | {s.largest_drop:.1f} |")
+        lines.append(
+            f"| {s.run} | {s.mean:.1f} | {s.sd:.1f} | {s.worst:.1f} ({s.worst_epoch}) | {s.largest_drop:.1f} |"
+        )
     if len(stats) > 1:
         means = [s.mean for s in stats]
         lines += ["", f"largest difference between the runs' means over epochs {k}+: {max(means) - min(means):.1f}"]
@@ -148,7 +167,11 @@ def render(stats: list[EpochStability], column: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m studies.epoch_stability", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m studies.epoch_stability",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("report_csv", type=Path, help="a report's tables/table_reconstruction_vs_utility.csv")
     ap.add_argument("--from-epoch", type=int, default=3, help="first epoch of the statistics (default 3)")
     ap.add_argument("--column", default="energy benefit %", help='the scored field (default "energy benefit %%")')

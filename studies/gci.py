@@ -34,8 +34,24 @@ from surrogates.data.rans.conditions import condition_name
 from surrogates.data.rans.gci import grid_convergence, representative_size
 from surrogates.data.rans.propulsion import calibrated_propeller
 
-COLUMNS = ("speed_m_s", "angle_deg", "quantity", "cells_fine", "cells_mid", "cells_coarse", "phi_fine", "phi_mid",
-           "phi_coarse", "r21", "r32", "order", "oscillatory", "extrapolated", "gci_fine_pct", "gci_dataset_pct")
+COLUMNS = (
+    "speed_m_s",
+    "angle_deg",
+    "quantity",
+    "cells_fine",
+    "cells_mid",
+    "cells_coarse",
+    "phi_fine",
+    "phi_mid",
+    "phi_coarse",
+    "r21",
+    "r32",
+    "order",
+    "oscillatory",
+    "extrapolated",
+    "gci_fine_pct",
+    "gci_dataset_pct",
+)
 
 
 def saving_at_128(case: Path, speed: float, angle: float) -> float:
@@ -60,16 +76,27 @@ def gci_rows(records: dict, backgrounds: list[int], speed: float, angles: list[f
     for a in angles:
         recs = [records[(n, a)] for n in order]
         h = tuple(representative_size(DOMAIN_M**3, r["cells"]) for r in recs)
-        for q, phi in (("drag_n", tuple(r["drag_n"] for r in recs)),
-                       ("cfd_saving_pct_128", tuple(savings[(n, a)] for n in order))):
+        for q, phi in (
+            ("drag_n", tuple(r["drag_n"] for r in recs)),
+            ("cfd_saving_pct_128", tuple(savings[(n, a)] for n in order)),
+        ):
             g = grid_convergence(h, phi)
-            rows.append({"speed_m_s": speed, "angle_deg": a, "quantity": q,
-                         **{f"cells_{k}": r["cells"] for k, r in zip(("fine", "mid", "coarse"), recs)},
-                         **{f"phi_{k}": round(v, 4) for k, v in zip(("fine", "mid", "coarse"), phi)},
-                         "r21": round(g.r21, 3), "r32": round(g.r32, 3), "order": round(g.order, 3),
-                         "oscillatory": g.oscillatory, "extrapolated": round(g.extrapolated, 4),
-                         "gci_fine_pct": round(100 * g.gci_fine, 3),
-                         "gci_dataset_pct": {0: round(100 * g.gci_fine, 3), 1: round(100 * g.gci_medium, 3)}.get(at, "")})
+            rows.append(
+                {
+                    "speed_m_s": speed,
+                    "angle_deg": a,
+                    "quantity": q,
+                    **{f"cells_{k}": r["cells"] for k, r in zip(("fine", "mid", "coarse"), recs)},
+                    **{f"phi_{k}": round(v, 4) for k, v in zip(("fine", "mid", "coarse"), phi)},
+                    "r21": round(g.r21, 3),
+                    "r32": round(g.r32, 3),
+                    "order": round(g.order, 3),
+                    "oscillatory": g.oscillatory,
+                    "extrapolated": round(g.extrapolated, 4),
+                    "gci_fine_pct": round(100 * g.gci_fine, 3),
+                    "gci_dataset_pct": {0: round(100 * g.gci_fine, 3), 1: round(100 * g.gci_medium, 3)}.get(at, ""),
+                }
+            )
     return rows
 
 
@@ -103,16 +130,21 @@ def _run(a) -> int:
                 raise RuntimeError(f"{root}: U={a.speed:g} m/s, {x:g} deg did not converge: {rec}")
             records[(n, x)] = rec
             savings[(n, x)] = saving_at_128(root / settings.mesh / condition_name(a.speed, x), a.speed, x)
-            print(f"background {n}: {x:g} deg, {rec['cells']} cells, drag {rec['drag_n']:.1f} N, "
-                  f"saving {savings[(n, x)]:.3f} %", flush=True)
+            print(
+                f"background {n}: {x:g} deg, {rec['cells']} cells, drag {rec['drag_n']:.1f} N, "
+                f"saving {savings[(n, x)]:.3f} %",
+                flush=True,
+            )
     rows = gci_rows(records, backgrounds, a.speed, angles, savings)
     with atomic_path(a.out) as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(rows)
     for r in rows:
-        print(f"{r['angle_deg']:g} deg {r['quantity']}: {r['phi_fine']} / {r['phi_mid']} / {r['phi_coarse']}, "
-              f"p {r['order']}, GCI fine {r['gci_fine_pct']} %, dataset mesh {r['gci_dataset_pct']} %")
+        print(
+            f"{r['angle_deg']:g} deg {r['quantity']}: {r['phi_fine']} / {r['phi_mid']} / {r['phi_coarse']}, "
+            f"p {r['order']}, GCI fine {r['gci_fine_pct']} %, dataset mesh {r['gci_dataset_pct']} %"
+        )
     print(f"wrote {a.out}")
     return 0
 

@@ -19,7 +19,11 @@ from evaluation.report.correlation import rank_correlation
 
 def benefits(path: str) -> dict[str, float]:
     with open(path) as fh:
-        return {r["checkpoint"]: float(r["energy benefit %"]) for r in csv.DictReader(fh) if r["energy benefit %"] not in ("", "n/a")}
+        return {
+            r["checkpoint"]: float(r["energy benefit %"])
+            for r in csv.DictReader(fh)
+            if r["energy benefit %"] not in ("", "n/a")
+        }
 
 
 def main(a_path: str, b_path: str) -> None:
@@ -30,8 +34,14 @@ def main(a_path: str, b_path: str) -> None:
     rho = rank_correlation(x, y)
     draws = hierarchical_draws(lambda m, _u: rank_correlation(x[m], y[m]), runs, 1, 2000, seed=0)
     lo, hi = percentile_interval(draws)
-    print(f"{len(names)} checkpoints of {len(set(runs))} runs: Spearman {rho:+.3f} [{lo:+.2f}, {hi:+.2f}] (95 %, runs and checkpoints within runs resampled)")
-    print(f"mean energy benefit: {x.mean():.1f} % ({a_path}), {y.mean():.1f} % ({b_path}); mean difference {np.mean(y - x):+.1f} points")
+    print(
+        f"{len(names)} checkpoints of {len(set(runs))} runs: Spearman {rho:+.3f} "
+        f"[{lo:+.2f}, {hi:+.2f}] (95 %, runs and checkpoints within runs resampled)"
+    )
+    print(
+        f"mean energy benefit: {x.mean():.1f} % ({a_path}), {y.mean():.1f} % ({b_path}); "
+        f"mean difference {np.mean(y - x):+.1f} points"
+    )
 
 
 if __name__ == "__main__":

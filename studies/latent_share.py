@@ -36,15 +36,29 @@ def main() -> None:
     for i in idx:
         U, th = float(ds.speed[i]), float(ds.angle[i])
         wake = cached_wake_region_mask(ds.resolution, th, 10.0, float(ds.domain_m[0])) & free
-        lat = np.stack([[p.predict(U, th, ds.resolution, latent_seed=z).velocity / U for z in range(a.latents)] for p in pipes])  # (C, K, R, R, R)
+        lat = np.stack(
+            [[p.predict(U, th, ds.resolution, latent_seed=z).velocity / U for z in range(a.latents)] for p in pipes]
+        )  # (C, K, R, R, R)
         zero = np.stack([p.predict(U, th, ds.resolution).velocity / U for p in pipes])  # (C, R, R, R)
         lat_sd = lat.std(1).mean(0)  # latent spread, averaged over checkpoints
         ck_sd = zero.std(0)
-        lat_w.append(lat_sd[wake].mean()); ck_w.append(ck_sd[wake].mean())
-        lat_all.append(lat_sd[free].mean()); ck_all.append(ck_sd[free].mean())
-    print(f"{len(idx)} held-out conditions of {a.dataset}, {len(pipes)} checkpoints, {a.latents} latents each; mean per-voxel standard deviation in units of U")
-    print(f"wake region: latent {np.mean(lat_w):.5f}, across checkpoints {np.mean(ck_w):.5f}, latent / checkpoints {np.mean(lat_w) / np.mean(ck_w):.3f}")
-    print(f"traversable volume: latent {np.mean(lat_all):.5f}, across checkpoints {np.mean(ck_all):.5f}, latent / checkpoints {np.mean(lat_all) / np.mean(ck_all):.3f}")
+        lat_w.append(lat_sd[wake].mean())
+        ck_w.append(ck_sd[wake].mean())
+        lat_all.append(lat_sd[free].mean())
+        ck_all.append(ck_sd[free].mean())
+    print(
+        f"{len(idx)} held-out conditions of {a.dataset}, {len(pipes)} checkpoints, "
+        f"{a.latents} latents each; mean per-voxel standard deviation in units of U"
+    )
+    print(
+        f"wake region: latent {np.mean(lat_w):.5f}, across checkpoints "
+        f"{np.mean(ck_w):.5f}, latent / checkpoints {np.mean(lat_w) / np.mean(ck_w):.3f}"
+    )
+    print(
+        f"traversable volume: latent {np.mean(lat_all):.5f}, across checkpoints "
+        f"{np.mean(ck_all):.5f}, latent / checkpoints "
+        f"{np.mean(lat_all) / np.mean(ck_all):.3f}"
+    )
 
 
 if __name__ == "__main__":

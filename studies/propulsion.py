@@ -74,9 +74,17 @@ def self_propulsion(root: Path, base: CaseSettings, prop: Propeller, speed: floa
         if k:
             _share_meshes(root / "trial0" / mesh, where / mesh)
         rec = _drag(where, replace(base, propeller=trial), speed)
-        trials.append({"thrust_n": thrust, "drag_n": rec["drag_n"], "iterations": rec["iterations"],
-                       "convergence": rec.get("convergence"), "wall_s": rec.get("wall_s"),
-                       "yplus_mean": rec.get("yplus_mean"), "yplus_in_band": rec.get("yplus_in_band")})
+        trials.append(
+            {
+                "thrust_n": thrust,
+                "drag_n": rec["drag_n"],
+                "iterations": rec["iterations"],
+                "convergence": rec.get("convergence"),
+                "wall_s": rec.get("wall_s"),
+                "yplus_mean": rec.get("yplus_mean"),
+                "yplus_in_band": rec.get("yplus_in_band"),
+            }
+        )
         say(f"U={speed:g} m/s: T={thrust:.1f} N -> hull drag {rec['drag_n']:.1f} N (unpropelled {d_u:.1f} N)")
         if abs(thrust / rec["drag_n"] - 1) <= TOLERANCE:
             break
@@ -88,9 +96,17 @@ def self_propulsion(root: Path, base: CaseSettings, prop: Propeller, speed: floa
             slope = (d2 - d1) / (t2 - t1)
             thrust = (d1 - slope * t1) / (1 - slope)
     last = trials[-1]
-    return {"speed": speed, "drag_unpropelled_n": d_u, "thrust_n": last["thrust_n"], "drag_n": last["drag_n"],
-            "thrust_over_drag": last["thrust_n"] / last["drag_n"], "thrust_deduction": 1 - d_u / last["thrust_n"],
-            "trials": trials, "unpropelled_iterations": unprop["iterations"], "wall_s": round(time.perf_counter() - t0, 1)}
+    return {
+        "speed": speed,
+        "drag_unpropelled_n": d_u,
+        "thrust_n": last["thrust_n"],
+        "drag_n": last["drag_n"],
+        "thrust_over_drag": last["thrust_n"] / last["drag_n"],
+        "thrust_deduction": 1 - d_u / last["thrust_n"],
+        "trials": trials,
+        "unpropelled_iterations": unprop["iterations"],
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
 
 
 def fit_thrust(points: list[dict], key: str = "thrust_n") -> tuple[float, float, float]:
@@ -101,7 +117,7 @@ def fit_thrust(points: list[dict], key: str = "thrust_n") -> tuple[float, float,
     Fewer points than terms drop c0, then c1."""
     u = np.array([p["speed"] for p in points], dtype=float)
     t = np.array([p[key] for p in points], dtype=float)
-    cols = [u**2, u, np.ones_like(u)][:max(1, min(3, len(u)))]
+    cols = [u**2, u, np.ones_like(u)][: max(1, min(3, len(u)))]
     a = np.stack(cols, axis=1) / t[:, None]
     coef, *_ = np.linalg.lstsq(a, np.ones_like(t), rcond=None)
     coef = list(coef) + [0.0] * (3 - len(coef))
@@ -134,12 +150,15 @@ def _run(a) -> int:
                 trial = replace(prop, thrust_c2=d_u / s**2)
                 rec = _drag(root / f"gap{gap:g}_U{s:g}", replace(base, propeller=trial), s)
                 t = (rec["drag_n"] - d_u) / d_u
-                print(f"gap {gap:g} m, U={s:g} m/s: unpropelled {d_u:.1f} N, with T = {d_u:.1f} N the hull's drag is "
-                      f"{rec['drag_n']:.1f} N: thrust deduction {t:.3f}")
+                print(
+                    f"gap {gap:g} m, U={s:g} m/s: unpropelled {d_u:.1f} N, with T = {d_u:.1f} N the hull's drag is "
+                    f"{rec['drag_n']:.1f} N: thrust deduction {t:.3f}"
+                )
         return 0
     prop = Propeller(gap_m=a.gap, swirl=not a.no_swirl)
-    command = (f"python -m studies.propulsion --speeds {a.speeds} --gap {a.gap:g} --mesh {a.mesh}"
-               + (" --no-swirl" if a.no_swirl else ""))
+    command = f"python -m studies.propulsion --speeds {a.speeds} --gap {a.gap:g} --mesh {a.mesh}" + (
+        " --no-swirl" if a.no_swirl else ""
+    )
     if a.merge:
         parts = [json.loads(Path(f).read_text()) for f in a.merge.split(",")]
         points = sorted((p for d in parts for p in d["points"]), key=lambda p: p["speed"])
@@ -149,18 +168,33 @@ def _run(a) -> int:
         points = [self_propulsion(root, base, prop, s) for s in speeds]
     c2, c1, c0 = fit_thrust(points)
     d2, d1, d0 = fit_thrust(points, "drag_unpropelled_n")
-    fitted = replace(prop, thrust_c2=round(c2, 4), thrust_c1=round(c1, 4), thrust_c0=round(c0, 4),
-                     unpropelled_c2=round(d2, 4), unpropelled_c1=round(d1, 4), unpropelled_c0=round(d0, 4))
+    fitted = replace(
+        prop,
+        thrust_c2=round(c2, 4),
+        thrust_c1=round(c1, 4),
+        thrust_c0=round(c0, 4),
+        unpropelled_c2=round(d2, 4),
+        unpropelled_c1=round(d1, 4),
+        unpropelled_c0=round(d0, 4),
+    )
     for p in points:
         p["fit_n"] = fitted.thrust_n(p["speed"])
-    out = {"propeller": asdict(fitted), "points": points, "mesh": a.mesh, "heading_deg": 0.0,
-           "rule": f"T = D at 0 deg within {TOLERANCE:.0%}; T(U) = c2 U^2 + c1 U + c0, least squares in the relative error; "
-                   "the unpropelled drag D_u(U) fitted the same way (thrust deduction t = 1 - D_u / T)",
-           "command": command}
+    out = {
+        "propeller": asdict(fitted),
+        "points": points,
+        "mesh": a.mesh,
+        "heading_deg": 0.0,
+        "rule": f"T = D at 0 deg within {TOLERANCE:.0%}; T(U) = c2 U^2 + c1 U + c0, least squares "
+        "in the relative error; "
+        "the unpropelled drag D_u(U) fitted the same way (thrust deduction t = 1 - D_u / T)",
+        "command": command,
+    }
     Path(a.out).write_text(json.dumps(out, indent=1))
     for p in points:
-        print(f"U={p['speed']:g} m/s: T {p['thrust_n']:.1f} N, D {p['drag_n']:.1f} N, T/D {p['thrust_over_drag']:.3f}, "
-              f"unpropelled {p['drag_unpropelled_n']:.1f} N, t = {p['thrust_deduction']:.3f}, fit {p['fit_n']:.1f} N")
+        print(
+            f"U={p['speed']:g} m/s: T {p['thrust_n']:.1f} N, D {p['drag_n']:.1f} N, T/D {p['thrust_over_drag']:.3f}, "
+            f"unpropelled {p['drag_unpropelled_n']:.1f} N, t = {p['thrust_deduction']:.3f}, fit {p['fit_n']:.1f} N"
+        )
     print(f"wrote {a.out}: T(U) = {c2:.3f} U^2 + {c1:.3f} U + {c0:.3f} N")
     return 0
 

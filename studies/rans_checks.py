@@ -1,6 +1,7 @@
 """How physical are the OpenFOAM RANS fields, and how far are the synthetic wakes from them?
 
-    python -m studies.rans_checks --rans data/rans_128.h5 --cases outputs/rans_cases [--out docs/results/rans_checks.json]
+    python -m studies.rans_checks --rans data/rans_128.h5 --cases outputs/rans_cases \\
+        [--out docs/results/rans_checks.json]
 
 Prints, with the reference each check is held against (docs/rans.md):
 * drag: the hull's drag coefficient per speed at 0 deg against Hoerner's streamlined body of
@@ -56,13 +57,23 @@ def drag_table(provenance: list[dict], hull: HullGeometry = HullGeometry()) -> l
     transom = section_area(hull, hull.tail_radius / (0.5 * min(hull.beam, hull.depth)))
     s_wet = wetted_area(hull)
     rows = []
-    for p in sorted((p for p in provenance if abs(p["angle"]) < 1e-6 and p.get("cd") is not None), key=lambda p: p["speed"]):
+    for p in sorted(
+        (p for p in provenance if abs(p["angle"]) < 1e-6 and p.get("cd") is not None), key=lambda p: p["speed"]
+    ):
         re = p["speed"] * hull.length / 1e-6
         body = hoerner_body_cd(re, hull.length, d_eq)
         base = 0.1 * transom / area  # base pressure coefficient about -0.1 on the flat transom (Hoerner ch. 3)
-        rows.append({"speed": p["speed"], "reynolds": re, "cd": p["cd"], "hoerner_body": body,
-                     "hoerner_with_transom": body + base, "friction_ittc": ittc57(re) * s_wet / area,
-                     "ratio": p["cd"] / (body + base)})
+        rows.append(
+            {
+                "speed": p["speed"],
+                "reynolds": re,
+                "cd": p["cd"],
+                "hoerner_body": body,
+                "hoerner_with_transom": body + base,
+                "friction_ittc": ittc57(re) * s_wet / area,
+                "ratio": p["cd"] / (body + base),
+            }
+        )
     return rows
 
 
@@ -77,7 +88,9 @@ class WakeShape:
     centre_y_m: float
 
 
-def wake_shape(v: np.ndarray, solid: np.ndarray, speed: float, grid: Grid, hull: HullGeometry, lengths: float = 2.0) -> WakeShape:
+def wake_shape(
+    v: np.ndarray, solid: np.ndarray, speed: float, grid: Grid, hull: HullGeometry, lengths: float = 2.0
+) -> WakeShape:
     x = hull.stern_x + lengths * hull.length
     i, _, _ = grid.index_of(np.array([x, 0.0, 0.0]))
     d = np.where(solid[i], 0.0, 1.0 - v[i] / speed)
@@ -150,11 +163,17 @@ def centreline_from_cells(cells, speed: float, hull: HullGeometry = HullGeometry
     at = {k: float(np.interp(k * hull.length, xs, ds)) for k in (1, 2, 3)}
     # the local exponent between stations: it tends to the similarity law's as the wake develops
     local = {f"{k}-{k + 1}L": math.log(at[k + 1] / at[k]) / math.log((k + 1) / k) for k in (1, 2)}
-    return {"deficit_at": {f"{k}L": v for k, v in at.items()}, "exponent_1_to_3L": fixed, "local_exponent": local,
-            "reference": -2 / 3}
+    return {
+        "deficit_at": {f"{k}L": v for k, v in at.items()},
+        "exponent_1_to_3L": fixed,
+        "local_exponent": local,
+        "reference": -2 / 3,
+    }
 
 
-def cfd_saving(v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: float, voxel_m: float, n_starts: int = 36) -> float:
+def cfd_saving(
+    v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: float, voxel_m: float, n_starts: int = 36
+) -> float:
     """The cfd-vs-current energy saving (%) of one condition, as the benchmark computes it."""
     from planning import condition_starts, current_field, path_metrics, plan
 
@@ -166,7 +185,9 @@ def cfd_saving(v: np.ndarray, solid: np.ndarray, goal, speed: float, angle: floa
     return 100.0 * (e["current"] - e["cfd"]) / e["current"]
 
 
-def mesh_independence(cases: Path, speed: float, angle: float, resolutions=(64, 128), meshes=("coarse", "medium", "fine")) -> dict:
+def mesh_independence(
+    cases: Path, speed: float, angle: float, resolutions=(64, 128), meshes=("coarse", "medium", "fine")
+) -> dict:
     """One condition solved on several mesh levels: the wake-region difference of v / U against
     the finest mesh solved, and the cfd-vs-current saving on each, per planning grid."""
     from surrogates.data.geometry import goal_voxel, voxelise_hull
@@ -192,9 +213,11 @@ def mesh_independence(cases: Path, speed: float, angle: float, resolutions=(64, 
         wake = (~solid) & (fields[ref] < 0.99 * speed)
         row = {}
         for m, v in fields.items():
-            row[m] = {"cfd_saving_pct": cfd_saving(v, solid, goal, speed, angle, grid.voxel_m),
-                      "wake_mean_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].mean() / speed) if m != ref else 0.0,
-                      "wake_max_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].max() / speed) if m != ref else 0.0}
+            row[m] = {
+                "cfd_saving_pct": cfd_saving(v, solid, goal, speed, angle, grid.voxel_m),
+                "wake_mean_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].mean() / speed) if m != ref else 0.0,
+                "wake_max_abs_diff_over_U": float(np.abs(v - fields[ref])[wake].max() / speed) if m != ref else 0.0,
+            }
         out["grids"][str(R)] = {"reference_mesh": ref, "wake_voxels": int(wake.sum()), "by_mesh": row}
     return out
 
@@ -205,9 +228,13 @@ def speed_similarity(ds, angle: float, a: float, b: float) -> dict:
     va, vb = ds.velocity[ia][fluid] / a, ds.velocity[ib][fluid] / b
     diff = np.abs(va - vb)
     wake = (va < 0.99) | (vb < 0.99)
-    return {"angle": angle, "speeds": [a, b], "max_abs_diff_over_U": float(diff.max()),
-            "mean_abs_diff_over_U_in_wake": float(diff[wake].mean()) if wake.any() else float("nan"),
-            "wake_voxels": int(wake.sum())}
+    return {
+        "angle": angle,
+        "speeds": [a, b],
+        "max_abs_diff_over_U": float(diff.max()),
+        "mean_abs_diff_over_U_in_wake": float(diff[wake].mean()) if wake.any() else float("nan"),
+        "wake_voxels": int(wake.sum()),
+    }
 
 
 def compare_synthetic(ds, limit: int | None = None) -> list[dict]:
@@ -233,9 +260,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studies.rans_checks", description=__doc__.splitlines()[0])
     ap.add_argument("--rans", required=True, help="a RANS dataset file (python -m surrogates.data rans)")
     ap.add_argument("--out", default=None, help="JSON file for every figure")
-    ap.add_argument("--cases", default=None, help="the build's --cases folder: the centreline from the cells themselves")
+    ap.add_argument(
+        "--cases", default=None, help="the build's --cases folder: the centreline from the cells themselves"
+    )
     ap.add_argument("--mesh-check", default=None, help="SPEED,ANGLE: compare the mesh levels solved for that condition")
-    ap.add_argument("--limit", type=int, default=None, help="compare only the first N conditions with the synthetic wakes")
+    ap.add_argument(
+        "--limit", type=int, default=None, help="compare only the first N conditions with the synthetic wakes"
+    )
     a = ap.parse_args(argv)
     ds = load_dataset(a.rans)
     hull, grid = HullGeometry(), Grid(ds.resolution)
@@ -244,22 +275,36 @@ def main(argv=None) -> int:
     out["drag"] = drag_table(prov, hull)
     print(f"drag at 0 deg ({ds.source}; Cd on the {5.51:.2f} m^2 section, along the inflow):")
     for r in out["drag"]:
-        print(f"  U {r['speed']:.1f} m/s Re {r['reynolds']:.2e}: Cd {r['cd']:.4f}; Hoerner body {r['hoerner_body']:.4f}, "
-              f"+ transom {r['hoerner_with_transom']:.4f} (ratio {r['ratio']:.2f}); ITTC-57 friction alone {r['friction_ittc']:.4f}")
+        print(
+            f"  U {r['speed']:.1f} m/s Re {r['reynolds']:.2e}: Cd {r['cd']:.4f}; Hoerner body {r['hoerner_body']:.4f}, "
+            f"+ transom {r['hoerner_with_transom']:.4f} (ratio {r['ratio']:.2f}); ITTC-57 "
+            f"friction alone {r['friction_ittc']:.4f}"
+        )
     zero = [i for i in range(ds.n_conditions) if abs(ds.angle[i]) < 1e-6]
     if zero and a.cases:
         i = min(zero, key=lambda j: abs(ds.speed[j] - 2.0))
-        cells = cells_from_solution(Path(a.cases), ds.metadata.get("case", {}).get("mesh", "medium"), float(ds.speed[i]), 0.0)
+        cells = cells_from_solution(
+            Path(a.cases), ds.metadata.get("case", {}).get("mesh", "medium"), float(ds.speed[i]), 0.0
+        )
         out["decay_cells"] = {"speed": float(ds.speed[i]), **centreline_from_cells(cells, float(ds.speed[i]), hull)}
         dc = out["decay_cells"]
-        print(f"centreline deficit from the cells at 0 deg, U {dc['speed']:.1f} m/s: " + ", ".join(f"{100 * v:.1f} % at {k}" for k, v in dc["deficit_at"].items())
-              + f"; exponent over 1-3 L {dc['exponent_1_to_3L']:.2f}, locally " + ", ".join(f"{v:.2f} ({k})" for k, v in dc["local_exponent"].items())
-              + "; similarity law -0.67")
+        print(
+            f"centreline deficit from the cells at 0 deg, U {dc['speed']:.1f} m/s: "
+            + ", ".join(f"{100 * v:.1f} % at {k}" for k, v in dc["deficit_at"].items())
+            + f"; exponent over 1-3 L {dc['exponent_1_to_3L']:.2f}, locally "
+            + ", ".join(f"{v:.2f} ({k})" for k, v in dc["local_exponent"].items())
+            + "; similarity law -0.67"
+        )
     if zero:
         i = min(zero, key=lambda j: abs(ds.speed[j] - 2.0))
-        out["decay"] = {"speed": float(ds.speed[i]), **centreline_decay(ds.velocity[i], ds.solid, float(ds.speed[i]), grid, hull)}
-        print(f"far-wake centreline deficit at 0 deg, U {ds.speed[i]:.1f} m/s, {ds.resolution}^3: power-law exponent "
-              f"{out['decay']['exponent']:.2f} over 0.5-3 L (similarity law -0.67)")
+        out["decay"] = {
+            "speed": float(ds.speed[i]),
+            **centreline_decay(ds.velocity[i], ds.solid, float(ds.speed[i]), grid, hull),
+        }
+        print(
+            f"far-wake centreline deficit at 0 deg, U {ds.speed[i]:.1f} m/s, {ds.resolution}^3: power-law exponent "
+            f"{out['decay']['exponent']:.2f} over 0.5-3 L (similarity law -0.67)"
+        )
     angles = sorted(set(float(x) for x in ds.angle))
     out["speed_similarity"] = []
     for ang in (angles[0], angles[-1]):
@@ -267,25 +312,42 @@ def main(argv=None) -> int:
         if len(sp) >= 2:
             r = speed_similarity(ds, ang, sp[0] if sp[0] >= 1.0 else sp[1], sp[-1])
             out["speed_similarity"].append(r)
-            print(f"speed similarity at {ang:g} deg, U {r['speeds'][0]:g} vs {r['speeds'][1]:g} m/s: max |dv|/U {r['max_abs_diff_over_U']:.4f}, "
-                  f"mean in the wake {r['mean_abs_diff_over_U_in_wake']:.4f} over {r['wake_voxels']} voxels")
+            print(
+                f"speed similarity at {ang:g} deg, U {r['speeds'][0]:g} vs {r['speeds'][1]:g} "
+                f"m/s: max |dv|/U {r['max_abs_diff_over_U']:.4f}, "
+                f"mean in the wake {r['mean_abs_diff_over_U_in_wake']:.4f} over {r['wake_voxels']} voxels"
+            )
     if a.cases and a.mesh_check:
         sp, ang = (float(v) for v in a.mesh_check.split(","))
         mi = out["mesh_independence"] = mesh_independence(Path(a.cases), sp, ang)
         for R, g in mi["grids"].items():
-            print(f"mesh independence at U {sp:g} m/s, {ang:g} deg, {R}^3 ({g['wake_voxels']} wake voxels of the {g['reference_mesh']} mesh): " + "; ".join(
-                f"{m}: cfd saving {r['cfd_saving_pct']:.2f} %, wake |dv|/U mean {r['wake_mean_abs_diff_over_U']:.4f} max {r['wake_max_abs_diff_over_U']:.3f}"
-                for m, r in g["by_mesh"].items()))
+            print(
+                f"mesh independence at U {sp:g} m/s, {ang:g} deg, {R}^3 ({g['wake_voxels']} wake "
+                f"voxels of the {g['reference_mesh']} mesh): "
+                + "; ".join(
+                    f"{m}: cfd saving {r['cfd_saving_pct']:.2f} %, wake |dv|/U mean "
+                    f"{r['wake_mean_abs_diff_over_U']:.4f} max {r['wake_max_abs_diff_over_U']:.3f}"
+                    for m, r in g["by_mesh"].items()
+                )
+            )
     out["synthetic_vs_rans"] = compare_synthetic(ds, a.limit)
     print("synthetic wake against RANS, 2 L behind the stern (means over conditions by angle):")
     for ang in angles:
         rs = [r for r in out["synthetic_vs_rans"] if abs(r["angle"] - ang) < 1e-6]
         if not rs:
             continue
-        m = {k: {t: float(np.mean([r[t][k] for r in rs])) for t in ("rans", "synthetic")} for k in ("deficit", "radius_m", "centre_y_m", "cfd_saving_pct")}
-        print(f"  {ang:4.0f} deg: deficit {m['deficit']['rans']:.3f} / {m['deficit']['synthetic']:.3f}, radius {m['radius_m']['rans']:.1f} / "
-              f"{m['radius_m']['synthetic']:.1f} m, centre y {m['centre_y_m']['rans']:+.1f} / {m['centre_y_m']['synthetic']:+.1f} m, "
-              f"cfd saving {m['cfd_saving_pct']['rans']:.2f} / {m['cfd_saving_pct']['synthetic']:.2f} % (RANS / synthetic)")
+        m = {
+            k: {t: float(np.mean([r[t][k] for r in rs])) for t in ("rans", "synthetic")}
+            for k in ("deficit", "radius_m", "centre_y_m", "cfd_saving_pct")
+        }
+        print(
+            f"  {ang:4.0f} deg: deficit {m['deficit']['rans']:.3f} / "
+            f"{m['deficit']['synthetic']:.3f}, radius {m['radius_m']['rans']:.1f} / "
+            f"{m['radius_m']['synthetic']:.1f} m, centre y {m['centre_y_m']['rans']:+.1f} / "
+            f"{m['centre_y_m']['synthetic']:+.1f} m, "
+            f"cfd saving {m['cfd_saving_pct']['rans']:.2f} / "
+            f"{m['cfd_saving_pct']['synthetic']:.2f} % (RANS / synthetic)"
+        )
     if a.out:
         from surrogates.atomic import atomic_write_text
 

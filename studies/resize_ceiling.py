@@ -81,7 +81,11 @@ def main() -> None:
 
     from studies.extra_rows import evaluate_with_rows
 
-    print(evaluate_with_rows(resized_rows, args.dataset, 128, args.checkpoint, args.run_name, args.conditions, args.n_jobs))
+    print(
+        evaluate_with_rows(
+            resized_rows, args.dataset, 128, args.checkpoint, args.run_name, args.conditions, args.n_jobs
+        )
+    )
 
 
 if __name__ == "__main__":

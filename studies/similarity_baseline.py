@@ -109,8 +109,11 @@ class SimilaritySource(Source):
         idx, sp, an, ds = self._training()
         if np.any(np.isclose(sp, float(speed)) & np.isclose(an, float(angle))):
             # the lookup would hand back the truth itself: never a score
-            raise ValueError(f"{self.split_file}: (U={float(speed):g} m/s, {float(angle):g} deg) is one of the row's training conditions; "
-                             "score it on conditions outside them (eval.compare_train=false)")
+            raise ValueError(
+                f"{self.split_file}: (U={float(speed):g} m/s, {float(angle):g} deg) is one of the "
+                "row's training conditions; "
+                "score it on conditions outside them (eval.compare_train=false)"
+            )
 
         def rescaled(heading: float) -> np.ndarray:
             k = nearest_condition(speed, heading, sp, an)
@@ -122,7 +125,9 @@ class SimilaritySource(Source):
             lo, hi, w = bracketing_headings(angle, an)
             v = rescaled(lo) if w == 1.0 else np.float32(w) * rescaled(lo) + np.float32(1.0 - w) * rescaled(hi)
         if v.shape != np.shape(truth):
-            raise ValueError(f"{self.dataset}: velocity grid {v.shape} differs from the planning grid {np.shape(truth)}")
+            raise ValueError(
+                f"{self.dataset}: velocity grid {v.shape} differs from the planning grid {np.shape(truth)}"
+            )
         return np.where(solid, 0.0, v).astype(np.float32), time.perf_counter() - t0
 
     # checkpoint_files() stays empty: the provenance stage reads checkpoints, and this row has none
@@ -141,7 +146,9 @@ def similarity_rows(dataset: str, split_file: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", default="checkpoints/patchgan_grown_rans/model.ckpt")
-    ap.add_argument("--slice-ckpt", default="checkpoints/slice2d_rans/model.ckpt", help="the checkpoint row's slice model")
+    ap.add_argument(
+        "--slice-ckpt", default="checkpoints/slice2d_rans/model.ckpt", help="the checkpoint row's slice model"
+    )
     ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
     ap.add_argument("--split", default="datasets/rans/split_128.json")
     ap.add_argument("--resolution", type=int, default=128)
@@ -149,13 +156,33 @@ def main() -> None:
     ap.add_argument("--angles", default=None, help="LO:HI:STEP subset of the headings (deg), e.g. 15:35:10")
     ap.add_argument("--run-name", default="similarity_baseline")
     ap.add_argument("--n-jobs", type=int, default=2)
-    ap.add_argument("--override", action="append", default=[], help="a further evaluate.py override for the checkpoint row, e.g. eval.impose_slices=true (repeatable)")
+    ap.add_argument(
+        "--override",
+        action="append",
+        default=[],
+        help="a further evaluate.py override for the checkpoint row, e.g. eval.impose_slices=true (repeatable)",
+    )
     args = ap.parse_args()
 
     from studies.extra_rows import evaluate_with_rows
 
-    extra = ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"] + ([f"eval.angles='{args.angles}'"] if args.angles else []) + args.override
-    print(evaluate_with_rows(similarity_rows(args.dataset, args.split), args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions, args.n_jobs, extra))
+    extra = (
+        ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"]
+        + ([f"eval.angles='{args.angles}'"] if args.angles else [])
+        + args.override
+    )
+    print(
+        evaluate_with_rows(
+            similarity_rows(args.dataset, args.split),
+            args.dataset,
+            args.resolution,
+            args.checkpoint,
+            args.run_name,
+            args.conditions,
+            args.n_jobs,
+            extra,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -44,7 +44,9 @@ class TruthSlicesSource(CheckpointSource):
             out = net(h.contiguous(), v.contiguous(), s, a, torch.zeros(1, net.latent_dim)).float()
         out = (out * float(speed)).clamp_min(0.0)[0, 0].numpy()
         if out.shape != np.shape(truth):
-            raise ValueError(f"{self.volume_ckpt}: the generator's grid {out.shape} differs from the planning grid {np.shape(truth)}")
+            raise ValueError(
+                f"{self.volume_ckpt}: the generator's grid {out.shape} differs from the planning grid {np.shape(truth)}"
+            )
         return out, time.perf_counter() - t0
 
 
@@ -67,8 +69,18 @@ def main() -> None:
 
     from studies.extra_rows import evaluate_with_rows
 
-    print(evaluate_with_rows(truth_slices_row, args.dataset, args.resolution, args.checkpoint, args.run_name, args.conditions,
-                             args.n_jobs, ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"]))
+    print(
+        evaluate_with_rows(
+            truth_slices_row,
+            args.dataset,
+            args.resolution,
+            args.checkpoint,
+            args.run_name,
+            args.conditions,
+            args.n_jobs,
+            ["build_if_missing=false", f"slice_ckpt={args.slice_ckpt}", "fid_encoder=null"],
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -41,8 +41,21 @@ RHO_FRESH = 999.1  # kg/m^3 at 15 C
 NU_FRESH = 1.139e-6  # m^2/s at 15 C
 REFERENCE_N = {3.051: 102.3, 5.144: 283.8, 6.096: 389.2, 7.161: 526.6, 8.231: 675.6, 9.152: 821.1}
 QUARTER = 4.0  # the domain is a quarter: forces x 4
-COLUMNS = ("speed_m_s", "reference_n", "computed_n", "error_pct", "yplus_mean", "cells", "friction_n", "pressure_n",
-           "ittc57_friction_n", "yplus_in_band", "layer_faces_extruded", "iterations", "wall_s")
+COLUMNS = (
+    "speed_m_s",
+    "reference_n",
+    "computed_n",
+    "error_pct",
+    "yplus_mean",
+    "cells",
+    "friction_n",
+    "pressure_n",
+    "ittc57_friction_n",
+    "yplus_in_band",
+    "layer_faces_extruded",
+    "iterations",
+    "wall_s",
+)
 
 
 def ittc57_friction_n(speed: float, area: float = None) -> float:
@@ -86,8 +99,15 @@ def _snappy(level: int, first: float) -> str:
     text = re.sub(r"geometry\n\{.*?\n\}", geometry, text, count=1, flags=re.S)
     text = re.sub(r"refinementRegions\n    \{.*?\n    \}", regions, text, count=1, flags=re.S)
     band = case_mod.LAYER_BANDS[1]  # the dataset's layer rule: its layer count and expansion, the first layer for y+
-    values = {"ADD_LAYERS": "true", "N_LAYERS": str(band.layers), "FIRST_LAYER": f"{first:g}", "EXPANSION": f"{band.expansion:g}",
-              "MIN_LAYER": f"{0.25 * first:g}", "HULL_LEVEL": str(level), "INSIDE": "-3.1234 2.4321 2.5678"}
+    values = {
+        "ADD_LAYERS": "true",
+        "N_LAYERS": str(band.layers),
+        "FIRST_LAYER": f"{first:g}",
+        "EXPANSION": f"{band.expansion:g}",
+        "MIN_LAYER": f"{0.25 * first:g}",
+        "HULL_LEVEL": str(level),
+        "INSIDE": "-3.1234 2.4321 2.5678",
+    }
     # SUBOFF's ends are resolved by its surface level already (16 cells per radius): no extra region
     return case_mod.render(text, values, "system/snappyHexMeshDict (SUBOFF)")
 
@@ -98,8 +118,14 @@ def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001)
     if folder.exists():
         shutil.rmtree(folder)
     settings = case_mod.CaseSettings(residual=1e-5, max_iterations=1000, layers=True)
-    values = {**case_mod.flow_values(speed, 0.0, settings), **case_mod.mesh_values(0.0, case_mod.MESHES["medium"]),
-              "LREF": f"{LENGTH_M:.5f}", "AREF": f"{wetted_area_m2():.5f}", "NU": f"{NU_FRESH:g}", "RHO": f"{RHO_FRESH:g}"}
+    values = {
+        **case_mod.flow_values(speed, 0.0, settings),
+        **case_mod.mesh_values(0.0, case_mod.MESHES["medium"]),
+        "LREF": f"{LENGTH_M:.5f}",
+        "AREF": f"{wetted_area_m2():.5f}",
+        "NU": f"{NU_FRESH:g}",
+        "RHO": f"{RHO_FRESH:g}",
+    }
     case_mod.write_template(folder, values, ("system", "constant", "0"))
     (folder / "system" / "blockMeshDict").write_text(_block_mesh())
     (folder / "system" / "snappyHexMeshDict").write_text(_snappy(level, first))
@@ -107,16 +133,21 @@ def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001)
     tri.mkdir(parents=True, exist_ok=True)
     write_stl(tri / "hull.stl", suboff_triangles(240, 72))
     for f in (folder / "0").iterdir():  # the symmetry planes in every field
-        f.write_text(f.read_text().replace("boundaryField\n{", 'boundaryField\n{\n    "sym.*" { type symmetryPlane; }', 1))
+        f.write_text(
+            f.read_text().replace("boundaryField\n{", 'boundaryField\n{\n    "sym.*" { type symmetryPlane; }', 1)
+        )
     ctrl = folder / "system" / "controlDict"
     text = ctrl.read_text().rstrip()
-    ctrl.write_text(text[:-1] + f"""    forces
+    ctrl.write_text(
+        text[:-1]
+        + f"""    forces
     {{
         type forces; libs (forces); writeControl timeStep; writeInterval 1; log no;
         patches (hull); rho rhoInf; rhoInf {RHO_FRESH:g}; CofR (0 0 0);
     }}
 }}
-""")
+"""
+    )
     return folder
 
 
@@ -136,12 +167,21 @@ def solve(folder: Path, speed: float, level: int, first: float) -> dict:
     yp = yplus_on_patch(folder, latest_time(folder))
     ref = REFERENCE_N.get(round(speed, 3))
     layers = layer_coverage(folder / "log.snappyHexMesh") or {}
-    return {"speed_m_s": speed, "reference_n": ref, "computed_n": round(total, 2),
-            "error_pct": None if ref is None else round(100 * (total / ref - 1), 2), "yplus_mean": round(yp.mean, 1),
-            "cells": cells, "friction_n": round(viscous, 2), "pressure_n": round(pressure, 2),
-            "ittc57_friction_n": round(ittc57_friction_n(speed), 2), "yplus_in_band": round(yp.in_band, 4),
-            "layer_faces_extruded": layers.get("faces_extruded"), "iterations": int(float(last[0])),
-            "wall_s": round(time.perf_counter() - t0, 1)}
+    return {
+        "speed_m_s": speed,
+        "reference_n": ref,
+        "computed_n": round(total, 2),
+        "error_pct": None if ref is None else round(100 * (total / ref - 1), 2),
+        "yplus_mean": round(yp.mean, 1),
+        "cells": cells,
+        "friction_n": round(viscous, 2),
+        "pressure_n": round(pressure, 2),
+        "ittc57_friction_n": round(ittc57_friction_n(speed), 2),
+        "yplus_in_band": round(yp.in_band, 4),
+        "layer_faces_extruded": layers.get("faces_extruded"),
+        "iterations": int(float(last[0])),
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
 
 
 def main(argv=None) -> int:

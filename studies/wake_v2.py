@@ -53,11 +53,22 @@ def _v2_fields(cases: Path, speed: float, angle: float, res: int) -> tuple[np.nd
 
 
 def _index(grid: Grid, x: float, y: float, z: float) -> tuple[int, int, int]:
-    return tuple(int(np.clip(math.floor((c - o) / grid.voxel_m), 0, grid.resolution - 1)) for c, o in zip((x, y, z), grid.origin_m))
+    return tuple(
+        int(np.clip(math.floor((c - o) / grid.voxel_m), 0, grid.resolution - 1))
+        for c, o in zip((x, y, z), grid.origin_m)
+    )
 
 
-def wake_numbers(v1: np.ndarray, v2: np.ndarray, vec2: np.ndarray, speed: float, angle: float, grid: Grid,
-                 hull: HullGeometry, gap_m: float) -> dict:
+def wake_numbers(
+    v1: np.ndarray,
+    v2: np.ndarray,
+    vec2: np.ndarray,
+    speed: float,
+    angle: float,
+    grid: Grid,
+    hull: HullGeometry,
+    gap_m: float,
+) -> dict:
     """The table row of one heading (see the module); lengths in m along the inflow from the
     transom's centre, speeds as fractions of U."""
     d = np.array([math.cos(math.radians(angle)), math.sin(math.radians(angle)), 0.0])

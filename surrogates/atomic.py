@@ -136,7 +136,9 @@ def staged_folder(final: str | Path) -> Iterator[Path]:
     except BaseException as exc:
         shutil.rmtree(stage, ignore_errors=True)
         if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
-            raise OSError(errno.ENOSPC, f"{final}: no space left on device while writing it; the previous one is kept") from None
+            raise OSError(
+                errno.ENOSPC, f"{final}: no space left on device while writing it; the previous one is kept"
+            ) from None
         raise
     try:
         with _swap_lock(final):  # a second writer of the same folder waits here, never interleaves

@@ -53,7 +53,12 @@ class PreemptionCheckpoint(L.Callback):
     def on_exception(self, trainer, pl_module, exception: BaseException) -> None:
         if isinstance(exception, SIGTERMException):
             trainer.save_checkpoint(self.path, weights_only=False)  # the full state: a resume needs the optimisers
-            log.warning("SIGTERM: saved %s at global step %d; resume with ckpt_path=%s", self.path, trainer.global_step, self.path)
+            log.warning(
+                "SIGTERM: saved %s at global step %d; resume with ckpt_path=%s",
+                self.path,
+                trainer.global_step,
+                self.path,
+            )
 
 
 class Provenance(L.Callback):

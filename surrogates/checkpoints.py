@@ -90,16 +90,18 @@ def full_state_dict(ckpt: dict) -> dict:
     full = dict(sd)
     for k, v in sd.items():
         if k.startswith(AVERAGED):
-            full.setdefault(RAW + k[len(AVERAGED):], v)
+            full.setdefault(RAW + k[len(AVERAGED) :], v)
     return full
 
 
 def averaged_only_state_dict(state_dict: dict) -> dict:
     """``state_dict`` without the raw generator's weights that the averaged copy also holds."""
-    averaged = {k[len(AVERAGED):] for k in state_dict if k.startswith(AVERAGED)}
+    averaged = {k[len(AVERAGED) :] for k in state_dict if k.startswith(AVERAGED)}
     if not averaged:
-        raise CheckpointError("--averaged-only: the checkpoint has no averaged generator (ema.module.*); export it without the flag")
-    return {k: v for k, v in state_dict.items() if not (k.startswith(RAW) and k[len(RAW):] in averaged)}
+        raise CheckpointError(
+            "--averaged-only: the checkpoint has no averaged generator (ema.module.*); export it without the flag"
+        )
+    return {k: v for k, v in state_dict.items() if not (k.startswith(RAW) and k[len(RAW) :] in averaged)}
 
 
 def check_declared_size(cls, hp: dict, ckpt: dict, path) -> None:
@@ -121,11 +123,14 @@ def check_declared_size(cls, hp: dict, ckpt: dict, path) -> None:
     if declared > MAX_CHECKPOINT_BYTES or declared > 2 * stored + 1024**2:
         raise CheckpointError(
             f"{path}: hyper_parameters declare a {cls.__name__} of {declared / 1024**2:,.0f} MiB, but the file stores "
-            f"{stored / 1024**2:,.1f} MiB of weights (budget {MAX_CHECKPOINT_BYTES / 1024**3:.1f} GiB); refused before building it"
+            f"{stored / 1024**2:,.1f} MiB of weights (budget "
+            f"{MAX_CHECKPOINT_BYTES / 1024**3:.1f} GiB); refused before building it"
         )
 
 
-def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True, expect: str | tuple[str, ...] | None = None, role: str = ""):
+def module_from_checkpoint(
+    ckpt: dict, path: str | Path, eval_mode: bool = True, expect: str | tuple[str, ...] | None = None, role: str = ""
+):
     """:func:`load_module` for a checkpoint dict already read from ``path`` (named in errors)."""
     name = ckpt.get("module_class")
     table = module_classes()
@@ -152,16 +157,40 @@ def module_from_checkpoint(ckpt: dict, path: str | Path, eval_mode: bool = True,
     try:
         module.load_state_dict(full_state_dict(ckpt), strict=True)
     except RuntimeError as err:
-        raise CheckpointError(f"{path}: weights do not fit the {name} its hyper_parameters describe ({str(err).splitlines()[0]})") from None
+        raise CheckpointError(
+            f"{path}: weights do not fit the {name} its hyper_parameters describe ({str(err).splitlines()[0]})"
+        ) from None
     if eval_mode:
         module.eval()
     return module
 
 
-EXPORT_KEYS = ("module_class", "hyper_parameters", "datamodule_hyper_parameters", "state_dict", "averaged_only", "epoch", "global_step", "batches_seen", "perceptual_active", "conditions", "run_config", "warm_start", "hardware")
+EXPORT_KEYS = (
+    "module_class",
+    "hyper_parameters",
+    "datamodule_hyper_parameters",
+    "state_dict",
+    "averaged_only",
+    "epoch",
+    "global_step",
+    "batches_seen",
+    "perceptual_active",
+    "conditions",
+    "run_config",
+    "warm_start",
+    "hardware",
+)
 
 
-def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None = None, wall_seconds: float | None = None, weaknesses: list[str] | tuple = (), force: bool = False, averaged_only: bool = False) -> tuple[Path, Path]:
+def export_checkpoint(
+    src: str | Path,
+    dst: str | Path,
+    metrics_csv: Path | None = None,
+    wall_seconds: float | None = None,
+    weaknesses: list[str] | tuple = (),
+    force: bool = False,
+    averaged_only: bool = False,
+) -> tuple[Path, Path]:
     """Ship ``src`` as ``dst`` (weights only: no optimiser or loop state) with its model card.
 
     All or nothing: the new weights are written and rebuilt under a temporary name, the card is
@@ -181,7 +210,9 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
 
     src, dst = Path(src), Path(dst)
     if dst.suffix != ".ckpt":
-        raise CheckpointError(f"--to {dst}: expected a file name ending in .ckpt (e.g. checkpoints/patchgan/model.ckpt)")
+        raise CheckpointError(
+            f"--to {dst}: expected a file name ending in .ckpt (e.g. checkpoints/patchgan/model.ckpt)"
+        )
     if dst.resolve() == src.resolve():
         raise CheckpointError(f"--to {dst}: the destination is the source file")
     ckpt = read_checkpoint(src)
@@ -215,11 +246,26 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
             import shutil
 
             free = shutil.disk_usage(dst.parent).free
-            why = "no space left on device" if free < 64 * 1024**2 else f"the write failed ({str(err).splitlines()[0][:120]})"
-            raise OSError(errno.ENOSPC if free < 64 * 1024**2 else errno.EIO, f"--to {dst}: {why}; nothing was replaced") from None
+            why = (
+                "no space left on device"
+                if free < 64 * 1024**2
+                else f"the write failed ({str(err).splitlines()[0][:120]})"
+            )
+            raise OSError(
+                errno.ENOSPC if free < 64 * 1024**2 else errno.EIO, f"--to {dst}: {why}; nothing was replaced"
+            ) from None
         module = load_module(tmp_w)  # proves the file to ship rebuilds its model
         data = Path(tmp_w).read_bytes()
-        text = card_text(keep, sum(p.numel() for p in module.parameters()), dst.name, len(data), hashlib.sha256(data).hexdigest(), metrics_csv, wall_seconds, list(weaknesses))
+        text = card_text(
+            keep,
+            sum(p.numel() for p in module.parameters()),
+            dst.name,
+            len(data),
+            hashlib.sha256(data).hexdigest(),
+            metrics_csv,
+            wall_seconds,
+            list(weaknesses),
+        )
         Path(tmp_c).write_text(text)
         for tmp in made:
             os.chmod(tmp, user_mode())
@@ -259,12 +305,17 @@ def export_checkpoint(src: str | Path, dst: str | Path, metrics_csv: Path | None
 def _check_conditions_record(path, rec: dict) -> None:
     """A stored record must be what evaluation reads: a source string and (speed, angle) pairs."""
     if not isinstance(rec.get("source"), str):
-        raise CheckpointError(f"{path}: conditions.source: expected a dataset source string, got {type(rec.get('source')).__name__}")
+        raise CheckpointError(
+            f"{path}: conditions.source: expected a dataset source string, got {type(rec.get('source')).__name__}"
+        )
     for key in ("train", "val", "test"):
         pairs = rec.get(key, [])
         ok = isinstance(pairs, (list, tuple)) and all(
-            isinstance(p, (list, tuple)) and len(p) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
-            for p in pairs)
+            isinstance(p, (list, tuple))
+            and len(p) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
+            for p in pairs
+        )
         if not ok:
             raise CheckpointError(f"{path}: conditions.{key}: expected a list of (speed m/s, angle deg) number pairs")
 
@@ -281,14 +332,19 @@ def checkpoint_conditions(path: str | Path, ckpt: dict | None = None) -> dict:
         return rec
     dm = ckpt.get("datamodule_hyper_parameters")
     if not isinstance(dm, dict) or "path" not in dm:
-        raise CheckpointError(f"{path}: no 'conditions' record and no 'datamodule_hyper_parameters' to rebuild it; re-export it with python -m surrogates.checkpoints export")
+        raise CheckpointError(
+            f"{path}: no 'conditions' record and no 'datamodule_hyper_parameters' to rebuild "
+            "it; re-export it with python -m surrogates.checkpoints export"
+        )
     from .data import load_dataset
     from .data.datamodule import conditions_record, datamodule_split
 
     try:
         ds = load_dataset(dm["path"])
     except (FileNotFoundError, OSError) as err:
-        raise CheckpointError(f"{path}: no 'conditions' record, and its training data {dm['path']!r} cannot be read to rebuild it ({err})") from err
+        raise CheckpointError(
+            f"{path}: no 'conditions' record, and its training data {dm['path']!r} cannot be read to rebuild it ({err})"
+        ) from err
     try:
         return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, datamodule_split(ds.speed, ds.angle, dm))
     finally:
@@ -301,16 +357,25 @@ def main(argv=None) -> int:
 
     from .cli import run_cli
 
-    ap = argparse.ArgumentParser(prog="python -m surrogates.checkpoints", description="Ship a training checkpoint: a weights-only copy plus its model card beside it.")
+    ap = argparse.ArgumentParser(
+        prog="python -m surrogates.checkpoints",
+        description="Ship a training checkpoint: a weights-only copy plus its model card beside it.",
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
     ex = sub.add_parser("export", help="weights-only copy of a run's checkpoint with its model card (all or nothing)")
     ex.add_argument("ckpt", help="a checkpoint under outputs/train/<model>/<time>/checkpoints/")
     ex.add_argument("--to", required=True, help="destination file, e.g. checkpoints/patchgan/model.ckpt")
     ex.add_argument("--force", action="store_true", help="replace an existing destination and its card")
-    ex.add_argument("--metrics", default=None, help="the run's csv/version_0/metrics.csv (found beside the run when omitted)")
+    ex.add_argument(
+        "--metrics", default=None, help="the run's csv/version_0/metrics.csv (found beside the run when omitted)"
+    )
     ex.add_argument("--wall-seconds", type=float, default=None)
     ex.add_argument("--weakness", action="append", default=[])
-    ex.add_argument("--averaged-only", action="store_true", help="store the averaged generator alone (the raw one is rebuilt from it on load)")
+    ex.add_argument(
+        "--averaged-only",
+        action="store_true",
+        help="store the averaged generator alone (the raw one is rebuilt from it on load)",
+    )
     a = ap.parse_args(argv)
 
     def export() -> int:
@@ -322,7 +387,9 @@ def main(argv=None) -> int:
             raise FileNotFoundError(f"--metrics {metrics}: file not found")
         if a.wall_seconds is not None and not a.wall_seconds > 0:
             raise ValueError(f"--wall-seconds: expected a positive number of seconds, got {a.wall_seconds}")
-        weights, card = export_checkpoint(src, Path(a.to), metrics, a.wall_seconds, a.weakness, force=a.force, averaged_only=a.averaged_only)
+        weights, card = export_checkpoint(
+            src, Path(a.to), metrics, a.wall_seconds, a.weakness, force=a.force, averaged_only=a.averaged_only
+        )
         print(f"{weights}\n{card}")
         return 0
 

@@ -10,6 +10,7 @@ import os
 import sys
 from typing import Callable, Iterator
 
+
 # Errors the code raises on purpose for bad input (each message names the file or option), the
 # OS's answers about files (missing, not writable, disk full) and a training loss gone NaN.
 class ExternalToolError(RuntimeError):
@@ -73,7 +74,9 @@ def whole(lo: int, hi: int | None = None) -> Callable[[str], int]:
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
         if v < lo or (hi is not None and v > hi):
-            raise argparse.ArgumentTypeError(f"expected a whole number in {lo}..{hi if hi is not None else 'any'}, got {v}")
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number in {lo}..{hi if hi is not None else 'any'}, got {v}"
+            )
         return v
 
     return parse

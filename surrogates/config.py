@@ -43,13 +43,17 @@ def check_tree(cfg: Any, where: str = "") -> None:
         for k, v in cfg.items():
             key = f"{where}.{k}" if where else str(k)
             if k == "_target_" and v not in ALLOWED_TARGETS:
-                raise UnsafeConfigError(f"{key}: {v!r} is not one of the allowed classes ({', '.join(sorted(ALLOWED_TARGETS))})")
+                raise UnsafeConfigError(
+                    f"{key}: {v!r} is not one of the allowed classes ({', '.join(sorted(ALLOWED_TARGETS))})"
+                )
             check_tree(v, key)
     elif isinstance(cfg, (list, tuple)):
         for i, v in enumerate(cfg):
             check_tree(v, f"{where}[{i}]")
     elif isinstance(cfg, str) and "${" in cfg:
-        raise UnsafeConfigError(f"{where}: interpolation {cfg!r} not allowed in a stored config (values must be resolved)")
+        raise UnsafeConfigError(
+            f"{where}: interpolation {cfg!r} not allowed in a stored config (values must be resolved)"
+        )
 
 
 def plain(cfg: Any) -> Any:
@@ -114,7 +118,9 @@ def run_id(parent: str | None = None) -> str:
         return base
     key = (str(parent), base)
     if key not in _CLAIMED:  # Hydra resolves the run folder more than once per process
-        _CLAIMED[key] = _claim(os.path.join(str(parent), ".claims", f"{base}-attempt{env.get('SLURM_RESTART_COUNT', '0')}"), base)
+        _CLAIMED[key] = _claim(
+            os.path.join(str(parent), ".claims", f"{base}-attempt{env.get('SLURM_RESTART_COUNT', '0')}"), base
+        )
     return _CLAIMED[key]
 
 

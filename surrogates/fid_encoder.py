@@ -47,7 +47,12 @@ class VolumeDecoder(nn.Module):
         c, r = channels, 4
         while r < resolution:
             c2 = max(min_width, c // 2)
-            layers += [nn.Upsample(scale_factor=2, mode="nearest"), nn.Conv3d(c, c2, 3, padding=1), nn.GroupNorm(groups_for(c2), c2), nn.SiLU()]
+            layers += [
+                nn.Upsample(scale_factor=2, mode="nearest"),
+                nn.Conv3d(c, c2, 3, padding=1),
+                nn.GroupNorm(groups_for(c2), c2),
+                nn.SiLU(),
+            ]
             c, r = c2, r * 2
         layers.append(nn.Conv3d(c, 1, 3, padding=1))
         self.net = nn.Sequential(*layers)
@@ -59,9 +64,29 @@ class VolumeDecoder(nn.Module):
 class FIDEncoderModule(L.LightningModule):
     """Autoencoder trained by reconstruction MSE on the training fields (v / U)."""
 
-    def __init__(self, resolution: int = 64, width: int = 8, max_width: int = 64, num_features: int = 32, lr: float = 1e-3, name: str = "fid_encoder", **_: Any):
+    def __init__(
+        self,
+        resolution: int = 64,
+        width: int = 8,
+        max_width: int = 64,
+        num_features: int = 32,
+        lr: float = 1e-3,
+        name: str = "fid_encoder",
+        **_: Any,
+    ):
         super().__init__()
-        self.save_hyperparameters(plain({"resolution": resolution, "width": width, "max_width": max_width, "num_features": num_features, "lr": lr, "name": name}))
+        self.save_hyperparameters(
+            plain(
+                {
+                    "resolution": resolution,
+                    "width": width,
+                    "max_width": max_width,
+                    "num_features": num_features,
+                    "lr": lr,
+                    "name": name,
+                }
+            )
+        )
         self.encoder = VolumeEncoder(resolution, width, max_width, num_features)
         self.decoder = VolumeDecoder(resolution, self.encoder.channels, num_features)
         install_cpu_kernels(self)
@@ -72,12 +97,20 @@ class FIDEncoderModule(L.LightningModule):
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         loss = F.mse_loss(self(batch["volume"]), batch["volume"])
         if not torch.isfinite(loss):
-            raise FloatingPointError(f"fid_encoder: reconstruction loss is {loss.item()} at step {self.global_step}; stopping")
+            raise FloatingPointError(
+                f"fid_encoder: reconstruction loss is {loss.item()} at step {self.global_step}; stopping"
+            )
         self.log("train/recon_mse", loss, prog_bar=True, batch_size=batch["volume"].shape[0])
         return loss
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
-        self.log("val/recon_mse", F.mse_loss(self(batch["volume"]), batch["volume"]), prog_bar=True, batch_size=batch["volume"].shape[0], sync_dist=True)
+        self.log(
+            "val/recon_mse",
+            F.mse_loss(self(batch["volume"]), batch["volume"]),
+            prog_bar=True,
+            batch_size=batch["volume"].shape[0],
+            sync_dist=True,
+        )
 
     def configure_optimizers(self):
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)

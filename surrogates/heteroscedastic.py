@@ -21,19 +21,26 @@ def load_head(path: str | Path, base_ckpt: str | Path, role: str = "variance_hea
     head = load_module(path, expect="VarianceHeadModule", role=role)
     want, got = head.hparams.get("base_sha256"), file_sha256(base_ckpt)
     if want != got:
-        raise CheckpointError(f"{path} (given as {role}): a variance head of the generator with sha256 {str(want)[:16]}..., "
-                              f"but it is paired with {base_ckpt} ({got[:16]}...); train one with model=variance_head model.base={base_ckpt}")
+        raise CheckpointError(
+            f"{path} (given as {role}): a variance head of the generator with sha256 {str(want)[:16]}..., "
+            f"but it is paired with {base_ckpt} ({got[:16]}...); train one with "
+            f"model=variance_head model.base={base_ckpt}"
+        )
     return head
 
 
-def member_sigma_points(pipe, head: VarianceHeadModule, speed: float, angle: float, resolution: int | None) -> np.ndarray:
+def member_sigma_points(
+    pipe, head: VarianceHeadModule, speed: float, angle: float, resolution: int | None
+) -> np.ndarray:
     """One checkpoint's heteroscedastic member: its zero-latent field through ``pipe`` (a
     ``SurrogatePipeline``) and its head, as (2, R, R, R) float32 m/s fields at ``resolution``
     (mu - sigma, mu + sigma; the resize is the pipeline's)."""
     from .cpu_kernels.channels_last import resize_trilinear
 
     if int(head.hparams.resolution) != pipe.resolution:
-        raise ValueError(f"variance head of {head.hparams.resolution}^3 beside a {pipe.resolution}^3 generator ({pipe._where})")
+        raise ValueError(
+            f"variance head of {head.hparams.resolution}^3 beside a {pipe.resolution}^3 generator ({pipe._where})"
+        )
     mu, _ = pipe.predict_many(speed, angle, None, [None])
     pts = sigma_points(head, torch.from_numpy(mu).unsqueeze(1), speed, angle)
     if resolution is not None and int(resolution) != pts.shape[-1]:

@@ -55,6 +55,7 @@ def discriminator_stats(real_logits: torch.Tensor, fake_logits: torch.Tensor) ->
     acc = 0.5 * ((r > 0).float().mean() + (f < 0).float().mean())
     return gap, acc
 
+
 # --- pixel losses --------------------------------------------------------------------------------
 def mse(pred: torch.Tensor, target: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0) -> torch.Tensor:
     """Mean squared error; voxels predicted slower than the truth count (1 + ``under_weight``)
@@ -64,7 +65,9 @@ def mse(pred: torch.Tensor, target: torch.Tensor, under_weight: float = 0.0, ove
     return (sided_weights(pred, target, under_weight, over_weight) * (pred - target) ** 2).mean()
 
 
-def sided_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float, over_weight: float = 0.0) -> torch.Tensor:
+def sided_weights(
+    pred: torch.Tensor, target: torch.Tensor, under_weight: float, over_weight: float = 0.0
+) -> torch.Tensor:
     """1 + ``under_weight`` where ``pred`` < ``target``, 1 + ``over_weight`` where ``pred`` >
     ``target``, 1 where equal; same shape, no gradient.
 
@@ -79,8 +82,15 @@ def sided_weights(pred: torch.Tensor, target: torch.Tensor, under_weight: float,
     return 1.0 + under_weight * slow + over_weight * fast
 
 
-def gmse_weights(target: torch.Tensor, sigma: float = 1.0, gamma: float = 0.5, extra: torch.Tensor | None = None, extra_weight: float = 0.0,
-                 shear_share: float = 0.0, shear_threshold: float = 0.02) -> torch.Tensor:
+def gmse_weights(
+    target: torch.Tensor,
+    sigma: float = 1.0,
+    gamma: float = 0.5,
+    extra: torch.Tensor | None = None,
+    extra_weight: float = 0.0,
+    shear_share: float = 0.0,
+    shear_threshold: float = 0.02,
+) -> torch.Tensor:
     """Per-voxel GMSE weight map from the ground truth (no gradient flows through it).
 
     |grad target| by central finite differences along each spatial axis, Gaussian blurred
@@ -138,7 +148,9 @@ def with_shear_share(weights: torch.Tensor, region: torch.Tensor, share: float) 
     return weights * (a.view(shape) * r + b.view(shape) * (1.0 - r))
 
 
-def gmse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0) -> torch.Tensor:
+def gmse(
+    pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor, under_weight: float = 0.0, over_weight: float = 0.0
+) -> torch.Tensor:
     """Gradient-weighted MSE: mean of weights x (pred - target)^2, times :func:`sided_weights`
     when either side's weight is > 0."""
     if under_weight > 0 or over_weight > 0:
@@ -170,7 +182,9 @@ def _wake_geometry(resolution: int, domain_m: float, device: torch.device) -> tu
     return _WAKE_GEOMETRY[key]
 
 
-def wake_masks(angles: torch.Tensor, resolution: int, radius_m: float, domain_m: float = 155.0, dims: int = 3) -> torch.Tensor:
+def wake_masks(
+    angles: torch.Tensor, resolution: int, radius_m: float, domain_m: float = 155.0, dims: int = 3
+) -> torch.Tensor:
     """(B, 1, R, R, R) float masks of the wake region for each angle (deg); 2D: the two planes.
 
     The rule of :func:`surrogates.data.regions.wake_region_mask`, computed on the angles' device

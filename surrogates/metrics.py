@@ -73,17 +73,23 @@ def _fused_cpu_path(*xs: torch.Tensor) -> bool:
     ``surrogates.cpu_kernels.separable`` serve them (the same numbers, several times faster)."""
     from .cpu_kernels import enabled
 
-    return enabled() and all(x.dim() == 5 and x.device.type == "cpu" and not (torch.is_grad_enabled() and x.requires_grad) for x in xs)
+    return enabled() and all(
+        x.dim() == 5 and x.device.type == "cpu" and not (torch.is_grad_enabled() and x.requires_grad) for x in xs
+    )
 
 
-def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], padding: str = "reflect") -> torch.Tensor:
+def separable_filter(
+    x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], padding: str = "reflect"
+) -> torch.Tensor:
     """Convolve every channel of x (B, C, *spatial) with ``kernel`` (K,) along each spatial axis.
 
     ``padding="reflect"`` keeps the shape; ``"valid"`` shrinks each axis by K - 1. The kernel may
     be a tensor or a tuple of floats (no device sync); it is applied as a correlation, which for
     the symmetric Gaussian is the same thing.
     """
-    taps = tuple(float(v) for v in kernel.detach().cpu()) if torch.is_tensor(kernel) else tuple(float(v) for v in kernel)
+    taps = (
+        tuple(float(v) for v in kernel.detach().cpu()) if torch.is_tensor(kernel) else tuple(float(v) for v in kernel)
+    )
     dims = x.dim() - 2
     r = len(taps) // 2
     if padding == "reflect" and dims == 3 and x.dtype == torch.float32 and _fused_cpu_path(x):
@@ -97,14 +103,24 @@ def separable_filter(x: torch.Tensor, kernel: torch.Tensor | tuple[float, ...], 
     if padding == "reflect":
         B, C = x.shape[:2]
         # F.pad's reflect mode wants (N, C, *spatial) with at most 3 spatial dims
-        y = F.pad(x.reshape(B * C, 1, *x.shape[2:]), [r, r] * dims, mode="reflect").reshape(B, C, *(n + 2 * r for n in x.shape[2:]))
+        y = F.pad(x.reshape(B * C, 1, *x.shape[2:]), [r, r] * dims, mode="reflect").reshape(
+            B, C, *(n + 2 * r for n in x.shape[2:])
+        )
     for axis in range(2, 2 + dims):
         y = _ValidFilter1d.apply(y, taps, axis)
     return y
 
 
 # --- SSIM ------------------------------------------------------------------------------------------
-def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
+def ssim_map(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    data_range: float = 1.0,
+    kernel_size: int = 11,
+    sigma: float = 1.5,
+    k1: float = 0.01,
+    k2: float = 0.03,
+) -> torch.Tensor:
     """Per-voxel SSIM map (B, C, *spatial) with a separable Gaussian window (2D or 3D).
 
     The definition torchmetrics' ``structural_similarity_index_measure`` uses (window of
@@ -121,8 +137,13 @@ def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, 
 
         kern = gaussian_kernel1d(sigma, kernel_size // 2, dtype=torch.float64).numpy()
         B, C = pred.shape[:2]
-        p, t = pred.detach().float().reshape(B * C, *pred.shape[2:]).numpy(), target.detach().float().reshape(B * C, *pred.shape[2:]).numpy()
-        return torch.from_numpy(np.stack([ssim_map3d(p[i], t[i], kern, c1, c2) for i in range(B * C)])).reshape(pred.shape)
+        p, t = (
+            pred.detach().float().reshape(B * C, *pred.shape[2:]).numpy(),
+            target.detach().float().reshape(B * C, *pred.shape[2:]).numpy(),
+        )
+        return torch.from_numpy(np.stack([ssim_map3d(p[i], t[i], kern, c1, c2) for i in range(B * C)])).reshape(
+            pred.shape
+        )
     with full_precision(pred):
         x, y = pred.to(dtype), target.to(dtype)
         shift = y.detach().mean()
@@ -137,7 +158,15 @@ def ssim_map(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, 
         return ((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
 
 
-def ssim(pred: torch.Tensor, target: torch.Tensor, data_range: float = 1.0, kernel_size: int = 11, sigma: float = 1.5, k1: float = 0.01, k2: float = 0.03) -> torch.Tensor:
+def ssim(
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    data_range: float = 1.0,
+    kernel_size: int = 11,
+    sigma: float = 1.5,
+    k1: float = 0.01,
+    k2: float = 0.03,
+) -> torch.Tensor:
     """Mean SSIM over every voxel (an fp32-or-wider scalar): the mean of :func:`ssim_map`; its
     backward is cheap in 3D because the filters are separable."""
     return ssim_map(pred, target, data_range, kernel_size, sigma, k1, k2).mean()

@@ -30,6 +30,7 @@ from .config import instantiate_safe, plain
 from .gan_options import DEFAULT_LOSS, check_options  # noqa: F401  (DEFAULT_LOSS: the loss terms and their defaults)
 from .perceptual import build_perceptual
 
+
 class NonFiniteLossError(FloatingPointError):
     """A loss term became NaN or inf; training stops with the step and the term named."""
 
@@ -84,8 +85,12 @@ class GANModule(L.LightningModule):
         self.generator = instantiate_safe(self.hparams.generator)
         # no adversarial term, no discriminator: it would never train, and would ship as dead weight
         self.discriminator = instantiate_safe(self.hparams.discriminator) if loss["adversarial"] > 0 else None
-        self.ema = averaged_copy(self.generator, ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0)
-        self.perceptual = build_perceptual(loss) if loss["perceptual"] > 0 else None  # the backbone loads when fitting starts
+        self.ema = averaged_copy(
+            self.generator, ema_decay, ema_rampup, int(loss["adversarial_hold"]) if ema_after_hold else 0
+        )
+        self.perceptual = (
+            build_perceptual(loss) if loss["perceptual"] > 0 else None
+        )  # the backbone loads when fitting starts
         self.perceptual_active = bool(self.perceptual is not None and self.perceptual.active)
         install_cpu_kernels(self)  # float32 CPU inference takes them; training and GPUs never do
         metrics = MetricCollection(
@@ -143,8 +148,12 @@ class GANModule(L.LightningModule):
         if w["gmse"] > 0:
             extra = None
             if w["wake_weight"] > 0:
-                extra = Lf.wake_masks(batch["angle"], real.shape[-1], w["wake_radius_m"], self.hparams.domain_m, dims=self.dims)
-            weights = Lf.gmse_weights(real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"], w["shear_share"], w["shear_threshold"])
+                extra = Lf.wake_masks(
+                    batch["angle"], real.shape[-1], w["wake_radius_m"], self.hparams.domain_m, dims=self.dims
+                )
+            weights = Lf.gmse_weights(
+                real, w["gmse_sigma"], w["gmse_gamma"], extra, w["wake_weight"], w["shear_share"], w["shear_threshold"]
+            )
             terms["gmse"] = Lf.gmse(fake, real, weights, w["under_weight"], w["over_weight"])
         if w["ssim"] > 0:
             terms["ssim"] = Lf.ssim_loss(fake, real, self.hparams.data_range)
@@ -165,7 +174,9 @@ class GANModule(L.LightningModule):
         # Lightning calls this inside opt.step(), after a 16-mixed GradScaler has unscaled the
         # gradients: clipping before opt.step() would act on gradients up to 65536x too large.
         if self.hparams.gradient_clip_val:
-            self.clip_gradients(optimizer, gradient_clip_val=self.hparams.gradient_clip_val, gradient_clip_algorithm="norm")
+            self.clip_gradients(
+                optimizer, gradient_clip_val=self.hparams.gradient_clip_val, gradient_clip_algorithm="norm"
+            )
 
     def grad_scaler(self):
         """The 16-mixed GradScaler Lightning uses, or None (fp32, bf16-mixed)."""
@@ -218,8 +229,12 @@ class GANModule(L.LightningModule):
         # step values stay per rank (no all-reduce per step); epoch means are reduced over DDP
         # ranks once, when Lightning computes them at the epoch's end
         n = real.shape[0]
-        self.log_dict({f"{k}_step": v for k, v in log.items()}, on_step=True, on_epoch=False, batch_size=n, sync_dist=False)
-        self.log_dict({f"{k}_epoch": v for k, v in log.items()}, on_step=False, on_epoch=True, batch_size=n, sync_dist=True)
+        self.log_dict(
+            {f"{k}_step": v for k, v in log.items()}, on_step=True, on_epoch=False, batch_size=n, sync_dist=False
+        )
+        self.log_dict(
+            {f"{k}_epoch": v for k, v in log.items()}, on_step=False, on_epoch=True, batch_size=n, sync_dist=True
+        )
         self.log("train/g", loss_g.detach(), prog_bar=True, on_step=True, batch_size=n)
 
     def on_fit_start(self) -> None:
@@ -246,7 +261,12 @@ class GANModule(L.LightningModule):
         with full_precision(real):  # torchmetrics' SSIM filters would run in bf16/fp16 under autocast
             self.val_metrics.update(fake, real.float())
         if batch_idx == 0:
-            self._val_example = (fake[0].detach().cpu(), real[0].detach().cpu(), float(batch["speed"][0]), float(batch["angle"][0]))
+            self._val_example = (
+                fake[0].detach().cpu(),
+                real[0].detach().cpu(),
+                float(batch["speed"][0]),
+                float(batch["angle"][0]),
+            )
 
     def on_validation_epoch_end(self) -> None:
         out = self.val_metrics.compute()
@@ -263,7 +283,11 @@ class GANModule(L.LightningModule):
         from .plots import slice_comparison_figure
 
         path = root / "val_slices" / f"epoch_{self.current_epoch:04d}.png"
-        fig = slice_comparison_figure(fake.numpy(), real.numpy(), f"{self.hparams.name}, U = {speed:.2f} m/s, theta = {angle:.0f} deg, epoch {self.current_epoch}")
+        fig = slice_comparison_figure(
+            fake.numpy(),
+            real.numpy(),
+            f"{self.hparams.name}, U = {speed:.2f} m/s, theta = {angle:.0f} deg, epoch {self.current_epoch}",
+        )
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=80)
         for logger in self.loggers:
@@ -286,7 +310,9 @@ class GANModule(L.LightningModule):
         checkpoint["module_class"] = type(self).__name__
         checkpoint["batches_seen"] = self.batches_seen
         checkpoint["perceptual_active"] = self.perceptual_active  # conditions and run config: callbacks.Provenance
-        checkpoint["perceptual"] = self.perceptual.describe() if self.perceptual is not None else {"backbone": None, "active": False}
+        checkpoint["perceptual"] = (
+            self.perceptual.describe() if self.perceptual is not None else {"backbone": None, "active": False}
+        )
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         self.batches_seen = int(checkpoint.get("batches_seen", 0))

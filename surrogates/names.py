@@ -14,7 +14,9 @@ import re
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_+\-]*(\.[A-Za-z0-9_+\-]+)*$")
 MAX_LENGTH = 80
 # the built-in rows, the report's own folder names, and the labels the report gives rows itself
-RESERVED = frozenset({"current", "cfd", "cfd_paper_astar", "oracle_truth", "oracle_current", "baselines", "cache", "report"})
+RESERVED = frozenset(
+    {"current", "cfd", "cfd_paper_astar", "oracle_truth", "oracle_current", "baselines", "cache", "report"}
+)
 
 
 def check_name(name, where: str, *, reserved: bool = True) -> str:
@@ -36,7 +38,10 @@ def check_unique(names, where: str = "rows") -> None:
     for n in names:
         key = str(n).lower()
         if key in seen:
-            raise ValueError(f"{where}: two rows are named {seen[key]!r} and {n!r}; rename one (rows are told apart by name in every table and folder)")
+            raise ValueError(
+                f"{where}: two rows are named {seen[key]!r} and {n!r}; rename one (rows are told "
+                "apart by name in every table and folder)"
+            )
         seen[key] = str(n)
 
 

@@ -39,7 +39,14 @@ def resample_path(points_m: np.ndarray, n: int = N_WAYPOINTS) -> np.ndarray:
     return np.stack([np.interp(t, s, p[:, k]) for k in range(3)], axis=1)
 
 
-def build_path_dataset(dataset_path: str | os.PathLike, planner: str, indices, extra_starts: int = 36, seed: int = 0, n_waypoints: int = N_WAYPOINTS) -> dict[str, np.ndarray]:
+def build_path_dataset(
+    dataset_path: str | os.PathLike,
+    planner: str,
+    indices,
+    extra_starts: int = 36,
+    seed: int = 0,
+    n_waypoints: int = N_WAYPOINTS,
+) -> dict[str, np.ndarray]:
     """Exact-planner trajectories for conditions ``indices``: inputs and (n, 3) waypoints (m)."""
     from planning import condition_starts, current_field, plan, voxel_to_metres
 
@@ -80,16 +87,45 @@ def build_path_dataset(dataset_path: str | os.PathLike, planner: str, indices, e
 class PathDataModule(L.LightningDataModule):
     """Trajectories of one planner over the dataset's train/val split, cached as an .npz file."""
 
-    def __init__(self, path: str, planner: str = "cfd", resolution: int = 32, extra_starts: int = 36, batch_size: int = 256, seed: int = 0, fractions=(0.8, 0.1, 0.1), cache_dir: str | None = None, max_conditions: int | None = None, build_if_missing: bool = True, **_: Any):
+    def __init__(
+        self,
+        path: str,
+        planner: str = "cfd",
+        resolution: int = 32,
+        extra_starts: int = 36,
+        batch_size: int = 256,
+        seed: int = 0,
+        fractions=(0.8, 0.1, 0.1),
+        cache_dir: str | None = None,
+        max_conditions: int | None = None,
+        build_if_missing: bool = True,
+        **_: Any,
+    ):
         super().__init__()
-        self.save_hyperparameters(plain({"path": path, "planner": planner, "resolution": resolution, "extra_starts": extra_starts, "batch_size": batch_size, "seed": seed, "fractions": list(fractions), "cache_dir": cache_dir, "max_conditions": max_conditions, "build_if_missing": build_if_missing}))
+        self.save_hyperparameters(
+            plain(
+                {
+                    "path": path,
+                    "planner": planner,
+                    "resolution": resolution,
+                    "extra_starts": extra_starts,
+                    "batch_size": batch_size,
+                    "seed": seed,
+                    "fractions": list(fractions),
+                    "cache_dir": cache_dir,
+                    "max_conditions": max_conditions,
+                    "build_if_missing": build_if_missing,
+                }
+            )
+        )
         self.tensors: dict[str, TensorDataset] = {}
 
     def _cache(self, split: str) -> Path:
         p = self.hparams
         root = Path(p.cache_dir) if p.cache_dir else Path(p.path).parent
         data_key = hashlib.sha1(dataset_fingerprint(p.path).encode()).hexdigest()[:8]
-        return root / f"{Path(p.path).stem}_paths_{p.planner}_{split}_x{p.extra_starts}_s{p.seed}_m{p.max_conditions}_{data_key}.npz"
+        name = f"{Path(p.path).stem}_paths_{p.planner}_{split}_x{p.extra_starts}_s{p.seed}_m{p.max_conditions}"
+        return root / f"{name}_{data_key}.npz"
 
     def prepare_data(self) -> None:
         from .data.build import ensure_synthetic
@@ -117,7 +153,9 @@ class PathDataModule(L.LightningDataModule):
 
         ds = load_dataset(self.hparams.path)
         try:
-            return conditions_record(ds.source, ds.resolution, ds.speed, ds.angle, datamodule_split(ds.speed, ds.angle, self.hparams))
+            return conditions_record(
+                ds.source, ds.resolution, ds.speed, ds.angle, datamodule_split(ds.speed, ds.angle, self.hparams)
+            )
         finally:
             ds.close()
 
@@ -132,10 +170,17 @@ class PathDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         for name in ("train", "val"):
             with np.load(self._cache(name)) as z:
-                self.tensors[name] = TensorDataset(*(torch.from_numpy(z[k]) for k in ("speed", "angle", "start_m", "goal_m", "waypoints_m")))
+                self.tensors[name] = TensorDataset(
+                    *(torch.from_numpy(z[k]) for k in ("speed", "angle", "start_m", "goal_m", "waypoints_m"))
+                )
 
     def train_dataloader(self):
-        return DataLoader(self.tensors["train"], batch_size=self.hparams.batch_size, shuffle=True, generator=torch.Generator().manual_seed(self.hparams.seed))
+        return DataLoader(
+            self.tensors["train"],
+            batch_size=self.hparams.batch_size,
+            shuffle=True,
+            generator=torch.Generator().manual_seed(self.hparams.seed),
+        )
 
     def val_dataloader(self):
         return DataLoader(self.tensors["val"], batch_size=self.hparams.batch_size)
@@ -166,9 +211,31 @@ class PathNet(nn.Module):
 
 
 class PathNNModule(L.LightningModule):
-    def __init__(self, planner: str = "cfd", n_waypoints: int = N_WAYPOINTS, hidden: int = 256, layers: int = 3, lr: float = 1e-3, domain_m: float = 155.0, name: str | None = None, **_: Any):
+    def __init__(
+        self,
+        planner: str = "cfd",
+        n_waypoints: int = N_WAYPOINTS,
+        hidden: int = 256,
+        layers: int = 3,
+        lr: float = 1e-3,
+        domain_m: float = 155.0,
+        name: str | None = None,
+        **_: Any,
+    ):
         super().__init__()
-        self.save_hyperparameters(plain({"planner": planner, "n_waypoints": n_waypoints, "hidden": hidden, "layers": layers, "lr": lr, "domain_m": domain_m, "name": name or f"{planner}_nn"}))
+        self.save_hyperparameters(
+            plain(
+                {
+                    "planner": planner,
+                    "n_waypoints": n_waypoints,
+                    "hidden": hidden,
+                    "layers": layers,
+                    "lr": lr,
+                    "domain_m": domain_m,
+                    "name": name or f"{planner}_nn",
+                }
+            )
+        )
         self.net = PathNet(n_waypoints, hidden, layers, domain_m)
 
     def forward(self, speed, angle, start_m, goal_m):
@@ -181,7 +248,9 @@ class PathNNModule(L.LightningModule):
     def training_step(self, batch, batch_idx):
         loss = self._loss(batch)
         if not torch.isfinite(loss):
-            raise FloatingPointError(f"{self.hparams.name}: imitation loss is {loss.item()} at step {self.global_step}; stopping")
+            raise FloatingPointError(
+                f"{self.hparams.name}: imitation loss is {loss.item()} at step {self.global_step}; stopping"
+            )
         self.log("train/imitation_mse_m2", loss, prog_bar=True, batch_size=batch[0].shape[0])
         return loss
 

@@ -54,7 +54,13 @@ class PerceptualSliceLoss(nn.Module):
         self.layers = tuple(layers)
         found = find_vgg19_weights(weights_path)
         self.active = found is not None
-        self.reason = None if self.active else f"VGG-19 weights not found ({weights_path or Path(torch.hub.get_dir()) / 'checkpoints' / VGG19_FILE}); perceptual loss off"
+        self.reason = (
+            None
+            if self.active
+            else "VGG-19 weights not found "
+            f"({weights_path or Path(torch.hub.get_dir()) / 'checkpoints' / VGG19_FILE}); "
+            "perceptual loss off"
+        )
         if not self.active:
             warnings.warn(self.reason, stacklevel=2)
             self.features = None
@@ -107,11 +113,16 @@ class FlowFeatureLoss(nn.Module):
         self.path = None if encoder_ckpt is None else str(encoder_ckpt)
         weights = None if layer_weights is None else [float(w) for w in layer_weights]
         if weights is not None and (not weights or any(w < 0 for w in weights) or not any(w > 0 for w in weights)):
-            raise ValueError(f"model.loss.perceptual_layers={list(layer_weights)!r}: expected non-negative weights, one per encoder stage, not all 0")
+            raise ValueError(
+                f"model.loss.perceptual_layers={list(layer_weights)!r}: expected non-negative "
+                "weights, one per encoder stage, not all 0"
+            )
         self.layer_weights = weights  # None: every stage, weight 1
         self._encoder: tuple = ()
         self.sha256: str | None = None
-        self.conditions: dict | None = None  # the encoder's conditions record, set by train(): checked against the run's split
+        self.conditions: dict | None = (
+            None  # the encoder's conditions record, set by train(): checked against the run's split
+        )
         self.active = True  # a missing encoder is an error, never a silent zero
         self.reason = None
 
@@ -123,11 +134,14 @@ class FlowFeatureLoss(nn.Module):
             return
         if not self.path or not Path(self.path).is_file():
             raise FileNotFoundError(
-                f"model.loss.flow_encoder={self.path}: no flow encoder there; train one on this dataset's training conditions "
+                f"model.loss.flow_encoder={self.path}: no flow encoder there; train one on this "
+                "dataset's training conditions "
                 "(python train.py model=fid_encoder data.path=<the same file>) or set model.loss.perceptual=0"
             )
         if load_module is None:
-            raise RuntimeError("FlowFeatureLoss.prepare(load_module) must load the encoder before the loss is used (train() does)")
+            raise RuntimeError(
+                "FlowFeatureLoss.prepare(load_module) must load the encoder before the loss is used (train() does)"
+            )
         enc = load_module(self.path, expect="FIDEncoderModule", role="model.loss.flow_encoder").encoder.eval()
         for p in enc.parameters():
             p.requires_grad_(False)
@@ -135,7 +149,10 @@ class FlowFeatureLoss(nn.Module):
         if self.layer_weights is None:
             self.layer_weights = [1.0] * stages
         if len(self.layer_weights) > stages:
-            raise ValueError(f"model.loss.perceptual_layers: {len(self.layer_weights)} weights, but the encoder {self.path} has {stages} stages")
+            raise ValueError(
+                f"model.loss.perceptual_layers: {len(self.layer_weights)} weights, but the "
+                f"encoder {self.path} has {stages} stages"
+            )
         with open(self.path, "rb") as fh:
             self.sha256 = hashlib.sha256(fh.read()).hexdigest()
         self._encoder = (enc,)
@@ -183,7 +200,8 @@ def check_encoder_conditions(encoder_path: str, encoder_record: dict, run_record
     if leaked:
         raise ValueError(
             f"model.loss.flow_encoder={encoder_path}: the encoder trained or validated on {len(leaked)} of this run's "
-            f"held-out conditions (speed m/s, angle deg), e.g. {leaked[:3]}; expected none: retrain it on this run's split"
+            f"held-out conditions (speed m/s, angle deg), e.g. {leaked[:3]}; expected none: "
+            "retrain it on this run's split"
         )
 
 

@@ -86,7 +86,9 @@ class TrainingRange:
         if not a0 - 1e-6 <= angle <= a1 + 1e-6:
             out.append(f"angle {angle:g} deg outside the trained {a0:g}-{a1:g} deg")
         if out:
-            raise ExtrapolationError(f"{where}: " + " and ".join(out) + "; pass allow_extrapolation=True to predict there anyway")
+            raise ExtrapolationError(
+                f"{where}: " + " and ".join(out) + "; pass allow_extrapolation=True to predict there anyway"
+            )
 
 
 MAX_SPEED = 100.0  # m/s: 20x the fastest condition of any dataset here
@@ -100,8 +102,17 @@ class SurrogatePipeline:
     ``allow_extrapolation=True``.
     """
 
-    def __init__(self, slice_ckpt: str | Path, volume_ckpt: str | Path, device: str | torch.device = "cpu", allow_extrapolation: bool = False, precision: str = "32", role: str = "ckpt",
-                 impose_slices: bool = False, symmetry=()):
+    def __init__(
+        self,
+        slice_ckpt: str | Path,
+        volume_ckpt: str | Path,
+        device: str | torch.device = "cpu",
+        allow_extrapolation: bool = False,
+        precision: str = "32",
+        role: str = "ckpt",
+        impose_slices: bool = False,
+        symmetry=(),
+    ):
         from .checkpoints import check_kind
 
         if precision not in PRECISIONS:
@@ -138,26 +149,39 @@ class SurrogatePipeline:
         slice_res = int(getattr(self.slice_net, "resolution", self.resolution))
         if self.impose_slices and slice_res < self.resolution:
             # upsampled planes would replace the volume's own detail with a blur of coarser ones
-            raise ValueError(f"{volume_ckpt} with {slice_ckpt}: impose_slices: the slice model's planes are {slice_res}^2, coarser than the {self.resolution}^3 volume; "
-                             f"expected a slice model at >= {self.resolution} (eval.impose_slices=false for this pair)")
+            raise ValueError(
+                f"{volume_ckpt} with {slice_ckpt}: impose_slices: the slice model's planes are "
+                f"{slice_res}^2, coarser than the {self.resolution}^3 volume; "
+                f"expected a slice model at >= {self.resolution} (eval.impose_slices=false for this pair)"
+            )
         self.name = self.volume_module.hparams.name
 
     def check_condition(self, speed: float, angle: float) -> None:
         for name, v in (("speed", speed), ("angle", angle)):
             if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(v, (int, float, np.integer, np.floating)):
-                raise ExtrapolationError(f"{self._where}: {name} {v!r}: expected one number (m/s for speed, degrees for angle); call predict once per condition")
+                raise ExtrapolationError(
+                    f"{self._where}: {name} {v!r}: expected one number (m/s for speed, degrees for "
+                    "angle); call predict once per condition"
+                )
         if not (np.isfinite(speed) and np.isfinite(angle)):
-            raise ExtrapolationError(f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers")
+            raise ExtrapolationError(
+                f"{self._where}: speed {speed!r} m/s, angle {angle!r} deg: expected finite numbers"
+            )
         if speed <= 0:
             raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s: expected a positive operating speed")
         if speed > MAX_SPEED or abs(angle) > 180:  # extrapolation has limits: beyond them the maths overflows
-            raise ExtrapolationError(f"{self._where}: speed {speed:g} m/s, angle {angle:g} deg: expected at most {MAX_SPEED:g} m/s and |angle| <= 180 deg, even extrapolating")
+            raise ExtrapolationError(
+                f"{self._where}: speed {speed:g} m/s, angle {angle:g} deg: expected at most "
+                f"{MAX_SPEED:g} m/s and |angle| <= 180 deg, even extrapolating"
+            )
         if not self.allow_extrapolation:
             rng = _training_range(*self._ckpts)
             if rng is not None:
                 rng.check(float(speed), float(angle), self._where)
 
-    def predict(self, speed: float, angle: float, resolution: int | None = None, latent_seed: int | None = None) -> Prediction:
+    def predict(
+        self, speed: float, angle: float, resolution: int | None = None, latent_seed: int | None = None
+    ) -> Prediction:
         """The field at (``speed`` m/s, ``angle`` deg), (R, R, R) m/s at ``resolution`` (the
         model's own when None). ``latent_seed``: None uses the zero latent (the generator's
         mode, deterministic); an int draws both generators' z ~ N(0, I) from that seed."""
@@ -165,13 +189,20 @@ class SurrogatePipeline:
         return Prediction(fields[0], *times)
 
     @torch.no_grad()
-    def predict_many(self, speed: float, angle: float, resolution: int | None = None, latent_seeds=(None,)) -> tuple[np.ndarray, tuple[float, float, float]]:
+    def predict_many(
+        self, speed: float, angle: float, resolution: int | None = None, latent_seeds=(None,)
+    ) -> tuple[np.ndarray, tuple[float, float, float]]:
         """K fields of one condition in one batched call of each generator, one per entry of
         ``latent_seeds`` (as :meth:`predict`): (K, R, R, R) m/s float32 and the (slice, volume,
         resize) seconds of the whole batch."""
         self.check_condition(speed, angle)
-        if resolution is not None and (isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2):
-            raise ValueError(f"{self._where}: resolution {resolution!r}: expected a whole number of voxels per edge >= 2 (e.g. 64 or 128), or None for the model's own")
+        if resolution is not None and (
+            isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2
+        ):
+            raise ValueError(
+                f"{self._where}: resolution {resolution!r}: expected a whole number of voxels per "
+                "edge >= 2 (e.g. 64 or 128), or None for the model's own"
+            )
         seeds = list(latent_seeds)
         if not seeds:
             raise ValueError(f"{self._where}: latent_seeds: expected at least one entry (None: the zero latent)")
@@ -205,7 +236,11 @@ class SurrogatePipeline:
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=self.precision == "bf16-mixed"):
             vol = self.volume_net(planes[:, :1], planes[:, 1:], s, a, z_volume).float()
         if self.impose_slices:
-            full = slice_planes if slice_planes.shape[-1] == vol.shape[-1] else F.interpolate(slice_planes, size=vol.shape[-2:], mode="bilinear", align_corners=False)
+            full = (
+                slice_planes
+                if slice_planes.shape[-1] == vol.shape[-1]
+                else F.interpolate(slice_planes, size=vol.shape[-2:], mode="bilinear", align_corners=False)
+            )
             vol = impose_axis_slices(vol, full[:, :1], full[:, 1:])
         vol = mirror_average(vol, angle, self.symmetry)
         vol = (vol * speed).clamp_min(0.0)
@@ -228,7 +263,15 @@ def _cached_module(path: str):
     return load_module(path)
 
 
-def predict(speed: float, angle: float, slice_ckpt: str | Path, volume_ckpt: str | Path, resolution: int | None = None, device: str = "cpu", allow_extrapolation: bool = False) -> Prediction:
+def predict(
+    speed: float,
+    angle: float,
+    slice_ckpt: str | Path,
+    volume_ckpt: str | Path,
+    resolution: int | None = None,
+    device: str = "cpu",
+    allow_extrapolation: bool = False,
+) -> Prediction:
     """One condition through the full pipeline: velocity (R, R, R) float32 m/s plus its timing.
     Raises :class:`ExtrapolationError` outside the training range unless ``allow_extrapolation``."""
     return SurrogatePipeline(slice_ckpt, volume_ckpt, device, allow_extrapolation).predict(speed, angle, resolution)

@@ -22,5 +22,10 @@ def module_classes() -> dict:
     from .path_nn import PathNNModule
     from .variance_head import VarianceHeadModule
 
-    return {"SliceGAN": SliceGAN, "VolumeGAN": VolumeGAN, "FIDEncoderModule": FIDEncoderModule, "PathNNModule": PathNNModule,
-            "VarianceHeadModule": VarianceHeadModule}
+    return {
+        "SliceGAN": SliceGAN,
+        "VolumeGAN": VolumeGAN,
+        "FIDEncoderModule": FIDEncoderModule,
+        "PathNNModule": PathNNModule,
+        "VarianceHeadModule": VarianceHeadModule,
+    }

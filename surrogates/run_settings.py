@@ -43,7 +43,9 @@ def read_run_settings(ckpt: str | Path) -> RunSettings | None:
     raw = read_json_object(path, f"the run settings of {Path(ckpt).name}")
     unknown = sorted(set(raw) - {"slice_ckpt", "impose_slices", "symmetry", "chosen_on"})
     if unknown:
-        raise ValueError(f"{path}: field {unknown[0]!r} unknown; expected slice_ckpt, impose_slices, symmetry, chosen_on")
+        raise ValueError(
+            f"{path}: field {unknown[0]!r} unknown; expected slice_ckpt, impose_slices, symmetry, chosen_on"
+        )
     slice_ckpt = raw.get("slice_ckpt")
     if slice_ckpt is not None:
         if not isinstance(slice_ckpt, str) or not slice_ckpt:
@@ -70,8 +72,12 @@ def write_run_settings(ckpt: str | Path, settings: RunSettings) -> Path:
         import os
 
         rel = os.path.relpath(Path(settings.slice_ckpt).resolve(), path.parent.resolve())
-    body = {"slice_ckpt": rel, "impose_slices": settings.impose_slices, "symmetry": list(settings.symmetry),
-            "chosen_on": settings.chosen_on}
+    body = {
+        "slice_ckpt": rel,
+        "impose_slices": settings.impose_slices,
+        "symmetry": list(settings.symmetry),
+        "chosen_on": settings.chosen_on,
+    }
     atomic_write_text(path, json.dumps(body, indent=1) + "\n")
     return path
 
@@ -79,9 +85,17 @@ def write_run_settings(ckpt: str | Path, settings: RunSettings) -> Path:
 def card_lines(settings: RunSettings | None) -> list[str]:
     """The model card's lines on how the checkpoint is run."""
     if settings is None:
-        return ["* Run with: the default slice model (`slice_ckpt`), its own planes, no mirror planes (no inference.json)."]
-    parts = [f"slice model `{settings.slice_ckpt}`" if settings.slice_ckpt else "the default slice model",
-             "the slice model's planes set into the volume" if settings.impose_slices else "its own planes",
-             f"mirror planes {', '.join(settings.symmetry)} averaged in" if settings.symmetry else "no mirror planes"]
-    return [f"* Run with ({settings_path('model.ckpt').name}): " + "; ".join(parts)
-            + (f" (chosen on {settings.chosen_on})" if settings.chosen_on else "") + "."]
+        return [
+            "* Run with: the default slice model (`slice_ckpt`), its own planes, no mirror planes (no inference.json)."
+        ]
+    parts = [
+        f"slice model `{settings.slice_ckpt}`" if settings.slice_ckpt else "the default slice model",
+        "the slice model's planes set into the volume" if settings.impose_slices else "its own planes",
+        f"mirror planes {', '.join(settings.symmetry)} averaged in" if settings.symmetry else "no mirror planes",
+    ]
+    return [
+        f"* Run with ({settings_path('model.ckpt').name}): "
+        + "; ".join(parts)
+        + (f" (chosen on {settings.chosen_on})" if settings.chosen_on else "")
+        + "."
+    ]

@@ -26,7 +26,10 @@ TOLERANCE = 2e-3  # most a training field may differ from its mirror image, in u
 def symmetry_names(symmetry, key: str = "symmetry") -> tuple[str, ...]:
     """``symmetry`` (None or a list of names) checked: a sorted tuple of distinct names of
     MIRRORS; ``key`` names the setting in the message."""
-    expected = f"expected a list of some of {sorted(MIRRORS)} (z: top/bottom at every heading, y: port/starboard at heading 0), e.g. [z, y]"
+    expected = (
+        f"expected a list of some of {sorted(MIRRORS)} (z: top/bottom at every heading, "
+        "y: port/starboard at heading 0), e.g. [z, y]"
+    )
     if isinstance(symmetry, (str, bytes)):
         raise ValueError(f"{key}={symmetry!r}: {expected}")
     names = tuple(sorted({str(n) for n in (symmetry or ())}))
@@ -51,7 +54,9 @@ def mirror_average(volume, angle: float, symmetry):
     return volume
 
 
-def check_symmetry(solid: np.ndarray, velocity, speed: np.ndarray, angle: np.ndarray, indices, symmetry, where: str) -> None:
+def check_symmetry(
+    solid: np.ndarray, velocity, speed: np.ndarray, angle: np.ndarray, indices, symmetry, where: str
+) -> None:
     """Refuse ``symmetry`` unless the solid mask (R, R, R) is its own mirror image and so are
     the fields ``velocity[i]`` (m/s, of speed ``speed[i]``) of the conditions ``indices`` (the
     checkpoints' training conditions, up to 8 of them, evenly spaced) where each plane holds,
@@ -59,11 +64,18 @@ def check_symmetry(solid: np.ndarray, velocity, speed: np.ndarray, angle: np.nda
     for name in symmetry_names(symmetry):
         ax = MIRRORS[name][0]
         if not np.array_equal(solid, np.flip(solid, ax)):
-            raise ValueError(f"{where}: field 'solid' is not symmetric about the {name} = 0 plane: expected a mirror-symmetric hull for symmetry {name}")
+            raise ValueError(
+                f"{where}: field 'solid' is not symmetric about the {name} = 0 plane: expected a "
+                f"mirror-symmetric hull for symmetry {name}"
+            )
         idx = [int(i) for i in indices if applies(name, angle[int(i)])]
         for i in idx[:: max(1, len(idx) // 8)][:8]:
             v = np.asarray(velocity[i], np.float64)
             worst = float(np.abs(v - np.flip(v, ax)).max()) / float(speed[i])
             if worst > TOLERANCE:
-                raise ValueError(f"{where}: field 'velocity' at {float(speed[i]):g} m/s, {float(angle[i]):g} deg differs from its {name}-mirror by {worst:.2%} of the speed: "
-                                 f"expected at most {TOLERANCE:.1%} for symmetry {name} (a body, inflow or physics that is not symmetric about that plane)")
+                raise ValueError(
+                    f"{where}: field 'velocity' at {float(speed[i]):g} m/s, {float(angle[i]):g} deg "
+                    f"differs from its {name}-mirror by {worst:.2%} of the speed: "
+                    f"expected at most {TOLERANCE:.1%} for symmetry {name} (a body, inflow or physics "
+                    "that is not symmetric about that plane)"
+                )

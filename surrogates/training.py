@@ -36,7 +36,10 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
     check_kind(ckpt_path, ck.get("module_class"), type(model).__name__, "ckpt_path")
     theirs = (ck.get("hyper_parameters") or {}).get("name")
     if name and theirs and theirs != name:
-        raise CheckpointError(f"ckpt_path={ckpt_path}: a checkpoint of model={theirs}, but this run trains model={name}; pass model={theirs} to resume it")
+        raise CheckpointError(
+            f"ckpt_path={ckpt_path}: a checkpoint of model={theirs}, but this run trains "
+            f"model={name}; pass model={theirs} to resume it"
+        )
     ours = model.state_dict()
     stored = ck.get("state_dict") or {}
     bad = [k for k, v in stored.items() if k in ours and tuple(getattr(v, "shape", ())) != tuple(ours[k].shape)]
@@ -44,7 +47,8 @@ def check_resume_kind(ckpt_path, model: L.LightningModule, name: str | None) -> 
         k = bad[0]
         raise CheckpointError(
             f"ckpt_path={ckpt_path}: {len(bad)} tensors have other shapes than this run's model (first: {k} "
-            f"{tuple(stored[k].shape)} stored, {tuple(ours[k].shape)} here); resume with the options it was trained with"
+            f"{tuple(stored[k].shape)} stored, {tuple(ours[k].shape)} here); resume with the "
+            "options it was trained with"
         )
 
 
@@ -61,8 +65,10 @@ def resolve_last(ckpt_path, output_dir: str, model_name: str):
     runs = Path(output_dir).parent
     found = [p for p in runs.glob("*/checkpoints/last.ckpt") if p.parent.parent != Path(output_dir)]
     if not found:
-        raise ValueError(f"ckpt_path=last: no earlier run of model={model_name} has a last.ckpt under {runs}/*/checkpoints/; "
-                         "give ckpt_path=<file>, or leave it out to train from scratch")
+        raise ValueError(
+            f"ckpt_path=last: no earlier run of model={model_name} has a last.ckpt under {runs}/*/checkpoints/; "
+            "give ckpt_path=<file>, or leave it out to train from scratch"
+        )
     newest = max(found, key=lambda p: p.stat().st_mtime)
     log.warning("ckpt_path=last: resuming from %s, the newest last.ckpt of model=%s", newest, model_name)
     return str(newest)
@@ -87,7 +93,9 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     L.seed_everything(cfg.seed, workers=True)
     from surrogates.hardware import training_precision
 
-    precision, warning = training_precision(cfg.trainer.get("precision"), cfg.trainer.get("accelerator", "auto"), bool(cfg.get("allow_slow_bf16", False)))
+    precision, warning = training_precision(
+        cfg.trainer.get("precision"), cfg.trainer.get("accelerator", "auto"), bool(cfg.get("allow_slow_bf16", False))
+    )
     if warning:
         log.warning(warning)
         cfg.trainer.precision = precision  # before run_config: the checkpoint and card record what ran
@@ -141,5 +149,11 @@ def train(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, Any]]:
     if cfg.get("test", False):
         trainer.validate(model, dataloaders=datamodule.test_dataloader())
         # the validation loop's val/<metric> keys, run on the test split: test/<metric>
-        metrics.update({"test/" + k.split("/", 1)[-1]: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("val/")})
+        metrics.update(
+            {
+                "test/" + k.split("/", 1)[-1]: float(v)
+                for k, v in trainer.callback_metrics.items()
+                if k.startswith("val/")
+            }
+        )
     return metrics, objects

@@ -45,7 +45,9 @@ class VarianceNet(nn.Module):
     over several voxels, and a full-resolution head would cost more than the generator it
     describes. Receptive field: (1 + 2 sum dilations) x stride voxels."""
 
-    def __init__(self, resolution: int = 64, width: int = 16, dilations: tuple[int, ...] = (1, 2, 4, 1), stride: int = 2):
+    def __init__(
+        self, resolution: int = 64, width: int = 16, dilations: tuple[int, ...] = (1, 2, 4, 1), stride: int = 2
+    ):
         super().__init__()
         self.resolution = int(resolution)
         self.stride = int(stride)
@@ -65,7 +67,11 @@ class VarianceNet(nn.Module):
         B, R = x.shape[0], x.shape[-1]
         axis = torch.linspace(-1.0, 1.0, R, device=x.device, dtype=x.dtype)
         grid = torch.stack(torch.meshgrid(axis, axis, axis, indexing="ij")).unsqueeze(0).expand(B, -1, -1, -1, -1)
-        cond = torch.stack([speed.to(x.dtype) / 10.0, angle.to(x.dtype) / 90.0], 1).view(B, 2, 1, 1, 1).expand(-1, -1, R, R, R)
+        cond = (
+            torch.stack([speed.to(x.dtype) / 10.0, angle.to(x.dtype) / 90.0], 1)
+            .view(B, 2, 1, 1, 1)
+            .expand(-1, -1, R, R, R)
+        )
         log_var = self.out(self.body(torch.cat([x - 1.0, grid, cond], 1)))
         if self.stride > 1:
             log_var = F.interpolate(log_var, size=size, mode="trilinear", align_corners=False)
@@ -76,17 +82,45 @@ class VarianceHeadModule(L.LightningModule):
     """Trains a :class:`VarianceNet` on a frozen 3D generator's error (``base``: a VolumeGAN
     checkpoint, loaded with ``weights_only``). Only the head is saved."""
 
-    def __init__(self, base: str, resolution: int = 64, width: int = 16, dilations: tuple[int, ...] | list = (1, 2, 4, 1), stride: int = 2, lr: float = 1e-3,
-                 wake_radius_m: float = 10.0, outside_weight: float = 0.1, base_sha256: str | None = None, name: str = "variance_head", **_: Any):
+    def __init__(
+        self,
+        base: str,
+        resolution: int = 64,
+        width: int = 16,
+        dilations: tuple[int, ...] | list = (1, 2, 4, 1),
+        stride: int = 2,
+        lr: float = 1e-3,
+        wake_radius_m: float = 10.0,
+        outside_weight: float = 0.1,
+        base_sha256: str | None = None,
+        name: str = "variance_head",
+        **_: Any,
+    ):
         super().__init__()
-        self.save_hyperparameters(plain({"base": str(base), "resolution": resolution, "width": width, "dilations": list(dilations), "stride": stride, "lr": lr,
-                                         "wake_radius_m": wake_radius_m, "outside_weight": outside_weight, "base_sha256": base_sha256, "name": name}))
+        self.save_hyperparameters(
+            plain(
+                {
+                    "base": str(base),
+                    "resolution": resolution,
+                    "width": width,
+                    "dilations": list(dilations),
+                    "stride": stride,
+                    "lr": lr,
+                    "wake_radius_m": wake_radius_m,
+                    "outside_weight": outside_weight,
+                    "base_sha256": base_sha256,
+                    "name": name,
+                }
+            )
+        )
         self.head = VarianceNet(resolution, width, tuple(dilations), stride)
         self._base: tuple = ()  # held outside the module tree: never saved, never trained
 
     def setup(self, stage: str) -> None:
         if stage in ("fit", "validate") and not self._base:
-            raise RuntimeError("variance_head: its frozen generator (model.base) is not loaded; train() loads it (attach_base)")
+            raise RuntimeError(
+                "variance_head: its frozen generator (model.base) is not loaded; train() loads it (attach_base)"
+            )
 
     def attach_base(self, load_module) -> None:
         """Load the generator the head describes with ``load_module`` (surrogates.checkpoints',
@@ -94,15 +128,23 @@ class VarianceHeadModule(L.LightningModule):
         import the loader); a file whose sha256 differs from the recorded one is refused."""
         path = self.hparams.base
         if not Path(path).is_file():
-            raise FileNotFoundError(f"model.base={path}: the 3D generator checkpoint the variance head is trained on was not found")
+            raise FileNotFoundError(
+                f"model.base={path}: the 3D generator checkpoint the variance head is trained on was not found"
+            )
         sha = file_sha256(path)
         if self.hparams.base_sha256 and self.hparams.base_sha256 != sha:
-            raise ValueError(f"model.base={path}: sha256 {sha[:16]}..., but this head was trained on {self.hparams.base_sha256[:16]}...; "
-                             "a variance head describes one generator file only")
+            raise ValueError(
+                f"model.base={path}: sha256 {sha[:16]}..., but this head was trained on "
+                f"{self.hparams.base_sha256[:16]}...; "
+                "a variance head describes one generator file only"
+            )
         self.hparams.base_sha256 = sha
         module = load_module(path, expect="VolumeGAN", role="model.base")
         if int(module.hparams.resolution) != int(self.hparams.resolution):
-            raise ValueError(f"model.base={path}: a {module.hparams.resolution}^3 generator, but model.resolution={self.hparams.resolution}")
+            raise ValueError(
+                f"model.base={path}: a {module.hparams.resolution}^3 generator, but "
+                f"model.resolution={self.hparams.resolution}"
+            )
         self.domain_m = float(module.hparams.get("domain_m", 155.0))
         net = module.inference_generator().eval()
         for p in net.parameters():
@@ -124,7 +166,9 @@ class VarianceHeadModule(L.LightningModule):
 
         mean, real = self.base_mean(batch), batch["volume"].float()
         log_var = self(mean, batch["speed"], batch["angle"])
-        per_voxel = F.gaussian_nll_loss(mean, real, log_var.exp(), full=True, eps=float(torch.exp(torch.tensor(LOG_VAR_RANGE[0]))), reduction="none")
+        per_voxel = F.gaussian_nll_loss(
+            mean, real, log_var.exp(), full=True, eps=float(torch.exp(torch.tensor(LOG_VAR_RANGE[0]))), reduction="none"
+        )
         wake = wake_masks(batch["angle"], real.shape[-1], self.hparams.wake_radius_m, self.domain_m)
         w = wake + self.hparams.outside_weight * (1.0 - wake)
         return (per_voxel * w).sum() / w.sum(), log_var, mean, wake
@@ -132,14 +176,18 @@ class VarianceHeadModule(L.LightningModule):
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         loss, *_ = self.nll(batch)
         if not torch.isfinite(loss):
-            raise FloatingPointError(f"variance_head: Gaussian NLL is {loss.item()} at step {self.global_step}; stopping")
+            raise FloatingPointError(
+                f"variance_head: Gaussian NLL is {loss.item()} at step {self.global_step}; stopping"
+            )
         self.log("train/nll", loss, prog_bar=True, batch_size=batch["volume"].shape[0])
         return loss
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
         loss, log_var, mean, wake = self.nll(batch)
         z = (batch["volume"].float() - mean).abs() / (0.5 * log_var).exp()
-        inside = ((z <= 1.645).float() * wake).sum() / wake.sum().clamp_min(1.0)  # the 90 % interval's coverage in the wake
+        inside = ((z <= 1.645).float() * wake).sum() / wake.sum().clamp_min(
+            1.0
+        )  # the 90 % interval's coverage in the wake
         n = batch["volume"].shape[0]
         self.log("val/nll", loss, prog_bar=True, batch_size=n)
         self.log("val/wake_coverage90", inside, batch_size=n)

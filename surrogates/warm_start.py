@@ -48,7 +48,7 @@ class WarmStart:
 def source_tensors(state: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], bool]:
     """The source's tensors by target name; the averaged generator (``ema.module.*``) stands in
     for ``generator.*`` when present."""
-    ema = {k[len(EMA_PREFIX):]: v for k, v in state.items() if k.startswith(EMA_PREFIX)}
+    ema = {k[len(EMA_PREFIX) :]: v for k, v in state.items() if k.startswith(EMA_PREFIX)}
     out = {k: v for k, v in state.items() if not k.startswith("ema.")}
     if ema:
         for k, v in ema.items():
@@ -75,17 +75,21 @@ def warm_start(model: nn.Module, path: str | Path) -> WarmStart:
     own = model.state_dict()
     targets = {}
     for k, v in own.items():
-        key = f"generator.{k[len(EMA_PREFIX):]}" if k.startswith(EMA_PREFIX) else k
+        key = f"generator.{k[len(EMA_PREFIX) :]}" if k.startswith(EMA_PREFIX) else k
         s = src.get(key)
         if s is None and grown and key.startswith(grown):  # the base is the source's whole generator
-            s = src.get("generator." + key[len(grown):])
+            s = src.get("generator." + key[len(grown) :])
         if s is not None and s.shape == v.shape and s.dtype == v.dtype:
             targets[k] = s
     if not any(k.startswith("generator.") for k in targets):
-        raise CheckpointError(f"init_from={path}: no generator tensor matches this model's names and shapes (another architecture?)")
+        raise CheckpointError(
+            f"init_from={path}: no generator tensor matches this model's names and shapes (another architecture?)"
+        )
     model.load_state_dict({**own, **targets}, strict=True)
     params = dict(model.named_parameters())
     copied = sum(p.numel() for k, p in params.items() if k in targets)
-    result = WarmStart(str(path), len(targets), len(own) - len(targets), copied, sum(p.numel() for p in params.values()), from_average)
+    result = WarmStart(
+        str(path), len(targets), len(own) - len(targets), copied, sum(p.numel() for p in params.values()), from_average
+    )
     log.info(result.describe())
     return result

@@ -38,9 +38,28 @@ def foam(tmp_path, monkeypatch):
 
 
 def _cli(tmp_path, *extra, speeds="2,3", angles="0", res=32, sample="32", out="r.h5"):
-    return ["rans", "--speeds", speeds, "--angles", angles, "--cases", str(tmp_path / "cases"), "--resolution",
-            str(res), "--sample", sample, "--out", str(tmp_path / out), "--workers", "1", "--mesh", "coarse",
-            "--propeller", "none", *extra]
+    return [
+        "rans",
+        "--speeds",
+        speeds,
+        "--angles",
+        angles,
+        "--cases",
+        str(tmp_path / "cases"),
+        "--resolution",
+        str(res),
+        "--sample",
+        sample,
+        "--out",
+        str(tmp_path / out),
+        "--workers",
+        "1",
+        "--mesh",
+        "coarse",
+        "--propeller",
+        "none",
+        *extra,
+    ]
 
 
 def _main(args, capsys):

@@ -25,8 +25,28 @@ def full_disk(tmp_path):
 @pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_synth_onto_a_full_disk_is_one_line_and_exit_2(full_disk):
     out = full_disk / "x.h5"
-    r = subprocess.run([sys.executable, "-m", "surrogates.data", "synth", "--resolution", "32", "--speeds", "1:3:1",
-                        "--angles", "0:50:25", "--out", str(out), "--workers", "1"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "surrogates.data",
+            "synth",
+            "--resolution",
+            "32",
+            "--speeds",
+            "1:3:1",
+            "--angles",
+            "0:50:25",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 2, r.stderr[-500:]
     errs = [l for l in r.stderr.splitlines() if "error" in l.lower() or "Traceback" in l]
     assert len(errs) == 1 and str(out) in errs[0] and "no space left" in errs[0]

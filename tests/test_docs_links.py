@@ -10,15 +10,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _docs() -> list[Path]:
-    return [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md")), *sorted((ROOT / "checkpoints").rglob("*.md")),
-            *sorted((ROOT / "datasets").rglob("*.md"))]
+    return [
+        ROOT / "README.md",
+        *sorted((ROOT / "docs").rglob("*.md")),
+        *sorted((ROOT / "checkpoints").rglob("*.md")),
+        *sorted((ROOT / "datasets").rglob("*.md")),
+    ]
 
 
 def _expand(pattern: str) -> list[str]:
     m = re.search(r"\{([^{}]*)\}", pattern)
     if not m:
         return [pattern]
-    return [x for alt in m.group(1).split(",") for x in _expand(pattern[:m.start()] + alt + pattern[m.end():])]
+    return [x for alt in m.group(1).split(",") for x in _expand(pattern[: m.start()] + alt + pattern[m.end() :])]
 
 
 def test_every_relative_link_in_the_docs_exists():
@@ -32,7 +36,9 @@ def test_every_relative_link_in_the_docs_exists():
 
 def test_every_results_file_is_named_by_a_doc():
     text = "\n".join(d.read_text() for d in _docs())
-    names = {x.rstrip(".,)").split("/")[-1] for tok in re.findall(r"[A-Za-z0-9_.*{}\-\[\],/]+", text) for x in _expand(tok)}
+    names = {
+        x.rstrip(".,)").split("/")[-1] for tok in re.findall(r"[A-Za-z0-9_.*{}\-\[\],/]+", text) for x in _expand(tok)
+    }
     names = {n for n in names if len(n) > 4}
     files = sorted(p.name for p in (ROOT / "docs" / "results").iterdir() if p.is_file())
     unnamed = [f for f in files if f not in names and not any("*" in n and fnmatch.fnmatch(f, n) for n in names)]

@@ -63,7 +63,10 @@ def test_a_failed_export_keeps_the_shipped_pair(tiny_checkpoints, tmp_path):
     card = dst.with_name("MODEL_CARD.md")
     before = (dst.read_bytes(), card.read_text())
     bad = tmp_path / "bad.ckpt"
-    torch.save(_planted(read_checkpoint(tiny_checkpoints["patchgan"]), ("generator", "resolution"), {"_target_": "os.getcwd"}), bad)
+    torch.save(
+        _planted(read_checkpoint(tiny_checkpoints["patchgan"]), ("generator", "resolution"), {"_target_": "os.getcwd"}),
+        bad,
+    )
     assert ckpt_main(["export", str(bad), "--to", str(dst), "--force"]) == 2
     assert (dst.read_bytes(), card.read_text()) == before
     assert sorted(p.name for p in dst.parent.iterdir()) == ["MODEL_CARD.md", "model.ckpt"]  # no temporaries
@@ -111,7 +114,12 @@ def test_export_errors_are_one_line_and_leave_nothing(tiny_checkpoints, tmp_path
         src.write_bytes(Path(tiny_checkpoints["patchgan"]).read_bytes()[:5000])
     else:
         (tmp_path / "new").write_text("a file where a folder should be")
-    r = subprocess.run([sys.executable, "-m", "surrogates.checkpoints", "export", str(src), "--to", str(dst)], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "surrogates.checkpoints", "export", str(src), "--to", str(dst)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
@@ -150,9 +158,22 @@ def test_report_folders_and_cache_files_are_readable_by_others(tmp_path):
     assert (tmp_path / "cache" / "x.json").stat().st_mode & 0o777 == 0o644
 
 
-@pytest.mark.parametrize("override, named", [("eval.n_starts=-1", "eval.n_starts"), ("eval.n_starts=0", "eval.n_starts"), ("eval.tie_break_samples=-1", "eval.tie_break_samples"), ("eval.n_jobs=0", "eval.n_jobs")])
+@pytest.mark.parametrize(
+    "override, named",
+    [
+        ("eval.n_starts=-1", "eval.n_starts"),
+        ("eval.n_starts=0", "eval.n_starts"),
+        ("eval.tie_break_samples=-1", "eval.tie_break_samples"),
+        ("eval.n_jobs=0", "eval.n_jobs"),
+    ],
+)
 def test_bad_eval_options_are_named_in_one_line(tmp_path, override, named):
-    r = subprocess.run([sys.executable, "evaluate.py", override, f"paths.root_dir={tmp_path}", "build_if_missing=false"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "evaluate.py", override, f"paths.root_dir={tmp_path}", "build_if_missing=false"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and r.stderr.strip().startswith("evaluate.py: error: " + named)
 
@@ -161,15 +182,45 @@ def test_resuming_from_another_kind_of_checkpoint_names_the_kind(tiny_checkpoint
     from surrogates.training import train
     from tests.hydra_utils import compose_cfg
 
-    cfg = compose_cfg(overrides=["model=patchgan", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", f"paths.root_dir={tmp_path}", f"ckpt_path={tiny_checkpoints['slice2d']}", "~logger"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=patchgan",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            f"paths.root_dir={tmp_path}",
+            f"ckpt_path={tiny_checkpoints['slice2d']}",
+            "~logger",
+        ]
+    )
     with pytest.raises(CheckpointError, match="slice model"):
         train(cfg)
-    cfg = compose_cfg(overrides=["model=patchgan", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", f"paths.root_dir={tmp_path}", f"ckpt_path={tiny_checkpoints['gan2d3d_sa']}", "~logger"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=patchgan",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            f"paths.root_dir={tmp_path}",
+            f"ckpt_path={tiny_checkpoints['gan2d3d_sa']}",
+            "~logger",
+        ]
+    )
     with pytest.raises(CheckpointError, match="model=gan2d3d_sa"):
         train(cfg)
 
 
-@pytest.mark.parametrize("speed, angle, resolution", [([2.0, 3.0], 20.0, None), ("2.5", 20.0, None), (True, 20.0, None), (2.5, 20.0, 0), (2.5, 20.0, -4), (2.5, 20.0, 64.5)])
+@pytest.mark.parametrize(
+    "speed, angle, resolution",
+    [
+        ([2.0, 3.0], 20.0, None),
+        ("2.5", 20.0, None),
+        (True, 20.0, None),
+        (2.5, 20.0, 0),
+        (2.5, 20.0, -4),
+        (2.5, 20.0, 64.5),
+    ],
+)
 def test_predict_refuses_what_is_not_one_condition(tiny_checkpoints, speed, angle, resolution):
     from surrogates.pipeline import SurrogatePipeline
 
@@ -181,7 +232,22 @@ def test_predict_refuses_what_is_not_one_condition(tiny_checkpoints, speed, angl
 def test_vtk_into_a_folder_that_is_a_file_is_one_line(tiny_dataset, tmp_path):
     pytest.importorskip("vtk")
     (tmp_path / "blocked").write_text("a file")
-    r = subprocess.run([sys.executable, "-m", "surrogates.data", "vtk", str(tiny_dataset), "--index", "0", "--out", str(tmp_path / "blocked" / "c.vti")], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "surrogates.data",
+            "vtk",
+            str(tiny_dataset),
+            "--index",
+            "0",
+            "--out",
+            str(tmp_path / "blocked" / "c.vti"),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert str(tmp_path / "blocked") in r.stderr
 
@@ -190,7 +256,16 @@ def test_run_folders_are_unique_for_runs_started_together(tmp_path):
     from omegaconf import OmegaConf
 
     code = "import surrogates; from omegaconf import OmegaConf; print(OmegaConf.create({'d': '${run_id:}'}).d)"
-    procs = [subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE, text=True, env={**os.environ, "SLURM_JOB_ID": ""}) for _ in range(4)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code],
+            cwd=REPO,
+            stdout=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "SLURM_JOB_ID": ""},
+        )
+        for _ in range(4)
+    ]
     names = [p.communicate()[0].strip() for p in procs]
     assert len(set(names)) == 4, names
     cfg = OmegaConf.create({"a": "${run_id:}", "b": "${run_id:}"})
@@ -222,13 +297,32 @@ def test_sigterm_mid_epoch_saves_and_resumes_to_the_same_step_count(small_datase
     from tests.hydra_utils import compose_cfg
 
     def cfg(root, *extra):
-        return compose_cfg(overrides=["model=patchgan", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={root}", "trainer.max_epochs=2", "trainer.limit_train_batches=4", "trainer.limit_val_batches=1", "~logger", *extra])
+        return compose_cfg(
+            overrides=[
+                "model=patchgan",
+                "data.resolution=32",
+                f"data.path={small_dataset}",
+                "data.build_if_missing=false",
+                "data.batch_size=2",
+                f"paths.root_dir={root}",
+                "trainer.max_epochs=2",
+                "trainer.limit_train_batches=4",
+                "trainer.limit_val_batches=1",
+                "~logger",
+                *extra,
+            ]
+        )
 
     _, whole = train(cfg(tmp_path / "whole"))
     full_steps, full_batches = whole["trainer"].global_step, whole["model"].batches_seen
     assert (full_steps, full_batches) == (16, 8)  # 2 epochs x 4 batches, G and D steps
 
-    killed = cfg(tmp_path / "killed", "+callbacks.kill._target_=tests.test_hostile.SigtermAt", "+callbacks.kill.epoch=0", "+callbacks.kill.batch=2")
+    killed = cfg(
+        tmp_path / "killed",
+        "+callbacks.kill._target_=tests.test_hostile.SigtermAt",
+        "+callbacks.kill.epoch=0",
+        "+callbacks.kill.batch=2",
+    )
     with pytest.raises(SystemExit) as stop:
         train(killed)
     assert stop.value.code == 143  # not 0: a preempted run is not a finished one
@@ -250,8 +344,20 @@ def test_sigterm_mid_epoch_saves_and_resumes_to_the_same_step_count(small_datase
 
 
 def test_two_training_runs_started_together_get_two_folders(small_dataset, tmp_path):
-    args = [sys.executable, "train.py", "model=slice2d", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", f"paths.root_dir={tmp_path}", "train=false", "~logger"]
-    procs = [subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    args = [
+        sys.executable,
+        "train.py",
+        "model=slice2d",
+        "data.resolution=32",
+        f"data.path={small_dataset}",
+        "data.build_if_missing=false",
+        f"paths.root_dir={tmp_path}",
+        "train=false",
+        "~logger",
+    ]
+    procs = [
+        subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     errs = [p.communicate()[1] for p in procs]
     assert all(p.returncode == 0 for p in procs), errs
     assert len(list((tmp_path / "outputs" / "train" / "slice2d").iterdir())) == 2
@@ -287,7 +393,22 @@ def test_timed_checkpoints_and_epoch_ends_share_one_last_ckpt(small_dataset, tmp
     from surrogates.training import train
     from tests.hydra_utils import compose_cfg
 
-    cfg = compose_cfg(overrides=["model=slice2d", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={tmp_path}", "trainer.max_epochs=2", "trainer.limit_train_batches=3", "trainer.limit_val_batches=1", "~logger", "callbacks.preemption_checkpoint.every_minutes=1e-6", "+callbacks.preemption_checkpoint.check_every_n_batches=1"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=slice2d",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            "data.batch_size=2",
+            f"paths.root_dir={tmp_path}",
+            "trainer.max_epochs=2",
+            "trainer.limit_train_batches=3",
+            "trainer.limit_val_batches=1",
+            "~logger",
+            "callbacks.preemption_checkpoint.every_minutes=1e-6",
+            "+callbacks.preemption_checkpoint.check_every_n_batches=1",
+        ]
+    )
     _, objs = train(cfg)
     folder = next(tmp_path.glob("outputs/train/slice2d/*/checkpoints"))
     assert not list(folder.glob("last-v*.ckpt")), sorted(p.name for p in folder.iterdir())

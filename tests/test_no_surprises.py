@@ -34,8 +34,27 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc").exists(), reason="reads /proc to find the workers")
 def test_kill_9_leaves_no_orphan_workers(small_dataset, tmp_path):
-    cmd = [sys.executable, str(ROOT / "evaluate.py"), "resolution=32", f"dataset={small_dataset}", f"eval.run_dir={tmp_path / 'run'}", "eval.n_jobs=2", "eval.progress=false", "ckpt=[]", "fid_encoder=null", "path_nn.current_nn=null", "path_nn.cfd_nn=null", "eval.n_starts=36"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    cmd = [
+        sys.executable,
+        str(ROOT / "evaluate.py"),
+        "resolution=32",
+        f"dataset={small_dataset}",
+        f"eval.run_dir={tmp_path / 'run'}",
+        "eval.n_jobs=2",
+        "eval.progress=false",
+        "ckpt=[]",
+        "fid_encoder=null",
+        "path_nn.current_nn=null",
+        "path_nn.cfd_nn=null",
+        "eval.n_starts=36",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     workers: list[int] = []
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
@@ -65,7 +84,9 @@ def test_report_folder_is_swapped_in_whole(tmp_path):
         with staged_folder(final) as stage:
             (stage / "table.csv").write_text("new")
             raise RuntimeError("killed while writing the report")
-    assert (final / "table.csv").read_text() == "a" and (final / "summary.md").read_text() == "first"  # old report intact
+    assert (final / "table.csv").read_text() == "a" and (
+        final / "summary.md"
+    ).read_text() == "first"  # old report intact
     assert [p.name for p in tmp_path.iterdir()] == ["report"]  # nothing partial left beside it
     with staged_folder(final) as stage:
         (stage / "summary.md").write_text("second")
@@ -93,5 +114,7 @@ def test_temporary_names_are_unique_per_writer(tmp_path):
     assert not errors
     assert not list(tmp_path.glob(".*tmp"))
     # each file is one writer's whole table, never a mix of two
-    assert (tmp_path / "table_energy_j.csv").read_bytes() in {Table("x", ["a"], [[float(k)]]).to_csv().encode() for k in range(4)}
+    assert (tmp_path / "table_energy_j.csv").read_bytes() in {
+        Table("x", ["a"], [[float(k)]]).to_csv().encode() for k in range(4)
+    }
     assert t.to_csv() != Table("x", ["a"], [[2.0]]).to_csv()

@@ -23,9 +23,15 @@ def test_the_rans_evaluation_preset_names_shipped_files_and_the_headline_setting
 
     (row,) = checkpoint_sources(cfg.ckpt, cfg.slice_ckpt, EvalOptions.from_config(cfg.eval).row_inference)
     assert Path(row.slice_ckpt) == (ROOT / "checkpoints" / "slice2d_rans" / "model.ckpt").resolve()
-    assert row.inference.impose_slices is True and row.inference.symmetry == ("y", "z") and row.settings_from == "inference.json"
+    assert (
+        row.inference.impose_slices is True
+        and row.inference.symmetry == ("y", "z")
+        and row.settings_from == "inference.json"
+    )
     # a setting given on the command line wins over the checkpoint's
-    plain = EvalOptions.from_config(compose_cfg("evaluate", overrides=[f"+preset=rans_{res}", "eval.impose_slices=false", "eval.symmetry=[]"]).eval)
+    plain = EvalOptions.from_config(
+        compose_cfg("evaluate", overrides=[f"+preset=rans_{res}", "eval.impose_slices=false", "eval.symmetry=[]"]).eval
+    )
     (row,) = checkpoint_sources(cfg.ckpt, None, plain.row_inference)
     assert row.inference.impose_slices is False and row.inference.symmetry == ()
     assert cfg.path_nn.current_nn is None and cfg.eval.compare_train is False

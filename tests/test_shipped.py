@@ -9,7 +9,18 @@ from surrogates.checkpoints import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
 SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
-EXPECTED = {"slice2d", "slice2d_rans", "patchgan", "patchgan_grown", "patchgan_grown_rans", "gan2d3d_sa", "fid_encoder", "fid_encoder_rans", "current_nn", "cfd_nn"}
+EXPECTED = {
+    "slice2d",
+    "slice2d_rans",
+    "patchgan",
+    "patchgan_grown",
+    "patchgan_grown_rans",
+    "gan2d3d_sa",
+    "fid_encoder",
+    "fid_encoder_rans",
+    "current_nn",
+    "cfd_nn",
+}
 
 
 def test_every_model_is_shipped_under_100_mb():
@@ -51,7 +62,12 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
             log_var = m(torch.ones(1, 1, R, R, R), torch.tensor([2.0]), torch.tensor([20.0]))
             assert log_var.shape == (1, 1, R, R, R) and torch.isfinite(log_var).all()
         else:
-            out = m(torch.tensor([2.0]), torch.tensor([20.0]), torch.tensor([[76.0, 0.0, 0.0]]), torch.tensor([[-4.0, 0.0, -2.0]]))
+            out = m(
+                torch.tensor([2.0]),
+                torch.tensor([20.0]),
+                torch.tensor([[76.0, 0.0, 0.0]]),
+                torch.tensor([[-4.0, 0.0, -2.0]]),
+            )
             assert out.shape == (1, 130, 3)
             assert torch.allclose(out[0, 0], torch.tensor([76.0, 0.0, 0.0]))
 
@@ -62,7 +78,9 @@ def test_card_of_a_mid_run_checkpoint_quotes_its_own_epoch(tiny_checkpoints, tmp
     from surrogates.checkpoints import export_checkpoint
 
     metrics = tmp_path / "metrics.csv"
-    metrics.write_text("epoch,step,train/g,val/mse,val/psnr,val/ssim\n0,1,1.0,,,\n0,1,,0.0123,19.1,0.51\n1,3,,0.0045,23.5,0.77\n")  # 2 batches per epoch
+    metrics.write_text(
+        "epoch,step,train/g,val/mse,val/psnr,val/ssim\n0,1,1.0,,,\n0,1,,0.0123,19.1,0.51\n1,3,,0.0045,23.5,0.77\n"
+    )  # 2 batches per epoch
     _, card_path = export_checkpoint(Path(tiny_checkpoints["patchgan"]), tmp_path / "ship" / "model.ckpt", metrics)
     card = card_path.read_text()
     assert read_checkpoint(tmp_path / "ship" / "model.ckpt")["epoch"] == 0
@@ -125,7 +143,11 @@ def test_the_64_ensemble_config_names_two_warmup_seeds_on_one_split():
         hp = raw["hyper_parameters"]
         assert hp["loss"]["adversarial_hold"] == 330 and hp["loss"]["adversarial_ramp"] == 330 and hp["ema_after_hold"]
         assert any(k.startswith("ema.") for k in raw["state_dict"])
-    assert raws[0]["conditions"] == raws[1]["conditions"] == read_checkpoint(ROOT / "patchgan" / "model.ckpt")["conditions"]
+    assert (
+        raws[0]["conditions"]
+        == raws[1]["conditions"]
+        == read_checkpoint(ROOT / "patchgan" / "model.ckpt")["conditions"]
+    )
     a, b = (r["state_dict"] for r in raws)
     assert not all(torch.equal(a[k], b[k]) for k in a if k.startswith("ema."))
 
@@ -183,7 +205,11 @@ def test_an_averaged_only_export_predicts_the_same_from_half_the_weights(tiny_ch
     s = torch.ones(1, 1, R, R)
     z = torch.zeros(1, a.inference_generator().latent_dim)
     with torch.no_grad():
-        torch.testing.assert_close(b.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z),
-                                   a.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z), rtol=0, atol=0)
+        torch.testing.assert_close(
+            b.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z),
+            a.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]), z),
+            rtol=0,
+            atol=0,
+        )
     with pytest.raises(CheckpointError, match="no averaged generator"):
         averaged_only_state_dict({"generator.w": torch.zeros(1)})

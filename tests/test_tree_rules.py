@@ -27,8 +27,11 @@ def test_no_code_outside_tests_imports_the_test_suite():
         if p.parts[0] == "tests":
             continue
         for node in ast.walk(ast.parse((ROOT / p).read_text())):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
-                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else ([node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            )
             if any(n == "tests" or n.startswith("tests.") for n in names):
                 offenders.append(str(p))
     assert not offenders, f"import the tests package: {sorted(set(offenders))}"
@@ -70,7 +73,13 @@ def _library_attribute_assignments(tree: ast.AST) -> list[str]:
             aliases |= {a.asname or a.name for a in node.names}
     found = []
     for node in ast.walk(tree):
-        targets = node.targets if isinstance(node, ast.Assign) else [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else []
+        targets = (
+            node.targets
+            if isinstance(node, ast.Assign)
+            else [node.target]
+            if isinstance(node, (ast.AugAssign, ast.AnnAssign))
+            else []
+        )
         for t in targets:
             base = t
             while isinstance(base, ast.Attribute):
@@ -87,6 +96,8 @@ def test_studies_and_scripts_add_rows_by_argument_not_by_patching_the_library():
             continue
         if hits := _library_attribute_assignments(ast.parse((ROOT / p).read_text())):
             offenders[str(p)] = hits
-    assert not offenders, f"assign to a library module's attribute (pass rows to evaluate(cfg, extra_rows=...)): {offenders}"
+    assert not offenders, (
+        f"assign to a library module's attribute (pass rows to evaluate(cfg, extra_rows=...)): {offenders}"
+    )
     # the rule sees the shape it forbids
     assert _library_attribute_assignments(ast.parse("import evaluation.run as run\nrun.checkpoint_sources = 1\n"))

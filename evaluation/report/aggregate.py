@@ -32,14 +32,18 @@ class Aggregate:
 
     def values(self, planner: str, metric: str, mask: np.ndarray | None = None) -> np.ndarray:
         """(n_conditions_in_mask, n_starts) per-trajectory values, or (n,) for search_seconds."""
-        conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
+        conds = [
+            c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m
+        ]
         if metric == "search_seconds":
             return np.array([self.by[planner][c].search_seconds for c in conds], float)
         return np.array([self.by[planner][c].per_start(metric) for c in conds], float)
 
     def valid(self, planner: str, mask: np.ndarray | None = None) -> np.ndarray:
         """(n_conditions_in_mask, n_starts) bool: collision-free trajectories of ``planner``."""
-        conds = [c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m]
+        conds = [
+            c for c, m in zip(self.conditions, mask if mask is not None else np.ones(len(self.conditions), bool)) if m
+        ]
         return np.array([~self.by[planner][c].collision for c in conds]).reshape(len(conds), -1)
 
     def can_collide(self, planner: str) -> bool:

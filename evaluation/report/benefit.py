@@ -27,7 +27,14 @@ class Benefit:
     reason: str = ""
 
 
-def benefit_recovered(current: np.ndarray, cfd: np.ndarray, surrogate: np.ndarray, noise_sigmas: float = 2.0, tie_spread: float = 0.0, lower_is_better: bool = True) -> Benefit:
+def benefit_recovered(
+    current: np.ndarray,
+    cfd: np.ndarray,
+    surrogate: np.ndarray,
+    noise_sigmas: float = 2.0,
+    tie_spread: float = 0.0,
+    lower_is_better: bool = True,
+) -> Benefit:
     """(M_current - M_surrogate) / (M_current - M_cfd) over paired trajectories.
 
     Undefined when CFD does not improve on ``current`` (it is the reference of what the wake is
@@ -47,7 +54,9 @@ def benefit_recovered(current: np.ndarray, cfd: np.ndarray, surrogate: np.ndarra
     if denom <= noise_sigmas * se:
         return Benefit(float("nan"), False, f"CFD benefit {denom:.3g} within {noise_sigmas} SE ({se:.3g}) of zero")
     if denom <= tie_spread:
-        return Benefit(float("nan"), False, f"CFD benefit {denom:.3g} within the current tie-break spread ({tie_spread:.3g})")
+        return Benefit(
+            float("nan"), False, f"CFD benefit {denom:.3g} within the current tie-break spread ({tie_spread:.3g})"
+        )
     return Benefit(float(ds.mean() / denom), True)
 
 
@@ -127,13 +136,20 @@ def benefit_draws(arrays: list[BenefitArrays], n_boot: int = 1000, seed: int = 0
 
     def stat(idx):  # idx (B, n): B resamples of the conditions
         # the starts' draw is a function of the conditions' draw: the same for every row
-        starts = np.stack([np.random.default_rng(zlib.crc32(np.asarray(r, np.int64).tobytes())).integers(0, K, (len(r), K)) for r in idx])
+        starts = np.stack(
+            [
+                np.random.default_rng(zlib.crc32(np.asarray(r, np.int64).tobytes())).integers(0, K, (len(r), K))
+                for r in idx
+            ]
+        )
         return np.stack([100 * (statistic or batched_benefit)(a, idx, starts) for a in arrays])
 
     return resample_distribution(stat, n, n_boot, seed, vectorized=True).reshape(len(arrays), -1)
 
 
-def batched_benefit(a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray, noise_sigmas: float = 2.0) -> np.ndarray:
+def batched_benefit(
+    a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray, noise_sigmas: float = 2.0
+) -> np.ndarray:
     """(B,) benefit recovered (fraction, nan where undefined) of B resamples at once: drawn
     ``conditions`` (B, m) and, per drawn condition, drawn ``starts`` (B, m, K); the rules of
     :func:`benefit_recovered` (lower is better) with :meth:`BenefitArrays.benefit`'s tie spread."""
@@ -162,7 +178,11 @@ def change_against_current(a: BenefitArrays) -> float:
     collision-free. The figure the paper reports for its path approximators (CFD_NN: +9.96 to
     +13.22 % energy), where a benefit recovered of minus hundreds of percent says the same less
     readably."""
-    return float(batched_change(a, np.arange(a.cur.shape[0])[None], np.tile(np.arange(a.cur.shape[1]), (a.cur.shape[0], 1))[None])[0])
+    return float(
+        batched_change(
+            a, np.arange(a.cur.shape[0])[None], np.tile(np.arange(a.cur.shape[1]), (a.cur.shape[0], 1))[None]
+        )[0]
+    )
 
 
 def batched_change(a: BenefitArrays, conditions: np.ndarray, starts: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ class Bins:
     @classmethod
     def of(cls, speed_edges=None, angle_edges=None) -> "Bins":
         """Bins from configured edges (eval.speed_edges / eval.angle_edges); None: the protocol's."""
+
         def edges(v, default, key):
             if v is None:
                 return default

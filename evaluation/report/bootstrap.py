@@ -15,7 +15,9 @@ import numpy as np
 from scipy.stats import bootstrap
 
 
-def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_boot: int = 1000, seed: int = 0, vectorized: bool = False) -> np.ndarray:
+def resample_distribution(
+    stat: Callable[[np.ndarray], object], n_units: int, n_boot: int = 1000, seed: int = 0, vectorized: bool = False
+) -> np.ndarray:
     """(..., n_boot) values of ``stat(indices)`` over ``n_boot`` resamples of ``n_units`` units
     (``stat`` may return a scalar or an array: one value per paired statistic).
 
@@ -29,14 +31,17 @@ def resample_distribution(stat: Callable[[np.ndarray], object], n_units: int, n_
         v = v[..., 0] if vectorized else v
         return np.full(v.shape + (int(n_boot),), np.nan)
     if vectorized:
+
         def call(idx, axis=-1):
             idx = np.asarray(idx, int)
             if idx.ndim == 1:  # scipy's own call on the sample itself
                 return np.asarray(stat(idx[None]), float)[..., 0]
             return np.asarray(stat(idx.reshape(-1, n_units)), float)
     else:
+
         def call(idx):
             return np.asarray(stat(np.asarray(idx, int)), float)
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # nan statistics and degenerate draws are handled below
         res = bootstrap(
@@ -66,12 +71,16 @@ def interval_text(lo: float, hi: float, digits: int = 2) -> str:
     return f"[{lo:+.{digits}f}, {hi:+.{digits}f}]" if np.isfinite(lo) else "n/a"
 
 
-def bootstrap_interval(stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+def bootstrap_interval(
+    stat: Callable[[np.ndarray], float], n_units: int, n_boot: int = 1000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
     """Percentile interval of a scalar ``stat(indices)`` over resamples of ``n_units`` units."""
     return percentile_interval(resample_distribution(stat, n_units, n_boot, seed), level)
 
 
-def hierarchical_draws(stat: Callable[[np.ndarray, np.ndarray], object], groups, n_units: int, n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+def hierarchical_draws(
+    stat: Callable[[np.ndarray, np.ndarray], object], groups, n_units: int, n_boot: int = 1000, seed: int = 0
+) -> np.ndarray:
     """(..., n_boot) values of ``stat(members, units)`` where each resample draws groups with
     replacement, then members within each drawn group with replacement, and ``n_units``
     independent units (conditions) with replacement.

@@ -50,7 +50,10 @@ def fit_scale(residuals: np.ndarray, level: float = 0.9) -> ConformalScale:
         raise ValueError(f"level={level!r}: expected a coverage in (0, 1)")
     r = np.sort(np.asarray(residuals, float).ravel())
     if r.size == 0 or not np.isfinite(r).all():
-        raise ValueError(f"calibration residuals: expected finite values, got {r.size} with {int((~np.isfinite(r)).sum())} non-finite")
+        raise ValueError(
+            f"calibration residuals: expected finite values, got {r.size} with "
+            f"{int((~np.isfinite(r)).sum())} non-finite"
+        )
     k = math.ceil((r.size + 1) * level)
     q = float(r[k - 1]) if k <= r.size else math.inf  # too few calibration points for this level
     return ConformalScale(float(level), q, int(r.size))

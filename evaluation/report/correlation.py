@@ -93,7 +93,9 @@ class SweepData:
             return np.where(den > 0, 100 * self.gain[utility][:, idx].sum(1) / den, np.nan)
 
 
-def across_checkpoints(data: SweepData, metric: str, utility: str, method: str = "spearman", n_boot: int = 1000, seed: int = 0) -> Correlation:
+def across_checkpoints(
+    data: SweepData, metric: str, utility: str, method: str = "spearman", n_boot: int = 1000, seed: int = 0
+) -> Correlation:
     """Rank correlation across checkpoints of ``metric`` with ``utility``, bootstrap over conditions."""
 
     def stat(idx):
@@ -102,11 +104,17 @@ def across_checkpoints(data: SweepData, metric: str, utility: str, method: str =
     value = stat(np.arange(data.n_conditions))
     # a set statistic (Frechet distance) costs one matrix square root per checkpoint and resample
     n = min(n_boot, SET_STATISTIC_BOOTSTRAP) if metric in data.features else n_boot
-    lo, hi = bootstrap_interval(stat, data.n_conditions, n, seed=seed) if np.isfinite(value) else (float("nan"), float("nan"))
+    lo, hi = (
+        bootstrap_interval(stat, data.n_conditions, n, seed=seed)
+        if np.isfinite(value)
+        else (float("nan"), float("nan"))
+    )
     return Correlation(metric, utility, method, value, lo, hi, len(data.names), data.n_conditions)
 
 
-def run_resampled(data: SweepData, metrics: Sequence[str], utility: str, method: str = "spearman", n_boot: int = 1000, seed: int = 0) -> np.ndarray:
+def run_resampled(
+    data: SweepData, metrics: Sequence[str], utility: str, method: str = "spearman", n_boot: int = 1000, seed: int = 0
+) -> np.ndarray:
     """(len(metrics), n_boot) rank correlations of each metric with ``utility`` under nested
     resampling (runs, checkpoints within runs, conditions), paired across metrics: the same draws
     for every metric, so differences between metrics have honest intervals. Set statistics (the
@@ -117,7 +125,12 @@ def run_resampled(data: SweepData, metrics: Sequence[str], utility: str, method:
 
     def stat(members, units):
         u = data.utility_values(utility, units)[members]
-        return [np.nan if k in data.features else rank_correlation(np.nanmean(data.recon[k][:, units], axis=1)[members], u, method) for k in metrics]
+        return [
+            np.nan
+            if k in data.features
+            else rank_correlation(np.nanmean(data.recon[k][:, units], axis=1)[members], u, method)
+            for k in metrics
+        ]
 
     return hierarchical_draws(stat, runs, data.n_conditions, n_boot, seed).reshape(len(metrics), -1)
 

@@ -38,7 +38,13 @@ def example_trajectories(ds, records, sources, examples, figs: Path, among=None,
         paths = {r.planner: decode_paths(r.paths)[:n_shown] for r in by.get(i, []) if r.planner != PAPER_ASTAR}
         fields = {"current": current_field(truth, ds.solid), "cfd": truth}
         fields.update({s.name: s.predict(speed, angle, ds.resolution, truth, ds.solid)[0] for s in field_sources})
-        plots.trajectory_figure(truth, ds.solid, paths, f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, {n_shown} of the {by[i][0].n_starts} starts", figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png")
+        plots.trajectory_figure(
+            truth,
+            ds.solid,
+            paths,
+            f"U = {speed:.1f} m/s, theta = {angle:.0f} deg, {n_shown} of the {by[i][0].n_starts} starts",
+            figs / f"trajectories_U{speed:.1f}_theta{angle:.0f}.png",
+        )
         _vtk_example(figs.parent / "vtk", f"U{speed:.1f}_theta{angle:.0f}", truth, ds, fields, paths)
 
 
@@ -55,6 +61,8 @@ def _vtk_example(folder: Path, stem: str, truth, ds, fields: dict, paths: dict) 
         write_field_vti(folder / f"field_{stem}.vti", truth, ds.solid, ds.voxel_m, ds.origin_m)
         for name, f in fields.items():
             if name not in ("current", "cfd"):
-                write_field_vti(folder / f"field_{stem}_{name}.vti", truth, ds.solid, ds.voxel_m, ds.origin_m, prediction=f)
+                write_field_vti(
+                    folder / f"field_{stem}_{name}.vti", truth, ds.solid, ds.voxel_m, ds.origin_m, prediction=f
+                )
     except ImportError as exc:
         log.warning("no vtk/ folder: %s", exc)

@@ -38,14 +38,22 @@ def metric_maps(agg: Aggregate, metric: str, label: str, out: Path) -> Path:
     # constrained layout solves for every axis and colorbar together: 8 s of a 21-column sweep
     # figure on a CPU of this project's CI class; wide figures take fixed margins instead
     wide = len(planners) > 8
-    fig, axes = plt.subplots(3, len(planners), figsize=(3.2 * len(planners), 8.4), constrained_layout=not wide, squeeze=False)
+    fig, axes = plt.subplots(
+        3, len(planners), figsize=(3.2 * len(planners), 8.4), constrained_layout=not wide, squeeze=False
+    )
     if wide:
         fig.subplots_adjust(left=0.02, right=0.99, bottom=0.06, top=0.96, wspace=0.55, hspace=0.4)
     _, _, base = condition_grid(agg, "current", metric)
     for c, p in enumerate(planners):
         s, a, Z = condition_grid(agg, p, metric)
         ext = [a.min() - 2.5, a.max() + 2.5, s.min(), s.max()]
-        for r, (img, name, cmap) in enumerate(((Z, label, "viridis"), (Z - base, "minus current", "RdBu_r"), (100 * (Z - base) / base, "% vs current", "RdBu_r"))):
+        for r, (img, name, cmap) in enumerate(
+            (
+                (Z, label, "viridis"),
+                (Z - base, "minus current", "RdBu_r"),
+                (100 * (Z - base) / base, "% vs current", "RdBu_r"),
+            )
+        ):
             ax = axes[r, c]
             if r == 0:
                 im = ax.imshow(img, origin="lower", aspect="auto", extent=ext, cmap=cmap)
@@ -62,7 +70,9 @@ def metric_maps(agg: Aggregate, metric: str, label: str, out: Path) -> Path:
     return out
 
 
-def trajectory_figure(truth: np.ndarray, solid: np.ndarray, paths: dict[str, list[np.ndarray]], title: str, out: Path) -> Path:
+def trajectory_figure(
+    truth: np.ndarray, solid: np.ndarray, paths: dict[str, list[np.ndarray]], title: str, out: Path
+) -> Path:
     """Paths of every planner over the horizontal (x, y) and vertical (x, z) axis planes."""
     from surrogates.data.slices import axis_slices
 
@@ -70,11 +80,16 @@ def trajectory_figure(truth: np.ndarray, solid: np.ndarray, paths: dict[str, lis
     h, v = axis_slices(np.where(solid, np.nan, truth))
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), constrained_layout=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for ax, img, (a, b), name in ((axes[0], h, (0, 1), "horizontal plane z = 0 (x, y)"), (axes[1], v, (0, 2), "vertical plane y = 0 (x, z)")):
+    for ax, img, (a, b), name in (
+        (axes[0], h, (0, 1), "horizontal plane z = 0 (x, y)"),
+        (axes[1], v, (0, 2), "vertical plane y = 0 (x, z)"),
+    ):
         im = ax.imshow(img.T, origin="lower", cmap="Greys_r")
         for n, (planner, ps) in enumerate(paths.items()):
             for k, p in enumerate(ps):
-                ax.plot(p[:, a], p[:, b], color=colors[n % len(colors)], lw=1, alpha=0.8, label=planner if k == 0 else None)
+                ax.plot(
+                    p[:, a], p[:, b], color=colors[n % len(colors)], lw=1, alpha=0.8, label=planner if k == 0 else None
+                )
         ax.set_title(name)
         fig.colorbar(im, ax=ax, shrink=0.7, label="v (m/s)")
     axes[0].legend(fontsize=8, loc="upper left")
@@ -103,7 +118,9 @@ def utility_scatter(summaries: list[dict], out: Path, label: str = "held-out") -
     return out
 
 
-def correlation_scatters(summaries: list[dict], correlations: list, folder: Path, label: str = "held-out") -> list[Path]:
+def correlation_scatters(
+    summaries: list[dict], correlations: list, folder: Path, label: str = "held-out"
+) -> list[Path]:
     """One scatter per (reconstruction metric, utility) pair across checkpoints, the Spearman
     correlation and its bootstrap interval in the title."""
     plt = _plt()
@@ -122,7 +139,10 @@ def correlation_scatters(summaries: list[dict], correlations: list, folder: Path
         ax.set_xlabel(f"{c.metric} ({label} conditions)")
         ax.set_ylabel(f"{c.utility.replace('_', ' ')} recovered (%)")
         iv = interval_text(c.low, c.high)
-        ax.set_title(f"Spearman {c.value:+.2f}, 95 % interval {iv}\n{c.n_checkpoints} checkpoints, {c.n_conditions} conditions", fontsize=9)
+        ax.set_title(
+            f"Spearman {c.value:+.2f}, 95 % interval {iv}\n{c.n_checkpoints} checkpoints, {c.n_conditions} conditions",
+            fontsize=9,
+        )
         out = folder / f"{c.metric}_vs_{c.utility}.png"
         fig.savefig(out, dpi=80)
         plt.close(fig)

@@ -40,11 +40,15 @@ def fmt_change(value: float, lo: float, hi: float, collided: float) -> str:
     return f"energy vs current {100 * value:+.1f} %{iv}; {collided:.0f} % collide"
 
 
-def change_with_intervals(agg: Aggregate, rows: list[str], mask: np.ndarray, metric: str = "energy_j", n_boot: int = 1000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def change_with_intervals(
+    agg: Aggregate, rows: list[str], mask: np.ndarray, metric: str = "energy_j", n_boot: int = 1000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """(values (N,) fraction, draws (N, n_boot) %) of the rows' ``metric`` against ``current``
     over ``mask``, on the benefit's paired resamples."""
     arrays = [BenefitArrays.of(agg, r, metric, mask) for r in rows]
-    return np.array([change_against_current(a) for a in arrays]), benefit_draws(arrays, n_boot, seed, statistic=batched_change)
+    return np.array([change_against_current(a) for a in arrays]), benefit_draws(
+        arrays, n_boot, seed, statistic=batched_change
+    )
 
 
 def _columns(agg: Aggregate) -> list[tuple[str, np.ndarray]]:
@@ -57,21 +61,29 @@ def _ordered_rows(agg: Aggregate) -> tuple[list[str], list[str]]:
     return [r for r in rows if agg.kind[r] != TRAJECTORY], [r for r in rows if agg.kind[r] == TRAJECTORY]
 
 
-def benefit_with_intervals(agg: Aggregate, rows: list[str], mask: np.ndarray, metric: str = "energy_j", n_boot: int = 1000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def benefit_with_intervals(
+    agg: Aggregate, rows: list[str], mask: np.ndarray, metric: str = "energy_j", n_boot: int = 1000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """(values (N,), draws (N, n_boot)) of the rows' benefit recovered (%) over ``mask``."""
     arrays = [BenefitArrays.of(agg, r, metric, mask) for r in rows]
     values = np.array([100 * b.value if b.defined else np.nan for b in (a.benefit() for a in arrays)])
     return values, benefit_draws(arrays, n_boot, seed)
 
 
-def headline_interval_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0, trust: dict | None = None) -> Table:
+def headline_interval_table(
+    agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0, trust: dict | None = None
+) -> Table:
     """The lead table of summary.md (see the module); ``trust`` (row -> :class:`evaluation.report.trust.Trust`)
     adds a last column, the conditions where the row's calibrated interval clears ``current``."""
     fields, trajectories = _ordered_rows(agg)
     cols = _columns(agg)
     t = Table(
-        f"Energy benefit recovered on {label} conditions, % [95 % interval: {n_boot} paired bootstrap resamples of conditions and of starts within them]; n/a: undefined (noise rule)",
-        ["row"] + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols] + (["trust (calibrated bound below current)"] if trust else []),
+        f"Energy benefit recovered on {label} conditions, % [95 % interval: {n_boot} "
+        "paired bootstrap resamples of conditions and of starts within them]; n/a: "
+        "undefined (noise rule)",
+        ["row"]
+        + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols]
+        + (["trust (calibrated bound below current)"] if trust else []),
     )
     cells = {r: [] for r in fields + trajectories}
     for _, m in cols:
@@ -89,7 +101,10 @@ def headline_interval_table(agg: Aggregate, label: str, n_boot: int = 1000, seed
     if trajectories:
         # a path approximator is rarely near cfd: its energy against current's reads better than
         # a benefit recovered of minus thousands of percent (the paper's own figure for CFD_NN)
-        t.rows.append([RULE + " energy vs current (collision-free trajectories, 95 % interval) and collision share"] + [""] * (len(cols) + bool(trust)))
+        t.rows.append(
+            [RULE + " energy vs current (collision-free trajectories, 95 % interval) and collision share"]
+            + [""] * (len(cols) + bool(trust))
+        )
         for r in trajectories:
             t.rows.append([r] + cells[r] + ([""] if trust else []))
     return t
@@ -108,10 +123,20 @@ def paired_difference_table(agg: Aggregate, label: str, n_boot: int = 1000, seed
         best = int(np.nanargmax(values)) if np.isfinite(values).any() else 0
         pairs = [(best, j) for j in range(len(rows)) if j != best]
     t = Table(
-        f"Paired differences of energy benefit recovered, all angles, {label} conditions (percentage points; 95 % interval over the same {n_boot} resamples; an interval excluding 0 is a difference beyond condition and start noise)",
+        f"Paired differences of energy benefit recovered, all angles, {label} conditions "
+        f"(percentage points; 95 % interval over the same {n_boot} resamples; an interval "
+        "excluding 0 is a difference beyond condition and start noise)",
         ["row A", "row B", "A - B", "95 % interval", "beyond noise"],
     )
     for i, j in pairs:
         lo, hi = percentile_interval(draws[i] - draws[j])
-        t.rows.append([rows[i], rows[j], float(values[i] - values[j]), interval_text(lo, hi, 1), "yes" if np.isfinite(lo) and (lo > 0 or hi < 0) else "no"])
+        t.rows.append(
+            [
+                rows[i],
+                rows[j],
+                float(values[i] - values[j]),
+                interval_text(lo, hi, 1),
+                "yes" if np.isfinite(lo) and (lo > 0 or hi < 0) else "no",
+            ]
+        )
     return t

@@ -51,24 +51,36 @@ def utility_summary(agg: Aggregate, planner: str) -> dict[str, float]:
 UTILITY_METRICS = {"energy_benefit": "energy_j", "high_velocity_benefit": "high_velocity_cells"}
 
 
-def sweep_data(records: Sequence[Record], names: Sequence[str], runs: dict[str, str] | None = None) -> "SweepData | None":
+def sweep_data(
+    records: Sequence[Record], names: Sequence[str], runs: dict[str, str] | None = None
+) -> "SweepData | None":
     """Per-condition arrays of the held-out conditions every checkpoint was reconstructed and
     planned on; None when there is none."""
     from evaluation.report.correlation import SweepData
 
     by = {(r.planner, r.index): r for r in records}
     conds = sorted({r.index for r in records if r.recon})
-    conds = [i for i in conds if ("current", i) in by and ("cfd", i) in by and all((n, i) in by and by[(n, i)].recon for n in names)]
+    conds = [
+        i
+        for i in conds
+        if ("current", i) in by and ("cfd", i) in by and all((n, i) in by and by[(n, i)].recon for n in names)
+    ]
     if not conds or not names:
         return None
-    recon = {k: np.array([[by[(n, i)].recon[k] for i in conds] for n in names], float) for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim")}
+    recon = {
+        k: np.array([[by[(n, i)].recon[k] for i in conds] for n in names], float)
+        for k in ("mse", "psnr", "ssim", "wake_mse", "wake_psnr", "wake_ssim")
+    }
     if all(by[(n, i)].lpips for n in names for i in conds):
         recon["lpips"] = np.array([[by[(n, i)].lpips["all"] for i in conds] for n in names])
         recon["lpips_wake"] = np.array([[by[(n, i)].lpips["wake"] for i in conds] for n in names])
     features = {}
     if all(by[(n, i)].fid_features for n in names for i in conds):
         for key, suffix in (("fd", ""), ("fd_wake", "_wake")):
-            features[key] = tuple(np.array([[by[(n, i)].fid_features[side + suffix] for i in conds] for n in names]) for side in ("real", "fake"))
+            features[key] = tuple(
+                np.array([[by[(n, i)].fid_features[side + suffix] for i in conds] for n in names])
+                for side in ("real", "fake")
+            )
     gain, cfd_gain = {}, {}
     for u, met in UTILITY_METRICS.items():
         cur = np.array([by[("current", i)].per_start(met) for i in conds], float)  # (C, K)
@@ -85,33 +97,57 @@ def metric_difference_table(data, metrics: Sequence[str], draws: np.ndarray, n_b
     from the same nested draws (runs, checkpoints within runs, conditions)."""
     from evaluation.report.correlation import rank_correlation
 
-    point = {k: rank_correlation(data.metric_values(k), data.utility_values("energy_benefit")) for k in metrics if k not in data.features}
+    point = {
+        k: rank_correlation(data.metric_values(k), data.utility_values("energy_benefit"))
+        for k in metrics
+        if k not in data.features
+    }
     point = {k: v for k, v in point.items() if np.isfinite(v)}
     if len(point) < 2:
         return None
     best = max(point, key=lambda k: abs(point[k]))
     bi = list(metrics).index(best)
     t = Table(
-        f"Which reconstruction metric tracks energy benefit best? abs(Spearman) of {best} minus abs(Spearman) of each other metric, across checkpoints, 95 % interval over {n_boot} nested resamples (runs, checkpoints within runs, conditions; the same draws for both metrics)",
+        f"Which reconstruction metric tracks energy benefit best? abs(Spearman) of {best} "
+        "minus abs(Spearman) of each other metric, across checkpoints, 95 % interval "
+        f"over {n_boot} nested resamples (runs, checkpoints within runs, conditions; the "
+        "same draws for both metrics)",
         ["metric A", "metric B", "abs(rho A) - abs(rho B)", "95 % interval", "A beyond noise"],
     )
     for k, v in point.items():
         if k == best:
             continue
         lo, hi = percentile_interval(np.abs(draws[bi]) - np.abs(draws[list(metrics).index(k)]))
-        t.rows.append([best, k, abs(point[best]) - abs(v), interval_text(lo, hi), "yes" if np.isfinite(lo) and lo > 0 else "no"])
+        t.rows.append(
+            [best, k, abs(point[best]) - abs(v), interval_text(lo, hi), "yes" if np.isfinite(lo) and lo > 0 else "no"]
+        )
     return t
 
 
-def correlation_tables(data, n_boot: int = 1000, seed: int = 0, label: str = "held-out") -> tuple[Table, Table, list, Table | None]:
+def correlation_tables(
+    data, n_boot: int = 1000, seed: int = 0, label: str = "held-out"
+) -> tuple[Table, Table, list, Table | None]:
     """(across-checkpoint table, per-condition table, correlations, metric-difference table) of a
     sweep; ``label`` names the conditions scored (``held-out``, ``val``)."""
     from evaluation.report.correlation import across_checkpoints, run_resampled, within_checkpoints
 
     metrics = [k for k in RECON_KEYS if k in data.recon or k in data.features]
     corr = Table(
-        f"Rank correlation across checkpoints between reconstruction ({label} conditions) and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
-        ["reconstruction metric", "utility", "Spearman", "Spearman 95 % interval", "Spearman 95 % interval, runs resampled", "Kendall", "Kendall 95 % interval", "checkpoints", "runs", "conditions"],
+        f"Rank correlation across checkpoints between reconstruction ({label} conditions) "
+        f"and benefit recovered, with bootstrap 95 % intervals over conditions ({n_boot} "
+        f"resamples; {min(n_boot, 200)} for the Frechet distance); n/a below 3 checkpoints",
+        [
+            "reconstruction metric",
+            "utility",
+            "Spearman",
+            "Spearman 95 % interval",
+            "Spearman 95 % interval, runs resampled",
+            "Kendall",
+            "Kendall 95 % interval",
+            "checkpoints",
+            "runs",
+            "conditions",
+        ],
     )
     found = []
     n_runs = len(set(data.runs or data.names))
@@ -122,19 +158,54 @@ def correlation_tables(data, n_boot: int = 1000, seed: int = 0, label: str = "he
             kd = across_checkpoints(data, k, u, "kendall", n_boot, seed)
             found += [sp, kd]
             lo, hi = percentile_interval(nested[u][i])
-            corr.rows.append([k, u, sp.value, interval_text(sp.low, sp.high), interval_text(lo, hi), kd.value, interval_text(kd.low, kd.high), sp.n_checkpoints, n_runs, sp.n_conditions])
+            corr.rows.append(
+                [
+                    k,
+                    u,
+                    sp.value,
+                    interval_text(sp.low, sp.high),
+                    interval_text(lo, hi),
+                    kd.value,
+                    interval_text(kd.low, kd.high),
+                    sp.n_checkpoints,
+                    n_runs,
+                    sp.n_conditions,
+                ]
+            )
     differences = metric_difference_table(data, metrics, nested["energy_benefit"], n_boot)
-    per = Table("Per-condition view: Spearman across conditions, within each checkpoint, between the condition's reconstruction metric and its energy regret against cfd (% above the optimum); median and range over checkpoints", ["reconstruction metric", "median", "min", "max", "checkpoints", "conditions"])
+    per = Table(
+        "Per-condition view: Spearman across conditions, within each checkpoint, between "
+        "the condition's reconstruction metric and its energy regret against cfd (% "
+        "above the optimum); median and range over checkpoints",
+        ["reconstruction metric", "median", "min", "max", "checkpoints", "conditions"],
+    )
     for k in metrics:
         if k in data.features:
             continue
         r = within_checkpoints(data, k)
         ok = r[np.isfinite(r)]
-        per.rows.append([k, float(np.median(ok)) if ok.size else float("nan"), float(ok.min()) if ok.size else float("nan"), float(ok.max()) if ok.size else float("nan"), int(ok.size), data.n_conditions])
+        per.rows.append(
+            [
+                k,
+                float(np.median(ok)) if ok.size else float("nan"),
+                float(ok.min()) if ok.size else float("nan"),
+                float(ok.max()) if ok.size else float("nan"),
+                int(ok.size),
+                data.n_conditions,
+            ]
+        )
     return corr, per, found, differences
 
 
-def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] | None = None, n_boot: int = 1000, runs: dict[str, str] | None = None, label: str = "held-out", recon_label: str | None = None) -> tuple[Table, Table, list[dict], Table | None, list]:
+def utility_table(
+    records: Sequence[dict],
+    agg: Aggregate,
+    names: Sequence[str] | None = None,
+    n_boot: int = 1000,
+    runs: dict[str, str] | None = None,
+    label: str = "held-out",
+    recon_label: str | None = None,
+) -> tuple[Table, Table, list[dict], Table | None, list]:
     """(checkpoint table, correlation table, per-checkpoint dicts, per-condition table,
     correlations) for field surrogates ``names``, planned on the ``label`` conditions and their
     fields scored on the ``recon_label`` ones (default: the same)."""
@@ -142,13 +213,42 @@ def utility_table(records: Sequence[dict], agg: Aggregate, names: Sequence[str] 
     for s in names if names is not None else agg.surrogates():
         row = {"checkpoint": s, **reconstruction_summary(records, s), **utility_summary(agg, s)}
         summaries.append(row)
-    cols = ["checkpoint", "MSE", "PSNR (dB)", "SSIM", "FD", "LPIPS", "wake MSE", "energy benefit %", "high-velocity benefit %"]
-    t = Table(f"Reconstruction ({recon_label or label} conditions, v / U) against planning utility (benefit recovered, all {label} bins)", cols)
+    cols = [
+        "checkpoint",
+        "MSE",
+        "PSNR (dB)",
+        "SSIM",
+        "FD",
+        "LPIPS",
+        "wake MSE",
+        "energy benefit %",
+        "high-velocity benefit %",
+    ]
+    t = Table(
+        f"Reconstruction ({recon_label or label} conditions, v / U) against planning "
+        f"utility (benefit recovered, all {label} bins)",
+        cols,
+    )
     for r in summaries:
-        t.rows.append([r["checkpoint"], r["mse"], r["psnr"], r["ssim"], r["fd"], r["lpips"], r["wake_mse"], r["energy_benefit"], r["high_velocity_benefit"]])
+        t.rows.append(
+            [
+                r["checkpoint"],
+                r["mse"],
+                r["psnr"],
+                r["ssim"],
+                r["fd"],
+                r["lpips"],
+                r["wake_mse"],
+                r["energy_benefit"],
+                r["high_velocity_benefit"],
+            ]
+        )
     data = sweep_data(records, [r["checkpoint"] for r in summaries], runs)
     if data is None:
-        corr = Table(f"Rank correlation across checkpoints: no {label} condition with reconstruction scores", ["reconstruction metric", "utility", "Spearman"])
+        corr = Table(
+            f"Rank correlation across checkpoints: no {label} condition with reconstruction scores",
+            ["reconstruction metric", "utility", "Spearman"],
+        )
         return t, corr, summaries, None, [], None
     corr, per, found, diff = correlation_tables(data, n_boot, label=label)
     return t, corr, summaries, per, found, diff

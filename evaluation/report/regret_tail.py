@@ -42,7 +42,9 @@ def tail_statistics(regret: np.ndarray, ok: np.ndarray, level: float = TAIL) -> 
     return float(v.mean()), float(np.quantile(v, level)), cvar(v, level)
 
 
-def regret_tail_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0, level: float = TAIL) -> Table | None:
+def regret_tail_table(
+    agg: Aggregate, label: str, n_boot: int = 1000, seed: int = 0, level: float = TAIL
+) -> Table | None:
     """Per field row and angle bin: mean regret, VaR and CVaR at ``level`` with 95 % intervals
     (conditions resampled). None when there is no field row."""
     from evaluation.score.sources import TRAJECTORY
@@ -52,8 +54,20 @@ def regret_tail_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
         return None
     pc = f"{100 * level:g}"
     t = Table(
-        f"Regret on {label} conditions: true energy above cfd's from the same start (%), collision-free trajectories; mean, {pc}th percentile (VaR) and CVaR {pc} (mean of the worst {100 - 100 * level:g} %), 95 % intervals over conditions ({n_boot} resamples)",
-        ["row", "angle", "conditions", "trajectories", "mean regret %", f"VaR {pc} %", f"CVaR {pc} %", f"CVaR {pc} 95 % interval"],
+        f"Regret on {label} conditions: true energy above cfd's from the same start (%), "
+        f"collision-free trajectories; mean, {pc}th percentile (VaR) and CVaR {pc} (mean "
+        f"of the worst {100 - 100 * level:g} %), 95 % intervals over conditions ({n_boot} "
+        "resamples)",
+        [
+            "row",
+            "angle",
+            "conditions",
+            "trajectories",
+            "mean regret %",
+            f"VaR {pc} %",
+            f"CVaR {pc} %",
+            f"CVaR {pc} 95 % interval",
+        ],
     )
     bins = [(agg.bins.angle_label(ai), agg.bin_mask(None, ai)) for ai in range(agg.bins.shape[1])]
     for row in rows:
@@ -62,6 +76,12 @@ def regret_tail_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
                 continue
             reg, ok = regret_percent(agg, row, m)
             mean, var, cv = tail_statistics(reg, ok, level)
-            lo, hi = bootstrap_interval(lambda idx: tail_statistics(reg[idx], ok[idx], level)[2], len(reg), n_boot, seed=seed) if np.isfinite(cv) and len(reg) > 1 else (np.nan, np.nan)
+            lo, hi = (
+                bootstrap_interval(
+                    lambda idx: tail_statistics(reg[idx], ok[idx], level)[2], len(reg), n_boot, seed=seed
+                )
+                if np.isfinite(cv) and len(reg) > 1
+                else (np.nan, np.nan)
+            )
             t.rows.append([row, lab, int(m.sum()), int(ok.sum()), mean, var, cv, interval_text(lo, hi)])
     return t

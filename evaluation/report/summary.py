@@ -53,7 +53,9 @@ class ReportContext:
     warnings: tuple[str, ...] = ()
 
 
-def write_report(ev, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: ReportContext = ReportContext()) -> dict[str, Any]:
+def write_report(
+    ev, ds, settings, sources, records, plan_idx, compare_idx, report: Path, context: ReportContext = ReportContext()
+) -> dict[str, Any]:
     """The tables, figures and report.md of a scored run into ``report``; ``ev`` the run's
     :class:`~evaluation.score.options.EvalOptions` (device resolved)."""
     from evaluation.report import figures as plots
@@ -61,7 +63,18 @@ def write_report(ev, ds, settings, sources, records, plan_idx, compare_idx, repo
     from evaluation.report.examples import example_trajectories
     from evaluation.report.reconstruction_vs_utility import utility_table
     from evaluation.report.table import write_rows_csv
-    from evaluation.report.tables import METRIC_LABELS, METRICS, benefit_table, collision_table, headline_table, metric_table, optimality_gap_table, split_benefit_table, tie_break_table, trajectory_rows
+    from evaluation.report.tables import (
+        METRIC_LABELS,
+        METRICS,
+        benefit_table,
+        collision_table,
+        headline_table,
+        metric_table,
+        optimality_gap_table,
+        split_benefit_table,
+        tie_break_table,
+        trajectory_rows,
+    )
 
     bins = Bins.of(ev.speed_edges, ev.angle_edges)
     plan_set = set(int(i) for i in plan_idx)
@@ -130,7 +143,15 @@ def write_report(ev, ds, settings, sources, records, plan_idx, compare_idx, repo
     summaries = []
     field_rows = [s.name for s in sources if s.kind == FIELD]
     if field_rows:
-        ut, corr, summaries, per, found, diff = utility_table(records, agg, field_rows, ev.bootstrap, training_runs(sources), label=next(iter(groups)), recon_label=context.reconstruction_conditions)
+        ut, corr, summaries, per, found, diff = utility_table(
+            records,
+            agg,
+            field_rows,
+            ev.bootstrap,
+            training_runs(sources),
+            label=next(iter(groups)),
+            recon_label=context.reconstruction_conditions,
+        )
         if diff is not None:
             tables["table_metric_differences"] = diff
         tables["table_reconstruction_vs_utility"] = ut
@@ -147,7 +168,9 @@ def write_report(ev, ds, settings, sources, records, plan_idx, compare_idx, repo
     if summaries:
         plots.utility_scatter(summaries, figs / "reconstruction_vs_utility.png", label=next(iter(groups)))
         if len(summaries) >= 3:
-            plots.correlation_scatters(summaries, [c for c in found if c.method == "spearman"], figs / "correlation", label=next(iter(groups)))
+            plots.correlation_scatters(
+                summaries, [c for c in found if c.method == "spearman"], figs / "correlation", label=next(iter(groups))
+            )
     example_trajectories(ds, plan_records, sources, ev.examples, figs, plan_idx)
     from evaluation.report.timing import report_timing
 
@@ -162,21 +185,42 @@ def paper_comparison(agg) -> str:
     """Our headline beside the paper's (docs/evaluation.md), as Markdown."""
     from evaluation.report.benefit import bin_benefit, cfd_change
 
-    lines = ["**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)", "", "| quantity | paper | ours |", "|---|---|---|"]
+    lines = [
+        "**Against the paper** (paper: RANS CFD at 128^3; ours: this dataset)",
+        "",
+        "| quantity | paper | ours |",
+        "|---|---|---|",
+    ]
     per_angle = []
     for ai in range(agg.bins.shape[1]):
         m = agg.bin_mask(None, ai)
         if m.any():
             per_angle.append((agg.bins.angle_label(ai), -cfd_change(agg, "energy_j", m)))
-    lines.append("| cfd vs current energy saving per angle bin | " + paper.CFD_ENERGY_SAVING + " | " + ", ".join(f"{a}: {v:.1f} %" for a, v in per_angle) + " |")
+    lines.append(
+        "| cfd vs current energy saving per angle bin | "
+        + paper.CFD_ENERGY_SAVING
+        + " | "
+        + ", ".join(f"{a}: {v:.1f} %" for a, v in per_angle)
+        + " |"
+    )
     cells = list(agg.cells())
+
     def per_bin(metric):
         return [cfd_change(agg, metric, m) for _, _, m in cells]
+
     hv, ln, tu = per_bin("high_velocity_cells"), per_bin("length_m"), per_bin("turbulent_cells")
     finite = lambda xs: [x for x in xs if np.isfinite(x)] or [float("nan")]  # noqa: E731
-    lines.append(f"| high-velocity cells, cfd vs current | {paper.CFD_HIGH_VELOCITY} | {min(finite(hv)):+.1f} % to {max(finite(hv)):+.1f} % over bins |")
-    lines.append(f"| path length, cfd vs current | {paper.CFD_LENGTH} | {min(finite(ln)):+.1f} % to {max(finite(ln)):+.1f} % |")
-    lines.append(f"| turbulent cells, cfd vs current | {paper.CFD_TURBULENT} | {min(finite(tu)):+.1f} % to {max(finite(tu)):+.1f} % |")
+    lines.append(
+        f"| high-velocity cells, cfd vs current | {paper.CFD_HIGH_VELOCITY} | "
+        f"{min(finite(hv)):+.1f} % to {max(finite(hv)):+.1f} % over bins |"
+    )
+    lines.append(
+        f"| path length, cfd vs current | {paper.CFD_LENGTH} | {min(finite(ln)):+.1f} % to {max(finite(ln)):+.1f} % |"
+    )
+    lines.append(
+        f"| turbulent cells, cfd vs current | {paper.CFD_TURBULENT} | "
+        f"{min(finite(tu)):+.1f} % to {max(finite(tu)):+.1f} % |"
+    )
     for s in agg.surrogates():
         if agg.can_collide(s):
             lines.append(path_approximator_line(agg, s))
@@ -189,7 +233,12 @@ def paper_comparison(agg) -> str:
         e = bin_benefit(agg, s, "energy_j", hi)
         h = bin_benefit(agg, s, "high_velocity_cells", hi)
         fmt = lambda b: f"{100 * b.value:.1f} %" if b.defined else f"undefined ({b.reason})"  # noqa: E731
-        lines.append(f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, {agg.bins.angle_label(agg.bins.shape[1] - 1)} | {paper.SURROGATE_BENEFIT_HARDEST_BIN} | energy {fmt(e)}, high-velocity {fmt(h)} |")
+        lines.append(
+            f"| benefit recovered by {s} at {agg.bins.speed_label(agg.bins.shape[0] - 1)}, "
+            f"{agg.bins.angle_label(agg.bins.shape[1] - 1)} | "
+            f"{paper.SURROGATE_BENEFIT_HARDEST_BIN} | energy {fmt(e)}, high-velocity {fmt(h)} "
+            "|"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -205,7 +254,11 @@ def path_approximator_line(agg, row: str) -> str:
             cells.append(f"{agg.bins.angle_label(ai)}: {100 * v:+.1f} %")
     collided = 100 * float((~agg.valid(row, agg.bin_mask(None, None))).mean())
     theirs = paper.PATH_NN_ENERGY_VS_CURRENT.get(row, "n/a")
-    return f"| {row} energy vs current (collision-free trajectories) | {theirs} | " + ", ".join(cells) + f"; {collided:.0f} % of trajectories collide |"
+    return (
+        f"| {row} energy vs current (collision-free trajectories) | {theirs} | "
+        + ", ".join(cells)
+        + f"; {collided:.0f} % of trajectories collide |"
+    )
 
 
 def _inference_text(inference: dict) -> str:
@@ -213,63 +266,153 @@ def _inference_text(inference: dict) -> str:
     row by row when the rows ran with different ones (their own inference.json)."""
     rows = inference.get("rows") or {}
     if rows:
-        parts = [f"{name}: " + (", ".join(_said(r, inference)) or "as it predicts alone") + f" ({r.get('settings_from', 'config')})"
-                 for name, r in rows.items()]
+        parts = [
+            f"{name}: "
+            + (", ".join(_said(r, inference)) or "as it predicts alone")
+            + f" ({r.get('settings_from', 'config')})"
+            for name, r in rows.items()
+        ]
         return f" Checkpoint rows: {'; '.join(parts)}."
     said = _said(inference, inference)
     source = inference.get("settings_from")
-    return (f" Checkpoint rows: {'; '.join(said)}" + (f" (from {source})" if source and source != "config" else "") + ".") if said else ""
+    return (
+        (f" Checkpoint rows: {'; '.join(said)}" + (f" (from {source})" if source and source != "config" else "") + ".")
+        if said
+        else ""
+    )
 
 
 def _said(settings: dict, inference: dict) -> list[str]:
-    return ([f"the generators under {settings['precision']} autocast"] if str(settings.get("precision", "32")) != "32" else []) \
-        + (["each volume's axis planes set to its slice model's (eval.impose_slices)"] if settings.get("impose_slices") else []) \
+    return (
+        (
+            [f"the generators under {settings['precision']} autocast"]
+            if str(settings.get("precision", "32")) != "32"
+            else []
+        )
+        + (
+            ["each volume's axis planes set to its slice model's (eval.impose_slices)"]
+            if settings.get("impose_slices")
+            else []
+        )
         + [_mirror_text(name, inference) for name in settings.get("symmetry") or ()]
+    )
 
 
 def _mirror_text(name: str, inference: dict) -> str:
     """Which scored fields a mirror plane changed: it holds at some headings only (y: 0 deg)."""
     applied = (inference.get("symmetry_applied") or {}).get(name)
-    where = "" if applied is None else (
-        f" at the {applied} scored conditions whose heading it holds at" if applied else
-        " at none of the scored conditions (it holds at heading 0 only): no field was changed by it")
+    where = (
+        ""
+        if applied is None
+        else (
+            f" at the {applied} scored conditions whose heading it holds at"
+            if applied
+            else " at none of the scored conditions (it holds at heading 0 only): no field was changed by it"
+        )
+    )
     return f"each field averaged with its mirror image about the {name} plane (eval.symmetry){where}"
 
 
-def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, ds, comparison: str = "", context: ReportContext = ReportContext(), n_compare: int = 0) -> None:
+def _summary_md(
+    report: Path,
+    tables: dict,
+    summaries: list[dict],
+    n_plan: int,
+    ds,
+    comparison: str = "",
+    context: ReportContext = ReportContext(),
+    n_compare: int = 0,
+) -> None:
     chosen = context.conditions
-    lines = [
-        "# wakeplan evaluation report",
-        "",
-        f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, {ds.n_conditions} conditions). "
-        f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions ({context.splits}) x {context.n_starts} seeded starts on the face x = R-1, the same starts for every planner"
-        + (f"; the side-by-side headline adds {n_compare} {'training' if context.compare_split == 'train' else 'in-distribution validation (never trained on)'} conditions." if n_compare else ".")
-        + f" Measured on {context.hardware}."
-        + _inference_text(context.inference),
-        "",
-    ] + [line for w in context.warnings for line in (f"**Warning:** {w}.", "")] + [
-        "Definitions (docs/evaluation.md in the repository has them in full): planners differ only in the field they plan on: "
-        "`current` (every traversable voxel at the volume-mean speed; equal-cost paths broken by the geometric tie-break, "
-        "closest to the straight start-goal segment), `cfd` (the ground truth: the exact optimum, no collision-free path "
-        "from the same start costs less) and one per surrogate checkpoint. Every path is scored on the ground truth: energy "
-        "= sum of drag x step length (J), length (m), high-velocity cells (path nodes at or above median + std of the true "
-        "field), turbulent cells (steps changing v by at least 0.5 % of U). Path-approximator trajectories are rasterised "
-        "into 26-connected voxel paths and scored the same way; one entering a hull voxel or leaving the domain is a "
-        "collision, counted and left out of every mean.",
-        "",
-        "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd), for energy and high-velocity cells only: 100 % "
-        "means the surrogate planned as well as knowing the true field, 0 % no better than the uniform current. It is n/a "
-        "where CFD does not improve on current, or its benefit is within 2 standard errors of the paired start-to-start "
-        + ("differences or within the spread of current over random tie-breaks." if context.tie_break_samples else "differences (eval.tie_break_samples=0: the tie-break spread of current was not measured, so that rule is off)."),
-        "",
-    ]
+    lines = (
+        [
+            "# wakeplan evaluation report",
+            "",
+            f"Dataset: `{ds.path}` (source `{ds.source}`, planning grid {ds.resolution}^3, "
+            f"{ds.n_conditions} conditions). "
+            f"Tables are on **{CONDITION_LABELS.get(chosen, chosen)}**: {n_plan} conditions "
+            f"({context.splits}) x {context.n_starts} seeded starts on the face x = R-1, the "
+            "same starts for every planner"
+            + (
+                f"; the side-by-side headline adds {n_compare} "
+                + (
+                    "training "
+                    if context.compare_split == "train"
+                    else "in-distribution validation (never trained on) "
+                )
+                + "conditions."
+                if n_compare
+                else "."
+            )
+            + f" Measured on {context.hardware}."
+            + _inference_text(context.inference),
+            "",
+        ]
+        + [line for w in context.warnings for line in (f"**Warning:** {w}.", "")]
+        + [
+            "Definitions (docs/evaluation.md in the repository has them in full): planners "
+            "differ only in the field they plan on: "
+            "`current` (every traversable voxel at the volume-mean speed; equal-cost paths "
+            "broken by the geometric tie-break, "
+            "closest to the straight start-goal segment), `cfd` (the ground truth: the exact "
+            "optimum, no collision-free path "
+            "from the same start costs less) and one per surrogate checkpoint. Every path is "
+            "scored on the ground truth: energy "
+            "= sum of drag x step length (J), length (m), high-velocity cells (path nodes at "
+            "or above median + std of the true "
+            "field), turbulent cells (steps changing v by at least 0.5 % of U). "
+            "Path-approximator trajectories are rasterised "
+            "into 26-connected voxel paths and scored the same way; one entering a hull "
+            "voxel or leaving the domain is a "
+            "collision, counted and left out of every mean.",
+            "",
+            "Benefit recovered = (M_current - M_surrogate) / (M_current - M_cfd), for energy "
+            "and high-velocity cells only: 100 % "
+            "means the surrogate planned as well as knowing the true field, 0 % no better "
+            "than the uniform current. It is n/a "
+            "where CFD does not improve on current, or its benefit is within 2 standard "
+            "errors of the paired start-to-start "
+            + (
+                "differences or within the spread of current over random tie-breaks."
+                if context.tie_break_samples
+                else "differences (eval.tie_break_samples=0: the tie-break spread of current was not "
+                "measured, so that rule is off)."
+            ),
+            "",
+        ]
+    )
     if ds.source.startswith("synthetic"):
         lines += ["**These fields are synthetic wakes, a stand-in for RANS, not CFD.**", ""]
     if chosen != "test":
         lines += [f"**Scored on {CONDITION_LABELS.get(chosen, chosen)}, as asked (eval.conditions={chosen}).**", ""]
     if comparison:
         lines += [comparison, ""]
-    for stem in ("headline_intervals", "headline_benefit", "table_paired_differences", "table_ensemble_uncertainty", "table_ensemble_uncertainty_bins", "table_ensemble_uncertainty_val", "table_calibrated_coverage", "table_trust", "table_regret_tail", "headline", "table_benefit_recovered", "table_tie_break_spread", "table_collisions", "table_reconstruction_vs_utility", "table_correlation", "table_metric_differences", "table_correlation_per_condition", "table_energy_j", "table_high_velocity_cells", "table_length_m", "table_turbulent_cells", "table_search_seconds", "table_paper_astar_gap", "table_timing"):
+    for stem in (
+        "headline_intervals",
+        "headline_benefit",
+        "table_paired_differences",
+        "table_ensemble_uncertainty",
+        "table_ensemble_uncertainty_bins",
+        "table_ensemble_uncertainty_val",
+        "table_calibrated_coverage",
+        "table_trust",
+        "table_regret_tail",
+        "headline",
+        "table_benefit_recovered",
+        "table_tie_break_spread",
+        "table_collisions",
+        "table_reconstruction_vs_utility",
+        "table_correlation",
+        "table_metric_differences",
+        "table_correlation_per_condition",
+        "table_energy_j",
+        "table_high_velocity_cells",
+        "table_length_m",
+        "table_turbulent_cells",
+        "table_search_seconds",
+        "table_paper_astar_gap",
+        "table_timing",
+    ):
         if stem in tables:
             lines += [tables[stem].to_markdown(), ""]
     lpips_reason = next((s.get("lpips_reason") for s in summaries if s.get("lpips_reason")), "")
@@ -287,8 +430,17 @@ def _summary_md(report: Path, tables: dict, summaries: list[dict], n_plan: int, 
         lines += [f"Frechet distance: unavailable ({why}).", ""]
     if context.rows:
         lines += [f"Rows and the files they came from (dataset sha1 {context.dataset_sha1}):", ""]
-        lines += [f"- `{r['row']}` ({r['kind']}): " + ", ".join(f"`{f}`" for f in r["files"]) + f", fingerprint `{r['fingerprint']}`" for r in context.rows]
+        lines += [
+            f"- `{r['row']}` ({r['kind']}): "
+            + ", ".join(f"`{f}`" for f in r["files"])
+            + f", fingerprint `{r['fingerprint']}`"
+            for r in context.rows
+        ]
         lines += [""]
-    lines += ["Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
-              "One row per trajectory, with its condition's split and collision flag: `trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.", ""]
+    lines += [
+        "Figures: `figures/` (metric maps over speed x angle, example trajectories, reconstruction vs utility). "
+        "One row per trajectory, with its condition's split and collision flag: "
+        "`trajectories.csv`. Tables as CSV, Markdown and LaTeX: `tables/`.",
+        "",
+    ]
     (report / "summary.md").write_text("\n".join(lines))

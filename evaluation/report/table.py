@@ -42,8 +42,15 @@ class Table:
         head = " & ".join(esc(c) for c in self.columns) + r" \\"
         body = "\n".join(" & ".join(esc(self._fmt(v)) for v in r) + r" \\" for r in self.rows)
         return (
-            "\\begin{table}[!ht]\n\\centering\\small\n\\begin{tabular}{" + "l" * len(self.columns) + "}\n\\toprule\n"
-            + head + "\n\\midrule\n" + body + "\n\\bottomrule\n\\end{tabular}\n\\caption{" + esc(self.title) + "}\n\\end{table}\n"
+            "\\begin{table}[!ht]\n\\centering\\small\n\\begin{tabular}{"
+            + "l" * len(self.columns)
+            + "}\n\\toprule\n"
+            + head
+            + "\n\\midrule\n"
+            + body
+            + "\n\\bottomrule\n\\end{tabular}\n\\caption{"
+            + esc(self.title)
+            + "}\n\\end{table}\n"
         )
 
     def write(self, folder: Path, stem: str) -> None:

@@ -57,8 +57,14 @@ def metric_table(agg: Aggregate, metric: str) -> Table:
     """Per bin and planner: mean ± std over collision-free trajectories (with their count when a
     row can collide) and the % change against ``current`` on the same starts."""
     planners = agg.planners
-    cols = ["speed", "angle", "conditions"] + [f"{p} mean ± std" for p in planners] + [f"{p} % vs current" for p in planners if p != "current"]
-    t = Table(f"{METRIC_LABELS[metric]} per bin (ground-truth field; colliding trajectories left out, count shown)", cols)
+    cols = (
+        ["speed", "angle", "conditions"]
+        + [f"{p} mean ± std" for p in planners]
+        + [f"{p} % vs current" for p in planners if p != "current"]
+    )
+    t = Table(
+        f"{METRIC_LABELS[metric]} per bin (ground-truth field; colliding trajectories left out, count shown)", cols
+    )
     for si, ai, m in agg.cells():
         row = [agg.bins.speed_label(si), agg.bins.angle_label(ai), int(m.sum())]
         cur = agg.values("current", metric, m)
@@ -86,7 +92,12 @@ def benefit_table(agg: Aggregate, metrics: Sequence[str] = BENEFIT_METRICS) -> T
     own tables, never ratios."""
     surr = agg.surrogates()
     cols = ["speed", "angle"] + [f"{s} {m}" for s in surr for m in metrics]
-    t = Table("Benefit recovered, (M_current - M_surrogate) / (M_current - M_cfd), % (n/a: CFD no better than current, or its benefit within start-sampling noise or the current tie-break spread)", cols)
+    t = Table(
+        "Benefit recovered, (M_current - M_surrogate) / (M_current - M_cfd), % (n/a: CFD "
+        "no better than current, or its benefit within start-sampling noise or the "
+        "current tie-break spread)",
+        cols,
+    )
     for si, ai, m in agg.cells():
         row = [agg.bins.speed_label(si), agg.bins.angle_label(ai)]
         for s in surr:
@@ -100,8 +111,12 @@ def benefit_table(agg: Aggregate, metrics: Sequence[str] = BENEFIT_METRICS) -> T
 def headline_table(agg: Aggregate) -> Table:
     """cfd vs current per angle bin over all speeds: the four-way headline."""
     planners = [p for p in agg.planners if p != "current"]
-    cols = ["angle"] + [f"{p} {lab}" for p in planners for lab in ("energy %", "high-velocity %", "length %", "turbulent %")]
-    t = Table("Change against current per angle bin, all speed bins, collision-free trajectories on the same starts (%)", cols)
+    cols = ["angle"] + [
+        f"{p} {lab}" for p in planners for lab in ("energy %", "high-velocity %", "length %", "turbulent %")
+    ]
+    t = Table(
+        "Change against current per angle bin, all speed bins, collision-free trajectories on the same starts (%)", cols
+    )
     for ai in range(agg.bins.shape[1]):
         m = agg.bin_mask(None, ai)
         if not m.any():
@@ -127,7 +142,12 @@ def split_benefit_table(aggs: dict[str, Aggregate]) -> Table:
     for lab in labels:
         cols += [f"{lab}: conditions", f"{lab}: cfd energy saving %"]
         cols += [f"{lab}: {s} {k}" for s in surr for k in ("energy benefit %", "high-velocity benefit %")]
-    t = Table("Benefit recovered per angle bin, all speeds: " + " vs ".join(labels) + " conditions (%; n/a: undefined, see the noise rule)", cols)
+    t = Table(
+        "Benefit recovered per angle bin, all speeds: "
+        + " vs ".join(labels)
+        + " conditions (%; n/a: undefined, see the noise rule)",
+        cols,
+    )
     # the last row pools every angle bin: held-out ranges that fill other bins than the
     # in-distribution conditions (an extrapolation study) still compare on one number
     for ai in [*range(first.bins.shape[1]), None]:
@@ -149,26 +169,63 @@ def split_benefit_table(aggs: dict[str, Aggregate]) -> Table:
 
 def tie_break_table(agg: Aggregate) -> Table | None:
     """``current``'s true energy under random tie-breaks per bin: the noise floor of benefit."""
-    t = Table("Tie-break spread of current: true energy (J) of the geometric tie-break and of random ones (min / mean / max of the bin mean), and the CFD benefit beside it", ["speed", "angle", "tie-breaks", "geometric", "random min", "random mean", "random max", "spread % of current", "cfd benefit %"])
+    t = Table(
+        "Tie-break spread of current: true energy (J) of the geometric tie-break and of "
+        "random ones (min / mean / max of the bin mean), and the CFD benefit beside it",
+        [
+            "speed",
+            "angle",
+            "tie-breaks",
+            "geometric",
+            "random min",
+            "random mean",
+            "random max",
+            "spread % of current",
+            "cfd benefit %",
+        ],
+    )
     for si, ai, m in agg.cells():
         tb = tie_break_means(agg, "energy_j", m)
         if tb.size == 0:
             return None
         cur = agg.values("current", "energy_j", m).mean()
-        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), int(tb.size), float(cur), float(tb.min()), float(tb.mean()), float(tb.max()), 100 * float(np.ptp(tb)) / cur, -cfd_change(agg, "energy_j", m)])
+        t.rows.append(
+            [
+                agg.bins.speed_label(si),
+                agg.bins.angle_label(ai),
+                int(tb.size),
+                float(cur),
+                float(tb.min()),
+                float(tb.mean()),
+                float(tb.max()),
+                100 * float(np.ptp(tb)) / cur,
+                -cfd_change(agg, "energy_j", m),
+            ]
+        )
     return t
 
 
 def optimality_gap_table(agg: Aggregate) -> Table | None:
     if PAPER_ASTAR not in agg.planners:
         return None
-    t = Table("Paper mean-drag A* against the exact planner on the cfd field (planned cost)", ["speed", "angle", "suboptimal / trajectories", "mean gap %", "max gap %"])
+    t = Table(
+        "Paper mean-drag A* against the exact planner on the cfd field (planned cost)",
+        ["speed", "angle", "suboptimal / trajectories", "mean gap %", "max gap %"],
+    )
     for si, ai, m in agg.cells():
         conds = [c for c, k in zip(agg.conditions, m) if k]
         ex = np.array([agg.by["cfd"][c].planned_cost_j for c in conds]).ravel()
         pa = np.array([agg.by[PAPER_ASTAR][c].planned_cost_j for c in conds]).ravel()
         gap = 100 * (pa / ex - 1)
-        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai), f"{int((gap > 1e-7).sum())} / {len(gap)}", float(gap.mean()), float(gap.max())])
+        t.rows.append(
+            [
+                agg.bins.speed_label(si),
+                agg.bins.angle_label(ai),
+                f"{int((gap > 1e-7).sum())} / {len(gap)}",
+                float(gap.mean()),
+                float(gap.max()),
+            ]
+        )
     return t
 
 
@@ -178,8 +235,17 @@ def collision_table(agg: Aggregate) -> Table | None:
     names = [p for p in agg.planners if agg.can_collide(p)]
     if not names:
         return None
-    t = Table("Collisions (trajectory enters a hull voxel or leaves the domain), path approximators", ["speed", "angle"] + [f"{n} colliding / trajectories" for n in names] + [f"{n} collision rate %" for n in names])
+    t = Table(
+        "Collisions (trajectory enters a hull voxel or leaves the domain), path approximators",
+        ["speed", "angle"]
+        + [f"{n} colliding / trajectories" for n in names]
+        + [f"{n} collision rate %" for n in names],
+    )
     for si, ai, m in agg.cells():
         bad = {n: ~agg.valid(n, m) for n in names}
-        t.rows.append([agg.bins.speed_label(si), agg.bins.angle_label(ai)] + [f"{int(bad[n].sum())} / {bad[n].size}" for n in names] + [100 * float(bad[n].mean()) for n in names])
+        t.rows.append(
+            [agg.bins.speed_label(si), agg.bins.angle_label(ai)]
+            + [f"{int(bad[n].sum())} / {bad[n].size}" for n in names]
+            + [100 * float(bad[n].mean()) for n in names]
+        )
     return t

@@ -13,7 +13,9 @@ from surrogates.hardware import hardware_name
 from evaluation.report.table import Table
 
 
-def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 2, sync: Callable[[], None] | None = None) -> tuple[float, float]:
+def median_time(
+    fn: Callable[[], object], repeats: int = 5, warmup: int = 2, sync: Callable[[], None] | None = None
+) -> tuple[float, float]:
     """(median, min) seconds of ``fn`` after ``warmup`` untimed calls."""
     for _ in range(warmup):
         fn()
@@ -29,7 +31,18 @@ def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 2, syn
     return float(np.median(ts)), float(np.min(ts))
 
 
-def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, starts, voxel_m: float, speed: float, angle: float, repeats: int = 5, device: str = "cpu") -> Table:
+def timing_table(
+    pipelines: dict,
+    truth: np.ndarray,
+    solid: np.ndarray,
+    goal,
+    starts,
+    voxel_m: float,
+    speed: float,
+    angle: float,
+    repeats: int = 5,
+    device: str = "cpu",
+) -> Table:
     """pipelines: {name: SurrogatePipeline}. Rows: slice model, each 3D generator, full pipeline,
     exact planner search (36 starts, cfd field), and the paper's A* per start."""
     import torch
@@ -38,7 +51,10 @@ def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, st
 
     sync = (lambda: torch.cuda.synchronize()) if device.startswith("cuda") else None
     R = truth.shape[0]
-    t = Table(f"Timing, median of {repeats} after warm-up, on {hardware_name(device)}; planning grid {R}^3", ["component", "path", "grid", "median (s)", "min (s)"])
+    t = Table(
+        f"Timing, median of {repeats} after warm-up, on {hardware_name(device)}; planning grid {R}^3",
+        ["component", "path", "grid", "median (s)", "min (s)"],
+    )
     for name, pipe in pipelines.items():
         s = torch.tensor([float(speed)], device=pipe.device)
         a = torch.tensor([float(angle)], device=pipe.device)
@@ -53,12 +69,30 @@ def timing_table(pipelines: dict, truth: np.ndarray, solid: np.ndarray, goal, st
             g = pipe.resolution
             t.rows.append(["3D generator", name, f"{g}^3 (native)", med, mn])
         med, mn = median_time(lambda: pipe.predict(speed, angle, R), repeats, sync=sync)
-        t.rows.append(["full pipeline (field only)", name, f"{g}^3" + (f", resized to {R}^3" if g != R else ""), med, mn])
+        t.rows.append(
+            ["full pipeline (field only)", name, f"{g}^3" + (f", resized to {R}^3" if g != R else ""), med, mn]
+        )
     res = []
     med, mn = median_time(lambda: res.append(plan(truth, solid, goal, starts, voxel_m)), repeats)
-    t.rows.append([f"exact search with geometric tie-break, {len(starts)} starts ({res[-1].queue} queue)", "cfd field", f"{R}^3", med, mn])
+    t.rows.append(
+        [
+            f"exact search with geometric tie-break, {len(starts)} starts ({res[-1].queue} queue)",
+            "cfd field",
+            f"{R}^3",
+            med,
+            mn,
+        ]
+    )
     pm = plan(truth, solid, goal, starts[:4], voxel_m, method="astar", heuristic="paper_mean")
-    t.rows.append(["paper mean-drag A*, per start", "cfd field", f"{R}^3", float(np.median(pm.per_start_seconds)), float(pm.per_start_seconds.min())])
+    t.rows.append(
+        [
+            "paper mean-drag A*, per start",
+            "cfd field",
+            f"{R}^3",
+            float(np.median(pm.per_start_seconds)),
+            float(pm.per_start_seconds.min()),
+        ]
+    )
     return t
 
 

@@ -70,10 +70,16 @@ def trust_table(held_out: Aggregate, trust: dict[str, Trust], level: float = 0.9
     cols = [(held_out.bins.angle_label(ai), held_out.abin == ai) for ai in range(held_out.bins.shape[1])]
     cols = [(lab, m) for lab, m in cols if m.any()] + [("all angles", np.ones(len(held_out.conditions), bool))]
     t = Table(
-        f"Trust: held-out conditions where the calibrated {100 * level:g} % upper bound of the route energy (mean over starts) lies below current's; right = the routes' true mean energy is below current's too",
-        ["row"] + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols] + ["precision when trusted %", "conditions beating current %"],
+        f"Trust: held-out conditions where the calibrated {100 * level:g} % upper bound "
+        "of the route energy (mean over starts) lies below current's; right = the "
+        "routes' true mean energy is below current's too",
+        ["row"]
+        + [f"{lab} ({int(m.sum())} cond.)" for lab, m in cols]
+        + ["precision when trusted %", "conditions beating current %"],
     )
     for p, tr in trust.items():
-        prec = 100 * float((tr.trusted & tr.beats_current).sum() / tr.trusted.sum()) if tr.trusted.any() else float("nan")
+        prec = (
+            100 * float((tr.trusted & tr.beats_current).sum() / tr.trusted.sum()) if tr.trusted.any() else float("nan")
+        )
         t.rows.append([p] + [tr.summary(m) for _, m in cols] + [prec, 100 * float(tr.beats_current.mean())])
     return t

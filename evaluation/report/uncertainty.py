@@ -51,13 +51,41 @@ def uncertainty_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: int 
     if not found:
         return None
     t = Table(
-        f"Ensemble spread against regret on {label} conditions: spread = width of the members' 90 % range of the chosen path's energy (% of their mean); regret = true energy above cfd's from the same start (%); Spearman with a 95 % interval over conditions ({n_boot} resamples); coverage = true energy inside the members' 90 % range",
-        ["row", "members", "trajectories", "Spearman, trajectories", "Spearman, conditions", "95 % interval (conditions)", "Spearman, conditions (standard deviation)", "95 % interval (standard deviation)", "coverage %", "mean spread %", "mean regret %"],
+        f"Ensemble spread against regret on {label} conditions: spread = width of the "
+        "members' 90 % range of the chosen path's energy (% of their mean); regret = "
+        "true energy above cfd's from the same start (%); Spearman with a 95 % interval "
+        f"over conditions ({n_boot} resamples); coverage = true energy inside the "
+        "members' 90 % range",
+        [
+            "row",
+            "members",
+            "trajectories",
+            "Spearman, trajectories",
+            "Spearman, conditions",
+            "95 % interval (conditions)",
+            "Spearman, conditions (standard deviation)",
+            "95 % interval (standard deviation)",
+            "coverage %",
+            "mean spread %",
+            "mean regret %",
+        ],
     )
     for p, d in found.items():
         cr = d["regret"].mean(1)
         by_spread = [_condition_rank_correlation(d[k].mean(1), cr, n_boot, seed) for k in ("spread", "scale")]
-        t.rows.append([p, int(d["members"][0]), int(d["spread"].size), rank_correlation(d["spread"].ravel(), d["regret"].ravel()), *by_spread[0], *by_spread[1], 100 * float(d["covered"].mean()), float(d["spread"].mean()), float(d["regret"].mean())])
+        t.rows.append(
+            [
+                p,
+                int(d["members"][0]),
+                int(d["spread"].size),
+                rank_correlation(d["spread"].ravel(), d["regret"].ravel()),
+                *by_spread[0],
+                *by_spread[1],
+                100 * float(d["covered"].mean()),
+                float(d["spread"].mean()),
+                float(d["regret"].mean()),
+            ]
+        )
     return t
 
 
@@ -69,7 +97,10 @@ def uncertainty_bin_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: 
         return None
     nb = agg.bins.shape[1]
     t = Table(
-        f"Ensemble spread against regret per angle bin on {label} conditions: Spearman over the bin's conditions of the members' 90 % range (and of their standard deviation) against the regret, each with a 95 % interval over those conditions ({n_boot} resamples)",
+        f"Ensemble spread against regret per angle bin on {label} conditions: Spearman "
+        "over the bin's conditions of the members' 90 % range (and of their standard "
+        "deviation) against the regret, each with a 95 % interval over those conditions "
+        f"({n_boot} resamples)",
         ["row", "spread", *(f"{agg.bins.angle_label(ai)} ({int((agg.abin == ai).sum())} cond.)" for ai in range(nb))],
     )
     for p, d in found.items():
@@ -78,7 +109,11 @@ def uncertainty_bin_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: 
             cells = []
             for ai in range(nb):
                 m = agg.abin == ai
-                rho, iv = _condition_rank_correlation(d[key].mean(1)[m], cr[m], n_boot, seed) if m.sum() >= 3 else (np.nan, "")
+                rho, iv = (
+                    _condition_rank_correlation(d[key].mean(1)[m], cr[m], n_boot, seed)
+                    if m.sum() >= 3
+                    else (np.nan, "")
+                )
                 cells.append(f"{rho:+.2f} {iv}" if np.isfinite(rho) else "n/a")
             t.rows.append([p, what, *cells])
     return t
@@ -87,11 +122,17 @@ def uncertainty_bin_table(agg: Aggregate, label: str, n_boot: int = 1000, seed: 
 def _condition_rank_correlation(x: np.ndarray, y: np.ndarray, n_boot: int, seed: int) -> tuple[float, str]:
     """Spearman of condition means with its 95 % bootstrap interval over conditions (text)."""
     rho = rank_correlation(x, y)
-    lo, hi = bootstrap_interval(lambda idx: rank_correlation(x[idx], y[idx]), len(x), n_boot, seed=seed) if np.isfinite(rho) else (np.nan, np.nan)
+    lo, hi = (
+        bootstrap_interval(lambda idx: rank_correlation(x[idx], y[idx]), len(x), n_boot, seed=seed)
+        if np.isfinite(rho)
+        else (np.nan, np.nan)
+    )
     return rho, interval_text(lo, hi)
 
 
-def member_energies(agg: Aggregate, planner: str, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+def member_energies(
+    agg: Aggregate, planner: str, mask: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """(members (n, M, K) J, true energy (n, K) J) of an ensemble row over the aggregate's
     conditions (those of ``mask``), or None when the row has no member energies."""
     if planner not in agg.by:
@@ -102,7 +143,9 @@ def member_energies(agg: Aggregate, planner: str, mask: np.ndarray | None = None
     return np.array([r.member_energy_j for r in recs], float), np.array([r.energy_j for r in recs], float)
 
 
-def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level: float = 0.9, n_boot: int = 1000, seed: int = 0) -> Table | None:
+def calibrated_coverage_table(
+    calibration: Aggregate, held_out: Aggregate, level: float = 0.9, n_boot: int = 1000, seed: int = 0
+) -> Table | None:
     """Split-conformal intervals (:mod:`evaluation.report.conformal`) fitted on ``calibration``
     (the validation conditions) and their coverage on ``held_out``, per angle bin with a 95 %
     interval over conditions, and in the bottom and top quarter of the spread. None when no
@@ -130,19 +173,44 @@ def calibrated_coverage_table(calibration: Aggregate, held_out: Aggregate, level
             for ai in range(nb):
                 m = held_out.abin == ai
                 hit_b[m] = covered(qs[ai], hc[m], hs[m], held[1][m])
-            rows.append(_coverage_row(f"{p} (q per angle bin)", " / ".join(f"{q.quantile:.3g}" for q in qs), sum(q.n_calibration for q in qs), hit_b, hs, held_out, n_boot, seed))
+            rows.append(
+                _coverage_row(
+                    f"{p} (q per angle bin)",
+                    " / ".join(f"{q.quantile:.3g}" for q in qs),
+                    sum(q.n_calibration for q in qs),
+                    hit_b,
+                    hs,
+                    held_out,
+                    n_boot,
+                    seed,
+                )
+            )
     if not rows:
         return None
     bins = [held_out.bins.angle_label(ai) for ai in range(held_out.bins.shape[1])]
     t = Table(
-        f"Calibrated {100 * level:g} % intervals of the chosen route's true energy (split conformal: members' mean +- q x their standard deviation, q fitted on the validation conditions' trajectories), coverage on the held-out conditions with 95 % intervals over conditions ({n_boot} resamples), and in the bottom / top quarter of the spread",
-        ["row", "q (per angle bin: one per bin)", "calibration trajectories", *bins, "all angles", "coverage %, lowest-spread quarter", "coverage %, highest-spread quarter"],
+        f"Calibrated {100 * level:g} % intervals of the chosen route's true energy (split "
+        "conformal: members' mean +- q x their standard deviation, q fitted on the "
+        "validation conditions' trajectories), coverage on the held-out conditions with "
+        f"95 % intervals over conditions ({n_boot} resamples), and in the bottom / top "
+        "quarter of the spread",
+        [
+            "row",
+            "q (per angle bin: one per bin)",
+            "calibration trajectories",
+            *bins,
+            "all angles",
+            "coverage %, lowest-spread quarter",
+            "coverage %, highest-spread quarter",
+        ],
     )
     t.rows = rows
     return t
 
 
-def _coverage_row(name: str, q_text: str, n_cal: int, hit: np.ndarray, spread: np.ndarray, held_out: Aggregate, n_boot: int, seed: int) -> list:
+def _coverage_row(
+    name: str, q_text: str, n_cal: int, hit: np.ndarray, spread: np.ndarray, held_out: Aggregate, n_boot: int, seed: int
+) -> list:
     """One row of the calibrated-coverage table: held-out coverage per angle bin and overall with
     95 % intervals over conditions, then in the bottom / top quarter of the spread."""
     from evaluation.report.conformal import spread_quartile_coverage
@@ -159,4 +227,12 @@ def _coverage_row(name: str, q_text: str, n_cal: int, hit: np.ndarray, spread: n
     per = hit.mean(1)
     lo, hi = bootstrap_interval(lambda idx: float(per[idx].mean()), len(per), n_boot, seed=seed)
     bottom, top = spread_quartile_coverage(hit, spread)
-    return [name, q_text, n_cal, *cells, f"{100 * per.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)}", bottom, top]
+    return [
+        name,
+        q_text,
+        n_cal,
+        *cells,
+        f"{100 * per.mean():.1f} % {interval_text(100 * lo, 100 * hi, 1)}",
+        bottom,
+        top,
+    ]

@@ -21,13 +21,20 @@ from typing import Sequence
 
 import numpy as np
 
-from planning import FieldThresholds, condition_starts, path_metrics, plan, rasterize_waypoints, voxel_to_metres, waypoint_path_metrics
+from planning import (
+    FieldThresholds,
+    condition_starts,
+    path_metrics,
+    plan,
+    rasterize_waypoints,
+    voxel_to_metres,
+    waypoint_path_metrics,
+)
 
 from evaluation.score.cache import cache_path, check_cfd_optimal, read_entry, write_entry
 from evaluation.score.records import Record, encode_paths
 from evaluation.score.workers import retain_freed_memory, start_worker
 from evaluation.score.sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
-
 
 
 @dataclass(frozen=True)
@@ -88,7 +95,9 @@ def _fid_features(settings):
         from surrogates.checkpoints import load_module
         from surrogates.fid_encoder import FIDFeatures
 
-        st["fid"] = FIDFeatures(load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder.to(settings.device))
+        st["fid"] = FIDFeatures(
+            load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder.to(settings.device)
+        )
     return st["fid"]
 
 
@@ -118,7 +127,14 @@ def metrics_columns(ms) -> dict:
     }
 
 
-def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str, index: int, reconstruction: bool, only: Sequence[str] | None = None) -> list[str]:
+def run_condition(
+    settings: BenchmarkSettings,
+    sources: Sequence,
+    cache_dir: str,
+    index: int,
+    reconstruction: bool,
+    only: Sequence[str] | None = None,
+) -> list[str]:
     """Compute every row of condition ``index`` (those named in ``only``, when given) missing
     from the cache; returns their names."""
     st = _state(settings)
@@ -144,7 +160,15 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
     head = {"index": index, "speed": speed, "angle": angle, "starts": starts.tolist()}
     for src, path, rec in todo:
         if src.kind == TRAJECTORY:
-            rec = Record.from_entry({"planner": src.name, "kind": src.kind, **head, **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds)}, str(path))
+            rec = Record.from_entry(
+                {
+                    "planner": src.name,
+                    "kind": src.kind,
+                    **head,
+                    **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds),
+                },
+                str(path),
+            )
             write_entry(path, rec.to_entry())
             continue
         field, field_s = src.predict(speed, angle, ds.resolution, truth, solid)
@@ -167,7 +191,9 @@ def run_condition(settings: BenchmarkSettings, sources: Sequence, cache_dir: str
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
-            out.update(_reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0]))
+            out.update(
+                _reconstruction(settings, field / speed, truth / speed, solid, angle, ds.resolution, ds.domain_m[0])
+            )
         write_entry(path, Record.from_entry(out, str(path)).to_entry())
     return [src.name for src, _, _ in todo]
 
@@ -190,13 +216,33 @@ def _condition(st: dict, settings: BenchmarkSettings, index: int, speed: float, 
 def _trajectory_columns(src, ds, speed, angle, starts, truth, thresholds) -> dict:
     """A path approximator's trajectories, rasterised into 26-connected voxel paths and scored
     like the planners' paths; one that enters a hull voxel or leaves the domain collides."""
-    ways, per = src.trajectories(speed, angle, voxel_to_metres(starts, ds.origin_m, ds.voxel_m), voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m))
-    ms = [waypoint_path_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, speed, s, ds.goal_index, thresholds=thresholds) for w, s in zip(ways, starts)]
+    ways, per = src.trajectories(
+        speed,
+        angle,
+        voxel_to_metres(starts, ds.origin_m, ds.voxel_m),
+        voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m),
+    )
+    ms = [
+        waypoint_path_metrics(
+            w, truth, ds.solid, ds.origin_m, ds.voxel_m, speed, s, ds.goal_index, thresholds=thresholds
+        )
+        for w, s in zip(ways, starts)
+    ]
     cols = metrics_columns(ms)
     # kept as scored: nodes outside the domain clipped onto its faces (as path_metrics scores them)
-    raster = [rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, s, ds.goal_index) for w, s in zip(ways, starts)]
+    raster = [
+        rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, s, ds.goal_index) for w, s in zip(ways, starts)
+    ]
     kept = [np.clip(r.path, 0, np.asarray(ds.solid.shape) - 1) for r in raster]
-    return {"planned_cost_j": [float("nan")] * len(raster), "search_seconds": per * len(raster), "field_seconds": 0.0, "queue": "none", "seconds_per_trajectory": per, **cols, "paths": encode_paths(kept, ds.solid.shape)}
+    return {
+        "planned_cost_j": [float("nan")] * len(raster),
+        "search_seconds": per * len(raster),
+        "field_seconds": 0.0,
+        "queue": "none",
+        "seconds_per_trajectory": per,
+        **cols,
+        "paths": encode_paths(kept, ds.solid.shape),
+    }
 
 
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:
@@ -262,7 +308,9 @@ def run_benchmark(
     else:
         import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=start_worker, initargs=(os.getpid(),)) as ex:
+        with ProcessPoolExecutor(
+            max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=start_worker, initargs=(os.getpid(),)
+        ) as ex:
             futs = [ex.submit(run_condition, settings, list(sources), str(cache_dir), i, r, g) for i, r, g in jobs]
             for f in futs:
                 computed += len(f.result())
@@ -282,7 +330,14 @@ def _needed(group: list[str], comparison: bool) -> list[str]:
     return [n for n in group if n not in COMPARISON_SKIPS] if comparison else group
 
 
-def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str | Path, indices: Sequence[int], reconstruction_indices: Sequence[int] = (), comparison_indices: Sequence[int] = ()) -> list[Record]:
+def load_records(
+    settings: BenchmarkSettings,
+    sources: Sequence,
+    cache_dir: str | Path,
+    indices: Sequence[int],
+    reconstruction_indices: Sequence[int] = (),
+    comparison_indices: Sequence[int] = (),
+) -> list[Record]:
     """Every cached record for ``indices`` (without :data:`COMPARISON_SKIPS` on
     ``comparison_indices``); raises if one is missing (run the benchmark first)."""
     from surrogates.data import load_dataset
@@ -299,10 +354,14 @@ def load_records(settings: BenchmarkSettings, sources: Sequence, cache_dir: str 
             rec = i in recon and field_source
             p = cache_path(Path(cache_dir), settings, i, float(ds.speed[i]), float(ds.angle[i]), name, fp, rec)
             if not p.exists():
-                raise FileNotFoundError(f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it")
+                raise FileNotFoundError(
+                    f"{p}: result of planner '{name}' for condition {i} missing; run the benchmark for it"
+                )
             entry, why = read_entry(p, settings.n_starts)
             if entry is None:
-                raise ValueError(f"{p}: cache entry of row '{name}', condition {i}: {why}; run the evaluation again to recompute it")
+                raise ValueError(
+                    f"{p}: cache entry of row '{name}', condition {i}: {why}; run the evaluation again to recompute it"
+                )
             out.append(Record.from_entry(entry, str(p)))
     ds.close()
     check_cfd_optimal(out)

@@ -18,7 +18,10 @@ from surrogates.data.dataset import dataset_fingerprint
 
 from evaluation.score.sources import file_fingerprint
 
-SCORING_VERSION = 4  # 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept; 4: waypoint rasters without staircase corners
+# 2: geometric tie-break, rasterised waypoint rows, collisions; 3: paths and kind kept;
+# 4: waypoint rasters without staircase corners
+SCORING_VERSION = 4
+
 
 def _encoder_fingerprint(path: str | None) -> str | None:
     """The FID encoder enters the cache key by content: a retrained encoder is new features."""
@@ -34,7 +37,16 @@ def _content_fingerprint(path: str, mtime_ns: int, size: int) -> str:
     return file_fingerprint(path)
 
 
-def cache_path(cache_dir: Path, settings, index: int, speed: float, angle: float, planner: str, fingerprint: str, reconstruction: bool) -> Path:
+def cache_path(
+    cache_dir: Path,
+    settings,
+    index: int,
+    speed: float,
+    angle: float,
+    planner: str,
+    fingerprint: str,
+    reconstruction: bool,
+) -> Path:
     key = {
         "dataset": dataset_fingerprint(settings.dataset),
         "index": index,
@@ -109,5 +121,6 @@ def check_cfd_optimal(records, rel: float = 1e-9) -> None:
             k = int(bad[0])
             raise ValueError(
                 f"row '{r.planner}', condition {r.index} (U={r.speed:g} m/s, {r.angle:g} deg), start {k}: "
-                f"energy {e[k]:.6g} J below cfd's {base[k]:.6g} J, which is the exact optimum; the report is not written"
+                f"energy {e[k]:.6g} J below cfd's {base[k]:.6g} J, which is the exact optimum; "
+                "the report is not written"
             )

@@ -36,7 +36,12 @@ class Provenance:
         from surrogates.checkpoints import checkpoint_conditions
 
         rec = checkpoint_conditions(path)
-        return cls(str(path), str(rec["source"]), frozenset(_key(*p) for p in rec["train"]), frozenset(_key(*p) for p in rec["val"]))
+        return cls(
+            str(path),
+            str(rec["source"]),
+            frozenset(_key(*p) for p in rec["train"]),
+            frozenset(_key(*p) for p in rec["val"]),
+        )
 
     def split(self, source: str, speed: float, angle: float) -> str:
         if source != self.source:
@@ -54,7 +59,10 @@ def mixed_sources(provenances: dict[str, Sequence[Provenance]]) -> list[str]:
         sources = {p.source: p.path for p in ps}
         if len(sources) > 1:
             shown = "; ".join(f"{Path(path).name} on {src}" for src, path in sources.items())
-            out.append(f"row {name!r} combines checkpoints trained on different data ({shown}): pass a slice_ckpt trained on the same source")
+            out.append(
+                f"row {name!r} combines checkpoints trained on different data ({shown}): pass a "
+                "slice_ckpt trained on the same source"
+            )
     return out
 
 
@@ -69,7 +77,9 @@ def combined_split(provenances: Iterable[Provenance], source: str, speed: float,
     return "unseen" if labels else "test"
 
 
-def condition_splits(provenances: Sequence[Provenance], source: str, speed: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def condition_splits(
+    provenances: Sequence[Provenance], source: str, speed: np.ndarray, angle: np.ndarray
+) -> np.ndarray:
     """(N,) split label of every condition of a dataset for ``provenances`` together."""
     return np.array([combined_split(provenances, source, s, a) for s, a in zip(speed, angle)], dtype=object)
 

@@ -57,7 +57,10 @@ def combine_members(fields: np.ndarray, how: str, calibrated_q: float | None = N
     f = np.asarray(fields, np.float64)
     if how == "calibrated_upper":
         if calibrated_q is None or not np.isfinite(calibrated_q) or calibrated_q < 0:
-            raise ValueError(f"ensemble combine calibrated_upper: expected calibrated_q >= 0 (the ensemble's conformal quantile), got {calibrated_q!r}")
+            raise ValueError(
+                "ensemble combine calibrated_upper: expected calibrated_q >= 0 (the ensemble's "
+                f"conformal quantile), got {calibrated_q!r}"
+            )
         sq = f * f
         return np.sqrt(sq.mean(0) + float(calibrated_q) * sq.std(0, ddof=1)).astype(np.float32)
     if how == "expected_energy":
@@ -111,30 +114,58 @@ class EnsembleSource(Source):
 
     def __post_init__(self):
         if self.combine not in COMBINES:
-            raise ValueError(f"ensemble.{self.group or self.name}.combine: expected some of {list(COMBINES)}, got {self.combine!r}")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}.combine: expected some of {list(COMBINES)}, got {self.combine!r}"
+            )
         if isinstance(self.latents, bool) or not isinstance(self.latents, int) or not 1 <= self.latents <= MAX_LATENTS:
-            raise ValueError(f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole number in 1..{MAX_LATENTS} (1: the zero latent)")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}.latents={self.latents!r}: expected a whole "
+                f"number in 1..{MAX_LATENTS} (1: the zero latent)"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**31:
-            raise ValueError(f"ensemble.{self.group or self.name}.seed={self.seed!r}: expected a whole number in 0..{2**31 - 1}")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}.seed={self.seed!r}: expected a whole number in 0..{2**31 - 1}"
+            )
         for p in (self.slice_ckpt, *self.volume_ckpts, *self.variance_heads):
             if not Path(p).is_file():
                 raise FileNotFoundError(f"{p}: checkpoint not found (ensemble '{self.group or self.name}')")
         if self.variance_heads and (len(self.variance_heads) != len(self.volume_ckpts) or self.latents != 1):
-            raise ValueError(f"ensemble.{self.group or self.name}.variance_head: expected one head per ckpt ({len(self.volume_ckpts)}), "
-                             f"got {len(self.variance_heads)}, and latents 1 (got {self.latents}): a head describes the zero-latent field")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}.variance_head: expected one head per ckpt "
+                f"({len(self.volume_ckpts)}), "
+                f"got {len(self.variance_heads)}, and latents 1 (got {self.latents}): a head "
+                "describes the zero-latent field"
+            )
         if self.combine == "calibrated_upper" and (self.calibrated_q is None or not float(self.calibrated_q) >= 0):
-            raise ValueError(f"ensemble.{self.group or self.name}.calibrated_q={self.calibrated_q!r}: combine calibrated_upper needs the ensemble's conformal quantile "
-                             "(q of table_calibrated_coverage, from a run with eval.compare_split=val), a number >= 0")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}.calibrated_q={self.calibrated_q!r}: combine "
+                "calibrated_upper needs the ensemble's conformal quantile "
+                "(q of table_calibrated_coverage, from a run with eval.compare_split=val), a number >= 0"
+            )
         if not self.fingerprint:
-            key = "|".join([file_fingerprint(self.slice_ckpt), *(file_fingerprint(p) for p in self.volume_ckpts),
-                            *(f"head={file_fingerprint(p)}" for p in self.variance_heads), f"latents={self.latents}", f"seed={self.seed}", self.inference.cache_suffix()])
+            key = "|".join(
+                [
+                    file_fingerprint(self.slice_ckpt),
+                    *(file_fingerprint(p) for p in self.volume_ckpts),
+                    *(f"head={file_fingerprint(p)}" for p in self.variance_heads),
+                    f"latents={self.latents}",
+                    f"seed={self.seed}",
+                    self.inference.cache_suffix(),
+                ]
+            )
             self.members_fingerprint = hashlib.sha1(key.encode()).hexdigest()[:12]
-            self.fingerprint = f"{self.members_fingerprint}-{self.combine}" + (f"{float(self.calibrated_q):g}" if self.combine == "calibrated_upper" else "")
+            self.fingerprint = f"{self.members_fingerprint}-{self.combine}" + (
+                f"{float(self.calibrated_q):g}" if self.combine == "calibrated_upper" else ""
+            )
         else:
             self.members_fingerprint = self.fingerprint.rsplit("-", 1)[0]
 
     def run_record(self) -> dict:
-        return {"slice_ckpt": str(Path(self.slice_ckpt).resolve()), **self.inference.as_record(), "settings_from": "config"}
+        return {
+            "slice_ckpt": str(Path(self.slice_ckpt).resolve()),
+            **self.inference.as_record(),
+            "settings_from": "config",
+        }
 
     def mirror_planes(self) -> tuple[str, ...]:
         return self.inference.symmetry
@@ -164,27 +195,45 @@ class EnsembleSource(Source):
             if self.variance_heads:
                 from surrogates.heteroscedastic import load_head
 
-                self._heads = [load_head(h, p, f"ensemble.{self.group or self.name}.variance_head") for h, p in zip(self.variance_heads, self.volume_ckpts)]
+                self._heads = [
+                    load_head(h, p, f"ensemble.{self.group or self.name}.variance_head")
+                    for h, p in zip(self.variance_heads, self.volume_ckpts)
+                ]
         need = self.n_members * int(resolution) ** 3 * 4
         if need > MEMBER_BYTES:
-            raise ValueError(f"ensemble.{self.group or self.name}: {self.n_members} members at {resolution}^3 need "
-                             f"{need / 1024**3:.1f} GiB, over the {MEMBER_BYTES / 1024**3:.0f} GiB budget; use fewer latents or members")
+            raise ValueError(
+                f"ensemble.{self.group or self.name}: {self.n_members} members at {resolution}^3 need "
+                f"{need / 1024**3:.1f} GiB, over the {MEMBER_BYTES / 1024**3:.0f} GiB budget; use "
+                "fewer latents or members"
+            )
         t0 = time.perf_counter()
         # a checkpoint's latent samples go through its generators in batches of LATENT_BATCH
         seeds = self._latent_seeds()
         if self._heads:
             from surrogates.heteroscedastic import member_sigma_points
 
-            fields = np.concatenate([member_sigma_points(pipe, head, speed, angle, resolution) for pipe, head in zip(self._pipes, self._heads)])
+            fields = np.concatenate(
+                [
+                    member_sigma_points(pipe, head, speed, angle, resolution)
+                    for pipe, head in zip(self._pipes, self._heads)
+                ]
+            )
         else:
-            fields = np.concatenate([pipe.predict_many(speed, angle, resolution, seeds[i : i + LATENT_BATCH])[0]
-                                     for pipe in self._pipes for i in range(0, len(seeds), LATENT_BATCH)])
+            fields = np.concatenate(
+                [
+                    pipe.predict_many(speed, angle, resolution, seeds[i : i + LATENT_BATCH])[0]
+                    for pipe in self._pipes
+                    for i in range(0, len(seeds), LATENT_BATCH)
+                ]
+            )
         out = (fields, time.perf_counter() - t0)
         _MEMBER_CACHE.clear()
         _MEMBER_CACHE[key] = out
         return out
 
-    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+    def predict(
+        self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         fields, secs = self.member_fields(speed, angle, resolution)
         t0 = time.perf_counter()
         return combine_members(fields, self.combine, self.calibrated_q), secs + time.perf_counter() - t0
@@ -192,7 +241,10 @@ class EnsembleSource(Source):
     def record_extras(self, paths, speed: float, angle: float, resolution: int, voxel_m: float) -> dict:
         """Each chosen path's energy on every member field: (M, K) J."""
         fields, _ = self.member_fields(speed, angle, resolution)
-        return {"member_energy_j": [[energy_cost(p, f, voxel_m) for p in paths] for f in fields], "n_members": int(len(fields))}
+        return {
+            "member_energy_j": [[energy_cost(p, f, voxel_m) for p in paths] for f in fields],
+            "n_members": int(len(fields)),
+        }
 
     def checkpoint_files(self) -> list[str]:
         return [self.slice_ckpt, *self.volume_ckpts]
@@ -210,12 +262,21 @@ def ensemble_sources(spec, slice_ckpt: str, inference: InferenceSettings = Infer
         where = f"ensemble.{name}"
         check_name(name, f"{where}: the ensemble's name")
         if not hasattr(e, "get") or e.get("ckpt") is None:
-            raise ValueError(f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)")
+            raise ValueError(
+                f"{where}: expected a mapping with ckpt: [paths or globs] (and optionally latents, seed, combine)"
+            )
         unknown = set(e.keys()) - {"ckpt", "latents", "seed", "combine", "calibrated_q", "variance_head"}
         if unknown:
-            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, combine, calibrated_q, variance_head")
+            raise ValueError(
+                f"{where}: unknown key(s) {sorted(unknown)}; expected ckpt, latents, seed, "
+                "combine, calibrated_q, variance_head"
+            )
         ckpts = expand_checkpoints(e.get("ckpt"), f"{where}.ckpt")
-        heads = tuple(expand_checkpoints(e.get("variance_head"), f"{where}.variance_head")) if e.get("variance_head") else ()
+        heads = (
+            tuple(expand_checkpoints(e.get("variance_head"), f"{where}.variance_head"))
+            if e.get("variance_head")
+            else ()
+        )
         q = e.get("calibrated_q")
         if q is not None:
             try:
@@ -226,5 +287,18 @@ def ensemble_sources(spec, slice_ckpt: str, inference: InferenceSettings = Infer
         combines = [combines] if isinstance(combines, str) else list(combines)
         latents, seed = (whole_number(e.get(k, d), f"{where}.{k}") for k, d in (("latents", 1), ("seed", 0)))
         for how in combines:
-            rows.append(EnsembleSource(f"{name}.{how}", slice_ckpt, tuple(ckpts), latents, seed, str(how), inference, group=str(name), calibrated_q=q, variance_heads=heads))
+            rows.append(
+                EnsembleSource(
+                    f"{name}.{how}",
+                    slice_ckpt,
+                    tuple(ckpts),
+                    latents,
+                    seed,
+                    str(how),
+                    inference,
+                    group=str(name),
+                    calibrated_q=q,
+                    variance_heads=heads,
+                )
+            )
     return rows

@@ -29,7 +29,7 @@ class InferenceSettings:
 
     def __post_init__(self) -> None:
         if str(self.precision) not in PRECISIONS:
-            raise ValueError(f"eval.precision={self.precision!r}: expected \"32\" or bf16-mixed")
+            raise ValueError(f'eval.precision={self.precision!r}: expected "32" or bf16-mixed')
         if not isinstance(self.impose_slices, bool):
             raise ValueError(f"eval.impose_slices={self.impose_slices!r}: expected true or false")
         object.__setattr__(self, "symmetry", symmetry_names(self.symmetry, "eval.symmetry"))
@@ -47,10 +47,13 @@ class InferenceSettings:
         """Appended to a row's checkpoint hash; the defaults add nothing, so CPU fp32 keys stay
         as they always were. A GPU's kernels, bf16, plain torch, imposed planes and mirrors each
         give other low bits or other fields."""
-        return ("" if self.device == "cpu" else f"-{self.device.replace(':', '')}-fp32") \
-            + ("" if self.precision == "32" else f"-{self.precision}") \
-            + ("" if self.kernels_on() else "-plain-torch") \
-            + ("-slices" if self.impose_slices else "") + "".join(f"-mirror{n}" for n in self.symmetry)
+        return (
+            ("" if self.device == "cpu" else f"-{self.device.replace(':', '')}-fp32")
+            + ("" if self.precision == "32" else f"-{self.precision}")
+            + ("" if self.kernels_on() else "-plain-torch")
+            + ("-slices" if self.impose_slices else "")
+            + "".join(f"-mirror{n}" for n in self.symmetry)
+        )
 
     def as_record(self) -> dict:
         """What the report's context and run.json say of the settings."""
@@ -61,5 +64,13 @@ class InferenceSettings:
         are the point of an evaluation, so it extrapolates (the split labels say where)."""
         from surrogates.pipeline import SurrogatePipeline
 
-        return SurrogatePipeline(slice_ckpt, volume_ckpt, self.device, allow_extrapolation=True, precision=self.precision,
-                                 role=role, impose_slices=self.impose_slices, symmetry=self.symmetry)
+        return SurrogatePipeline(
+            slice_ckpt,
+            volume_ckpt,
+            self.device,
+            allow_extrapolation=True,
+            precision=self.precision,
+            role=role,
+            impose_slices=self.impose_slices,
+            symmetry=self.symmetry,
+        )

@@ -16,12 +16,14 @@ from surrogates.run_settings import RunSettings
 from evaluation.score.inference import InferenceSettings
 
 # loops or arrays of that length: bounded, and said
-COUNT_LIMITS = {"n_starts": (1, 10_000, "start positions per condition"),
-                "tie_break_samples": (0, 100, "random tie-breaks of current; 0 drops the noise-floor table and rule"),
-                "n_jobs": (1, 256, "worker processes"),
-                "timing_repeats": (1, 1000, "repeats of the timing runs"),
-                "bootstrap": (0, 100_000, "bootstrap resamples"),
-                "seed": (0, 2**32 - 1, "the starts' random seed")}
+COUNT_LIMITS = {
+    "n_starts": (1, 10_000, "start positions per condition"),
+    "tie_break_samples": (0, 100, "random tie-breaks of current; 0 drops the noise-floor table and rule"),
+    "n_jobs": (1, 256, "worker processes"),
+    "timing_repeats": (1, 1000, "repeats of the timing runs"),
+    "bootstrap": (0, 100_000, "bootstrap resamples"),
+    "seed": (0, 2**32 - 1, "the starts' random seed"),
+}
 CONDITION_SETS = ("test", "train", "val", "all")
 
 
@@ -77,21 +79,30 @@ class EvalOptions:
             if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
                 raise ValueError(f"eval.{key}={x!r}: expected a positive number")
             v[key] = float(x)
-        for key, what in (("compare_train", "also score the comparison set"), ("paper_heuristic", "the paper's mean-drag A*"),
-                          ("progress", "progress bars"),
-                          ("impose_slices", "the volume's axis planes set to the slice model's (true) or its own (false); null: the checkpoint's inference.json"),
-                          ("cpu_kernels", "the CPU inference kernels (true) or plain torch (false)")):
+        for key, what in (
+            ("compare_train", "also score the comparison set"),
+            ("paper_heuristic", "the paper's mean-drag A*"),
+            ("progress", "progress bars"),
+            (
+                "impose_slices",
+                "the volume's axis planes set to the slice model's (true) or its own (false); "
+                "null: the checkpoint's inference.json",
+            ),
+            ("cpu_kernels", "the CPU inference kernels (true) or plain torch (false)"),
+        ):
             if not isinstance(v[key], bool) and not (key == "impose_slices" and v[key] is None):
                 raise ValueError(f"eval.{key}={v[key]!r}: expected true or false ({what})")
         if str(v["precision"]) not in ("32", "bf16-mixed"):
-            raise ValueError(f"eval.precision={v['precision']!r}: expected \"32\" or bf16-mixed")
+            raise ValueError(f'eval.precision={v["precision"]!r}: expected "32" or bf16-mixed')
         v["precision"] = str(v["precision"])
         if v["conditions"] not in CONDITION_SETS:
             raise ValueError(f"eval.conditions={v['conditions']!r}: expected one of {', '.join(CONDITION_SETS)}")
         if v["compare_split"] not in ("train", "val"):
             raise ValueError(f"eval.compare_split: expected train or val, got {v['compare_split']!r}")
         if v["compare_max"] is not None:
-            v["compare_max"] = _whole(v["compare_max"], "compare_max", 1, "comparison conditions at most, or null for all")
+            v["compare_max"] = _whole(
+                v["compare_max"], "compare_max", 1, "comparison conditions at most, or null for all"
+            )
         v["examples"] = _examples(v["examples"])
         for key in ("speed_edges", "angle_edges"):
             v[key] = None if v[key] is None else _edges(v[key], key)
@@ -157,7 +168,10 @@ def _examples(raw: Any) -> tuple[tuple[float, float], ...]:
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise ValueError(f"eval.examples: expected [speed m/s, angle deg] pairs of finite numbers, got {list(ex) if hasattr(ex, '__iter__') else ex!r}")
+            raise ValueError(
+                "eval.examples: expected [speed m/s, angle deg] pairs of finite numbers, got "
+                f"{list(ex) if hasattr(ex, '__iter__') else ex!r}"
+            )
         out.append(pair)
     return tuple(out)
 

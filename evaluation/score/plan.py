@@ -78,7 +78,8 @@ def plan_conditions(options: EvalOptions, dataset, provenances: dict, has_fields
         raise ValueError(
             f"eval.conditions={chosen}: none of the {len(sel)} selected conditions of {where} qualifies "
             f"(for the evaluated checkpoints together they are {describe(splits[sel])}); "
-            "pick other eval.speeds/eval.angles, checkpoints trained with a held-out split, or eval.conditions=all to score training conditions, labelled as such"
+            "pick other eval.speeds/eval.angles, checkpoints trained with a held-out split, "
+            "or eval.conditions=all to score training conditions, labelled as such"
         )
     compare = np.array([], int)
     if options.compare_train and chosen != options.compare_split and every:
@@ -89,9 +90,17 @@ def plan_conditions(options: EvalOptions, dataset, provenances: dict, has_fields
     recon_split = ("val",) if chosen == "val" else HELD_OUT
     recon = sel[np.isin(splits[sel], recon_split)] if has_fields else np.array([], int)
     scored = np.union1d(np.union1d(plan, recon), compare)
-    return ConditionPlan(plan=plan, compare=compare, reconstruction=recon, splits=splits, planner_splits=planner_splits,
-                         conditions=chosen, compare_split=options.compare_split, warnings=warnings,
-                         shard=parse_shard(options.shard, len(scored)))
+    return ConditionPlan(
+        plan=plan,
+        compare=compare,
+        reconstruction=recon,
+        splits=splits,
+        planner_splits=planner_splits,
+        conditions=chosen,
+        compare_split=options.compare_split,
+        warnings=warnings,
+        shard=parse_shard(options.shard, len(scored)),
+    )
 
 
 def other_source(provenances: dict, source: str, where: str) -> list[str]:
@@ -101,5 +110,8 @@ def other_source(provenances: dict, source: str, where: str) -> list[str]:
     for name, ps in provenances.items():
         theirs = sorted({p.source for p in ps})
         if theirs and source not in theirs:
-            out.append(f"row {name!r} was trained on {', '.join(theirs)}; {where} is {source}: every condition counts as held out for it")
+            out.append(
+                f"row {name!r} was trained on {', '.join(theirs)}; {where} is {source}: every "
+                "condition counts as held out for it"
+            )
     return out

@@ -2,12 +2,12 @@
 
 Pure functions on (R, R, R) arrays of v / U. MSE and PSNR come from torchmetrics; SSIM is torchmetrics'
 definition (11-tap Gaussian window, sigma 1.5, reflect padding, mean over every voxel) computed by
-``surrogates.metrics.ssim_map``: separable, and with the moments taken about the mean so that fp32
-matches the float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on
-fields near 1, and takes 3.1 s at 128^3 against 0.05 s for the fused CPU path here). Each score is reported over the whole
-traversable volume and over the wake region (``surrogates.data.regions``), because global scores
-hide wake-core errors. The Frechet distance needs many conditions: features
-are computed per condition (:func:`fid_feature_vectors`) and combined by :func:`frechet_distance`.
+``surrogates.metrics.ssim_map``: separable, and with the moments taken about the mean so that fp32 matches the
+float64 value within 1e-4 (torchmetrics' own fp32 3D SSIM cancels to a 3e-3 error on fields near 1, and takes
+3.1 s at 128^3 against 0.05 s for the fused CPU path here). Each score is reported over the whole traversable
+volume and over the wake region (``surrogates.data.regions``), because global scores hide wake-core errors.
+The Frechet distance needs many conditions: features are computed per condition (:func:`fid_feature_vectors`)
+and combined by :func:`frechet_distance`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,11 @@ from torchmetrics.functional.image import peak_signal_noise_ratio
 
 from surrogates.metrics import ssim_map
 
-LPIPS_BACKBONE_FILES = {"alex": "alexnet-owt-7be5be79.pth", "vgg": "vgg16-397923af.pth", "squeeze": "squeezenet1_1-b8a52dc0.pth"}
+LPIPS_BACKBONE_FILES = {
+    "alex": "alexnet-owt-7be5be79.pth",
+    "vgg": "vgg16-397923af.pth",
+    "squeeze": "squeezenet1_1-b8a52dc0.pth",
+}
 
 
 @dataclass(frozen=True)
@@ -39,7 +43,14 @@ class FieldScores:
 
 
 @torch.no_grad()
-def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, data_range: float = 1.0, device: str = "cpu") -> FieldScores:
+def field_scores(
+    pred: np.ndarray,
+    truth: np.ndarray,
+    solid: np.ndarray,
+    wake: np.ndarray,
+    data_range: float = 1.0,
+    device: str = "cpu",
+) -> FieldScores:
     """pred, truth: (R, R, R) v / U; solid, wake: (R, R, R) bool masks; computed on ``device``
     (a GPU gives the same scores to fp32 rounding, TF32 kept off by the evaluation)."""
     dev = torch.device(device)
@@ -63,7 +74,11 @@ def field_scores(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: n
     smap = ssim_map(p, t, data_range=data_range)
     if at_wake.numel():
         pw, tw = gather(p, at_wake), gather(t, at_wake)
-        wmse, wpsnr, wssim = float(mean_squared_error(pw, tw)), float(peak_signal_noise_ratio(pw, tw, data_range=data_range)), float(gather(smap, at_wake).mean())
+        wmse, wpsnr, wssim = (
+            float(mean_squared_error(pw, tw)),
+            float(peak_signal_noise_ratio(pw, tw, data_range=data_range)),
+            float(gather(smap, at_wake).mean()),
+        )
     else:
         wmse = wpsnr = wssim = float("nan")
     return FieldScores(mse, psnr, float(smap.mean()), wmse, wpsnr, wssim)
@@ -87,7 +102,9 @@ def mid_slices(v: torch.Tensor) -> torch.Tensor:
     return torch.cat([v[:, :, D // 2], v[:, :, :, H // 2], v[:, :, :, :, W // 2]], 0)
 
 
-def masked_pair(pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, device: str = "cpu") -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
+def masked_pair(
+    pred: np.ndarray, truth: np.ndarray, solid: np.ndarray, wake: np.ndarray, device: str = "cpu"
+) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
     """(pred, truth) as (1, 1, R, R, R) tensors on ``device`` over the whole volume and over the
     wake region (outside it both set to the freestream, 1); hull voxels take the truth in both."""
     dev = torch.device(device)

@@ -21,7 +21,11 @@ def encode_paths(paths: Sequence[np.ndarray], shape: Sequence[int]) -> dict:
     lengths = [len(f) for f in flat]
     joined = np.concatenate(flat) if flat else np.zeros(0, np.int64)
     deltas = np.diff(joined, prepend=0).astype(np.int64)
-    return {"shape": [int(s) for s in shape], "lengths": lengths, "data": base64.b64encode(zlib.compress(deltas.tobytes(), 6)).decode("ascii")}
+    return {
+        "shape": [int(s) for s in shape],
+        "lengths": lengths,
+        "data": base64.b64encode(zlib.compress(deltas.tobytes(), 6)).decode("ascii"),
+    }
 
 
 def decode_paths(stored: dict) -> list[np.ndarray]:
@@ -31,7 +35,10 @@ def decode_paths(stored: dict) -> list[np.ndarray]:
     deltas = np.frombuffer(zlib.decompress(base64.b64decode(stored["data"])), np.int64)
     flat = np.cumsum(deltas)
     ends = np.cumsum(stored["lengths"])
-    return [np.stack(np.unravel_index(part, tuple(stored["shape"])), axis=1).astype(np.int64) for part in np.split(flat, ends[:-1])]
+    return [
+        np.stack(np.unravel_index(part, tuple(stored["shape"])), axis=1).astype(np.int64)
+        for part in np.split(flat, ends[:-1])
+    ]
 
 
 PER_START_METRICS = ("energy_j", "length_m", "high_velocity_cells", "turbulent_cells")
@@ -103,7 +110,9 @@ class Record:
         names = {f.name for f in fields(cls)}
         unknown = set(entry) - names - {"checksum"}
         if unknown:
-            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}; expected those of evaluation.score.records.Record")
+            raise ValueError(
+                f"{where}: unknown key(s) {sorted(unknown)}; expected those of evaluation.score.records.Record"
+            )
         missing = [f.name for f in fields(cls) if f.default is MISSING and f.name not in entry]
         if missing:
             raise ValueError(f"{where}: key(s) {missing} missing")

@@ -21,8 +21,12 @@ def _as_list(x) -> list[str]:
     return [s for s in str(x).split(",") if s]
 
 
-def checkpoint_sources(ckpt, slice_ckpt: str | None, inference: InferenceSettings | Callable = InferenceSettings(),
-                       default_slice: str | None = None) -> list[CheckpointSource]:
+def checkpoint_sources(
+    ckpt,
+    slice_ckpt: str | None,
+    inference: InferenceSettings | Callable = InferenceSettings(),
+    default_slice: str | None = None,
+) -> list[CheckpointSource]:
     """3D checkpoints from paths or globs, each paired with a slice model: ``slice_ckpt`` when
     given, else the checkpoint's own (its inference.json), else ``default_slice``. ``inference``
     is the settings of every row, or a function of the row's own run settings (None when it has
@@ -38,10 +42,14 @@ def checkpoint_sources(ckpt, slice_ckpt: str | None, inference: InferenceSetting
             raise FileNotFoundError(f"ckpt: {pat!r} matches no checkpoint file")
         paths += [h for h in hits if h not in paths]
     own = {p: read_run_settings(p) for p in paths}
-    slices = {p: slice_ckpt or (own[p].slice_ckpt if own[p] and own[p].slice_ckpt else None) or default_slice for p in paths}
+    slices = {
+        p: slice_ckpt or (own[p].slice_ckpt if own[p] and own[p].slice_ckpt else None) or default_slice for p in paths
+    }
     for p in paths:
         if slices[p] is None or not Path(slices[p]).is_file():
-            raise FileNotFoundError(f"slice_ckpt: {slices[p]} not found (for {p}); train it with python train.py model=slice2d")
+            raise FileNotFoundError(
+                f"slice_ckpt: {slices[p]} not found (for {p}); train it with python train.py model=slice2d"
+            )
     from surrogates.names import check_name
 
     names = []
@@ -66,8 +74,16 @@ def checkpoint_sources(ckpt, slice_ckpt: str | None, inference: InferenceSetting
             full.append(folder if folder.startswith(n) else f"{n}_{folder}")
         else:
             full.append(f"{n}_{Path(p).resolve().parent.parent.name}_{Path(p).stem}")
-    return [CheckpointSource(check_name(n, f"{p}: row name"), str(slices[p]), p, inference(own[p]) if callable(inference) else inference,
-                             settings_from=_settings_from(own[p], slice_ckpt)) for n, p in zip(full, paths)]
+    return [
+        CheckpointSource(
+            check_name(n, f"{p}: row name"),
+            str(slices[p]),
+            p,
+            inference(own[p]) if callable(inference) else inference,
+            settings_from=_settings_from(own[p], slice_ckpt),
+        )
+        for n, p in zip(full, paths)
+    ]
 
 
 def _settings_from(own, slice_ckpt) -> str:
@@ -113,7 +129,10 @@ def resolve_device(device) -> str:
         return d
     if d == "cuda" or (d.startswith("cuda:") and d[5:].isdigit()):
         if not torch.cuda.is_available():
-            raise ValueError(f"eval.device={d}: no CUDA device is visible here (torch.cuda.is_available() is False); use eval.device=cpu or auto")
+            raise ValueError(
+                f"eval.device={d}: no CUDA device is visible here (torch.cuda.is_available() is "
+                "False); use eval.device=cpu or auto"
+            )
         if d != "cuda" and int(d[5:]) >= torch.cuda.device_count():
             raise ValueError(f"eval.device={d}: only {torch.cuda.device_count()} CUDA device(s) visible")
         return d

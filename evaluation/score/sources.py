@@ -32,7 +32,7 @@ from planning import current_field
 from evaluation.score.inference import InferenceSettings
 
 BASELINE, FIELD, TRAJECTORY = "baseline", "field", "trajectory"
-REFERENCE = "current"   # the row every benefit is measured from (0 %), and its noise floor
+REFERENCE = "current"  # the row every benefit is measured from (0 %), and its noise floor
 PAPER_ASTAR = "cfd_paper_astar"
 
 
@@ -125,7 +125,9 @@ class CheckpointSource(Source):
             self._pipe = self.inference.pipeline(self.slice_ckpt, self.volume_ckpt)
         return self._pipe
 
-    def predict(self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray) -> tuple[np.ndarray, float]:
+    def predict(
+        self, speed: float, angle: float, resolution: int, truth: np.ndarray, solid: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         p = self.pipeline.predict(speed, angle, resolution)
         return p.velocity, p.total_seconds
 
@@ -136,7 +138,11 @@ class CheckpointSource(Source):
         return self.volume_ckpt
 
     def run_record(self) -> dict:
-        return {"slice_ckpt": str(Path(self.slice_ckpt).resolve()), **self.inference.as_record(), "settings_from": self.settings_from}
+        return {
+            "slice_ckpt": str(Path(self.slice_ckpt).resolve()),
+            **self.inference.as_record(),
+            "settings_from": self.settings_from,
+        }
 
     def mirror_planes(self) -> tuple[str, ...]:
         return self.inference.symmetry
@@ -197,7 +203,9 @@ class PathNNSource(Source):
     def checkpoint_files(self) -> list[str]:
         return [self.ckpt]
 
-    def trajectories(self, speed: float, angle: float, starts_m: np.ndarray, goal_m: np.ndarray) -> tuple[np.ndarray, float]:
+    def trajectories(
+        self, speed: float, angle: float, starts_m: np.ndarray, goal_m: np.ndarray
+    ) -> tuple[np.ndarray, float]:
         """(K, 3) starts in metres -> (K, n, 3) waypoints (m) and seconds per trajectory."""
         import torch
 
@@ -221,8 +229,14 @@ class PathNNSource(Source):
 
 def baseline_sources(paper_heuristic: bool = False, tie_break_samples: int = 0) -> list:
     """The built-in rows every report has: ``current``, ``cfd``, and the paper's A* on the truth."""
-    rows = [CurrentSource(name="current", fingerprint="current", kind=BASELINE, tie_break_samples=int(tie_break_samples)),
-            TruthSource(name="cfd", fingerprint="cfd", kind=BASELINE)]
+    rows = [
+        CurrentSource(name="current", fingerprint="current", kind=BASELINE, tie_break_samples=int(tie_break_samples)),
+        TruthSource(name="cfd", fingerprint="cfd", kind=BASELINE),
+    ]
     if paper_heuristic:
-        rows.append(TruthSource(name=PAPER_ASTAR, fingerprint=PAPER_ASTAR, kind=BASELINE, method="astar", heuristic="paper_mean"))
+        rows.append(
+            TruthSource(
+                name=PAPER_ASTAR, fingerprint=PAPER_ASTAR, kind=BASELINE, method="astar", heuristic="paper_mean"
+            )
+        )
     return rows

@@ -36,7 +36,9 @@ def retain_freed_memory(enabled: bool = True) -> bool:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:  # not glibc (musl): its own allocator policy stays
         return False
-    mmap_at, trim_at = (MMAP_THRESHOLD_MAX, 4 * MMAP_THRESHOLD_MAX) if enabled else (GLIBC_DEFAULT_THRESHOLD, GLIBC_DEFAULT_THRESHOLD)
+    mmap_at, trim_at = (
+        (MMAP_THRESHOLD_MAX, 4 * MMAP_THRESHOLD_MAX) if enabled else (GLIBC_DEFAULT_THRESHOLD, GLIBC_DEFAULT_THRESHOLD)
+    )
     return bool(libc.mallopt(M_MMAP_THRESHOLD, mmap_at) == 1 and libc.mallopt(M_TRIM_THRESHOLD, trim_at) == 1)
 
 

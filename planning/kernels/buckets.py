@@ -50,7 +50,26 @@ def count_free_below(force, blocked, floor):
 
 
 @njit(cache=True)
-def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, delta, n_buckets, n_chunks, chunk, row, scratch_size, hplane, plane, dplane, light_force, want_parent=True):
+def reverse_buckets(
+    velocity,
+    factor,
+    blocked,
+    offsets,
+    lengths,
+    goal,
+    targets,
+    delta,
+    n_buckets,
+    n_chunks,
+    chunk,
+    row,
+    scratch_size,
+    hplane,
+    plane,
+    dplane,
+    light_force,
+    want_parent=True,
+):
     """The search of :func:`reverse_dijkstra` with a bucket queue in place of the heap.
 
     Dinitz's label-setting rule: with bucket width ``delta`` no larger than the smallest edge cost,
@@ -60,13 +79,13 @@ def reverse_buckets(velocity, factor, blocked, offsets, lengths, goal, targets, 
     power of two) > max edge cost / delta + 1 slots are reused cyclically; a relaxation never
     lands in the bucket being settled (it adds at least ``delta``).
 
-    Lazy deletion: an improved node is pushed again and its stale entries are skipped when popped,
-    so a push is one sequential write and nothing is unlinked (1.8 pushes per node at 128^3). Each
-    bucket is a stack of fixed-size chunks (``chunk`` entries: ``BUCKET_CHUNK``, fewer for many buckets, ``planning.exact.bucket_chunk``) drawn
-    from one pool of ``n_chunks``; a spent chunk goes back to the pool. One float64 array carries the whole node
-    state, so a neighbour costs one load: +inf unseen, the tentative cost (> 0) while queued,
-    minus the final cost once settled, -inf blocked; a relaxation ``nd < work[w]`` is then false
-    for settled and blocked nodes without a separate test. Against the previous doubly linked
+    Lazy deletion: an improved node is pushed again and its stale entries are skipped when popped, so a push
+    is one sequential write and nothing is unlinked (1.8 pushes per node at 128^3). Each bucket is a stack of
+    fixed-size chunks (``chunk`` entries: ``BUCKET_CHUNK``, fewer for many buckets,
+    ``planning.exact.bucket_chunk``) drawn from one pool of ``n_chunks``; a spent chunk goes back to the pool.
+    One float64 array carries the whole node state, so a neighbour costs one load: +inf unseen, the tentative
+    cost (> 0) while queued, minus the final cost once settled, -inf blocked; a relaxation ``nd < work[w]`` is
+    then false for settled and blocked nodes without a separate test. Against the previous doubly linked
     buckets this is 1.5x faster at 128^3 (``benchmarks/planner.py``).
 
     The drag force is computed per settled node from ``velocity`` (P,) in the field's own float

@@ -149,7 +149,24 @@ def reverse_dijkstra(force, blocked, offsets, lengths, goal, targets):
 
 
 @njit(cache=True)
-def astar(force, blocked, offsets, lengths, start, goal, coords, goal_xyz, h_per_m, voxel_m, dist, parent, pos, hnode, hkey, touched):
+def astar(
+    force,
+    blocked,
+    offsets,
+    lengths,
+    start,
+    goal,
+    coords,
+    goal_xyz,
+    h_per_m,
+    voxel_m,
+    dist,
+    parent,
+    pos,
+    hnode,
+    hkey,
+    touched,
+):
     """Forward A* from ``start`` to ``goal`` with h(n) = h_per_m x Euclidean distance (m).
 
     coords: (P, 3) int32 padded voxel coordinates. ``dist`` (P,) float64, ``parent`` (P,) int32,

@@ -10,21 +10,36 @@ INF = np.inf
 
 
 @njit(cache=True)
-def tie_break_paths(dist, force, blocked, offsets, lengths, target, goal, strides, rand_ws, geometric, rel_tol, stamp, st, stack, nodes, local):
+def tie_break_paths(
+    dist,
+    force,
+    blocked,
+    offsets,
+    lengths,
+    target,
+    goal,
+    strides,
+    rand_ws,
+    geometric,
+    rel_tol,
+    stamp,
+    st,
+    stack,
+    nodes,
+    local,
+):
     """Among the equal-cost optimal paths from ``target``, the one of least summed node weight,
     for several weightings at once.
 
-    ``dist`` is the exact cost-to-goal of :func:`reverse_dijkstra` (inf where not settled). An
-    edge n -> m is *tight* when dist[m] < dist[n] and dist[m] + force[m] * length <= dist[n] x
-    (1 + rel_tol): every optimal path uses tight edges only, and they form a DAG (dist falls
-    strictly), so the least-weight path through it is a dynamic programme over its nodes in
-    increasing dist. The weight of a node is its squared distance (voxels^2) from the straight
-    segment target -> goal (the geometric tie-break) or ``rand_ws[s, node]`` (a random
-    tie-break). Equal weights fall to the first neighbour in offset
-    order, so the result is deterministic. The path costs at most (steps x rel_tol) relative
-    more than the optimum. The tight DAG is found, sorted and indexed once per start and only the
-    dynamic programme runs per weighting (a geometric path plus five random ones for ``current`` at 128^3: 3x faster than
-    one DAG per weighting).
+    ``dist`` is the exact cost-to-goal of :func:`reverse_dijkstra` (inf where not settled). An edge n -> m is
+    *tight* when dist[m] < dist[n] and dist[m] + force[m] * length <= dist[n] x (1 + rel_tol): every optimal
+    path uses tight edges only, and they form a DAG (dist falls strictly), so the least-weight path through it
+    is a dynamic programme over its nodes in increasing dist. The weight of a node is its squared distance
+    (voxels^2) from the straight segment target -> goal (the geometric tie-break) or ``rand_ws[s, node]`` (a
+    random tie-break). Equal weights fall to the first neighbour in offset order, so the result is
+    deterministic. The path costs at most (steps x rel_tol) relative more than the optimum. The tight DAG is
+    found, sorted and indexed once per start and only the dynamic programme runs per weighting (a geometric
+    path plus five random ones for ``current`` at 128^3: 3x faster than one DAG per weighting).
 
     ``rand_ws`` (S, P) float64: S random weightings; ``geometric``: also (first) the geometric
     one. ``local`` (P,) int32 is scratch like ``stamp``, ``stack`` and ``nodes``. Returns

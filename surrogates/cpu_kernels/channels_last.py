@@ -94,7 +94,9 @@ def conv_channels_last(conv: nn.Conv3d, x: torch.Tensor) -> torch.Tensor:
     """``conv(x)`` on oneDNN, (B, C, D, H, W) in any layout -> (B, C', D', H', W') channels-last.
     Zero padding only (the generators' convolutions)."""
     if conv.padding_mode != "zeros" or isinstance(conv.padding, str):
-        raise ValueError(f"conv_channels_last: padding {conv.padding!r} / {conv.padding_mode!r}: expected integer zero padding")
+        raise ValueError(
+            f"conv_channels_last: padding {conv.padding!r} / {conv.padding_mode!r}: expected integer zero padding"
+        )
     return torch.ops.aten.mkldnn_convolution(
         x.contiguous(memory_format=CHANNELS_LAST),
         conv.weight.contiguous(memory_format=CHANNELS_LAST),
@@ -148,8 +150,16 @@ def group_norm_coefficients(x: torch.Tensor, norm: nn.GroupNorm) -> tuple[torch.
     var_g = (var_c + (mean_c - mean_g) ** 2).mean(axis=2, keepdims=True)
     rstd = torch.from_numpy(1.0 / np.sqrt(var_g + norm.eps))
     mean_g = torch.from_numpy(mean_g)
-    w = norm.weight.detach().double().view(1, G, C // G) if norm.affine else torch.ones(1, G, C // G, dtype=torch.float64)
-    b = norm.bias.detach().double().view(1, G, C // G) if norm.affine else torch.zeros(1, G, C // G, dtype=torch.float64)
+    w = (
+        norm.weight.detach().double().view(1, G, C // G)
+        if norm.affine
+        else torch.ones(1, G, C // G, dtype=torch.float64)
+    )
+    b = (
+        norm.bias.detach().double().view(1, G, C // G)
+        if norm.affine
+        else torch.zeros(1, G, C // G, dtype=torch.float64)
+    )
     scale = w * rstd
     return scale.reshape(B, C), (b - mean_g * scale).reshape(B, C)
 
@@ -220,7 +230,12 @@ def _upsample2_into(x, out, c0):
                 w11 = wd1 * wh1
                 for c in range(C):
                     for i in range(W):
-                        row[i] = w00 * x[b, c, d0, h0, i] + w01 * x[b, c, d0, h1, i] + w10 * x[b, c, d1, h0, i] + w11 * x[b, c, d1, h1, i]
+                        row[i] = (
+                            w00 * x[b, c, d0, h0, i]
+                            + w01 * x[b, c, d0, h1, i]
+                            + w10 * x[b, c, d1, h0, i]
+                            + w11 * x[b, c, d1, h1, i]
+                        )
                     for i in range(W):
                         lo = row[i - 1] if i > 0 else row[0]
                         hi = row[i + 1] if i < W - 1 else row[W - 1]
@@ -251,13 +266,18 @@ def upsample2_channels_last(parts: list[torch.Tensor], append: torch.Tensor | No
     c0 = 0
     for p in parts:
         if p.shape[0] != B or tuple(p.shape[2:]) != (D, H, W):
-            raise ValueError(f"upsample2_channels_last: part of shape {tuple(p.shape)}: expected ({B}, C, {D}, {H}, {W})")
+            raise ValueError(
+                f"upsample2_channels_last: part of shape {tuple(p.shape)}: expected ({B}, C, {D}, {H}, {W})"
+            )
         _upsample2_into(p.detach().float().contiguous().numpy(), out, c0)
         c0 += p.shape[1]
     result = torch.from_numpy(out).permute(0, 4, 1, 2, 3)
     if append is not None:
         if tuple(append.shape[2:]) != (2 * D, 2 * H, 2 * W) or append.shape[0] != B:
-            raise ValueError(f"upsample2_channels_last: append of shape {tuple(append.shape)}: expected ({B}, C, {2 * D}, {2 * H}, {2 * W})")
+            raise ValueError(
+                f"upsample2_channels_last: append of shape {tuple(append.shape)}: expected ({B}, "
+                f"C, {2 * D}, {2 * H}, {2 * W})"
+            )
         result[:, c0:].copy_(append)
     return result
 
@@ -266,7 +286,17 @@ def resize_trilinear(x: torch.Tensor, size: int) -> torch.Tensor:
     """``F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)`` for x
     (B, C, r, r, r), channels-first out; an exact x2 in float32 CPU inference takes
     :func:`upsample2_channels_last` (1.6 ms against 25 ms for one channel at 128^3 here)."""
-    if size == 2 * x.shape[-1] and x.shape[-3] == x.shape[-2] == x.shape[-1] and _BLOCKS[-1] and _DIRECT[-1] and enabled() and x.device.type == "cpu" and x.dtype == torch.float32 and not torch.is_autocast_enabled("cpu") and not (torch.is_grad_enabled() and x.requires_grad):
+    if (
+        size == 2 * x.shape[-1]
+        and x.shape[-3] == x.shape[-2] == x.shape[-1]
+        and _BLOCKS[-1]
+        and _DIRECT[-1]
+        and enabled()
+        and x.device.type == "cpu"
+        and x.dtype == torch.float32
+        and not torch.is_autocast_enabled("cpu")
+        and not (torch.is_grad_enabled() and x.requires_grad)
+    ):
         return upsample2_channels_last([x]).contiguous()
     return F.interpolate(x, size=(size,) * 3, mode="trilinear", align_corners=False)
 

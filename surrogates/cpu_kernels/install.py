@@ -54,17 +54,16 @@ def conv3d_forward(self: nn.Conv3d, input, weight, bias):
     | 8 -> 1 channel, 64^3 | 16.8 ms (oneDNN) | 15.9 ms | 7.5 ms |
 
     Outputs agree to 1e-4 on values of order 10 (summation order). The output is copied back to the
-    channels-first layout: the channels-last GroupNorm kernel that would read it next sums in a way
-    that lost precision (shipped PatchGAN at 64^3: its last GroupNorm off by 1.6e-2 at values of 86,
-    the predicted field by 6e-3 m/s, against 1.2e-5 m/s channels-first; both against float64).
-    The generators' upsampling blocks and output heads skip those copies: they stay channels-last
-    from input to output with their own float64 GroupNorm statistics
-    (:mod:`surrogates.cpu_kernels.channels_last`).
-    Larger batches, which ATen sends to oneDNN channels-first, gain too: the shipped PatchGAN's 3D
-    generator per condition, batch 1 / 3 / 5, 0.079 / 0.109 / 0.132 s with only batches of one
-    taken directly, 0.077 / 0.076 / 0.116 s with every batch (ensemble members and latents are
-    predicted in one call). Only inference takes the direct call: with a gradient (training) ATen's
-    dispatch is kept. :func:`surrogates.cpu_kernels.channels_last.aten_dispatch` turns the direct call off, for before/after timings.
+    channels-first layout: the channels-last GroupNorm kernel that would read it next sums in a way that lost
+    precision (shipped PatchGAN at 64^3: its last GroupNorm off by 1.6e-2 at values of 86, the predicted field
+    by 6e-3 m/s, against 1.2e-5 m/s channels-first; both against float64). The generators' upsampling blocks
+    and output heads skip those copies: they stay channels-last from input to output with their own float64
+    GroupNorm statistics (:mod:`surrogates.cpu_kernels.channels_last`). Larger batches, which ATen sends to
+    oneDNN channels-first, gain too: the shipped PatchGAN's 3D generator per condition, batch 1 / 3 / 5, 0.079
+    / 0.109 / 0.132 s with only batches of one taken directly, 0.077 / 0.076 / 0.116 s with every batch
+    (ensemble members and latents are predicted in one call). Only inference takes the direct call: with a
+    gradient (training) ATen's dispatch is kept. :func:`surrogates.cpu_kernels.channels_last.aten_dispatch`
+    turns the direct call off, for before/after timings.
     """
     if self.padding_mode == "zeros" and not isinstance(self.padding, str) and takes_channels_last(input, weight):
         return conv_channels_last(self, input).contiguous()

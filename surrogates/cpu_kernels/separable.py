@@ -121,7 +121,9 @@ def ssim_map3d(x: np.ndarray, y: np.ndarray, taps: np.ndarray, c1: float, c2: fl
     taps = np.ascontiguousarray(taps, np.float32)
     D, H, W = x.shape
     if min(D, H, W) <= taps.shape[0] // 2:
-        raise ValueError(f"ssim_map3d: every axis must be longer than {taps.shape[0] // 2} for reflect padding, got {x.shape}")
+        raise ValueError(
+            f"ssim_map3d: every axis must be longer than {taps.shape[0] // 2} for reflect padding, got {x.shape}"
+        )
     shift = np.float32(y.mean(dtype=np.float64))
     a = np.empty((5, D, H, W), np.float32)
     _moments_last(x.reshape(D * H, W), y.reshape(D * H, W), shift, taps, a.reshape(5, D * H, W))
@@ -140,7 +142,9 @@ def filter3d(x: np.ndarray, taps: np.ndarray) -> np.ndarray:
     taps = np.ascontiguousarray(taps, np.float32)
     N, D, H, W = x.shape
     if min(D, H, W) <= taps.shape[0] // 2:
-        raise ValueError(f"filter3d: every axis must be longer than {taps.shape[0] // 2} for reflect padding, got {x.shape[1:]}")
+        raise ValueError(
+            f"filter3d: every axis must be longer than {taps.shape[0] // 2} for reflect padding, got {x.shape[1:]}"
+        )
     a = np.empty_like(x)
     _filter_last(x.reshape(N * D * H, W), taps, a.reshape(N * D * H, W))
     b = np.empty_like(x)

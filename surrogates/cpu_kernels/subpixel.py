@@ -90,7 +90,9 @@ def conv_of_upsampled(conv: nn.Conv3d, x: torch.Tensor) -> torch.Tensor:
     """``conv(F.interpolate(x, scale_factor=2, mode="nearest"))`` for a float32 CPU x (B, C, D,
     H, W) in any layout -> (B, C', 2D, 2H, 2W) channels-last (``conv``: :func:`folds`)."""
     w2, b8 = folded_weights(conv)
-    y = torch.ops.aten.mkldnn_convolution(x.contiguous(memory_format=CHANNELS_LAST), w2, b8, [1, 1, 1], [1, 1, 1], [1, 1, 1], 1)
+    y = torch.ops.aten.mkldnn_convolution(
+        x.contiguous(memory_format=CHANNELS_LAST), w2, b8, [1, 1, 1], [1, 1, 1], [1, 1, 1], 1
+    )
     B, _, D, H, W = x.shape
     out = torch.empty(B, conv.out_channels, 2 * D, 2 * H, 2 * W, dtype=x.dtype, memory_format=CHANNELS_LAST)
     _interleave(y.permute(0, 2, 3, 4, 1).numpy(), out.permute(0, 2, 3, 4, 1).numpy())

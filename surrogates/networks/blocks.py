@@ -169,7 +169,9 @@ class OutputHead(nn.Sequential):
     the ``nn.Sequential`` it replaced."""
 
     def __init__(self, channels: int, cout: int = 1):
-        super().__init__(nn.GroupNorm(groups_for(channels), channels), nn.SiLU(), nn.Conv3d(channels, cout, 3, padding=1))
+        super().__init__(
+            nn.GroupNorm(groups_for(channels), channels), nn.SiLU(), nn.Conv3d(channels, cout, 3, padding=1)
+        )
 
 
 class SliceEncoder(nn.Module):
@@ -179,7 +181,9 @@ class SliceEncoder(nn.Module):
     pooled projection. Returns (vector (B, vector_dim), map (B, C, map_size, map_size)).
     """
 
-    def __init__(self, resolution: int, width: int = 16, max_width: int = 128, map_size: int = 8, vector_dim: int = 512):
+    def __init__(
+        self, resolution: int, width: int = 16, max_width: int = 128, map_size: int = 8, vector_dim: int = 512
+    ):
         super().__init__()
         if resolution < map_size or resolution % map_size:
             raise ValueError(f"resolution {resolution}: expected a multiple of map_size {map_size}")

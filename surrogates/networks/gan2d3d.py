@@ -13,7 +13,18 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .blocks import CrossAttention, about_freestream, ConditionEmbedding, FiLM, OutputHead, SelfAttention, SliceEncoder, UpBlock, maybe_checkpoint, n_upsamplings
+from .blocks import (
+    CrossAttention,
+    about_freestream,
+    ConditionEmbedding,
+    FiLM,
+    OutputHead,
+    SelfAttention,
+    SliceEncoder,
+    UpBlock,
+    maybe_checkpoint,
+    n_upsamplings,
+)
 from .patchgan import PatchDiscriminator3D
 
 
@@ -84,6 +95,15 @@ class Gan2D3DDiscriminator(PatchDiscriminator3D):
     sits at R/8 (16^3 tokens) by default; 64^3 is unchanged.
     """
 
-    def __init__(self, resolution: int = 64, base_channels: int = 16, max_channels: int = 128, spectral: bool = True, max_attention_resolution: int | None = 16):
-        at = resolution // 4 if max_attention_resolution is None else min(resolution // 4, int(max_attention_resolution))
+    def __init__(
+        self,
+        resolution: int = 64,
+        base_channels: int = 16,
+        max_channels: int = 128,
+        spectral: bool = True,
+        max_attention_resolution: int | None = 16,
+    ):
+        at = (
+            resolution // 4 if max_attention_resolution is None else min(resolution // 4, int(max_attention_resolution))
+        )
         super().__init__(resolution, base_channels, max_channels, attention_resolution=at, spectral=spectral)

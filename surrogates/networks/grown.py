@@ -60,10 +60,21 @@ class GrownPatchGANGenerator(nn.Module):
     grows_from = "surrogates.networks.patchgan.PatchGANGenerator"  # what init_from may fill the base from
     base_prefix = "base."
 
-    def __init__(self, resolution: int = 128, base_resolution: int = 64, head_channels: int = 8, train_base: bool = False, masked_resize: bool = False, **base_kwargs):
+    def __init__(
+        self,
+        resolution: int = 128,
+        base_resolution: int = 64,
+        head_channels: int = 8,
+        train_base: bool = False,
+        masked_resize: bool = False,
+        **base_kwargs,
+    ):
         super().__init__()
         if resolution != 2 * base_resolution:
-            raise ValueError(f"resolution {resolution}, base_resolution {base_resolution}: expected resolution = 2 x base_resolution (one growing step)")
+            raise ValueError(
+                f"resolution {resolution}, base_resolution {base_resolution}: expected resolution "
+                "= 2 x base_resolution (one growing step)"
+            )
         self.resolution, self.base_resolution = int(resolution), int(base_resolution)
         self.slice_resolution = self.base_resolution  # the pipeline feeds planes at this size
         self.train_base = bool(train_base)
@@ -96,7 +107,10 @@ class GrownPatchGANGenerator(nn.Module):
         if not self.masked_resize:
             return
         if tuple(solid.shape) != (self.resolution,) * 3:
-            raise ValueError(f"solid mask of shape {tuple(solid.shape)}: expected ({self.resolution}, {self.resolution}, {self.resolution}), the grown generator's grid")
+            raise ValueError(
+                f"solid mask of shape {tuple(solid.shape)}: expected ({self.resolution}, "
+                f"{self.resolution}, {self.resolution}), the grown generator's grid"
+            )
         self.fluid.copy_(base_fluid(solid))
 
     def _up(self, x: torch.Tensor) -> torch.Tensor:
@@ -110,7 +124,9 @@ class GrownPatchGANGenerator(nn.Module):
         if s.shape[-1] == self.base_resolution:
             return s
         if s.shape[-1] != self.resolution:
-            raise ValueError(f"slices of {tuple(s.shape[-2:])}: expected {self.resolution}^2 or {self.base_resolution}^2")
+            raise ValueError(
+                f"slices of {tuple(s.shape[-2:])}: expected {self.resolution}^2 or {self.base_resolution}^2"
+            )
         return F.interpolate(s, size=(self.base_resolution,) * 2, mode="area")
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
@@ -121,5 +137,9 @@ class GrownPatchGANGenerator(nn.Module):
             f = self.base.features(self._to_base(horizontal), self._to_base(vertical), speed, angle, z)
             coarse = self.base.out(f)
         # coarse + 1 is the field; the 1 passes through the normalised interpolation unchanged
-        coarse_up = masked_upsample(coarse, self.fluid, self.resolution, self.resize) if self.masked_resize else self._up(coarse)
+        coarse_up = (
+            masked_upsample(coarse, self.fluid, self.resolution, self.resize)
+            if self.masked_resize
+            else self._up(coarse)
+        )
         return about_freestream(coarse_up, self.head(self.head_input(f, coarse_up)))

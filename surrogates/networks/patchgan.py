@@ -59,7 +59,9 @@ class PatchGANGenerator(nn.Module):
         cat = 2 * slice_vector_dim + embed_dim + latent_dim
         # Kept small: cat -> bottleneck -> start_channels x 4^3, then a 1x1x1 convolution widens
         # it to base_channels (a plain cat -> 256 x 4^3 linear would hold most of the network).
-        self.project = nn.Sequential(nn.Linear(cat, bottleneck_dim), nn.SiLU(), nn.Linear(bottleneck_dim, start_channels * 64))
+        self.project = nn.Sequential(
+            nn.Linear(cat, bottleneck_dim), nn.SiLU(), nn.Linear(bottleneck_dim, start_channels * 64)
+        )
         self.widen = nn.Conv3d(start_channels, base_channels, 1)
         self.start_channels = start_channels
         chans = [max(min_channels, base_channels >> k) for k in range(n + 1)]
@@ -68,7 +70,11 @@ class PatchGANGenerator(nn.Module):
         )
         # block k outputs 4 * 2^(k+1); cross-attention where that equals R/4
         self.attention_after = max(0, n - 3)
-        self.cross = CrossAttention(chans[self.attention_after + 1], self.enc_h.channels, attention_heads) if cross_attention else None
+        self.cross = (
+            CrossAttention(chans[self.attention_after + 1], self.enc_h.channels, attention_heads)
+            if cross_attention
+            else None
+        )
         self.out = OutputHead(chans[-1])
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
@@ -96,14 +102,23 @@ class PatchGANGenerator(nn.Module):
 class PatchDiscriminator3D(nn.Module):
     """3D PatchGAN: stride-2 convolutions from R^3 to 4^3 logits, spectral norm, one self-attention."""
 
-    def __init__(self, resolution: int = 64, base_channels: int = 16, max_channels: int = 128, attention_resolution: int = 8, spectral: bool = True):
+    def __init__(
+        self,
+        resolution: int = 64,
+        base_channels: int = 16,
+        max_channels: int = 128,
+        attention_resolution: int = 8,
+        spectral: bool = True,
+    ):
         super().__init__()
         n = n_upsamplings(resolution)
         mods, prev, c = [], 1 + 4, base_channels
         self.attention_index = None
         res = resolution
         for i in range(n):
-            mods.append(nn.Sequential(maybe_sn(nn.Conv3d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2)))
+            mods.append(
+                nn.Sequential(maybe_sn(nn.Conv3d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2))
+            )
             res //= 2
             if self.attention_index is None and res <= attention_resolution:
                 self.attention_index = i

@@ -10,7 +10,16 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .blocks import ConditionEmbedding, about_freestream, SelfAttention, UpBlock, groups_for, maybe_sn, n_upsamplings, normalise_condition
+from .blocks import (
+    ConditionEmbedding,
+    about_freestream,
+    SelfAttention,
+    UpBlock,
+    groups_for,
+    maybe_sn,
+    n_upsamplings,
+    normalise_condition,
+)
 
 
 class SliceGenerator(nn.Module):
@@ -34,7 +43,9 @@ class SliceGenerator(nn.Module):
         # output resolution of block k is 4 * 2^(k+1)
         self.attention_after = next((k for k in range(n) if 4 * 2 ** (k + 1) >= att_res), n - 1)
         self.attention = SelfAttention(chans[self.attention_after + 1])
-        self.out = nn.Sequential(nn.GroupNorm(groups_for(chans[-1]), chans[-1]), nn.SiLU(), nn.Conv2d(chans[-1], 2, 3, padding=1))
+        self.out = nn.Sequential(
+            nn.GroupNorm(groups_for(chans[-1]), chans[-1]), nn.SiLU(), nn.Conv2d(chans[-1], 2, 3, padding=1)
+        )
         self.base_channels = base_channels
 
     def forward(self, speed: torch.Tensor, angle: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
@@ -53,12 +64,21 @@ class SliceGenerator(nn.Module):
 class SliceDiscriminator(nn.Module):
     """PatchGAN over the two planes, conditioned by four constant (U, theta) feature planes."""
 
-    def __init__(self, resolution: int = 64, base_channels: int = 32, max_channels: int = 256, n_layers: int = 3, spectral: bool = True):
+    def __init__(
+        self,
+        resolution: int = 64,
+        base_channels: int = 32,
+        max_channels: int = 256,
+        n_layers: int = 3,
+        spectral: bool = True,
+    ):
         super().__init__()
         mods, widths = [], []
         prev, c = 2 + 4, base_channels
         for _ in range(n_layers):
-            mods.append(nn.Sequential(maybe_sn(nn.Conv2d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2)))
+            mods.append(
+                nn.Sequential(maybe_sn(nn.Conv2d(prev, c, 4, stride=2, padding=1), spectral), nn.LeakyReLU(0.2))
+            )
             widths.append(c)
             prev, c = c, min(max_channels, c * 2)
         self.convs = nn.ModuleList(mods)

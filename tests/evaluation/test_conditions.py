@@ -24,7 +24,9 @@ def test_held_out_selection_follows_each_checkpoints_own_record():
     speed = np.repeat(np.arange(1.0, 5.0), 3)
     angle = np.tile([0.0, 25.0, 50.0], 4)
     # a checkpoint trained with an angle hold-out, another seed, and max_conditions
-    split = datamodule_split(speed, angle, {"fractions": [0.8, 0.1, 0.1], "seed": 7, "holdout_angle": [45, 50], "max_conditions": None})
+    split = datamodule_split(
+        speed, angle, {"fractions": [0.8, 0.1, 0.1], "seed": 7, "holdout_angle": [45, 50], "max_conditions": None}
+    )
     rec = conditions_record("synthetic-wake-v3", 64, speed, angle, split)
     p = Provenance("a.ckpt", rec["source"], frozenset(map(tuple, rec["train"])), frozenset(map(tuple, rec["val"])))
     labels = condition_splits([p], "synthetic-wake-v3", speed, angle)
@@ -40,12 +42,26 @@ def test_evaluate_refuses_when_no_condition_is_held_out(small_dataset, tiny_chec
     from evaluation.run import evaluate
     from tests.hydra_utils import compose_cfg
 
-    cfg = compose_cfg("evaluate", overrides=[
-        "resolution=32", f"dataset={small_dataset}", f"eval.run_dir={tmp_path}", "eval.n_jobs=1", "eval.progress=false",
-        f"slice_ckpt={tiny_checkpoints['slice2d']}", f"ckpt=[{tiny_checkpoints['patchgan']}]", "fid_encoder=null",
-        "path_nn.current_nn=null", "path_nn.cfd_nn=null", "eval.speeds='1:2:1'", "eval.angles='0:0:1'",
-    ])
-    with pytest.raises(ValueError, match=r"eval.conditions=test: none of the 2 selected conditions .* qualifies .*train"):
+    cfg = compose_cfg(
+        "evaluate",
+        overrides=[
+            "resolution=32",
+            f"dataset={small_dataset}",
+            f"eval.run_dir={tmp_path}",
+            "eval.n_jobs=1",
+            "eval.progress=false",
+            f"slice_ckpt={tiny_checkpoints['slice2d']}",
+            f"ckpt=[{tiny_checkpoints['patchgan']}]",
+            "fid_encoder=null",
+            "path_nn.current_nn=null",
+            "path_nn.cfd_nn=null",
+            "eval.speeds='1:2:1'",
+            "eval.angles='0:0:1'",
+        ],
+    )
+    with pytest.raises(
+        ValueError, match=r"eval.conditions=test: none of the 2 selected conditions .* qualifies .*train"
+    ):
         evaluate(cfg)
 
 
@@ -57,4 +73,8 @@ def test_a_row_mixing_data_sources_is_named():
     synth_3d = Provenance("patchgan.ckpt", "synthetic-wake-v3", frozenset(), frozenset())
     lines = mixed_sources({"grown_rans": [synth, rans], "patchgan": [synth, synth_3d]})
     assert len(lines) == 1
-    assert "grown_rans" in lines[0] and "slice.ckpt on synthetic-wake-v3" in lines[0] and "volume.ckpt on openfoam-v1912" in lines[0]
+    assert (
+        "grown_rans" in lines[0]
+        and "slice.ckpt on synthetic-wake-v3" in lines[0]
+        and "volume.ckpt on openfoam-v1912" in lines[0]
+    )

@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from evaluation.report.aggregate import Aggregate
-from evaluation.report.conformal import centre_and_scale, covered, fit_scale, normalised_residuals, spread_quartile_coverage
+from evaluation.report.conformal import (
+    centre_and_scale,
+    covered,
+    fit_scale,
+    normalised_residuals,
+    spread_quartile_coverage,
+)
 from evaluation.report.uncertainty import calibrated_coverage_table
 from tests.record_factory import make_record
 
@@ -57,9 +63,13 @@ def _aggregate(rng, n_cond, shift=0.0):
         members, truth = _exchangeable(rng, 6)
         truth = truth[0] + shift
         base = truth.min() - 5.0
-        recs += [make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
-                 make_record("cfd", c, 2.0, angle, [base] * 6, "baseline"),
-                 make_record("ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members[0].tolist(), n_members=4)]
+        recs += [
+            make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
+            make_record("cfd", c, 2.0, angle, [base] * 6, "baseline"),
+            make_record(
+                "ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members[0].tolist(), n_members=4
+            ),
+        ]
     return Aggregate(recs)
 
 
@@ -72,7 +82,12 @@ def test_the_calibration_reads_the_validation_conditions_only(rng):
     assert a.rows[0][1] == b.rows[0][1] and a.rows[0][2] == 60 * 6  # the same q, from the 360 val trajectories
     assert a.rows[0][-3].startswith(("8", "9", "100")) and b.rows[0][-3].startswith("0.0 %")
     assert len(a.columns) == 3 + 4 + 3 and "deg" in a.columns[3]
-    assert calibrated_coverage_table(val, Aggregate([r for rs in held.by.values() for r in rs.values() if r.planner != "ens.expected_energy"])) is None
+    assert (
+        calibrated_coverage_table(
+            val, Aggregate([r for rs in held.by.values() for r in rs.values() if r.planner != "ens.expected_energy"])
+        )
+        is None
+    )
 
 
 def _binned(rng, n_cond, starts=40):
@@ -84,9 +99,13 @@ def _binned(rng, n_cond, starts=40):
         sd = rng.uniform(0.5, 5.0, starts)
         members = centre[None] + sd[None] * rng.standard_normal((4, starts))
         truth = centre + (8.0 if angle < 15 else 2.0) * sd * rng.standard_normal(starts)
-        recs += [make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
-                 make_record("cfd", c, 2.0, angle, [truth.min() - 5.0] * starts, "baseline"),
-                 make_record("ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members.tolist(), n_members=4)]
+        recs += [
+            make_record("current", c, 2.0, angle, (truth + 10).tolist(), "baseline"),
+            make_record("cfd", c, 2.0, angle, [truth.min() - 5.0] * starts, "baseline"),
+            make_record(
+                "ens.expected_energy", c, 2.0, angle, truth.tolist(), member_energy_j=members.tolist(), n_members=4
+            ),
+        ]
     return Aggregate(recs)
 
 
@@ -112,12 +131,16 @@ def test_the_spread_regret_table_ranks_by_range_and_by_deviation():
     for c, (e, m) in enumerate(zip(10 - 2.5 * t, 7.5 * t)):
         members = [np.full(K, 100 + x).tolist() for x in (-e, -m, 0.0, m, e)]
         truth = np.full(K, 100 + 0.5 * c)
-        recs += [make_record("current", c, 2.0, 10.0, (truth + 10).tolist(), "baseline"),
-                 make_record("cfd", c, 2.0, 10.0, [100.0] * K, "baseline"),
-                 make_record("ens.expected_energy", c, 2.0, 10.0, truth.tolist(), member_energy_j=members, n_members=5)]
+        recs += [
+            make_record("current", c, 2.0, 10.0, (truth + 10).tolist(), "baseline"),
+            make_record("cfd", c, 2.0, 10.0, [100.0] * K, "baseline"),
+            make_record("ens.expected_energy", c, 2.0, 10.0, truth.tolist(), member_energy_j=members, n_members=5),
+        ]
     agg = Aggregate(recs)
     d = spread_and_regret(agg, "ens.expected_energy")
-    np.testing.assert_allclose(d["scale"][:, 0], np.sqrt(((10 - 2.5 * t) ** 2 + (7.5 * t) ** 2) / 2))  # % of a 100 J mean
+    np.testing.assert_allclose(
+        d["scale"][:, 0], np.sqrt(((10 - 2.5 * t) ** 2 + (7.5 * t) ** 2) / 2)
+    )  # % of a 100 J mean
     np.testing.assert_allclose(d["spread"][:, 0], 16 - t)
     row = uncertainty_table(agg, "held-out", n_boot=50).rows[0]
     assert row[4] == pytest.approx(-1.0) and row[6] == pytest.approx(1.0)
@@ -125,5 +148,8 @@ def test_the_spread_regret_table_ranks_by_range_and_by_deviation():
     from evaluation.report.uncertainty import uncertainty_bin_table
 
     bins = uncertainty_bin_table(agg, "held-out", n_boot=50)
-    assert bins.columns[2] == "0-15 deg (12 cond.)" and [r[1] for r in bins.rows] == ["90 % range", "standard deviation"]
+    assert bins.columns[2] == "0-15 deg (12 cond.)" and [r[1] for r in bins.rows] == [
+        "90 % range",
+        "standard deviation",
+    ]
     assert bins.rows[0][2].startswith("-1.00") and bins.rows[1][2].startswith("+1.00") and bins.rows[0][3] == "n/a"

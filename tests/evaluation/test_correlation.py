@@ -63,7 +63,14 @@ def test_within_checkpoint_view_pairs_each_checkpoint_with_its_own_regret(rng):
     mse = rng.uniform(0.1, 1.0, (2, 20))
     regret = np.stack([3 * mse[0] + 1, 5 - 2 * mse[1]])
     fd = (rng.normal(size=(2, 20, 4)), rng.normal(size=(2, 20, 4)))
-    data = SweepData(["rising", "falling"], {"mse": mse}, {"fd": fd}, {"energy_benefit": np.ones((2, 20))}, {"energy_benefit": np.ones((2, 20))}, regret)
+    data = SweepData(
+        ["rising", "falling"],
+        {"mse": mse},
+        {"fd": fd},
+        {"energy_benefit": np.ones((2, 20))},
+        {"energy_benefit": np.ones((2, 20))},
+        regret,
+    )
     assert within_checkpoints(data, "mse").tolist() == pytest.approx([1.0, -1.0])
     assert within_checkpoints(data, "mse", "kendall").tolist() == pytest.approx([1.0, -1.0])
     assert np.isnan(within_checkpoints(data, "fd")).all()
@@ -77,27 +84,73 @@ def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
     from tests.conftest import run_checkpoint
     from tests.hydra_utils import compose_cfg
 
-    common = [f"data.path={small_dataset}", "data.resolution=32", "data.build_if_missing=false", "data.batch_size=2", "data.fractions=[0.5,0.25,0.25]", f"paths.root_dir={tmp_path}", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "~logger"]
+    common = [
+        f"data.path={small_dataset}",
+        "data.resolution=32",
+        "data.build_if_missing=false",
+        "data.batch_size=2",
+        "data.fractions=[0.5,0.25,0.25]",
+        f"paths.root_dir={tmp_path}",
+        "trainer.limit_train_batches=2",
+        "trainer.limit_val_batches=1",
+        "~logger",
+    ]
     train(compose_cfg(overrides=["model=slice2d", "trainer.max_epochs=1", *common]))
     for model in ("patchgan", "gan2d3d_sa"):
-        train(compose_cfg(overrides=[f"model={model}", "trainer.max_epochs=2", "callbacks.model_checkpoint.save_top_k=-1", *common]))
+        train(
+            compose_cfg(
+                overrides=[
+                    f"model={model}",
+                    "trainer.max_epochs=2",
+                    "callbacks.model_checkpoint.save_top_k=-1",
+                    *common,
+                ]
+            )
+        )
     ckpts = sorted(tmp_path.glob("outputs/train/*/*/checkpoints/epoch*.ckpt"))
     ckpts = [c for c in ckpts if "slice2d" not in str(c)]
     assert len(ckpts) == 4
-    cfg = compose_cfg("evaluate", overrides=[
-        "resolution=32", f"dataset={small_dataset}", f"eval.run_dir={tmp_path / 'sweep'}", "eval.n_jobs=1", "eval.progress=false",
-        "eval.timing_repeats=1", "eval.bootstrap=50", "eval.paper_heuristic=false", "eval.compare_train=false", "eval.tie_break_samples=2",
-        f"slice_ckpt={run_checkpoint(tmp_path, 'slice2d')}", f"ckpt='{tmp_path}/outputs/train/[pg]*/*/checkpoints/epoch*-step*.ckpt'",
-        "fid_encoder=null", "path_nn.current_nn=null", "path_nn.cfd_nn=null",
-    ])
+    cfg = compose_cfg(
+        "evaluate",
+        overrides=[
+            "resolution=32",
+            f"dataset={small_dataset}",
+            f"eval.run_dir={tmp_path / 'sweep'}",
+            "eval.n_jobs=1",
+            "eval.progress=false",
+            "eval.timing_repeats=1",
+            "eval.bootstrap=50",
+            "eval.paper_heuristic=false",
+            "eval.compare_train=false",
+            "eval.tie_break_samples=2",
+            f"slice_ckpt={run_checkpoint(tmp_path, 'slice2d')}",
+            f"ckpt='{tmp_path}/outputs/train/[pg]*/*/checkpoints/epoch*-step*.ckpt'",
+            "fid_encoder=null",
+            "path_nn.current_nn=null",
+            "path_nn.cfd_nn=null",
+        ],
+    )
     out = evaluate(cfg)
     rows = {(r[0], r[1]): r for r in out["tables"]["table_correlation"]}
     assert len(out["summaries"]) == 4
     sp = rows[("mse", "energy_benefit")]
-    out_cols = ["metric", "utility", "spearman", "sp_iv", "sp_iv_runs", "kendall", "kd_iv", "checkpoints", "runs", "conditions"]
+    out_cols = [
+        "metric",
+        "utility",
+        "spearman",
+        "sp_iv",
+        "sp_iv_runs",
+        "kendall",
+        "kd_iv",
+        "checkpoints",
+        "runs",
+        "conditions",
+    ]
     col = {c: i for i, c in enumerate(out_cols)}
     assert len(sp) == len(out_cols)
-    assert sp[col["checkpoints"]] == 4 and sp[col["runs"]] == 2 and sp[col["conditions"]] == 3  # 2 runs of 2 epochs, 3 held-out conditions
+    assert (
+        sp[col["checkpoints"]] == 4 and sp[col["runs"]] == 2 and sp[col["conditions"]] == 3
+    )  # 2 runs of 2 epochs, 3 held-out conditions
     assert np.isfinite(sp[col["spearman"]]) and np.isfinite(sp[col["kendall"]])
     assert list((tmp_path / "sweep").rglob("correlation/mse_vs_energy_benefit.png"))
 
@@ -110,7 +163,15 @@ def test_nested_resampling_counts_a_run_once_however_many_checkpoints_it_has(rng
 
     data, _ = _sweep(rng, n_ckpt=3, n_cond=30)
     rep = lambda a: np.repeat(a, 6, axis=0) * (1 + 1e-3 * rng.normal(size=(18, a.shape[1])))  # noqa: E731
-    data = SweepData([f"c{i}" for i in range(18)], {k: rep(v) for k, v in data.recon.items()}, {}, {k: rep(v) for k, v in data.gain.items()}, {k: np.repeat(v, 6, 0) for k, v in data.cfd_gain.items()}, rep(data.regret), [f"run{i // 6}" for i in range(18)])
+    data = SweepData(
+        [f"c{i}" for i in range(18)],
+        {k: rep(v) for k, v in data.recon.items()},
+        {},
+        {k: rep(v) for k, v in data.gain.items()},
+        {k: np.repeat(v, 6, 0) for k, v in data.cfd_gain.items()},
+        rep(data.regret),
+        [f"run{i // 6}" for i in range(18)],
+    )
     naive = across_checkpoints(data, "mse", "energy_benefit", n_boot=300)
     data.recon["mse_x2"] = 2 * data.recon["mse"]
     draws = run_resampled(data, ["mse", "mse_x2"], "energy_benefit", n_boot=300)

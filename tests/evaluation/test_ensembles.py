@@ -71,8 +71,17 @@ def test_the_calibrated_row_needs_its_quantile_and_keys_its_cache_by_it(tiny_che
     with pytest.raises(ValueError, match="calibrated_q='x'"):
         ensemble_sources({"e": {"ckpt": ck, "calibrated_q": "x"}}, str(tiny_checkpoints["slice2d"]))
     # without a quantile the default rows leave it out; with one they include it
-    assert [r.name for r in ensemble_sources({"e": {"ckpt": ck}}, str(tiny_checkpoints["slice2d"]))] == ["e.expected_energy", "e.mean_field", "e.risk_q90"]
-    a, b = (ensemble_sources({"e": {"ckpt": ck, "calibrated_q": q, "combine": ["calibrated_upper"]}}, str(tiny_checkpoints["slice2d"]))[0] for q in (1.3, 2.0))
+    assert [r.name for r in ensemble_sources({"e": {"ckpt": ck}}, str(tiny_checkpoints["slice2d"]))] == [
+        "e.expected_energy",
+        "e.mean_field",
+        "e.risk_q90",
+    ]
+    a, b = (
+        ensemble_sources(
+            {"e": {"ckpt": ck, "calibrated_q": q, "combine": ["calibrated_upper"]}}, str(tiny_checkpoints["slice2d"])
+        )[0]
+        for q in (1.3, 2.0)
+    )
     assert a.name == "e.calibrated_upper" and a.fingerprint != b.fingerprint
 
 
@@ -111,7 +120,10 @@ def test_members_differ_by_latent_and_records_keep_member_energies(tiny_checkpoi
     from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
     from evaluation.report.uncertainty import spread_and_regret
 
-    rows = ensemble_sources({"z": {"ckpt": [str(tiny_checkpoints["patchgan"])], "latents": 3, "combine": ["expected_energy"]}}, str(tiny_checkpoints["slice2d"]))
+    rows = ensemble_sources(
+        {"z": {"ckpt": [str(tiny_checkpoints["patchgan"])], "latents": 3, "combine": ["expected_energy"]}},
+        str(tiny_checkpoints["slice2d"]),
+    )
     fields, _ = rows[0].member_fields(2.0, 20.0, 32)
     assert fields.shape == (3, 32, 32, 32) and not np.array_equal(fields[0], fields[1])
     settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=4, tie_break_samples=0)
@@ -120,4 +132,6 @@ def test_members_differ_by_latent_and_records_keep_member_energies(tiny_checkpoi
     rec = next(r for r in recs if r.planner == "z.expected_energy")
     assert rec.member_energy_j.shape == (3, 4) and rec.n_members == 3
     d = spread_and_regret(Aggregate(recs), "z.expected_energy")
-    assert d["spread"].shape == (2, 4) and (d["spread"] >= 0).all() and (d["regret"] >= -1e-9).all()  # cfd is the optimum
+    assert (
+        d["spread"].shape == (2, 4) and (d["spread"] >= 0).all() and (d["regret"] >= -1e-9).all()
+    )  # cfd is the optimum

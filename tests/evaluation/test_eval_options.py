@@ -22,13 +22,15 @@ def test_the_defaults_come_from_the_config_and_a_missing_key_is_named():
 
 def test_counts_follow_one_whole_number_rule():
     assert _options("eval.n_starts=12.0").n_starts == 12
-    for bad, match in (("eval.n_starts=12.5", r"eval.n_starts=12.5: expected a whole number"),
-                       ("eval.n_jobs=true", r"eval.n_jobs=True: expected a whole number"),
-                       ("eval.n_starts=0", r"eval.n_starts=0: expected a whole number >= 1"),
-                       ("eval.compare_split=test", r"eval.compare_split: expected train or val"),
-                       ("eval.conditions=every", r"eval.conditions='every': expected one of"),
-                       ("eval.progress=maybe", r"eval.progress='maybe': expected true or false"),
-                       ("eval.speed_edges=[3,1]", r"eval.speed_edges=\[3, 1\]: expected two or more increasing")):
+    for bad, match in (
+        ("eval.n_starts=12.5", r"eval.n_starts=12.5: expected a whole number"),
+        ("eval.n_jobs=true", r"eval.n_jobs=True: expected a whole number"),
+        ("eval.n_starts=0", r"eval.n_starts=0: expected a whole number >= 1"),
+        ("eval.compare_split=test", r"eval.compare_split: expected train or val"),
+        ("eval.conditions=every", r"eval.conditions='every': expected one of"),
+        ("eval.progress=maybe", r"eval.progress='maybe': expected true or false"),
+        ("eval.speed_edges=[3,1]", r"eval.speed_edges=\[3, 1\]: expected two or more increasing"),
+    ):
         with pytest.raises(ValueError, match=match):
             _options(bad)
 
@@ -42,9 +44,14 @@ def test_the_options_build_the_rows_inference_settings():
 
 def test_every_setting_has_its_own_cache_suffix_and_the_defaults_none():
     assert InferenceSettings(cpu_kernels=True).cache_suffix() == ""
-    suffixes = [InferenceSettings(device="cuda:0", cpu_kernels=True), InferenceSettings(precision="bf16-mixed", cpu_kernels=True),
-                InferenceSettings(cpu_kernels=False), InferenceSettings(impose_slices=True, cpu_kernels=True),
-                InferenceSettings(symmetry=("z",), cpu_kernels=True), InferenceSettings(symmetry=("z", "y"), cpu_kernels=True)]
+    suffixes = [
+        InferenceSettings(device="cuda:0", cpu_kernels=True),
+        InferenceSettings(precision="bf16-mixed", cpu_kernels=True),
+        InferenceSettings(cpu_kernels=False),
+        InferenceSettings(impose_slices=True, cpu_kernels=True),
+        InferenceSettings(symmetry=("z",), cpu_kernels=True),
+        InferenceSettings(symmetry=("z", "y"), cpu_kernels=True),
+    ]
     keys = [s.cache_suffix() for s in suffixes]
     assert keys == ["-cuda0-fp32", "-bf16-mixed", "-plain-torch", "-slices", "-mirrorz", "-mirrory-mirrorz"]
 
@@ -71,10 +78,12 @@ def test_run_settings_beside_a_checkpoint_are_read_and_bad_ones_named(tmp_path):
     path = write_run_settings(ck, RunSettings(str(sl), True, ("z",), "val"))
     assert json.loads(path.read_text())["slice_ckpt"] == "../s/model.ckpt"
     assert read_run_settings(ck) == RunSettings(str(sl.resolve()), True, ("z",), "val")
-    for body, match in (({"impose_slices": "yes"}, r"inference.json: field 'impose_slices' is 'yes'"),
-                        ({"symmetry": ["x"]}, r"field 'symmetry'=\['x'\]: unknown plane"),
-                        ({"slice_ckpt": "../none.ckpt"}, r"field 'slice_ckpt' names .*none.ckpt, which does not exist"),
-                        ({"slices": True}, r"field 'slices' unknown")):
+    for body, match in (
+        ({"impose_slices": "yes"}, r"inference.json: field 'impose_slices' is 'yes'"),
+        ({"symmetry": ["x"]}, r"field 'symmetry'=\['x'\]: unknown plane"),
+        ({"slice_ckpt": "../none.ckpt"}, r"field 'slice_ckpt' names .*none.ckpt, which does not exist"),
+        ({"slices": True}, r"field 'slices' unknown"),
+    ):
         path.write_text(json.dumps(body))
         with pytest.raises((ValueError, FileNotFoundError), match=match):
             read_run_settings(ck)

@@ -65,7 +65,11 @@ def test_benefit_undefined_within_noise():
 
 def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_checkpoints, tmp_path):
     run = tmp_path / "run"
-    extra = [f"slice_ckpt={tiny_checkpoints['slice2d']}", f"ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]", "fid_encoder=null"]
+    extra = [
+        f"slice_ckpt={tiny_checkpoints['slice2d']}",
+        f"ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]",
+        "fid_encoder=null",
+    ]
     r1 = evaluate(eval_cfg(small_dataset, run, *extra))
     assert r1["benchmark"]["computed"] > 0
     rows = {r["row"]: r for r in r1["rows"]}  # which file and sha each row came from (issue 40)
@@ -73,7 +77,14 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     assert r1["dataset"]["source"].startswith("synthetic") and len(r1["dataset"]["sha1"]) == 12
     report = run / "report" / "patchgan+gan2d3d_sa"
     assert "fingerprint" in (report / "summary.md").read_text()
-    for stem in ("headline", "table_energy_j", "table_benefit_recovered", "table_reconstruction_vs_utility", "table_correlation", "table_timing"):
+    for stem in (
+        "headline",
+        "table_energy_j",
+        "table_benefit_recovered",
+        "table_reconstruction_vs_utility",
+        "table_correlation",
+        "table_timing",
+    ):
         for ext in ("csv", "md", "tex"):
             assert (report / "tables" / f"{stem}.{ext}").stat().st_size > 0
     assert (report / "summary.md").read_text().count("Benefit recovered") >= 1
@@ -119,7 +130,9 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
     assert "all angles" in head
     with pytest.raises(ValueError, match="eval.compare_split"):
         evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=test"))
-    assert "Reconstruction (held-out conditions" in (report / "tables" / "table_reconstruction_vs_utility.md").read_text()
+    assert (
+        "Reconstruction (held-out conditions" in (report / "tables" / "table_reconstruction_vs_utility.md").read_text()
+    )
     # scored on the validation conditions: every reconstruction table says so
     r_val = evaluate(eval_cfg(small_dataset, run, *extra, "eval.conditions=val", "eval.compare_train=false"))
     # ... and the fields are scored on the validation condition itself, not on the held-out one
@@ -130,7 +143,15 @@ def test_end_to_end_with_trained_checkpoints_and_resume(small_dataset, tiny_chec
         text = (report / "tables" / f"{stem}.md").read_text()
         assert "(val conditions" in text and "held-out" not in text, stem
     # an ensemble scored beside the validation conditions: its spread-regret table on those too
-    r4 = evaluate(eval_cfg(small_dataset, run, *extra, "eval.compare_split=val", f"+ensemble.pair.ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]"))
+    r4 = evaluate(
+        eval_cfg(
+            small_dataset,
+            run,
+            *extra,
+            "eval.compare_split=val",
+            f"+ensemble.pair.ckpt=[{tiny_checkpoints['patchgan']},{tiny_checkpoints['gan2d3d_sa']}]",
+        )
+    )
     assert "table_ensemble_uncertainty_val" in r4["tables"] and "table_ensemble_uncertainty" in r4["tables"]
     (val_row,) = [r for r in r4["tables"]["table_ensemble_uncertainty_val"] if r[0] == "pair.expected_energy"]
     assert val_row[1] == 2 and val_row[2] == 36  # two members, the val condition's 36 trajectories
@@ -148,7 +169,9 @@ def test_shards_then_aggregate(small_dataset, tmp_path):
     single = evaluate(eval_cfg(small_dataset, tmp_path / "single", "eval.paper_heuristic=false"))
     assert single["benchmark"]["computed"] > 0
     timed = ("table_timing", "table_search_seconds")
-    text = lambda root: {p.name: p.read_text() for p in (root / "report" / "baselines" / "tables").glob("*.csv") if p.stem not in timed}  # noqa: E731
+    text = lambda root: {
+        p.name: p.read_text() for p in (root / "report" / "baselines" / "tables").glob("*.csv") if p.stem not in timed
+    }  # noqa: E731
     assert text(run) == text(tmp_path / "single") and len(text(run)) >= 6
 
 

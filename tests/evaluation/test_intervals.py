@@ -47,7 +47,10 @@ def test_batched_benefit_matches_one_resample_at_a_time(rng, with_ties):
     cur = rng.normal(100, 5, (n, K))
     saving = rng.normal(0.3, 3, (n, K))  # small and noisy: some resamples are undefined
     arr = BenefitArrays(
-        cur=cur, cfd=cur - saving, sur=cur - 0.7 * saving + rng.normal(0, 1, (n, K)), ok=rng.random((n, K)) > 0.2,
+        cur=cur,
+        cfd=cur - saving,
+        sur=cur - 0.7 * saving + rng.normal(0, 1, (n, K)),
+        ok=rng.random((n, K)) > 0.2,
         tie=(cur[:, None, :] + rng.normal(0, 2.0, (n, S, K))) if with_ties else None,
     )
     B = 200
@@ -69,14 +72,29 @@ def test_a_path_approximator_reads_as_energy_against_current_with_its_collision_
         e = 1.12 * cur
         hit = [k % 4 == 0 for k in range(8)]
         e = [1e6 if h else float(x) for h, x in zip(hit, e)]
-        recs.append(make_record("cfd_nn", c, 2.0, float(5 + 10 * (c % 5)), e, "trajectory", collision=hit, planned_cost_j=[float("nan")] * 8))
+        recs.append(
+            make_record(
+                "cfd_nn",
+                c,
+                2.0,
+                float(5 + 10 * (c % 5)),
+                e,
+                "trajectory",
+                collision=hit,
+                planned_cost_j=[float("nan")] * 8,
+            )
+        )
     from evaluation.report.benefit import BenefitArrays, change_against_current
 
     agg = Aggregate(recs)
-    assert change_against_current(BenefitArrays.of(agg, "cfd_nn", "energy_j", agg.bin_mask(None, None))) == pytest.approx(0.12, abs=1e-9)
+    assert change_against_current(
+        BenefitArrays.of(agg, "cfd_nn", "energy_j", agg.bin_mask(None, None))
+    ) == pytest.approx(0.12, abs=1e-9)
     head = headline_interval_table(agg, "synthetic", n_boot=200)
     names = [r[0] for r in head.rows]
-    assert names.index("good") < names.index("cfd_nn") and any(n.startswith("— reference path approximators") for n in names)
+    assert names.index("good") < names.index("cfd_nn") and any(
+        n.startswith("— reference path approximators") for n in names
+    )
     cell = dict((r[0], r[-1]) for r in head.rows)["cfd_nn"]
     assert cell.startswith("energy vs current +12.0 % [+12.0, +12.0]") and cell.endswith("; 25 % collide")
     good = dict((r[0], r[-1]) for r in head.rows)["good"]

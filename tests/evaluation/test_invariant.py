@@ -13,7 +13,15 @@ import pytest
 
 from evaluation.score.benchmark import BenchmarkSettings, load_records, run_benchmark
 from evaluation.score.sources import CheckpointSource, PathNNSource
-from planning import FieldThresholds, current_field, path_metrics, plan, sample_starts, tie_break_spread, waypoint_path_metrics
+from planning import (
+    FieldThresholds,
+    current_field,
+    path_metrics,
+    plan,
+    sample_starts,
+    tie_break_spread,
+    waypoint_path_metrics,
+)
 from surrogates.data.build import build_synthetic
 
 pytestmark = pytest.mark.slow  # minutes on a 2-core CPU: runs in CI (make test), not in -m "not slow"
@@ -73,7 +81,10 @@ def test_no_row_beats_cfd_on_the_default_dataset(tmp_path):
     build_synthetic(path, 64, "1.0:4.0:3.0", "0:45:45")
     settings = BenchmarkSettings(dataset=str(path), n_starts=36, paper_heuristic=True, tie_break_samples=2)
     ck = ROOT / "checkpoints"
-    sources = [CheckpointSource(n, str(ck / "slice2d" / "model.ckpt"), str(ck / n / "model.ckpt")) for n in ("patchgan", "gan2d3d_sa")]
+    sources = [
+        CheckpointSource(n, str(ck / "slice2d" / "model.ckpt"), str(ck / n / "model.ckpt"))
+        for n in ("patchgan", "gan2d3d_sa")
+    ]
     sources += [PathNNSource(n, str(ck / n / "model.ckpt")) for n in ("current_nn", "cfd_nn")]
     idx = [0, 1, 2, 3]
     run_benchmark(settings, sources, tmp_path / "cache", idx, progress=False)

@@ -32,8 +32,11 @@ class HalfwaySource(Source):
 
 def test_a_new_source_class_is_scored_aggregated_and_tabled(small_dataset, tmp_path):
     settings = BenchmarkSettings(dataset=str(small_dataset), n_starts=8)
-    sources = [CurrentSource(name="current", fingerprint="current", kind="baseline"), TruthSource(name="cfd", fingerprint="cfd", kind="baseline"),
-               HalfwaySource()]
+    sources = [
+        CurrentSource(name="current", fingerprint="current", kind="baseline"),
+        TruthSource(name="cfd", fingerprint="cfd", kind="baseline"),
+        HalfwaySource(),
+    ]
     idx = [0, 5, 11]
     run_benchmark(settings, sources, tmp_path, idx, progress=False)
     records = load_records(settings, sources, tmp_path, idx)

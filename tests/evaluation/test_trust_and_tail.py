@@ -19,8 +19,16 @@ def _condition(c, cur, true, members, angle=5.0):
     return [
         make_record("current", c, 2.0, angle, cur.tolist(), "baseline"),
         make_record("cfd", c, 2.0, angle, (0.95 * cur).tolist(), "baseline"),
-        make_record("ens", c, 2.0, angle, np.full(K, float(true)).tolist(), "field",
-                    member_energy_j=[np.full(K, float(m)).tolist() for m in members], n_members=len(members)),
+        make_record(
+            "ens",
+            c,
+            2.0,
+            angle,
+            np.full(K, float(true)).tolist(),
+            "field",
+            member_energy_j=[np.full(K, float(m)).tolist() for m in members],
+            n_members=len(members),
+        ),
     ]
 
 
@@ -51,7 +59,9 @@ def test_calibration_reads_only_the_calibration_conditions_and_the_headline_show
     # the held-out truth far off changes the verdict column only, never q (fitted on calibration)
     assert calibrated_trust(cal, held(150.0))["ens"].trusted.tolist() == [True, False]
     head = headline_interval_table(held(99.0), "held-out", n_boot=50, trust=trust)
-    assert head.columns[-1].startswith("trust") and dict((r[0], r[-1]) for r in head.rows)["ens"] == "1/2 trusted, 1 right"
+    assert (
+        head.columns[-1].startswith("trust") and dict((r[0], r[-1]) for r in head.rows)["ens"] == "1/2 trusted, 1 right"
+    )
     t = trust_table(held(99.0), trust)
     assert t.rows[0][0] == "ens" and t.rows[0][-2] == pytest.approx(100.0) and t.rows[0][-1] == pytest.approx(100.0)
 
@@ -71,9 +81,11 @@ def test_the_regret_tail_table_has_a_row_per_bin_and_a_cvar_at_least_the_mean():
     for c in range(12):
         cur = rng.normal(100, 3, K)
         cfd = 0.9 * cur
-        recs += [make_record("current", c, 2.0, 5.0 + 20 * (c % 3), cur.tolist(), "baseline"),
-                 make_record("cfd", c, 2.0, 5.0 + 20 * (c % 3), cfd.tolist(), "baseline"),
-                 make_record("row", c, 2.0, 5.0 + 20 * (c % 3), (cfd * (1 + rng.exponential(0.02, K))).tolist(), "field")]
+        recs += [
+            make_record("current", c, 2.0, 5.0 + 20 * (c % 3), cur.tolist(), "baseline"),
+            make_record("cfd", c, 2.0, 5.0 + 20 * (c % 3), cfd.tolist(), "baseline"),
+            make_record("row", c, 2.0, 5.0 + 20 * (c % 3), (cfd * (1 + rng.exponential(0.02, K))).tolist(), "field"),
+        ]
     t = regret_tail_table(Aggregate(recs), "held-out", n_boot=100)
     rows = {r[1]: r for r in t.rows}
     assert "all angles" in rows and len(t.rows) == 4

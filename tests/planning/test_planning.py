@@ -55,7 +55,9 @@ def test_auto_queue_choice():
     v[8, 8, 8] = 0.0  # zero drag: one light voxel, relaxed again within its bucket
     light = plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0)
     assert light.queue == "buckets"
-    np.testing.assert_allclose(light.costs, plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="heap").costs, rtol=1e-12)
+    np.testing.assert_allclose(
+        light.costs, plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0, queue="heap").costs, rtol=1e-12
+    )
     v[:2] = 0.01  # an eighth of the grid near-still: too many light voxels for the buckets
     assert plan(v, solid, (0, 0, 0), [(15, 15, 15)], 1.0).queue == "heap"
     v[15, 15, 15] = 0.0  # a still start cannot be marked by its velocity's sign

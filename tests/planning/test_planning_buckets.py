@@ -21,13 +21,50 @@ def test_bucket_pool_overflow_is_detected_and_retried():
     delta, n_buckets, light_force = choose_queue(force[blocked == 0], lengths, v.shape, force=True)
     assert n_buckets & (n_buckets - 1) == 0, "the bucket count is a power of two (masked slots)"
     vel = grid.pad(np.where(solid, 0, v), 0.0)
-    plain = (np.zeros(grid.padded[0]), int(grid.strides[0]), np.rint(grid.offsets / grid.strides[0]).astype(np.int64), light_force)
-    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, n_buckets + 1, 4, int(grid.strides[1]), force.size, *plain)
+    plain = (
+        np.zeros(grid.padded[0]),
+        int(grid.strides[0]),
+        np.rint(grid.offsets / grid.strides[0]).astype(np.int64),
+        light_force,
+    )
+    *_, status = kernels.reverse_buckets(
+        vel,
+        drag.factor,
+        blocked,
+        grid.offsets,
+        lengths,
+        g,
+        targets,
+        delta,
+        n_buckets,
+        n_buckets + 1,
+        4,
+        int(grid.strides[1]),
+        force.size,
+        *plain,
+    )
     assert status == 1, "a pool of one spare 4-entry chunk cannot hold a 40^3 search's front"
-    *_, status = kernels.reverse_buckets(vel, drag.factor, blocked, grid.offsets, lengths, g, targets, delta, n_buckets, 1000, 4096, int(grid.strides[1]), 8, *plain)
+    *_, status = kernels.reverse_buckets(
+        vel,
+        drag.factor,
+        blocked,
+        grid.offsets,
+        lengths,
+        g,
+        targets,
+        delta,
+        n_buckets,
+        1000,
+        4096,
+        int(grid.strides[1]),
+        8,
+        *plain,
+    )
     assert status == 2, "a bucket of a 40^3 search holds more than 8 entries"
     heap, *_ = reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "heap")
-    dist, _, expanded, used = reverse_search(grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8)
+    dist, _, expanded, used = reverse_search(
+        grid, v, solid, drag, force, blocked, lengths, g, targets, "buckets", n_chunks=n_buckets + 1, chunk=4, scratch=8
+    )
     assert used == "buckets" and expanded > 0
     np.testing.assert_allclose(dist[targets], heap[targets], rtol=1e-12)
     both = np.isfinite(dist) & np.isfinite(heap)  # each stops once every target is settled

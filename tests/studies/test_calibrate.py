@@ -12,21 +12,37 @@ def _records(energy_saving, hv_saved=0.5):
     for speed in (0.5, 1.5, 2.5, 3.5, 4.5):
         for angle in (0, 5, 10, 20, 35, 45, 50):
             cur = {"length_m": [100.0] * 4, "high_velocity_cells": [4] * 4, "turbulent_cells": [10] * 4}
-            cfd = {"length_m": [103.0] * 4, "high_velocity_cells": [4 * (1 - hv_saved)] * 4, "turbulent_cells": [14] * 4}
-            recs += [make_record("current", idx, speed, angle, [100.0] * 4, "baseline", **cur),
-                     make_record("cfd", idx, speed, angle, [100.0 * (1 - energy_saving(angle))] * 4, "baseline", **cfd)]
+            cfd = {
+                "length_m": [103.0] * 4,
+                "high_velocity_cells": [4 * (1 - hv_saved)] * 4,
+                "turbulent_cells": [14] * 4,
+            }
+            recs += [
+                make_record("current", idx, speed, angle, [100.0] * 4, "baseline", **cur),
+                make_record("cfd", idx, speed, angle, [100.0 * (1 - energy_saving(angle))] * 4, "baseline", **cfd),
+            ]
             idx += 1
     return recs
 
 
 def test_report_compares_with_the_paper_and_judges_the_criteria():
     text, v = report(Aggregate(_records(lambda a: 0.07 if a < 15 else 0.12), Bins()))
-    assert v == {"signs_match_everywhere": True, "energy_within_30pct_bins": 8, "representative_bins_with_data": 8, "energy_within_30pct_ok": True, "energy_rises_with_angle_every_speed": True}
+    assert v == {
+        "signs_match_everywhere": True,
+        "energy_within_30pct_bins": 8,
+        "representative_bins_with_data": 8,
+        "energy_within_30pct_ok": True,
+        "energy_rises_with_angle_every_speed": True,
+    }
     # the paper's value, ours and the ratio side by side
     assert "7.3 |    7.0 |  0.96" in text and "12.5 |   12.0 |  0.96" in text
     # too little saving at high angle: energy out of range, no rise with angle
     _, v = report(Aggregate(_records(lambda a: 0.07 if a < 15 else 0.05), Bins()))
-    assert v["energy_within_30pct_bins"] == 4 and not v["energy_within_30pct_ok"] and not v["energy_rises_with_angle_every_speed"]
+    assert (
+        v["energy_within_30pct_bins"] == 4
+        and not v["energy_within_30pct_ok"]
+        and not v["energy_rises_with_angle_every_speed"]
+    )
     # a sign the wrong way round anywhere fails the sign criterion
     _, v = report(Aggregate(_records(lambda a: 0.07 if a < 15 else 0.12, hv_saved=-0.2), Bins()))
     assert not v["signs_match_everywhere"]

@@ -14,7 +14,10 @@ def write_csv(path, rows, column="energy benefit %"):
 
 
 def test_split_run_epoch():
-    assert split_run_epoch("patchgan_2026-12-18_16-35-26_vm-5013_epoch0003-step000880") == ("patchgan_2026-12-18_16-35-26_vm-5013", 3)
+    assert split_run_epoch("patchgan_2026-12-18_16-35-26_vm-5013_epoch0003-step000880") == (
+        "patchgan_2026-12-18_16-35-26_vm-5013",
+        3,
+    )
     assert split_run_epoch("sa_epoch12") == ("sa", 12)
     assert split_run_epoch("seeds01_epoch0007.risk_q90") == ("seeds01.risk_q90", 7)
     assert split_run_epoch("seeds01_epoch0007.expected_energy") == ("seeds01.expected_energy", 7)
@@ -29,7 +32,9 @@ def test_statistics_over_the_tail_only():
     a = out["a"]
     assert a.epochs == (0, 1, 2, 3, 4) and a.values[:2] == (10.0, 20.0)
     assert a.mean == pytest.approx((90 + 80 + 84) / 3)
-    assert a.sd == pytest.approx(math.sqrt(((90 - 84.6667) ** 2 + (80 - 84.6667) ** 2 + (84 - 84.6667) ** 2) / 2), rel=1e-4)
+    assert a.sd == pytest.approx(
+        math.sqrt(((90 - 84.6667) ** 2 + (80 - 84.6667) ** 2 + (84 - 84.6667) ** 2) / 2), rel=1e-4
+    )
     assert (a.worst, a.worst_epoch, a.largest_drop) == (80.0, 3, -10.0)
     b = out["b"]
     assert b.mean == 60.0 and math.isnan(b.sd) and b.largest_drop == 0.0
@@ -42,7 +47,10 @@ def test_nan_score_refused():
 
 def test_shipped_warm_study_rows_give_the_documented_figures():
     """docs/findings.md quotes these for the adversarial warm-up runs (held-out, 64^3)."""
-    stats = {s.run[-7:]: s for s in epoch_stability(read_scores(DOCS / "warm_study_reconstruction_vs_utility.csv", "energy benefit %"))}
+    stats = {
+        s.run[-7:]: s
+        for s in epoch_stability(read_scores(DOCS / "warm_study_reconstruction_vs_utility.csv", "energy benefit %"))
+    }
     s0, s1 = stats["vm-5013"], stats["vm-5014"]
     assert (round(s0.mean, 1), round(s0.sd, 1), round(s0.worst, 1), s0.worst_epoch) == (88.2, 2.5, 83.3, 5)
     assert (round(s1.mean, 1), round(s1.sd, 1), round(s1.worst, 1), s1.worst_epoch) == (86.9, 4.9, 77.0, 3)
@@ -65,7 +73,9 @@ def test_bad_csv_names_file_and_field(tmp_path, capsys):
     with pytest.raises(ValueError, match=r"t.csv: no field 'energy benefit %'"):
         read_scores(p, "energy benefit %")
     p = write_csv(tmp_path / "u.csv", [("run_epoch0001", "n/a")])
-    with pytest.raises(ValueError, match=r"u.csv: field 'energy benefit %' of row 'run_epoch0001' is 'n/a'; expected a number"):
+    with pytest.raises(
+        ValueError, match=r"u.csv: field 'energy benefit %' of row 'run_epoch0001' is 'n/a'; expected a number"
+    ):
         read_scores(p, "energy benefit %")
     p = write_csv(tmp_path / "v.csv", [("patchgan", "50")])
     assert main([str(p)]) == 2
@@ -73,7 +83,17 @@ def test_bad_csv_names_file_and_field(tmp_path, capsys):
 
 
 def test_cli_prints_both_tables(tmp_path, capsys):
-    p = write_csv(tmp_path / "r.csv", [("x_epoch0000-step000220", "40"), ("x_epoch0003-step000880", "80"), ("x_epoch0004-step001100", "90"), ("y_epoch0003-step000880", "70"), ("y_epoch0004-step001100", "72"), ("current", "0")])
+    p = write_csv(
+        tmp_path / "r.csv",
+        [
+            ("x_epoch0000-step000220", "40"),
+            ("x_epoch0003-step000880", "80"),
+            ("x_epoch0004-step001100", "90"),
+            ("y_epoch0003-step000880", "70"),
+            ("y_epoch0004-step001100", "72"),
+            ("current", "0"),
+        ],
+    )
     assert main([str(p)]) == 0
     out = capsys.readouterr().out
     assert "| 0 | 40.0 |  |" in out
@@ -81,12 +101,18 @@ def test_cli_prints_both_tables(tmp_path, capsys):
     assert "largest difference between the runs' means over epochs 3+: 14.0" in out
 
 
-@pytest.mark.parametrize("data,match", [
-    (b"checkpoint,energy benefit %\nrun_epoch0001,5\nrun_epoch0002\n", "line 3 has 1 fields where the header has 2"),
-    (b"checkpoint,energy benefit %\nrun_epoch0001,5,7\n", "line 2 has 3 fields"),
-    (bytes(range(256)), "not UTF-8 text"),
-    (b"checkpoint,energy benefit %\n" + b"x" * 200000 + b",1\n", "not a readable CSV"),
-])
+@pytest.mark.parametrize(
+    "data,match",
+    [
+        (
+            b"checkpoint,energy benefit %\nrun_epoch0001,5\nrun_epoch0002\n",
+            "line 3 has 1 fields where the header has 2",
+        ),
+        (b"checkpoint,energy benefit %\nrun_epoch0001,5,7\n", "line 2 has 3 fields"),
+        (bytes(range(256)), "not UTF-8 text"),
+        (b"checkpoint,energy benefit %\n" + b"x" * 200000 + b",1\n", "not a readable CSV"),
+    ],
+)
 def test_damaged_csvs_are_one_named_error(tmp_path, data, match):
     from studies.epoch_stability import read_scores
 

@@ -11,7 +11,7 @@ from studies.similarity_baseline import SimilaritySource, nearest_condition, sim
 def test_the_nearest_heading_comes_before_the_nearest_speed():
     speed = np.array([2.0, 4.9, 1.0, 3.0])
     angle = np.array([10.0, 20.0, 30.0, 30.0])
-    assert nearest_condition(5.0, 29.0, speed, angle) == 3   # 30 deg beats 20 deg at 4.9 m/s
+    assert nearest_condition(5.0, 29.0, speed, angle) == 3  # 30 deg beats 20 deg at 4.9 m/s
     assert nearest_condition(1.2, 30.0, speed, angle) == 2
     assert nearest_condition(4.0, 12.0, speed, angle) == 0
     with pytest.raises(ValueError, match="no training conditions"):
@@ -36,7 +36,7 @@ def test_the_row_reads_only_training_conditions(small_dataset, tmp_path):
     ds.close()
     n = len(speed)
     pairs = [[float(s), float(a)] for s, a in zip(speed, angle)]
-    split = {"train": pairs[: n - 2], "val": pairs[n - 2: n - 1], "test": pairs[n - 1:]}
+    split = {"train": pairs[: n - 2], "val": pairs[n - 2 : n - 1], "test": pairs[n - 1 :]}
     sf = tmp_path / "split.json"
     sf.write_text(json.dumps(split))
     src = SimilaritySource(dataset=str(small_dataset), split_file=str(sf))
@@ -71,10 +71,14 @@ def test_the_interpolated_row_blends_the_bracketing_headings(small_dataset, tmp_
     sf.write_text(json.dumps({"train": [p for p in pairs if p[1] != 20.0], "test": [p for p in pairs if p[1] == 20.0]}))
     q = int(np.flatnonzero((angle == 20.0) & (speed == 2.0))[0])
     lo, hi = (int(np.flatnonzero((angle == a) & (speed == 2.0))[0]) for a in (0.0, 40.0))
-    expected = np.where(solid, 0.0, 0.5 * np.asarray(ds.velocity[lo], np.float32) + 0.5 * np.asarray(ds.velocity[hi], np.float32))
+    expected = np.where(
+        solid, 0.0, 0.5 * np.asarray(ds.velocity[lo], np.float32) + 0.5 * np.asarray(ds.velocity[hi], np.float32)
+    )
     truth = np.asarray(ds.velocity[q], np.float32)
     ds.close()
-    out, _ = SimilaritySource(dataset=str(small_dataset), split_file=str(sf), mode="interpolated").predict(2.0, 20.0, 32, truth, solid)
+    out, _ = SimilaritySource(dataset=str(small_dataset), split_file=str(sf), mode="interpolated").predict(
+        2.0, 20.0, 32, truth, solid
+    )
     np.testing.assert_allclose(out, expected, rtol=1e-6)
     with pytest.raises(ValueError, match="mode"):
         SimilaritySource(dataset=str(small_dataset), split_file=str(sf), mode="cubic")
@@ -94,12 +98,26 @@ def test_the_rows_run_inside_evaluate_and_report(small_dataset, tiny_checkpoints
     sf = tmp_path / "split.json"
     sf.write_text(json.dumps({k: rec[k] for k in ("train", "val", "test")}))
     before = run.checkpoint_sources
-    cfg = compose_cfg("evaluate", overrides=[
-        "resolution=32", f"dataset={small_dataset}", f"eval.run_dir={tmp_path / 'eval'}", "eval.n_jobs=1", "eval.progress=false",
-        f"slice_ckpt={tiny_checkpoints['slice2d']}", f"ckpt=[{tiny_checkpoints['patchgan']}]", "fid_encoder=null",
-        "path_nn.current_nn=null", "path_nn.cfd_nn=null", "eval.n_starts=4", "eval.compare_train=false",
-        "eval.paper_heuristic=false", "eval.tie_break_samples=0", "eval.bootstrap=20",
-    ])
+    cfg = compose_cfg(
+        "evaluate",
+        overrides=[
+            "resolution=32",
+            f"dataset={small_dataset}",
+            f"eval.run_dir={tmp_path / 'eval'}",
+            "eval.n_jobs=1",
+            "eval.progress=false",
+            f"slice_ckpt={tiny_checkpoints['slice2d']}",
+            f"ckpt=[{tiny_checkpoints['patchgan']}]",
+            "fid_encoder=null",
+            "path_nn.current_nn=null",
+            "path_nn.cfd_nn=null",
+            "eval.n_starts=4",
+            "eval.compare_train=false",
+            "eval.paper_heuristic=false",
+            "eval.tie_break_samples=0",
+            "eval.bootstrap=20",
+        ],
+    )
     result = evaluate(cfg, extra_rows=similarity_rows(str(small_dataset), str(sf)))
     assert run.checkpoint_sources is before
     from pathlib import Path

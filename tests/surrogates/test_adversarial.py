@@ -43,13 +43,31 @@ class Recorder(L.Callback):
 
 @pytest.mark.parametrize("model", ["patchgan", "gan2d3d_sa"])
 def test_default_discriminator_separates_a_wrong_generator(small_dataset, tmp_path, model):
-    cfg = compose_cfg(overrides=[f"model={model}", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={tmp_path}"])
+    cfg = compose_cfg(
+        overrides=[
+            f"model={model}",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            "data.batch_size=2",
+            f"paths.root_dir={tmp_path}",
+        ]
+    )
     L.seed_everything(0)
     module = instantiate(cfg.model)
     module.generator = FreestreamGenerator(32)
     dm = instantiate(cfg.data)
     rec = Recorder()
-    trainer = L.Trainer(max_epochs=100, max_steps=2 * 60, limit_val_batches=0, logger=False, enable_checkpointing=False, enable_progress_bar=False, accelerator="cpu", callbacks=[rec])
+    trainer = L.Trainer(
+        max_epochs=100,
+        max_steps=2 * 60,
+        limit_val_batches=0,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        accelerator="cpu",
+        callbacks=[rec],
+    )
     trainer.fit(module, datamodule=dm)
     assert len(rec.gap) == 60
     gap, acc = sum(rec.gap[-10:]) / 10, sum(rec.acc[-10:]) / 10

@@ -10,7 +10,13 @@ from torch import nn
 from torch.profiler import profile
 
 from surrogates.networks.blocks import OutputHead, UpBlock
-from surrogates.cpu_kernels.channels_last import CHANNELS_LAST, ChannelsLastSequential, group_norm_channels_last, group_norm_coefficients, per_convolution_layout
+from surrogates.cpu_kernels.channels_last import (
+    CHANNELS_LAST,
+    ChannelsLastSequential,
+    group_norm_channels_last,
+    group_norm_coefficients,
+    per_convolution_layout,
+)
 from surrogates.cpu_kernels.channels_last import aten_dispatch
 from surrogates.cpu_kernels.install import install_cpu_kernels
 
@@ -82,7 +88,9 @@ def test_upblock_inference_matches_its_plain_forward(cin, cout, film):
 
 def test_sequential_head_matches_and_falls_back():
     torch.manual_seed(2)
-    head = install_cpu_kernels(ChannelsLastSequential(Conv3d(9, 8, 3, padding=1), nn.GroupNorm(4, 8), nn.SiLU(), Conv3d(8, 1, 3, padding=1)))
+    head = install_cpu_kernels(
+        ChannelsLastSequential(Conv3d(9, 8, 3, padding=1), nn.GroupNorm(4, 8), nn.SiLU(), Conv3d(8, 1, 3, padding=1))
+    )
     x = torch.randn(1, 9, 16, 16, 16) * 4 + 60
     want = _ref(head, x)
     with torch.no_grad():
@@ -97,7 +105,9 @@ def test_sequential_head_matches_and_falls_back():
     odd = ChannelsLastSequential(Conv3d(4, 4, 3, padding=1), nn.ReLU())
     z = torch.randn(1, 4, 8, 8, 8)
     with torch.no_grad():
-        assert torch.allclose(odd(z), torch.relu(nn.functional.conv3d(z, odd[0].weight, odd[0].bias, padding=1)), atol=1e-5)
+        assert torch.allclose(
+            odd(z), torch.relu(nn.functional.conv3d(z, odd[0].weight, odd[0].bias, padding=1)), atol=1e-5
+        )
 
 
 def test_training_keeps_the_plain_path():
@@ -119,7 +129,9 @@ def test_training_keeps_the_plain_path():
 def test_grown_generator_prediction_unchanged():
     from surrogates.pipeline import SurrogatePipeline
 
-    pipe = SurrogatePipeline(ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan_grown" / "model.ckpt")
+    pipe = SurrogatePipeline(
+        ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan_grown" / "model.ckpt"
+    )
     with aten_dispatch():
         before, _ = pipe.predict_many(2.0, 30.0)
     after, _ = pipe.predict_many(2.0, 30.0)
@@ -150,18 +162,28 @@ def test_x2_resize_matches_torch_trilinear(shape):
     resize_trilinear(xg, size).sum().backward()
     assert xg.grad is not None
     odd = resize_trilinear(x, size + 1)
-    assert torch.allclose(odd, nn.functional.interpolate(x, size=(size + 1,) * 3, mode="trilinear", align_corners=False))
+    assert torch.allclose(
+        odd, nn.functional.interpolate(x, size=(size + 1,) * 3, mode="trilinear", align_corners=False)
+    )
 
 
-@pytest.mark.parametrize("batch,cin,shape,bias", [(1, 8, (16, 16, 16), True), (2, 9, (7, 12, 5), False), (1, 1, (4, 3, 2), True)])
+@pytest.mark.parametrize(
+    "batch,cin,shape,bias", [(1, 8, (16, 16, 16), True), (2, 9, (7, 12, 5), False), (1, 1, (4, 3, 2), True)]
+)
 def test_convolution_to_one_channel_matches_conv3d(batch, cin, shape, bias):
     from surrogates.cpu_kernels.channels_last import conv3_to_one, is_conv3_to_one
 
     torch.manual_seed(5)
     conv = Conv3d(cin, 1, 3, padding=1, bias=bias)
-    assert is_conv3_to_one(conv) and not is_conv3_to_one(Conv3d(cin, 2, 3, padding=1)) and not is_conv3_to_one(Conv3d(cin, 1, 3, padding=0))
+    assert (
+        is_conv3_to_one(conv)
+        and not is_conv3_to_one(Conv3d(cin, 2, 3, padding=1))
+        and not is_conv3_to_one(Conv3d(cin, 1, 3, padding=0))
+    )
     x = torch.randn(batch, cin, *shape) * 3 + 10
-    want = nn.functional.conv3d(x.double(), conv.weight.double(), None if conv.bias is None else conv.bias.double(), padding=1)
+    want = nn.functional.conv3d(
+        x.double(), conv.weight.double(), None if conv.bias is None else conv.bias.double(), padding=1
+    )
     with torch.no_grad():
         for layout in (torch.contiguous_format, CHANNELS_LAST):
             got = conv3_to_one(conv, x.contiguous(memory_format=layout))
@@ -214,7 +236,9 @@ def test_cross_attention_takes_numba_only_in_float32_inference():
     assert x.grad is not None
 
 
-@pytest.mark.parametrize("batch,cin,cout,shape,bias", [(1, 8, 8, (9, 9, 9), True), (2, 16, 8, (5, 7, 6), False), (1, 3, 5, (1, 2, 3), True)])
+@pytest.mark.parametrize(
+    "batch,cin,cout,shape,bias", [(1, 8, 8, (9, 9, 9), True), (2, 16, 8, (5, 7, 6), False), (1, 3, 5, (1, 2, 3), True)]
+)
 def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape, bias):
     """The folded low-resolution convolution against conv3d of the upsampled volume in float64,
     edges included; a changed weight is folded again."""
@@ -226,13 +250,20 @@ def test_convolution_of_upsampled_volume_matches_float64(batch, cin, cout, shape
     conv = nn.Conv3d(cin, cout, 3, padding=1, bias=bias)
     x = torch.randn(batch, cin, *shape) * 2 + 1
     with torch.no_grad():
-        want = F.conv3d(F.interpolate(x.double(), scale_factor=2, mode="nearest"), conv.weight.double(), None if conv.bias is None else conv.bias.double(), padding=1)
+        want = F.conv3d(
+            F.interpolate(x.double(), scale_factor=2, mode="nearest"),
+            conv.weight.double(),
+            None if conv.bias is None else conv.bias.double(),
+            padding=1,
+        )
         got = conv_of_upsampled(conv, x)
         assert got.shape == want.shape and got.is_contiguous(memory_format=CHANNELS_LAST)
         assert (got.double() - want).abs().max() < 1e-5 * max(1.0, want.abs().max().item())
         conv.weight.mul_(-2.0)
         again = conv_of_upsampled(conv, x)
-        assert (again.double() + 2 * want - (0 if conv.bias is None else 3 * conv.bias.double().view(1, -1, 1, 1, 1))).abs().max() < 1e-4 * max(1.0, want.abs().max().item())
+        assert (
+            again.double() + 2 * want - (0 if conv.bias is None else 3 * conv.bias.double().view(1, -1, 1, 1, 1))
+        ).abs().max() < 1e-4 * max(1.0, want.abs().max().item())
     assert folds(conv)
     with upsample_then_convolve():
         assert not folds(conv)

@@ -5,7 +5,10 @@ from hydra.utils import instantiate
 
 from tests.hydra_utils import CONF, compose_cfg
 
-GROUPS = {g: sorted(p.stem for p in (Path(CONF) / g).glob("*.yaml")) for g in ("model", "trainer", "experiment", "debug", "data", "callbacks", "logger", "paths")}
+GROUPS = {
+    g: sorted(p.stem for p in (Path(CONF) / g).glob("*.yaml"))
+    for g in ("model", "trainer", "experiment", "debug", "data", "callbacks", "logger", "paths")
+}
 
 
 @pytest.mark.parametrize("model", [m for m in GROUPS["model"] if m in ("patchgan", "patchgan_warmup", "gan2d3d_sa")])
@@ -58,11 +61,22 @@ def test_callbacks_and_loggers_instantiate(tmp_path):
     for group in ("callbacks", "logger"):
         for c in cfg[group].values():
             instantiate(c)
-    assert "outputs/train/patchgan/" in cfg.callbacks.model_checkpoint.dirpath and cfg.callbacks.model_checkpoint.dirpath.endswith("/checkpoints")
+    assert (
+        "outputs/train/patchgan/" in cfg.callbacks.model_checkpoint.dirpath
+        and cfg.callbacks.model_checkpoint.dirpath.endswith("/checkpoints")
+    )
 
 
 def test_data_config_splits_the_conditions_by_its_fractions(small_dataset, tmp_path):
-    cfg = compose_cfg(overrides=[f"paths.root_dir={tmp_path}", f"data.path={small_dataset}", "data.resolution=32", "data.build_if_missing=false", "data.fractions=[0.5,0.25,0.25]"])
+    cfg = compose_cfg(
+        overrides=[
+            f"paths.root_dir={tmp_path}",
+            f"data.path={small_dataset}",
+            "data.resolution=32",
+            "data.build_if_missing=false",
+            "data.fractions=[0.5,0.25,0.25]",
+        ]
+    )
     dm = instantiate(cfg.data)
     dm.setup("fit")
     rec = dm.conditions_record()
@@ -74,14 +88,26 @@ def test_hparams_search_and_slurm_launcher_compose():
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose("train", overrides=["hparams_search=optuna", "hydra/launcher=slurm", "trainer=ddp"], return_hydra_config=True)
+        cfg = compose(
+            "train",
+            overrides=["hparams_search=optuna", "hydra/launcher=slurm", "trainer=ddp"],
+            return_hydra_config=True,
+        )
     assert cfg.optimized_metric == "val/psnr"
     assert cfg.hydra.sweeper._target_.endswith("OptunaSweeper") and "model.r1_gamma" in cfg.hydra.sweeper.params
     assert cfg.hydra.launcher._target_.endswith("SlurmLauncher") and cfg.hydra.launcher.gpus_per_node == 4
 
 
 def test_plain_trainer_keys_need_no_plus():
-    cfg = compose_cfg(overrides=["trainer.max_steps=10", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "trainer.val_check_interval=0.5", "trainer.accumulate_grad_batches=1"])
+    cfg = compose_cfg(
+        overrides=[
+            "trainer.max_steps=10",
+            "trainer.limit_train_batches=2",
+            "trainer.limit_val_batches=1",
+            "trainer.val_check_interval=0.5",
+            "trainer.accumulate_grad_batches=1",
+        ]
+    )
     t = instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
     assert t.max_steps == 10 and t.limit_train_batches == 2 and t.val_check_interval == 0.5
 

@@ -29,7 +29,15 @@ def _kernels(fn) -> set[str]:
 
 
 @pytest.mark.parametrize("batch", [1, 3])
-@pytest.mark.parametrize("cin,cout,k,kw,r", [(16, 8, 3, {"padding": 1}, 32), (8, 1, 3, {"padding": 1}, 24), (5, 16, 4, {"stride": 2, "padding": 1}, 32), (16, 8, 1, {}, 16)])
+@pytest.mark.parametrize(
+    "cin,cout,k,kw,r",
+    [
+        (16, 8, 3, {"padding": 1}, 32),
+        (8, 1, 3, {"padding": 1}, 24),
+        (5, 16, 4, {"stride": 2, "padding": 1}, 32),
+        (16, 8, 1, {}, 16),
+    ],
+)
 def test_inference_matches_nn_conv3d_and_avoids_the_reference_kernel(cin, cout, k, kw, r, batch):
     ref, ours = _pair(cin, cout, k, **kw)
     x = torch.randn(batch, cin, r, r, r)
@@ -66,7 +74,9 @@ def test_training_and_autocast_keep_atens_path():
 def test_shipped_generator_prediction_unchanged():
     from surrogates.pipeline import SurrogatePipeline
 
-    pipe = SurrogatePipeline(ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan" / "model.ckpt")
+    pipe = SurrogatePipeline(
+        ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan" / "model.ckpt"
+    )
     with aten_dispatch():
         before, _ = pipe.predict_many(2.0, 30.0)
     after, _ = pipe.predict_many(2.0, 30.0)

@@ -81,4 +81,6 @@ def test_loader_with_two_forked_workers_reads_every_condition(small_dataset):
     seen = torch.cat([b["index"] for b in loader])
     assert sorted(seen.tolist()) == list(range(12))
     first = next(iter(loader))["volume"][0]
-    assert torch.allclose(first, torch.from_numpy(ds.data.velocity[0] / float(ds.data.speed[0])).float()[None], atol=1e-3)
+    assert torch.allclose(
+        first, torch.from_numpy(ds.data.velocity[0] / float(ds.data.speed[0])).float()[None], atol=1e-3
+    )

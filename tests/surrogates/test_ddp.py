@@ -14,9 +14,19 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.mark.parametrize("model", ["patchgan", "gan2d3d_sa"])
 def test_train_ddp_two_cpu_processes(small_dataset, tmp_path, model):
     cmd = [
-        sys.executable, str(ROOT / "train.py"), f"model={model}", "experiment=smoke", "trainer=ddp",
-        "trainer.accelerator=cpu", "trainer.devices=2", "trainer.precision=32-true", "trainer.limit_train_batches=2",
-        f"data.path={small_dataset}", "data.build_if_missing=false", f"paths.root_dir={tmp_path}", "~callbacks.progress_bar",
+        sys.executable,
+        str(ROOT / "train.py"),
+        f"model={model}",
+        "experiment=smoke",
+        "trainer=ddp",
+        "trainer.accelerator=cpu",
+        "trainer.devices=2",
+        "trainer.precision=32-true",
+        "trainer.limit_train_batches=2",
+        f"data.path={small_dataset}",
+        "data.build_if_missing=false",
+        f"paths.root_dir={tmp_path}",
+        "~callbacks.progress_bar",
         "trainer.enable_progress_bar=false",
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
@@ -30,4 +40,7 @@ def test_train_ddp_two_cpu_processes(small_dataset, tmp_path, model):
     assert len(ckpts) == 1, ckpts
     pngs = list((tmp_path / "outputs" / "train" / model).rglob("val_slices/*.png"))
     assert len(pngs) == 1  # rank zero only
-    print(f"{model}: " + " | ".join(line for line in log.splitlines() if "finished training" in line or "GLOBAL_RANK" in line))
+    print(
+        f"{model}: "
+        + " | ".join(line for line in log.splitlines() if "finished training" in line or "GLOBAL_RANK" in line)
+    )

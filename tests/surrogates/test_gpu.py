@@ -17,7 +17,18 @@ def test_one_training_batch_per_model_on_the_gpu(small_dataset, tmp_path, model)
     from surrogates.training import train
     from tests.hydra_utils import compose_cfg
 
-    cfg = compose_cfg(overrides=[f"model={model}", "trainer=gpu", "debug=fdr", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={tmp_path}"])
+    cfg = compose_cfg(
+        overrides=[
+            f"model={model}",
+            "trainer=gpu",
+            "debug=fdr",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            "data.batch_size=2",
+            f"paths.root_dir={tmp_path}",
+        ]
+    )
     _, objs = train(cfg)
     assert objs["trainer"].accelerator.__class__.__name__ == "CUDAAccelerator"
     assert next(objs["model"].generator.parameters()).is_cuda
@@ -35,11 +46,17 @@ def test_ssim_parity_under_autocast_on_the_gpu(dtype):
 def test_pipeline_on_cuda_matches_the_cpu(tiny_checkpoints):
     from surrogates.pipeline import SurrogatePipeline
 
-    cpu = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True).predict(2.0, 20.0)
-    gpu = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cuda", allow_extrapolation=True).predict(2.0, 20.0)
+    cpu = SurrogatePipeline(
+        tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True
+    ).predict(2.0, 20.0)
+    gpu = SurrogatePipeline(
+        tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cuda", allow_extrapolation=True
+    ).predict(2.0, 20.0)
     assert abs(cpu.velocity - gpu.velocity).max() < 1e-3 * max(1.0, abs(cpu.velocity).max())
     # the cached CPU module was not moved by the GPU pipeline
-    again = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True)
+    again = SurrogatePipeline(
+        tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True
+    )
     assert not next(again.volume_net.parameters()).is_cuda
 
 

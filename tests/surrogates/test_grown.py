@@ -11,7 +11,14 @@ from tests.hydra_utils import compose_cfg
 
 
 def _grown(base_resolution=32, extra=()):
-    cfg = compose_cfg(overrides=["model=patchgan_grown", f"data.resolution={2 * base_resolution}", f"model.generator.base_resolution={base_resolution}", *extra])
+    cfg = compose_cfg(
+        overrides=[
+            "model=patchgan_grown",
+            f"data.resolution={2 * base_resolution}",
+            f"model.generator.base_resolution={base_resolution}",
+            *extra,
+        ]
+    )
     torch.manual_seed(3)
     return instantiate(cfg.model)
 
@@ -125,7 +132,16 @@ def test_training_gives_the_masked_resize_the_dataset_solid_mask(small_dataset):
     from surrogates.networks.grown import base_fluid
     from surrogates.training import give_solid_mask
 
-    cfg = compose_cfg(overrides=["model=patchgan_grown", "data.resolution=32", "model.generator.base_resolution=16", "model.generator.masked_resize=true", f"data.path={small_dataset}", "data.build_if_missing=false"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=patchgan_grown",
+            "data.resolution=32",
+            "model.generator.base_resolution=16",
+            "model.generator.masked_resize=true",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+        ]
+    )
     model, datamodule = instantiate(cfg.model), instantiate(cfg.data)
     give_solid_mask(model, datamodule)
     expect = base_fluid(load_dataset(small_dataset).solid)

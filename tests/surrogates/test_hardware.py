@@ -32,7 +32,18 @@ def test_train_records_the_precision_it_ran_in(no_native_bf16, small_dataset, tm
     from surrogates.training import train
     from tests.hydra_utils import compose_cfg
 
-    cfg = compose_cfg(overrides=["model=patchgan", "data.resolution=32", f"data.path={small_dataset}", "data.build_if_missing=false", f"paths.root_dir={tmp_path}", "trainer.precision=bf16-mixed", "train=false", "~logger"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=patchgan",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            f"paths.root_dir={tmp_path}",
+            "trainer.precision=bf16-mixed",
+            "train=false",
+            "~logger",
+        ]
+    )
     with caplog.at_level(logging.WARNING):
         _, objects = train(cfg)
     assert objects["model"].run_config["trainer"]["precision"] == "32-true"

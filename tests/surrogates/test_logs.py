@@ -12,6 +12,7 @@ from surrogates.logs import RankedLogger
 def rank(monkeypatch):
     def set_rank(r):
         monkeypatch.setattr(rank_zero_only, "rank", r, raising=False)
+
     return set_rank
 
 

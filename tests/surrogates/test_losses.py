@@ -228,7 +228,7 @@ def _thin_wake(batch: int = 2, n: int = 24) -> torch.Tensor:
     """v / U volumes: free stream 1, a solid block (v = 0), and a thin slow line (the wake)."""
     t = torch.ones(batch, 1, n, n, n)
     t[:, :, 4:8, 10:14, 10:14] = 0.0  # solid
-    t[:, :, 8:, 11:13, 11:13] = 0.9   # the wake, 2 x 2 voxels wide
+    t[:, :, 8:, 11:13, 11:13] = 0.9  # the wake, 2 x 2 voxels wide
     t[1, :, 8:, 10:14, 10:14] = 0.95  # the second sample's wake is wider
     return t
 
@@ -253,7 +253,7 @@ def test_shear_share_puts_exactly_the_share_on_the_shear_layer_and_keeps_the_mea
     assert torch.allclose(share, torch.full_like(share, 0.5), atol=1e-5)
     assert torch.allclose(w.flatten(1).mean(1), torch.ones(2), atol=1e-5)
     # the weights' ranking inside and outside the region is kept (one factor each)
-    inside = (m[0] > 0)
+    inside = m[0] > 0
     ratio = w[0][inside] / plain[0][inside]
     assert torch.allclose(ratio, ratio[0].expand_as(ratio), rtol=1e-4)
 

@@ -14,8 +14,23 @@ from surrogates.names import check_name, check_overrides, check_unique
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.parametrize("bad", ["../../victim", "/tmp/victim2", "a/b", "..", ".hidden", "a..b", "", "x" * 81,
-                                 "name with space", "a\\b", "tab\tname", "ünï"])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        "../../victim",
+        "/tmp/victim2",
+        "a/b",
+        "..",
+        ".hidden",
+        "a..b",
+        "",
+        "x" * 81,
+        "name with space",
+        "a\\b",
+        "tab\tname",
+        "ünï",
+    ],
+)
 def test_path_like_names_are_refused(bad):
     with pytest.raises(ValueError, match="not a valid name"):
         check_name(bad, "where")
@@ -28,7 +43,9 @@ def test_builtin_row_names_are_reserved(reserved):
     assert check_name(reserved, "eval.run_name", reserved=False) == reserved
 
 
-@pytest.mark.parametrize("good", ["patchgan", "patchgan_epoch0011", "seeds0+3.expected_energy", "gan2d3d-sa", "current_nn"])
+@pytest.mark.parametrize(
+    "good", ["patchgan", "patchgan_epoch0011", "seeds0+3.expected_energy", "gan2d3d-sa", "current_nn"]
+)
 def test_ordinary_names_pass(good):
     assert check_name(good, "where") == good
 
@@ -61,8 +78,13 @@ def test_run_name_override_is_checked_before_hydra_makes_a_folder(tmp_path):
     with pytest.raises(ValueError, match="eval.run_name"):
         check_overrides(["resolution=32", "eval.run_name=../../x"], ("eval.run_name",))
     check_overrides(["eval.run_name=demo_128"], ("eval.run_name",))
-    out = subprocess.run([sys.executable, str(REPO / "evaluate.py"), "eval.run_name=../../escaped"], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, str(REPO / "evaluate.py"), "eval.run_name=../../escaped"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [out.stderr.strip()]  # one line, no traceback
     assert "eval.run_name" in out.stderr and not (REPO.parent / "escaped").exists()
@@ -88,15 +110,23 @@ def test_a_compressed_memory_bomb_is_refused_before_it_is_inflated(tmp_path, mon
 
 @pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_finds_them(tmp_path):
-    code = ("import surrogates, sys; from omegaconf import OmegaConf; "
-            "c = OmegaConf.create({'a': '${run_id:' + sys.argv[1] + '}', 'b': '${run_id:' + sys.argv[1] + '}'}); "
-            "assert c.a == c.b; print(c.a)")
+    code = (
+        "import surrogates, sys; from omegaconf import OmegaConf; "
+        "c = OmegaConf.create({'a': '${run_id:' + sys.argv[1] + '}', 'b': '${run_id:' + sys.argv[1] + '}'}); "
+        "assert c.a == c.b; print(c.a)"
+    )
     env = {**__import__("os").environ, "SLURM_JOB_ID": "999"}
     env.pop("SLURM_ARRAY_JOB_ID", None)
 
     def run(**extra):
-        r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], cwd=REPO, capture_output=True, text=True,
-                           env={**env, **extra}, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-c", code, str(tmp_path)],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            env={**env, **extra},
+            timeout=120,
+        )
         assert r.returncode == 0, r.stderr
         return r.stdout.strip()
 
@@ -107,8 +137,15 @@ def test_trainings_inside_one_slurm_job_get_their_own_folders_and_a_requeue_find
     assert (run(SLURM_RESTART_COUNT="1"), run(SLURM_RESTART_COUNT="1")) == ("slurm-999", "slurm-999-1")
 
 
-@pytest.mark.parametrize("key,value,match", [("latents", 2.7, "latents=2.7"), ("latents", "two", "latents='two'"),
-                                             ("seed", 1e30, "seed=1e\\+30"), ("latents", 100000, "latents=100000")])
+@pytest.mark.parametrize(
+    "key,value,match",
+    [
+        ("latents", 2.7, "latents=2.7"),
+        ("latents", "two", "latents='two'"),
+        ("seed", 1e30, "seed=1e\\+30"),
+        ("latents", 100000, "latents=100000"),
+    ],
+)
 def test_ensemble_counts_are_whole_and_bounded(tmp_path, key, value, match):
     from evaluation.score.ensembles import ensemble_sources
 
@@ -188,5 +225,8 @@ def test_shipped_files_of_one_model_are_told_apart_by_their_folder(tmp_path):
     for folder in ("patchgan", "patchgan_rans", "other"):
         (tmp_path / folder).mkdir()
         shutil.copy(root / "patchgan" / "model.ckpt", tmp_path / folder / "model.ckpt")
-    rows = checkpoint_sources([str(tmp_path / f / "model.ckpt") for f in ("patchgan", "patchgan_rans", "other")], str(root / "slice2d" / "model.ckpt"))
+    rows = checkpoint_sources(
+        [str(tmp_path / f / "model.ckpt") for f in ("patchgan", "patchgan_rans", "other")],
+        str(root / "slice2d" / "model.ckpt"),
+    )
     assert [r.name for r in rows] == ["patchgan", "patchgan_rans", "patchgan_other"]

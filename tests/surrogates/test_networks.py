@@ -82,7 +82,9 @@ def test_activation_checkpointing_gives_the_same_gradients(model):
 
     grads = []
     for ck in (False, True):
-        cfg = compose_cfg(overrides=[f"model={model}", "data.resolution=32", f"model.generator.checkpoint_activations={ck}"])
+        cfg = compose_cfg(
+            overrides=[f"model={model}", "data.resolution=32", f"model.generator.checkpoint_activations={ck}"]
+        )
         torch.manual_seed(0)
         G = instantiate(cfg.model).generator.train()
         torch.manual_seed(1)

@@ -32,7 +32,9 @@ def test_exact_paths_scored_as_waypoints_match_path_metrics(small_dataset):
     for p in res.paths:
         exact = path_metrics(p, truth, ds.solid, ds.voxel_m, float(ds.speed[i]), thresholds=thr)
         w = resample_path(voxel_to_metres(p, ds.origin_m, ds.voxel_m), 130)
-        m = waypoint_path_metrics(w, truth, ds.solid, ds.origin_m, ds.voxel_m, float(ds.speed[i]), p[0], p[-1], thresholds=thr)
+        m = waypoint_path_metrics(
+            w, truth, ds.solid, ds.origin_m, ds.voxel_m, float(ds.speed[i]), p[0], p[-1], thresholds=thr
+        )
         # rasterised back onto the lattice, the resampled optimal path is a lattice path again:
         # never cheaper than the optimum, and within a few percent of it
         assert not m.collision

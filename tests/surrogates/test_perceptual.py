@@ -57,7 +57,7 @@ def test_layer_weights_choose_the_stages(loss):
     only_last.prepare(load_module)
     a, b = only_first(fake, real).item(), only_last(fake, real).item()
     assert a > 0 and b > 0 and a != pytest.approx(b)
-    assert (loss(fake, real).item() >= max(a, b))
+    assert loss(fake, real).item() >= max(a, b)
     with pytest.raises(ValueError, match="perceptual_layers"):
         FlowFeatureLoss(str(ENCODER), (0.0, 0.0))
     with pytest.raises(ValueError, match="4 weights, but the encoder"):
@@ -71,9 +71,23 @@ def test_a_missing_backbone_is_one_named_line(tmp_path):
         term.prepare(load_module)
     with pytest.raises(ValueError, match="perceptual_backbone='inception'"):
         build_perceptual({"perceptual_backbone": "inception"})
-    r = subprocess.run([sys.executable, "train.py", "model=patchgan", "experiment=smoke", f"paths.root_dir={tmp_path}",
-                        "model.loss.perceptual=1.0", f"model.loss.flow_encoder={tmp_path / 'none.ckpt'}", "trainer.max_steps=2", "~logger"],
-                       cwd=REPO, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "model=patchgan",
+            "experiment=smoke",
+            f"paths.root_dir={tmp_path}",
+            "model.loss.perceptual=1.0",
+            f"model.loss.flow_encoder={tmp_path / 'none.ckpt'}",
+            "trainer.max_steps=2",
+            "~logger",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 2, r.stderr[-800:]
     err = [l for l in r.stderr.splitlines() if l.startswith("train.py: error")]
     assert len(err) == 1 and "no flow encoder there" in err[0] and "Traceback" not in r.stderr
@@ -119,10 +133,17 @@ def test_the_rans_encoder_trained_on_the_rans_training_split_only():
 def test_an_encoder_from_another_source_or_that_saw_held_out_conditions_is_refused():
     from surrogates.perceptual import check_encoder_conditions
 
-    run = {"source": "openfoam-v1912-simpleFoam-kOmegaSST", "train": [[1.0, 0.0]], "val": [[2.0, 0.0]], "test": [[3.0, 10.0], [4.0, 20.0]]}
+    run = {
+        "source": "openfoam-v1912-simpleFoam-kOmegaSST",
+        "train": [[1.0, 0.0]],
+        "val": [[2.0, 0.0]],
+        "test": [[3.0, 10.0], [4.0, 20.0]],
+    }
     own = {"source": run["source"], "train": [[1.0, 0.0]], "val": [[2.0, 0.0]], "test": [[3.0, 10.0]]}
     check_encoder_conditions("enc.ckpt", own, run)  # its own split: accepted
-    with pytest.raises(ValueError, match=r"enc\.ckpt.*source 'synthetic-wake-v3'.*expected this run's data source 'openfoam"):
+    with pytest.raises(
+        ValueError, match=r"enc\.ckpt.*source 'synthetic-wake-v3'.*expected this run's data source 'openfoam"
+    ):
         check_encoder_conditions("enc.ckpt", {**own, "source": "synthetic-wake-v3"}, run)
     with pytest.raises(ValueError, match=r"1 of this run's held-out conditions.*\(4\.0, 20\.0\)"):
         check_encoder_conditions("enc.ckpt", {**own, "val": [[2.0, 0.0], [4.0, 20.0]]}, run)
@@ -131,10 +152,28 @@ def test_an_encoder_from_another_source_or_that_saw_held_out_conditions_is_refus
 @pytest.mark.slow  # a train.py subprocess: about a minute on 2 cores
 def test_training_refuses_an_encoder_from_another_source(tmp_path):
     """The RANS encoder on synthetic fields stops train.py before the first step, in one line."""
-    r = subprocess.run([sys.executable, "train.py", "model=patchgan", "experiment=smoke", f"paths.root_dir={tmp_path}",
-                        "model.loss.perceptual=1.0", f"model.loss.flow_encoder={RANS_ENCODER}", "trainer.max_steps=2", "~logger"],
-                       cwd=REPO, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "train.py",
+            "model=patchgan",
+            "experiment=smoke",
+            f"paths.root_dir={tmp_path}",
+            "model.loss.perceptual=1.0",
+            f"model.loss.flow_encoder={RANS_ENCODER}",
+            "trainer.max_steps=2",
+            "~logger",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 2, r.stderr[-800:]
     err = [l for l in r.stderr.splitlines() if l.startswith("train.py: error")]
-    assert len(err) == 1 and "fid_encoder_rans" in err[0] and "expected this run's data source 'synthetic-wake-v3'" in err[0], err
+    assert (
+        len(err) == 1
+        and "fid_encoder_rans" in err[0]
+        and "expected this run's data source 'synthetic-wake-v3'" in err[0]
+    ), err
     assert "Traceback" not in r.stderr

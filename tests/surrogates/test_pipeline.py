@@ -41,7 +41,9 @@ def test_wrong_kind_for_fid_encoder_and_path_nn_is_named(tiny_checkpoints):
     with pytest.raises(CheckpointError, match=r"given as fid_encoder\): a 3D generator.*expected a FID encoder"):
         load_module(tiny_checkpoints["patchgan"], expect="FIDEncoderModule", role="fid_encoder")
     src = PathNNSource("cfd_nn", str(tiny_checkpoints["slice2d"]))
-    with pytest.raises(CheckpointError, match=r"last.ckpt \(given as path_nn.cfd_nn\): a slice model .*expected a path approximator"):
+    with pytest.raises(
+        CheckpointError, match=r"last.ckpt \(given as path_nn.cfd_nn\): a slice model .*expected a path approximator"
+    ):
         src.trajectories(2.0, 10.0, np.zeros((1, 3)), np.ones(3))
 
 
@@ -105,7 +107,9 @@ def test_bf16_precision_is_opt_in_close_and_its_own_row(tiny_checkpoints):
     from evaluation.score.sources import CheckpointSource
 
     fp32 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
-    bf16 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True, precision="bf16-mixed")
+    bf16 = SurrogatePipeline(
+        tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True, precision="bf16-mixed"
+    )
     a, b = fp32.predict(2.0, 20.0).velocity, bf16.predict(2.0, 20.0).velocity
     assert b.dtype == np.float32 and b.shape == a.shape
     assert not np.array_equal(a, b)
@@ -113,5 +117,7 @@ def test_bf16_precision_is_opt_in_close_and_its_own_row(tiny_checkpoints):
     with pytest.raises(ValueError, match="precision"):
         SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], precision="fp16")
     s32 = CheckpointSource("p", tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"])
-    s16 = CheckpointSource("p", tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], InferenceSettings(precision="bf16-mixed"))
+    s16 = CheckpointSource(
+        "p", tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], InferenceSettings(precision="bf16-mixed")
+    )
     assert s16.fingerprint == s32.fingerprint + "-bf16-mixed"

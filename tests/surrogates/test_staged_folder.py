@@ -22,8 +22,12 @@ for i in range(n):
 @pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_concurrent_writers_never_fail_and_leave_no_stage_folders(tmp_path):
     final = tmp_path / "report" / "patchgan"
-    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(final), f"w{k}", "60"], cwd=REPO,
-                              stderr=subprocess.PIPE, text=True) for k in range(4)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", WRITER, str(final), f"w{k}", "60"], cwd=REPO, stderr=subprocess.PIPE, text=True
+        )
+        for k in range(4)
+    ]
     errs = [p.communicate(timeout=300)[1] for p in procs]
     assert all(p.returncode == 0 for p in procs), errs
     a, b = (final / "a.txt").read_text(), (final / "b.txt").read_text()
@@ -55,7 +59,11 @@ def test_an_atomic_write_is_flushed_to_disk_before_it_is_renamed(tmp_path, monke
 
     synced, order = [], []
     real_fsync, real_replace = os.fsync, os.replace
-    monkeypatch.setattr(atomic.os, "fsync", lambda fd: (synced.append(os.readlink(f"/proc/self/fd/{fd}")), order.append("fsync"), real_fsync(fd)))
+    monkeypatch.setattr(
+        atomic.os,
+        "fsync",
+        lambda fd: (synced.append(os.readlink(f"/proc/self/fd/{fd}")), order.append("fsync"), real_fsync(fd)),
+    )
     monkeypatch.setattr(atomic.os, "replace", lambda a, b: (order.append("replace"), real_replace(a, b)))
     atomic.atomic_write_text(tmp_path / "a.json", "{}")
     assert (tmp_path / "a.json").read_text() == "{}"

@@ -31,7 +31,14 @@ def test_fast_dev_run(small_dataset, tmp_path, model):
 
 
 def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path):
-    ov = overrides(small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1")
+    ov = overrides(
+        small_dataset,
+        tmp_path,
+        "patchgan",
+        "trainer.max_epochs=1",
+        "trainer.limit_train_batches=2",
+        "trainer.limit_val_batches=1",
+    )
     _, objs = train(compose_cfg(overrides=ov))
     ckpt = run_checkpoint(tmp_path, "patchgan")
     assert "outputs/train/patchgan" in str(ckpt) and not (tmp_path / "checkpoints").exists()
@@ -44,7 +51,17 @@ def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path)
     png = list(tmp_path.rglob("val_slices/epoch_0000.png"))
     assert png, "validation slice PNG missing"
 
-    _, objs2 = train(compose_cfg(overrides=ov[:-3] + ["trainer.max_epochs=2", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", f"ckpt_path={ckpt}"]))
+    _, objs2 = train(
+        compose_cfg(
+            overrides=ov[:-3]
+            + [
+                "trainer.max_epochs=2",
+                "trainer.limit_train_batches=2",
+                "trainer.limit_val_batches=1",
+                f"ckpt_path={ckpt}",
+            ]
+        )
+    )
     assert objs2["trainer"].global_step == 8
     assert objs2["model"].batches_seen == 4
 
@@ -52,14 +69,18 @@ def test_checkpoint_rebuilds_model_and_resume_continues(small_dataset, tmp_path)
 def test_progress_bar_off_drops_the_bar_callback(small_dataset, tmp_path):
     from lightning.pytorch.callbacks import ProgressBar
 
-    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.enable_progress_bar=false"))
+    cfg = compose_cfg(
+        overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.enable_progress_bar=false")
+    )
     _, objs = train(cfg)
     assert objs["trainer"].global_step == 2
     assert not any(isinstance(c, ProgressBar) for c in objs["trainer"].callbacks)
 
 
 def test_bf16_mixed_on_cpu(small_dataset, tmp_path):
-    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.precision=bf16-mixed"))
+    cfg = compose_cfg(
+        overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "trainer.precision=bf16-mixed")
+    )
     metrics, _ = train(cfg)
     assert torch.isfinite(torch.tensor(metrics["val/mse"]))
 
@@ -73,9 +94,17 @@ def test_nan_loss_stops_with_message(small_dataset, tmp_path):
     R = 32
     vol = torch.ones(2, 1, R, R, R)
     vol[0, 0, 3, 3, 3] = float("nan")
-    batch = {"volume": vol, "horizontal": torch.ones(2, 1, R, R), "vertical": torch.ones(2, 1, R, R), "speed": torch.tensor([1.0, 2.0]), "angle": torch.tensor([0.0, 20.0])}
+    batch = {
+        "volume": vol,
+        "horizontal": torch.ones(2, 1, R, R),
+        "vertical": torch.ones(2, 1, R, R),
+        "speed": torch.tensor([1.0, 2.0]),
+        "angle": torch.tensor([0.0, 20.0]),
+    }
     loader = DataLoader([batch], batch_size=None)
-    trainer = L.Trainer(max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, accelerator="cpu")
+    trainer = L.Trainer(
+        max_epochs=1, logger=False, enable_checkpointing=False, enable_progress_bar=False, accelerator="cpu"
+    )
     with pytest.raises(NonFiniteLossError, match=r"loss term 'mse' is nan at batch 0"):
         trainer.fit(model, train_dataloaders=loader)
 
@@ -137,8 +166,15 @@ def test_ema_start_copies_the_weights_then_ramps_from_it():
 @pytest.mark.parametrize("after_hold", [True, False])
 def test_ema_after_hold_is_the_generator_until_the_adversarial_term(small_dataset, tmp_path, after_hold):
     ov = overrides(
-        small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=3", "trainer.limit_val_batches=1",
-        "model.loss.adversarial_hold=2", "model.ema_decay=0.9", f"model.ema_after_hold={str(after_hold).lower()}",
+        small_dataset,
+        tmp_path,
+        "patchgan",
+        "trainer.max_epochs=1",
+        "trainer.limit_train_batches=3",
+        "trainer.limit_val_batches=1",
+        "model.loss.adversarial_hold=2",
+        "model.ema_decay=0.9",
+        f"model.ema_after_hold={str(after_hold).lower()}",
     )
     _, objs = train(compose_cfg(overrides=ov))
     m = objs["model"]
@@ -155,8 +191,14 @@ def test_adversarial_warmup_holds_then_ramps_and_resumes(small_dataset, tmp_path
     """Content losses alone for `adversarial_hold` batches, then a linear ramp; the count lives in
     the checkpoint, so a resumed run continues the ramp where it stopped."""
     ov = overrides(
-        small_dataset, tmp_path, "patchgan", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1",
-        "model.loss.adversarial_hold=2", "model.loss.adversarial_ramp=4",
+        small_dataset,
+        tmp_path,
+        "patchgan",
+        "trainer.max_epochs=1",
+        "trainer.limit_train_batches=2",
+        "trainer.limit_val_batches=1",
+        "model.loss.adversarial_hold=2",
+        "model.loss.adversarial_ramp=4",
     )
     metrics, objs = train(compose_cfg(overrides=ov))
     m = objs["model"]
@@ -182,7 +224,11 @@ def test_adversarial_warmup_rejects_negative_counts(small_dataset, tmp_path):
     from hydra.errors import InstantiationException
 
     with pytest.raises(InstantiationException, match=r"model.loss.adversarial_hold=-1: expected a finite number >= 0"):
-        train(compose_cfg(overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "model.loss.adversarial_hold=-1")))
+        train(
+            compose_cfg(
+                overrides=overrides(small_dataset, tmp_path, "patchgan", "debug=fdr", "model.loss.adversarial_hold=-1")
+            )
+        )
 
 
 class _GradNormAfterStep:
@@ -196,7 +242,9 @@ class _GradNormAfterStep:
 
             def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
                 g = [p.grad for p in pl_module.discriminator.parameters() if p.grad is not None]
-                self.norms.append(float(torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(x.float()) for x in g]))))
+                self.norms.append(
+                    float(torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(x.float()) for x in g])))
+                )
 
         return _Rec()
 
@@ -213,7 +261,17 @@ def test_16_mixed_clips_unscaled_gradients(small_dataset, tmp_path):
     model, dm = instantiate(cfg.model), instantiate(cfg.data)
     rec = _GradNormAfterStep()
     plugin = MixedPrecision("16-mixed", "cpu", scaler=torch.amp.GradScaler("cpu"))
-    trainer = L.Trainer(accelerator="cpu", max_epochs=1, limit_train_batches=2, limit_val_batches=0, plugins=[plugin], callbacks=[rec], logger=False, enable_checkpointing=False, enable_progress_bar=False)
+    trainer = L.Trainer(
+        accelerator="cpu",
+        max_epochs=1,
+        limit_train_batches=2,
+        limit_val_batches=0,
+        plugins=[plugin],
+        callbacks=[rec],
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+    )
     trainer.fit(model, datamodule=dm)
     assert model.grad_scaler() is plugin.scaler and plugin.scaler.get_scale() > 1
     assert len(rec.norms) == 2
@@ -223,7 +281,17 @@ def test_16_mixed_clips_unscaled_gradients(small_dataset, tmp_path):
 
 @pytest.mark.parametrize("model", ["slice2d", "fid_encoder"])
 def test_every_module_records_its_provenance(small_dataset, tmp_path, model):
-    cfg = compose_cfg(overrides=overrides(small_dataset, tmp_path, model, "trainer.max_epochs=1", "trainer.limit_train_batches=1", "trainer.limit_val_batches=1", "~logger"))
+    cfg = compose_cfg(
+        overrides=overrides(
+            small_dataset,
+            tmp_path,
+            model,
+            "trainer.max_epochs=1",
+            "trainer.limit_train_batches=1",
+            "trainer.limit_val_batches=1",
+            "~logger",
+        )
+    )
     train(cfg)
     ck = read_checkpoint(run_checkpoint(tmp_path, model))
     assert ck["module_class"] in ("SliceGAN", "FIDEncoderModule")
@@ -236,10 +304,28 @@ def test_every_module_records_its_provenance(small_dataset, tmp_path, model):
 def test_model_card_states_the_warmup_and_the_late_average():
     from surrogates.model_card import card_text
 
-    hp = {"name": "patchgan_warmup", "ema_decay": 0.993, "ema_rampup": 0.25, "ema_after_hold": True, "loss": {"adversarial_hold": 330, "adversarial_ramp": 330}}
+    hp = {
+        "name": "patchgan_warmup",
+        "ema_decay": 0.993,
+        "ema_rampup": 0.25,
+        "ema_after_hold": True,
+        "loss": {"adversarial_hold": 330, "adversarial_ramp": 330},
+    }
     ck = {"hyper_parameters": hp, "module_class": "VolumeGAN", "epoch": 11, "global_step": 2640, "batches_seen": 1320}
     text = card_text(ck, 4_390_000, "model.ckpt", 17_700_000, "ab" * 32, None, None, [])
     assert "(decay 0.993, rampup 0.25, from the end of the adversarial hold)" in text
     assert "the content losses alone for 330 batches, then the adversarial weight rising linearly over 330" in text
-    plain = card_text({**ck, "hyper_parameters": {**hp, "ema_after_hold": False, "loss": {"adversarial_hold": 0, "adversarial_ramp": 0}}}, 4_390_000, "model.ckpt", 17_700_000, "ab" * 32, None, None, [])
+    plain = card_text(
+        {
+            **ck,
+            "hyper_parameters": {**hp, "ema_after_hold": False, "loss": {"adversarial_hold": 0, "adversarial_ramp": 0}},
+        },
+        4_390_000,
+        "model.ckpt",
+        17_700_000,
+        "ab" * 32,
+        None,
+        None,
+        [],
+    )
     assert "adversarial hold" not in plain and "Adversarial warm-up" not in plain

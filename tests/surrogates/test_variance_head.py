@@ -19,9 +19,21 @@ def trained_head(tiny_checkpoints, small_dataset, tmp_path_factory):
     from tests.hydra_utils import compose_cfg
 
     root = tmp_path_factory.mktemp("head")
-    cfg = compose_cfg(overrides=["model=variance_head", f"model.base={tiny_checkpoints['patchgan']}", "data.resolution=32", f"data.path={small_dataset}",
-                                 "data.build_if_missing=false", "data.batch_size=2", f"paths.root_dir={root}", "trainer.max_epochs=1",
-                                 "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "~logger"])
+    cfg = compose_cfg(
+        overrides=[
+            "model=variance_head",
+            f"model.base={tiny_checkpoints['patchgan']}",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            "data.build_if_missing=false",
+            "data.batch_size=2",
+            f"paths.root_dir={root}",
+            "trainer.max_epochs=1",
+            "trainer.limit_train_batches=2",
+            "trainer.limit_val_batches=1",
+            "~logger",
+        ]
+    )
     metrics, _ = train(cfg)
     return run_checkpoint(root, "variance_head"), metrics
 
@@ -73,7 +85,9 @@ def test_two_sigma_points_carry_the_gaussian_expected_energy():
     assert (sigma_points(head, torch.full((1, 1, 2, 2, 2), 0.1), 2.0, 10.0) >= 0).all()
 
 
-def test_an_ensemble_member_with_a_head_is_two_fields_and_refuses_another_generator(trained_head, tiny_checkpoints, tmp_path):
+def test_an_ensemble_member_with_a_head_is_two_fields_and_refuses_another_generator(
+    trained_head, tiny_checkpoints, tmp_path
+):
     head_path, _ = trained_head
     s = str(tiny_checkpoints["slice2d"])
     ck = str(tiny_checkpoints["patchgan"])
@@ -88,7 +102,9 @@ def test_an_ensemble_member_with_a_head_is_two_fields_and_refuses_another_genera
     # beside another generator file it is refused by name
     other = tmp_path / "other.ckpt"
     shutil.copy(tiny_checkpoints["gan2d3d_sa"], other)
-    bad = ensemble_sources({"b": {"ckpt": [str(other)], "variance_head": [str(head_path)], "combine": ["expected_energy"]}}, s)[0]
+    bad = ensemble_sources(
+        {"b": {"ckpt": [str(other)], "variance_head": [str(head_path)], "combine": ["expected_energy"]}}, s
+    )[0]
     with pytest.raises(CheckpointError, match="variance head of the generator with sha256"):
         bad.member_fields(2.0, 20.0, 32)
     with pytest.raises(ValueError, match="one head per ckpt"):

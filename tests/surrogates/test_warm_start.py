@@ -36,7 +36,13 @@ def test_patchgan_32_to_64_copies_matching_tensors_from_the_average(tiny_checkpo
     assert result.copied_tensors + result.fresh_tensors == len(after)
     # and the warm-started model runs at its own resolution
     with torch.no_grad():
-        out = model.generator(torch.ones(1, 1, 64, 64), torch.ones(1, 1, 64, 64), torch.tensor([2.0]), torch.tensor([10.0]), torch.zeros(1, 128))
+        out = model.generator(
+            torch.ones(1, 1, 64, 64),
+            torch.ones(1, 1, 64, 64),
+            torch.tensor([2.0]),
+            torch.tensor([10.0]),
+            torch.zeros(1, 128),
+        )
     assert out.shape == (1, 1, 64, 64, 64) and torch.isfinite(out).all()
 
 
