@@ -12,7 +12,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from surrogates.cli import one_line_errors
-from surrogates.training import train
+from surrogates.training.fit import train
 
 
 def check_multirun_ddp(cfg: DictConfig, hc) -> None:

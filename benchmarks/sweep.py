@@ -79,7 +79,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
     import torch
     from torchmetrics.functional.image import structural_similarity_index_measure
 
-    from evaluation.score.benchmark import _score_paths
+    from evaluation.score.path_columns import score_paths
     from evaluation.score.reconstruction import field_scores
     from planning import DragModel, FieldThresholds, condition_starts, exact, plan
 
@@ -149,7 +149,7 @@ def stage_table(ds, src, settings, indices) -> list[tuple[str, float, str]]:
             [],
         ).append(t)
         rows.setdefault(f"scoring {settings.n_starts} paths on the truth", []).append(
-            _t(_score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0]
+            _t(score_paths, res.paths, truth, solid, ds.voxel_m, speed, thr)[0]
         )
     speeds, angles = [float(ds.speed[i]) for i in indices], [float(ds.angle[i]) for i in indices]
     batched_generators(src.pipeline, speeds, angles)  # warm-up at this batch size

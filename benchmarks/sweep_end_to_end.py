@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def perturbed_copies(src: Path, out: Path, n: int) -> list[Path]:
     import torch
 
-    from surrogates.checkpoints import read_checkpoint
+    from surrogates.checkpoints.loading import read_checkpoint
 
     raw = read_checkpoint(src)
     paths = []

@@ -53,7 +53,7 @@ def train_step_figures(model: str, R: int, batch: int, steps: int) -> str:
         real_in = real.detach().requires_grad_(True)
         from torch.nn.attention import SDPBackend, sdpa_kernel
 
-        from surrogates import losses as Lf
+        from surrogates.models import losses as Lf
 
         with torch.autocast("cuda", dtype=torch.bfloat16):
             with sdpa_kernel(SDPBackend.MATH):

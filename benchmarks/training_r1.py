@@ -27,7 +27,7 @@ from torch.nn.attention import SDPBackend, sdpa_kernel
 sys.path.insert(0, {root!r})
 from surrogates.config import compose_cfg
 from surrogates.config import instantiate_safe
-from surrogates import losses as L
+from surrogates.models import losses as L
 torch.set_num_threads(2)
 model, R, B, cap = {model!r}, {R}, {B}, {cap!r}
 cfg = compose_cfg(overrides=[f"model={{model}}", f"data.resolution={{R}}"])

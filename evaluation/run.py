@@ -19,7 +19,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from surrogates.atomic import staged_folder
-from surrogates.checkpoints import load_module
+from surrogates.checkpoints.loading import load_module
 from surrogates.data import load_dataset
 from surrogates.data.build import ensure_synthetic
 from surrogates.hardware import hardware_name

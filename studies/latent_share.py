@@ -16,7 +16,7 @@ from evaluation.score.conditions import Provenance, condition_splits
 from surrogates.data import load_dataset
 from surrogates.data.regions import cached_wake_region_mask
 from surrogates.cli import whole
-from surrogates.pipeline import SurrogatePipeline
+from surrogates.inference.pipeline import SurrogatePipeline
 
 
 def main() -> None:

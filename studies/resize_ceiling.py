@@ -46,7 +46,7 @@ class ResizedSource(CheckpointSource):
         import torch
         import torch.nn.functional as F
 
-        from surrogates.cpu_kernels.channels_last import resize_trilinear
+        from surrogates.cpu_kernels.upsampling import resize_trilinear
         from surrogates.networks.grown import base_fluid, masked_upsample
 
         t0 = time.perf_counter()

@@ -34,7 +34,7 @@ from surrogates.data.ranges import parse_range
 from surrogates.data.rans import case as case_mod
 from surrogates.data.rans.hull_stl import write_stl
 from surrogates.data.rans.solver import check_mesh, latest_time, read_table, require_openfoam, run_step
-from surrogates.data.rans.suboff import DIAMETER_M, LENGTH_M, suboff_triangles, wetted_area_m2
+from surrogates.data.rans.suboff import LENGTH_M, suboff_triangles, wetted_area_m2
 from surrogates.data.rans.wall import yplus_on_patch
 
 RHO_FRESH = 999.1  # kg/m^3 at 15 C

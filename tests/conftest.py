@@ -35,7 +35,7 @@ def rng():
 @pytest.fixture(scope="session")
 def tiny_checkpoints(small_dataset, tmp_path_factory):
     """slice2d, patchgan and gan2d3d_sa trained for 2 batches at 32^3; {name: last.ckpt path}."""
-    from surrogates.training import train
+    from surrogates.training.fit import train
     from tests.hydra_utils import compose_cfg
 
     root = tmp_path_factory.mktemp("ckpts")

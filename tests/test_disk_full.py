@@ -54,7 +54,7 @@ def test_synth_onto_a_full_disk_is_one_line_and_exit_2(full_disk):
 
 
 def test_a_binary_metrics_file_is_named(tmp_path):
-    from surrogates.model_card import last_metrics
+    from surrogates.checkpoints.card import last_metrics
 
     bad = tmp_path / "metrics.csv"
     bad.write_bytes(bytes(range(256)) * 4)

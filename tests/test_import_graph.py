@@ -69,8 +69,8 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_graph_sees_function_level_imports():
     g = import_graph()
-    assert "surrogates.registry" in g["surrogates.checkpoints"]  # module level
-    assert "surrogates.model_card" in g["surrogates.checkpoints"]  # inside a function
+    assert "surrogates.models.registry" in g["surrogates.checkpoints.loading"]  # module level
+    assert "surrogates.checkpoints.card" in g["surrogates.checkpoints.export"]  # inside a function
 
 
 def test_no_import_circle():

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from surrogates.checkpoints import load_module, read_checkpoint
+from surrogates.checkpoints.loading import load_module, read_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1] / "checkpoints"
 SHIPPED = sorted(ROOT.glob("*/*.ckpt"))  # model.ckpt per model, plus any candidate beside it
@@ -33,7 +33,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
     raw = read_checkpoint(ckpt)  # weights_only=True
     assert "optimizer_states" not in raw and "loops" not in raw
     m = load_module(ckpt)
-    from surrogates.model_card import card_name
+    from surrogates.checkpoints.card import card_name
 
     card = (ckpt.parent / card_name(ckpt)).read_text()
     assert card.startswith("# Model card")
@@ -53,7 +53,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
             R = m.hparams.resolution
             assert m.encoder(torch.ones(2, 1, R, R, R)).shape == (2, m.hparams.num_features)
         elif name == "variance_head":
-            from surrogates.variance_head import file_sha256
+            from surrogates.models.variance_head import file_sha256
 
             # each head names the shipped generator it describes, and that file is the one here
             base = ckpt.parent.parent / Path(m.hparams.base).relative_to("checkpoints")
@@ -75,7 +75,7 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
 def test_card_of_a_mid_run_checkpoint_quotes_its_own_epoch(tiny_checkpoints, tmp_path):
     """A checkpoint picked from epoch 0 of a longer run is described by epoch 0's validation row,
     not by the run's last one."""
-    from surrogates.checkpoints import export_checkpoint
+    from surrogates.checkpoints.export import export_checkpoint
 
     metrics = tmp_path / "metrics.csv"
     metrics.write_text(
@@ -93,7 +93,7 @@ def test_card_of_a_mid_run_checkpoint_quotes_its_own_epoch(tiny_checkpoints, tmp
 def test_card_of_a_checkpoint_saved_before_its_epochs_validation_claims_no_row(tiny_checkpoints, tmp_path):
     """A checkpoint saved every N steps, inside an epoch and before that epoch's validation, is
     not described by the validation row logged after it (those are later weights)."""
-    from surrogates.checkpoints import export_checkpoint
+    from surrogates.checkpoints.export import export_checkpoint
 
     ck = read_checkpoint(Path(tiny_checkpoints["patchgan"]))
     ck["epoch"], ck["batches_seen"] = 0, 22  # validation of epoch 0 logged at batch 54
@@ -156,7 +156,7 @@ def test_the_64_ensemble_with_heads_pairs_each_seed_with_its_own_head():
     """`+ensemble=patchgan_warmup2_het`: the two warm-up seeds, each beside the variance head
     trained on that file (the sha256 each head records), four members in all."""
     from evaluation.score.ensembles import ensemble_sources
-    from surrogates.variance_head import file_sha256
+    from surrogates.models.variance_head import file_sha256
     from tests.hydra_utils import compose_cfg
 
     cfg = compose_cfg("evaluate", ["+ensemble=patchgan_warmup2_het", f"paths.checkpoint_dir={ROOT}"])
@@ -169,7 +169,7 @@ def test_the_64_ensemble_with_heads_pairs_each_seed_with_its_own_head():
 def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoints, tmp_path):
     """No adversarial term: the module builds no discriminator, a checkpoint that still carries
     one loads, and its export leaves those weights out, the generator's untouched."""
-    from surrogates.checkpoints import export_checkpoint
+    from surrogates.checkpoints.export import export_checkpoint
 
     ck = read_checkpoint(Path(tiny_checkpoints["patchgan"]))
     ck["hyper_parameters"]["loss"] = {**ck["hyper_parameters"]["loss"], "adversarial": 0.0}
@@ -187,7 +187,8 @@ def test_a_model_without_adversarial_term_ships_no_discriminator(tiny_checkpoint
 
 
 def test_an_averaged_only_export_predicts_the_same_from_half_the_weights(tiny_checkpoints, tmp_path):
-    from surrogates.checkpoints import CheckpointError, averaged_only_state_dict, export_checkpoint
+    from surrogates.checkpoints.export import export_checkpoint
+    from surrogates.checkpoints.loading import CheckpointError, averaged_only_state_dict
 
     src = Path(tiny_checkpoints["patchgan"])
     full, _ = export_checkpoint(src, tmp_path / "full" / "model.ckpt")

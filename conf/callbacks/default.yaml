@@ -15,9 +15,9 @@ progress_bar:
 # last.ckpt every 5 minutes of training and on SIGTERM (timeout, kill, SLURM preemption), so a
 # stopped run loses at most ~5 minutes: resume with ckpt_path=last (or the file's path).
 preemption_checkpoint:
-  _target_: surrogates.callbacks.PreemptionCheckpoint
+  _target_: surrogates.training.callbacks.PreemptionCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
   every_minutes: 5
 # conditions trained/validated on, the resolved run config and the hardware, in every checkpoint
 provenance:
-  _target_: surrogates.callbacks.Provenance
+  _target_: surrogates.training.callbacks.Provenance

@@ -1,5 +1,5 @@
 # Exact-planner trajectories (data for the path approximators, experiment=path_nn), cached next to the dataset.
-_target_: surrogates.path_nn.PathDataModule
+_target_: surrogates.models.path_nn.PathDataModule
 resolution: 64
 path: ${paths.data_dir}/synthetic_${data.resolution}.h5
 planner: ${model.planner}

@@ -1,5 +1,5 @@
 # 3D autoencoder whose encoder is the Frechet distance's feature space (docs/evaluation.md).
-_target_: surrogates.fid_encoder.FIDEncoderModule
+_target_: surrogates.models.fid_encoder.FIDEncoderModule
 name: fid_encoder
 resolution: ${data.resolution}
 width: 8

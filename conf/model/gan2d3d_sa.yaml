@@ -1,5 +1,5 @@
 # 2D3DGAN with self-attention (3D), paper section 5, model 3
-_target_: surrogates.modules.VolumeGAN
+_target_: surrogates.models.gan.VolumeGAN
 _recursive_: false
 name: gan2d3d_sa
 resolution: ${data.resolution}
@@ -29,7 +29,7 @@ loss:
   mse: 200.0
   gmse: 200.0
   ssim: 1.0
-  perceptual: 0.0      # feature distance in a frozen network (surrogates/perceptual.py); 0: off
+  perceptual: 0.0      # feature distance in a frozen network (surrogates/models/perceptual.py); 0: off
   perceptual_backbone: flow_encoder   # the project's own flow encoder (model=fid_encoder), or vgg19 (local weights only)
   flow_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # trained on this dataset's training conditions
   perceptual_layers: null   # a weight per encoder stage; null: every stage, weight 1

@@ -1,5 +1,5 @@
 # Current_NN / CFD_NN path approximator: python train.py experiment=path_nn model.planner=cfd
-_target_: surrogates.path_nn.PathNNModule
+_target_: surrogates.models.path_nn.PathNNModule
 planner: cfd                 # which exact planner it imitates: current or cfd
 name: ${model.planner}_nn
 n_waypoints: 130

@@ -1,5 +1,5 @@
 # Slice model ("Model 4"): SAGAN generator + PatchGAN discriminator, paper section 5, model 1
-_target_: surrogates.modules.SliceGAN
+_target_: surrogates.models.gan.SliceGAN
 _recursive_: false
 name: slice2d
 resolution: ${data.resolution}
@@ -26,7 +26,7 @@ loss:
   mse: 200.0
   gmse: 200.0
   ssim: 1.0
-  perceptual: 0.0      # feature distance in a frozen network (surrogates/perceptual.py); 0: off
+  perceptual: 0.0      # feature distance in a frozen network (surrogates/models/perceptual.py); 0: off
   perceptual_backbone: flow_encoder   # the project's own flow encoder (model=fid_encoder), or vgg19 (local weights only)
   flow_encoder: ${paths.checkpoint_dir}/fid_encoder/model.ckpt   # trained on this dataset's training conditions
   perceptual_layers: null   # a weight per encoder stage; null: every stage, weight 1

@@ -1,7 +1,7 @@
 # Heteroscedastic member: a head that predicts the per-voxel error variance of a frozen, shipped
-# 3D generator (model.base), trained by Gaussian NLL on the wake region (surrogates/variance_head.py).
+# 3D generator (model.base), trained by Gaussian NLL on the wake region (surrogates/models/variance_head.py).
 # python train.py model=variance_head model.base=checkpoints/patchgan/model.ckpt
-_target_: surrogates.variance_head.VarianceHeadModule
+_target_: surrogates.models.variance_head.VarianceHeadModule
 name: variance_head
 base: ${paths.checkpoint_dir}/patchgan/model.ckpt
 resolution: ${data.resolution}

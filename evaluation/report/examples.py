@@ -23,9 +23,8 @@ def example_trajectories(ds, records, sources, examples, figs: Path, among=None,
     """Figures (and ParaView files) of the first ``n_shown`` starts of every row at each example
     (speed, angle): the paths come from the records, only the surrogates' fields are predicted
     again (for the .vti files); the paper's A* is left out (it is the cfd field's other search)."""
-    from planning import current_field
-
     from evaluation.report import figures as plots
+    from planning import current_field
 
     by: dict[int, list] = {}
     for r in records:

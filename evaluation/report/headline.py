@@ -15,8 +15,8 @@ import numpy as np
 from evaluation.report.aggregate import Aggregate
 from evaluation.report.benefit import BenefitArrays, batched_change, benefit_draws, change_against_current
 from evaluation.report.bootstrap import interval_text, percentile_interval
-from evaluation.score.sources import TRAJECTORY
 from evaluation.report.table import Table
+from evaluation.score.sources import TRAJECTORY
 
 RULE = "— reference path approximators —"
 MAX_ALL_PAIRS = 6  # up to this many rows every pair is compared; above it, each row against the best

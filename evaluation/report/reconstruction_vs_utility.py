@@ -6,11 +6,11 @@ from typing import Sequence
 
 import numpy as np
 
-from evaluation.score.reconstruction import frechet_distance
 from evaluation.report.aggregate import Aggregate
 from evaluation.report.benefit import bin_benefit
 from evaluation.report.bootstrap import interval_text, percentile_interval
 from evaluation.report.table import Table
+from evaluation.score.reconstruction import frechet_distance
 from evaluation.score.records import Record
 
 RECON_KEYS = ("mse", "psnr", "ssim", "fd", "lpips", "wake_mse", "wake_psnr", "wake_ssim", "fd_wake", "lpips_wake")

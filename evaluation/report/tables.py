@@ -7,13 +7,12 @@ from typing import Sequence
 
 import numpy as np
 
-from planning.metrics import PathMetrics
-
 from evaluation.report.aggregate import Aggregate
 from evaluation.report.benefit import BENEFIT_METRICS, Benefit, bin_benefit, cfd_change, pct, tie_break_means
-from evaluation.score.sources import PAPER_ASTAR
 from evaluation.report.table import Table
 from evaluation.score.records import Record
+from evaluation.score.sources import PAPER_ASTAR
+from planning.metrics import PathMetrics
 
 # every per-path figure the planner reports, in PathMetrics' order (collision is a share, tabled apart)
 METRICS = tuple(f.name for f in fields(PathMetrics) if f.name != "collision")

@@ -8,9 +8,8 @@ from typing import Callable
 
 import numpy as np
 
-from surrogates.hardware import hardware_name
-
 from evaluation.report.table import Table
+from surrogates.hardware import hardware_name
 
 
 def median_time(
@@ -99,10 +98,9 @@ def timing_table(
 def report_timing(ds, sources, repeats: int, device: str, n_starts: int, seed: int) -> Table:
     """The report's timing table at the condition nearest 2.5 m/s, 20 deg: every checkpoint's
     pipeline and the search (:func:`timing_table`), and one trajectory of each path approximator."""
-    from planning import condition_starts, voxel_to_metres
-
     from evaluation.report.examples import nearest_condition
     from evaluation.score.sources import TRAJECTORY
+    from planning import condition_starts, voxel_to_metres
 
     i = nearest_condition(ds, 2.5, 20.0)
     speed, angle = float(ds.speed[i]), float(ds.angle[i])

@@ -19,19 +19,15 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
 
 from planning import (
     FieldThresholds,
     condition_starts,
-    path_metrics,
     plan,
-    rasterize_waypoints,
-    voxel_to_metres,
-    waypoint_path_metrics,
 )
 
 from evaluation.score.cache import cache_path, check_cfd_optimal, read_entry, write_entry
+from evaluation.score.path_columns import score_paths, trajectory_columns
 from evaluation.score.records import Record, encode_paths
 from evaluation.score.workers import retain_freed_memory, start_worker
 from evaluation.score.sources import FIELD, PAPER_ASTAR, TRAJECTORY, baseline_sources
@@ -92,8 +88,8 @@ def _state(settings: BenchmarkSettings) -> dict:
 def _fid_features(settings):
     st = _state(settings)
     if st["fid"] is None and settings.fid_encoder:
-        from surrogates.checkpoints import load_module
-        from surrogates.fid_encoder import FIDFeatures
+        from surrogates.checkpoints.loading import load_module
+        from surrogates.models.fid_encoder import FIDFeatures
 
         st["fid"] = FIDFeatures(
             load_module(settings.fid_encoder, expect="FIDEncoderModule", role="fid_encoder").encoder.to(settings.device)
@@ -110,21 +106,6 @@ def _lpips(settings):
         if st["lpips"] is not None:
             st["lpips"] = st["lpips"].to(settings.device)
     return st["lpips"]
-
-
-def _score_paths(paths, truth, solid, voxel_m, speed, thresholds):
-    return metrics_columns([path_metrics(p, truth, solid, voxel_m, speed, thresholds=thresholds) for p in paths])
-
-
-def metrics_columns(ms) -> dict:
-    """PathMetrics of K trajectories -> the record's per-trajectory columns."""
-    return {
-        "energy_j": [m.energy_j for m in ms],
-        "length_m": [m.length_m for m in ms],
-        "high_velocity_cells": [m.high_velocity_cells for m in ms],
-        "turbulent_cells": [m.turbulent_cells for m in ms],
-        "collision": [bool(m.collision) for m in ms],
-    }
 
 
 def run_condition(
@@ -165,7 +146,7 @@ def run_condition(
                     "planner": src.name,
                     "kind": src.kind,
                     **head,
-                    **_trajectory_columns(src, ds, speed, angle, starts, truth, thresholds),
+                    **trajectory_columns(src, ds, speed, angle, starts, truth, thresholds),
                 },
                 str(path),
             )
@@ -182,12 +163,12 @@ def run_condition(
             "search_seconds": res.search_seconds,
             "field_seconds": field_s,
             "queue": res.queue,
-            **_score_paths(res.paths, truth, solid, h, speed, thresholds),
+            **score_paths(res.paths, truth, solid, h, speed, thresholds),
             "paths": encode_paths(res.paths, solid.shape),
         }
         out.update(src.record_extras(res.paths, speed, angle, ds.resolution, h))
         if src.tie_break_samples > 0:
-            sets = [_score_paths(paths, truth, solid, h, speed, thresholds) for paths in res.tie_break_paths]
+            sets = [score_paths(paths, truth, solid, h, speed, thresholds) for paths in res.tie_break_paths]
             out["energy_j_tie_breaks"] = [c["energy_j"] for c in sets]
             out["high_velocity_cells_tie_breaks"] = [c["high_velocity_cells"] for c in sets]
         if rec:
@@ -211,38 +192,6 @@ def _condition(st: dict, settings: BenchmarkSettings, index: int, speed: float, 
         hit = (index, truth, starts, FieldThresholds.of(truth, ds.solid, speed))
         st["condition"] = hit
     return hit[1:]
-
-
-def _trajectory_columns(src, ds, speed, angle, starts, truth, thresholds) -> dict:
-    """A path approximator's trajectories, rasterised into 26-connected voxel paths and scored
-    like the planners' paths; one that enters a hull voxel or leaves the domain collides."""
-    ways, per = src.trajectories(
-        speed,
-        angle,
-        voxel_to_metres(starts, ds.origin_m, ds.voxel_m),
-        voxel_to_metres(ds.goal_index, ds.origin_m, ds.voxel_m),
-    )
-    ms = [
-        waypoint_path_metrics(
-            w, truth, ds.solid, ds.origin_m, ds.voxel_m, speed, s, ds.goal_index, thresholds=thresholds
-        )
-        for w, s in zip(ways, starts)
-    ]
-    cols = metrics_columns(ms)
-    # kept as scored: nodes outside the domain clipped onto its faces (as path_metrics scores them)
-    raster = [
-        rasterize_waypoints(w, ds.origin_m, ds.voxel_m, ds.solid.shape, s, ds.goal_index) for w, s in zip(ways, starts)
-    ]
-    kept = [np.clip(r.path, 0, np.asarray(ds.solid.shape) - 1) for r in raster]
-    return {
-        "planned_cost_j": [float("nan")] * len(raster),
-        "search_seconds": per * len(raster),
-        "field_seconds": 0.0,
-        "queue": "none",
-        "seconds_per_trajectory": per,
-        **cols,
-        "paths": encode_paths(kept, ds.solid.shape),
-    }
 
 
 def _reconstruction(settings, pred, truth, solid, angle, R, domain_m) -> dict:

@@ -4,7 +4,7 @@ A condition is identified by (source, speed, angle): the synthetic generator at 
 resolution, or the same WAKESET runs re-imported, are the same conditions, so a 64^3-trained
 model planning on the 128^3 file keeps its test split; conditions of another source are
 ``unseen``. Every checkpoint records the (speed, angle) pairs it trained and validated on
-(``surrogates.checkpoints.checkpoint_conditions``).
+(``surrogates.checkpoints.loading.checkpoint_conditions``).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class Provenance:
 
     @classmethod
     def of(cls, path: str | Path) -> "Provenance":
-        from surrogates.checkpoints import checkpoint_conditions
+        from surrogates.checkpoints.loading import checkpoint_conditions
 
         rec = checkpoint_conditions(path)
         return cls(

@@ -26,7 +26,7 @@ Every record of an ensemble row also keeps each chosen path's energy on every me
 
 A checkpoint may come with a variance head (``variance_head: [one per ckpt]``, model=variance_head,
 trained on that very file): it is then two members, mu - sigma and mu + sigma per voxel
-(``surrogates.variance_head.sigma_points``): a heteroscedastic member.
+(``surrogates.models.variance_head.sigma_points``): a heteroscedastic member.
 """
 
 from __future__ import annotations
@@ -193,7 +193,7 @@ class EnsembleSource(Source):
             role = f"ensemble.{self.group or self.name}.ckpt"
             self._pipes = [self.inference.pipeline(self.slice_ckpt, p, role) for p in self.volume_ckpts]
             if self.variance_heads:
-                from surrogates.heteroscedastic import load_head
+                from surrogates.inference.heteroscedastic import load_head
 
                 self._heads = [
                     load_head(h, p, f"ensemble.{self.group or self.name}.variance_head")
@@ -210,7 +210,7 @@ class EnsembleSource(Source):
         # a checkpoint's latent samples go through its generators in batches of LATENT_BATCH
         seeds = self._latent_seeds()
         if self._heads:
-            from surrogates.heteroscedastic import member_sigma_points
+            from surrogates.inference.heteroscedastic import member_sigma_points
 
             fields = np.concatenate(
                 [

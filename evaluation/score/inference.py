@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from surrogates.pipeline import PRECISIONS
+from surrogates.inference.pipeline import PRECISIONS
 from surrogates.symmetry import symmetry_names
 
 
@@ -60,9 +60,9 @@ class InferenceSettings:
         return {"precision": self.precision, "impose_slices": self.impose_slices, "symmetry": self.symmetry}
 
     def pipeline(self, slice_ckpt: str, volume_ckpt: str, role: str = "ckpt"):
-        """The :class:`surrogates.pipeline.SurrogatePipeline` of these settings; held-out ranges
+        """The :class:`surrogates.inference.pipeline.SurrogatePipeline` of these settings; held-out ranges
         are the point of an evaluation, so it extrapolates (the split labels say where)."""
-        from surrogates.pipeline import SurrogatePipeline
+        from surrogates.inference.pipeline import SurrogatePipeline
 
         return SurrogatePipeline(
             slice_ckpt,

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from surrogates.run_settings import RunSettings
+from surrogates.checkpoints.run_settings import RunSettings
 
 from evaluation.score.inference import InferenceSettings
 

@@ -32,8 +32,8 @@ def checkpoint_sources(
     is the settings of every row, or a function of the row's own run settings (None when it has
     none) giving them. Names from the checkpoint's model name, made unique with the file stem
     when needed."""
-    from surrogates.checkpoints import read_checkpoint
-    from surrogates.run_settings import read_run_settings
+    from surrogates.checkpoints.loading import read_checkpoint
+    from surrogates.checkpoints.run_settings import read_run_settings
 
     paths: list[str] = []
     for pat in _as_list(ckpt):

@@ -120,7 +120,7 @@ class CheckpointSource(Source):
 
     @property
     def pipeline(self):
-        """The loaded :class:`surrogates.pipeline.SurrogatePipeline` (loaded on first use)."""
+        """The loaded :class:`surrogates.inference.pipeline.SurrogatePipeline` (loaded on first use)."""
         if self._pipe is None:
             self._pipe = self.inference.pipeline(self.slice_ckpt, self.volume_ckpt)
         return self._pipe
@@ -210,7 +210,7 @@ class PathNNSource(Source):
         import torch
 
         if self._net is None:
-            from surrogates.checkpoints import load_module
+            from surrogates.checkpoints.loading import load_module
 
             self._net = load_module(self.ckpt, expect="PathNNModule", role=f"path_nn.{self.name}").net.eval()
         K = len(starts_m)

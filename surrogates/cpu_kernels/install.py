@@ -26,12 +26,11 @@ from .channels_last import (
     conv_channels_last,
     group_norm_channels_last,
     group_norm_coefficients,
-    resize_trilinear,
     scale_shift,
     takes_channels_last,
-    upsample2_channels_last,
 )
 from .subpixel import add_upsampled_, conv_of_upsampled, folds
+from .upsampling import resize_trilinear, upsample2_channels_last
 
 
 def conv3d_forward(self: nn.Conv3d, input, weight, bias):

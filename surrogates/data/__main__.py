@@ -85,10 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("path")
     v.add_argument("--index", type=int, required=True, help="condition index in the file")
     v.add_argument("--out", required=True, help="FILE.vti")
-    v.add_argument("--slice-ckpt", default=None, help="with --ckpt: add the pipeline's prediction and its difference")
-    v.add_argument("--ckpt", default=None, help="3D-model checkpoint")
-    v.add_argument("--impose-slices", action="store_true", help="the volume's axis planes set to the slice model's (as eval.impose_slices)")
-    v.add_argument("--symmetry", default="", help="mirror planes averaged in, comma-separated: z, y or z,y (as eval.symmetry)")
+    v.add_argument("--ckpt", "--slice-ckpt", dest="ckpt", default=None, help=argparse.SUPPRESS)
 
     argv = list(sys.argv[1:] if argv is None else argv)
     # --origin -12,-12,-12 or --angles -10:10:5 (negative values) are values, not options
@@ -137,14 +134,12 @@ def _run(a) -> int:
     elif a.cmd == "vtk":
         from .paraview import export_condition
 
-        mirrors = [m.strip() for m in a.symmetry.split(",") if m.strip()]
-        bad = [m for m in mirrors if m not in ("z", "y")]
-        if bad:
-            raise ValueError(f"--symmetry {a.symmetry}: expected mirror planes z, y or z,y, got {', '.join(map(repr, bad))}")
-        if (a.impose_slices or mirrors) and not a.ckpt:
-            flag = "--impose-slices" if a.impose_slices else "--symmetry"
-            raise ValueError(f"{flag}: applies to the pipeline's prediction; expected --ckpt (and --slice-ckpt) with it")
-        print(f"wrote {export_condition(a.path, a.index, a.out, a.slice_ckpt, a.ckpt, a.impose_slices, mirrors)}")
+        if a.ckpt:
+            raise ValueError(
+                "--ckpt: a prediction is written by python -m surrogates.inference vtk (same arguments); "
+                "python -m surrogates.data vtk writes the truth and hull"
+            )
+        print(f"wrote {export_condition(a.path, a.index, a.out)}")
     elif a.cmd == "figure":
         from .figures import slice_figure
 

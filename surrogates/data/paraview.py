@@ -124,31 +124,16 @@ def write_paths_vtp(path: str | Path, paths: Mapping[str, Sequence[np.ndarray]],
     return _write(vtk.vtkXMLPolyDataWriter(), poly, Path(path))
 
 
-def export_condition(dataset: str | Path, index: int, out: str | Path, slice_ckpt: str | None = None, volume_ckpt: str | None = None,
-                     impose_slices: bool = False, symmetry=()) -> Path:
-    """``python -m surrogates.data vtk``: one condition's truth and hull (and, given checkpoints,
-    the pipeline's prediction and the difference) as ``.vti``; ``impose_slices`` and ``symmetry``
-    as evaluate.py's ``eval.impose_slices`` and ``eval.symmetry`` (the symmetry checked on the
-    solid mask and this condition's field)."""
+def export_condition(dataset: str | Path, index: int, out: str | Path, prediction: np.ndarray | None = None) -> Path:
+    """``python -m surrogates.data vtk``: one condition's truth and hull as ``.vti``; given
+    ``prediction`` ((R, R, R) m/s, e.g. from ``python -m surrogates.inference vtk``), its
+    prediction and difference too."""
     from .dataset import load_dataset
 
     ds = load_dataset(dataset)
     try:
         if not 0 <= int(index) < ds.n_conditions:
             raise ValueError(f"{dataset}: --index {index}: expected 0 to {ds.n_conditions - 1}")
-        truth = ds.velocity[int(index)]
-        pred = None
-        if volume_ckpt:
-            from surrogates.pipeline import SurrogatePipeline
-
-            if not slice_ckpt:
-                raise ValueError("--ckpt needs --slice-ckpt (the pipeline's slice model)")
-            from surrogates.symmetry import check_symmetry, symmetry_names
-
-            symmetry = symmetry_names(symmetry, "--symmetry")
-            check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, [int(index)], symmetry, str(dataset))
-            pipe = SurrogatePipeline(slice_ckpt, volume_ckpt, allow_extrapolation=True, impose_slices=impose_slices, symmetry=symmetry)
-            pred = pipe.predict(float(ds.speed[index]), float(ds.angle[index]), ds.resolution).velocity
-        return write_field_vti(out, truth, ds.solid, ds.voxel_m, ds.origin_m, pred)
+        return write_field_vti(out, ds.velocity[int(index)], ds.solid, ds.voxel_m, ds.origin_m, prediction)
     finally:
         ds.close()

@@ -13,7 +13,7 @@ at R/2 (the pipeline, which reads :attr:`slice_resolution`) and are area-average
 ``train_base=False`` (the default) freezes the base: only the head learns, and the base runs
 without recording gradients, so a 128^3 step costs the head's convolutions, not the whole network.
 
-The base's tensors are named ``base.*``; ``init_from`` (``surrogates.warm_start``) fills them from
+The base's tensors are named ``base.*``; ``init_from`` (``surrogates.training.warm_start``) fills them from
 an R/2 PatchGAN checkpoint's ``generator.*``.
 
 ``masked_resize=True`` resizes the base's field without its solid voxels (normalised

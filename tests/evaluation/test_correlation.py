@@ -80,7 +80,7 @@ def test_within_checkpoint_view_pairs_each_checkpoint_with_its_own_regret(rng):
 def test_end_to_end_sweep_over_four_checkpoints(small_dataset, tmp_path):
     """Per-epoch checkpoints of two tiny runs (save_top_k=-1), one evaluate over the glob."""
     from evaluation.run import evaluate
-    from surrogates.training import train
+    from surrogates.training.fit import train
     from tests.conftest import run_checkpoint
     from tests.hydra_utils import compose_cfg
 

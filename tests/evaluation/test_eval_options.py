@@ -66,7 +66,7 @@ def test_bad_settings_are_named():
 def test_run_settings_beside_a_checkpoint_are_read_and_bad_ones_named(tmp_path):
     import json
 
-    from surrogates.run_settings import RunSettings, read_run_settings, write_run_settings
+    from surrogates.checkpoints.run_settings import RunSettings, read_run_settings, write_run_settings
 
     ck = tmp_path / "m" / "model.ckpt"
     ck.parent.mkdir()

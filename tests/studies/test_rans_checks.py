@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from studies.rans_checks import centreline_decay, hoerner_body_cd, ittc57, wake_shape
+from studies.drag_references import hoerner_body_cd, ittc57
+from studies.rans_checks import centreline_decay, wake_shape
 from surrogates.data.geometry import Grid, HullGeometry
 
 

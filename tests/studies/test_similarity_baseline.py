@@ -91,7 +91,7 @@ def test_the_rows_run_inside_evaluate_and_report(small_dataset, tiny_checkpoints
     import evaluation.run as run
     from evaluation.run import evaluate
     from studies.similarity_baseline import similarity_rows
-    from surrogates.checkpoints import checkpoint_conditions
+    from surrogates.checkpoints.loading import checkpoint_conditions
     from tests.hydra_utils import compose_cfg
 
     rec = checkpoint_conditions(tiny_checkpoints["patchgan"])

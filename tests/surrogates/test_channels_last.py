@@ -127,7 +127,7 @@ def test_training_keeps_the_plain_path():
 
 @pytest.mark.slow
 def test_grown_generator_prediction_unchanged():
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     pipe = SurrogatePipeline(
         ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan_grown" / "model.ckpt"
@@ -140,7 +140,7 @@ def test_grown_generator_prediction_unchanged():
 
 @pytest.mark.parametrize("shape", [(1, 8, 12, 12, 12), (2, 1, 7, 7, 7)])
 def test_x2_resize_matches_torch_trilinear(shape):
-    from surrogates.cpu_kernels.channels_last import resize_trilinear, upsample2_channels_last
+    from surrogates.cpu_kernels.upsampling import resize_trilinear, upsample2_channels_last
 
     torch.manual_seed(4)
     x = torch.randn(*shape) * 5 + 2

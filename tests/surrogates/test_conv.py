@@ -72,7 +72,7 @@ def test_training_and_autocast_keep_atens_path():
 
 
 def test_shipped_generator_prediction_unchanged():
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     pipe = SurrogatePipeline(
         ROOT / "checkpoints" / "slice2d" / "model.ckpt", ROOT / "checkpoints" / "patchgan" / "model.ckpt"

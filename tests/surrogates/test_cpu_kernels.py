@@ -44,7 +44,7 @@ def test_process_setting_restores_the_variable(monkeypatch):
 
 
 def _fields(volume: str, resolution: int, conditions=((2.0, 5.0), (4.0, 45.0))):
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     pipe = SurrogatePipeline(CK / "slice2d" / "model.ckpt", CK / volume, allow_extrapolation=True)
     out = {}

@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.gpu, pytest.mark.skipif(not torch.cuda.is_available(),
 
 @pytest.mark.parametrize("model", ["slice2d", "patchgan", "gan2d3d_sa"])
 def test_one_training_batch_per_model_on_the_gpu(small_dataset, tmp_path, model):
-    from surrogates.training import train
+    from surrogates.training.fit import train
     from tests.hydra_utils import compose_cfg
 
     cfg = compose_cfg(
@@ -44,7 +44,7 @@ def test_ssim_parity_under_autocast_on_the_gpu(dtype):
 
 
 def test_pipeline_on_cuda_matches_the_cpu(tiny_checkpoints):
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     cpu = SurrogatePipeline(
         tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], "cpu", allow_extrapolation=True

@@ -5,8 +5,8 @@ import torch
 import torch.nn.functional as F
 from hydra.utils import instantiate
 
-from surrogates.checkpoints import load_module
-from surrogates.warm_start import warm_start
+from surrogates.checkpoints.loading import load_module
+from surrogates.training.warm_start import warm_start
 from tests.hydra_utils import compose_cfg
 
 
@@ -130,7 +130,7 @@ def test_training_gives_the_masked_resize_the_dataset_solid_mask(small_dataset):
     training set's mask at the base resolution."""
     from surrogates.data import load_dataset
     from surrogates.networks.grown import base_fluid
-    from surrogates.training import give_solid_mask
+    from surrogates.training.fit import give_solid_mask
 
     cfg = compose_cfg(
         overrides=[

@@ -29,7 +29,7 @@ def test_bf16_is_kept_where_the_cpu_has_it(monkeypatch):
 
 
 def test_train_records_the_precision_it_ran_in(no_native_bf16, small_dataset, tmp_path, caplog):
-    from surrogates.training import train
+    from surrogates.training.fit import train
     from tests.hydra_utils import compose_cfg
 
     cfg = compose_cfg(

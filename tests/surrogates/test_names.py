@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from evaluation.score.selection import checkpoint_sources
-from surrogates.checkpoints import CheckpointError, check_unpacked_size, read_checkpoint
+from surrogates.checkpoints.loading import CheckpointError, check_unpacked_size, read_checkpoint
 from surrogates.names import check_name, check_overrides, check_unique
 
 REPO = Path(__file__).resolve().parents[2]
@@ -101,7 +101,7 @@ def test_a_compressed_memory_bomb_is_refused_before_it_is_inflated(tmp_path, mon
     p = tmp_path / "bomb.ckpt"
     torch.save({"hyper_parameters": {"name": "x"}, "big": torch.zeros(4 * 1024**2)}, p)  # 16 MiB of zeros
     assert check_unpacked_size(p) > 16 * 1024**2
-    import surrogates.checkpoints as ck
+    import surrogates.checkpoints.loading as ck
 
     monkeypatch.setattr(ck, "MAX_CHECKPOINT_BYTES", 8 * 1024**2)
     with pytest.raises(CheckpointError, match="unpacks to .* over the .* budget"):
@@ -173,7 +173,7 @@ def test_count_options_are_bounded_and_named(override):
 
 
 def test_a_conditions_record_of_the_wrong_types_is_named(tmp_path):
-    from surrogates.checkpoints import checkpoint_conditions
+    from surrogates.checkpoints.loading import checkpoint_conditions
 
     p = tmp_path / "c.ckpt"
     torch.save({"conditions": {"source": "synthetic-wake-v3", "train": [["a", None]], "val": []}}, p)
@@ -183,7 +183,7 @@ def test_a_conditions_record_of_the_wrong_types_is_named(tmp_path):
 
 @pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_predict_far_outside_any_range_is_refused_by_name(tiny_checkpoints):
-    from surrogates.pipeline import ExtrapolationError, SurrogatePipeline
+    from surrogates.inference.pipeline import ExtrapolationError, SurrogatePipeline
 
     pipe = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)
     for speed in (1e30, 1e39):
@@ -206,7 +206,7 @@ def test_nan_ranges_and_examples_are_named():
 
 @pytest.mark.slow  # subprocesses or a model load: seconds each on 2 cores
 def test_hyperparameters_declaring_a_huge_network_are_refused_before_it_is_built(tmp_path):
-    from surrogates.checkpoints import load_module
+    from surrogates.checkpoints.loading import load_module
 
     ck = read_checkpoint(REPO / "checkpoints" / "patchgan" / "model.ckpt")
     ck["hyper_parameters"]["generator"]["latent_dim"] = 1_000_000  # about 2 GB of projection weights

@@ -84,7 +84,7 @@ def test_check_symmetry_refuses_an_asymmetric_hull_or_field():
 
 
 def test_the_pipeline_imposes_the_slice_models_planes_and_the_mirrors(tiny_checkpoints):
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     s, p = tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"]
     plain = SurrogatePipeline(s, p)
@@ -137,12 +137,12 @@ def test_each_setting_is_its_own_cache_entry(tiny_checkpoints):
 
 
 def test_evaluate_refuses_a_symmetry_the_training_fields_lack(small_dataset, tiny_checkpoints, tmp_path):
-    from evaluation.run import evaluate
-    from tests.evaluation.test_evaluation import eval_cfg
-
     import shutil
 
     import h5py
+
+    from evaluation.run import evaluate
+    from tests.evaluation.test_evaluation import eval_cfg
 
     ckpt = [
         f"ckpt=[{tiny_checkpoints['patchgan']}]",
@@ -195,9 +195,9 @@ def test_the_report_says_which_settings_made_the_fields(small_dataset, tiny_chec
 
 
 def test_a_mirror_that_holds_at_no_scored_heading_says_it_changed_nothing():
-    from evaluation.report.summary import _inference_text
+    from evaluation.report.summary_text import inference_text
 
-    text = _inference_text({"symmetry": ("y", "z"), "symmetry_applied": {"y": 0, "z": 22}})
+    text = inference_text({"symmetry": ("y", "z"), "symmetry_applied": {"y": 0, "z": 22}})
     assert (
         "about the y plane (eval.symmetry) at none of the scored conditions (it holds at "
         "heading 0 only): no field was changed by it" in text
@@ -206,7 +206,7 @@ def test_a_mirror_that_holds_at_no_scored_heading_says_it_changed_nothing():
 
 
 def test_planes_coarser_than_the_volume_are_refused():
-    from surrogates.pipeline import SurrogatePipeline
+    from surrogates.inference.pipeline import SurrogatePipeline
 
     # the shipped synthetic slice model is 64^2, the grown model 128^3: upsampled planes would blur it
     with pytest.raises(

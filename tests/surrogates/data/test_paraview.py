@@ -68,14 +68,8 @@ def test_paths_vtp_round_trip(small_dataset, tmp_path):
     assert [names.GetValue(i) for i in range(names.GetNumberOfValues())] == ["cfd", "copy"]
 
 
-def test_the_exported_prediction_takes_the_evaluation_settings(small_dataset, tiny_checkpoints, tmp_path):
-    ds = load_dataset(small_dataset)
-    i = int(np.flatnonzero(ds.angle == 0)[0])
-    R = ds.resolution
+def test_a_prediction_is_the_inference_command_s(small_dataset, tiny_checkpoints, tmp_path, capsys):
     ck = ["--slice-ckpt", str(tiny_checkpoints["slice2d"]), "--ckpt", str(tiny_checkpoints["patchgan"])]
-    plain, mirrored = tmp_path / "plain.vti", tmp_path / "mirrored.vti"
-    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(plain), *ck]) == 0
-    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(mirrored), *ck, "--impose-slices", "--symmetry", "y,z"]) == 0
-    a, b = (_cell(_read_vti(p), "prediction", (R, R, R)) for p in (plain, mirrored))
-    assert np.allclose(b, b[:, ::-1, :], atol=1e-6) and np.allclose(b, b[:, :, ::-1], atol=1e-6) and not np.allclose(a, a[:, ::-1, :], atol=1e-6)
-    assert data_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(mirrored), *ck, "--symmetry", "x"]) == 2  # named error
+    assert data_cli(["vtk", str(small_dataset), "--index", "0", "--out", str(tmp_path / "c.vti"), *ck]) == 2
+    assert "python -m surrogates.inference vtk" in capsys.readouterr().err
+    assert not (tmp_path / "c.vti").exists()

@@ -1,0 +1,7 @@
+"""``python -m surrogates.checkpoints``: export, inspect and card a checkpoint (see ``loading.main``)."""
+
+import sys
+
+from .export import main
+
+sys.exit(main())

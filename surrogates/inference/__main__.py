@@ -1,0 +1,35 @@
+"""Command line: ``python -m surrogates.inference vtk DATASET --index I --out FILE.vti
+--slice-ckpt S --ckpt V [--impose-slices] [--symmetry z,y]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..cli import run_cli
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m surrogates.inference", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    v = sub.add_parser("vtk", help="one condition's truth, prediction and difference as .vti (needs the vtk extra)")
+    v.add_argument("path", help="dataset file")
+    v.add_argument("--index", type=int, required=True, help="condition index in the file")
+    v.add_argument("--out", required=True, help="FILE.vti")
+    v.add_argument("--slice-ckpt", required=True, help="the pipeline's slice-model checkpoint")
+    v.add_argument("--ckpt", required=True, help="3D-model checkpoint")
+    v.add_argument("--impose-slices", action="store_true", help="the volume's axis planes set to the slice model's")
+    v.add_argument("--symmetry", default="", help="mirror planes averaged in, comma-separated: z, y or z,y")
+    a = ap.parse_args(sys.argv[1:] if argv is None else argv)
+
+    def run():
+        from .paraview import export_prediction
+
+        mirrors = [m.strip() for m in a.symmetry.split(",") if m.strip()]
+        print(f"wrote {export_prediction(a.path, a.index, a.out, a.slice_ckpt, a.ckpt, a.impose_slices, mirrors)}")
+
+    return run_cli(run, f"python -m surrogates.inference {a.cmd}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
