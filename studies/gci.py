@@ -3,7 +3,7 @@ extrapolation and the grid convergence index (Celik et al. 2008) of the drag and
 cfd-vs-current energy saving at 128^3.
 
     python -m studies.gci [--speed 2] [--angles 0,30] [--backgrounds 32,42,55]
-        [--propeller calibrated|none] [--cases outputs/gci] [--out docs/results/rans_gci.csv] [--workers 2]
+        [--propeller calibrated|none] [--cases outputs/gci] [--out docs/results/rans/rans_gci.csv] [--workers 2]
 
 Each mesh is the dataset's (``--mesh medium``, its layers and disk) with ``background_cells``
 blockMesh cells per side: every octree level, and so every cell, scales by 32 / n (ratios
@@ -107,7 +107,7 @@ def main(argv=None) -> int:
     ap.add_argument("--backgrounds", default="32,42,55")
     ap.add_argument("--propeller", choices=("calibrated", "none"), default="calibrated")
     ap.add_argument("--cases", default="outputs/gci")
-    ap.add_argument("--out", default="docs/results/rans_gci.csv")
+    ap.add_argument("--out", default="docs/results/rans/rans_gci.csv")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
     return run_cli(lambda: _run(a), "python -m studies.gci")

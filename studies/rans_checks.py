@@ -1,7 +1,7 @@
 """How physical are the OpenFOAM RANS fields, and how far are the synthetic wakes from them?
 
     python -m studies.rans_checks --rans data/rans_128.h5 --cases outputs/rans_cases \\
-        [--out docs/results/rans_checks.json]
+        [--out docs/results/rans/rans_checks.json]
 
 Prints, with the reference each check is held against (docs/rans.md):
 * drag: the hull's drag coefficient per speed at 0 deg against Hoerner's streamlined body of

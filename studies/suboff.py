@@ -1,7 +1,7 @@
 """Validation of the RANS engine on DARPA SUBOFF (bare hull AFF-1) against its tow-tank resistance.
 
     python -m studies.suboff [--speeds 3.051,5.144,7.161,9.152] [--level 5] [--first-layer 0.001]
-        [--cases outputs/suboff] [--out docs/results/suboff_resistance.csv]
+        [--cases outputs/suboff] [--out docs/results/rans/suboff_resistance.csv]
 
 The dataset's case (surrogates/data/rans/template: SIMPLEC, k-omega SST, Spalding's wall function,
 the same schemes, solvers and freestream boundaries, prism layers sized for y+ 30-300) around
@@ -190,7 +190,7 @@ def main(argv=None) -> int:
     ap.add_argument("--level", type=int, default=5, help="refinement level at the hull (0.5 m / 2^level cells)")
     ap.add_argument("--first-layer", type=float, default=0.001, help="first prism layer (m): y+ 50-140 at 3-9 m/s")
     ap.add_argument("--cases", default="outputs/suboff")
-    ap.add_argument("--out", default="docs/results/suboff_resistance.csv")
+    ap.add_argument("--out", default="docs/results/rans/suboff_resistance.csv")
     a = ap.parse_args(argv)
     return run_cli(lambda: _run(a), "python -m studies.suboff")
 

@@ -2,7 +2,7 @@
 
     python -m studies.wake_v2 [--v1 datasets/rans/rans_128.h5] [--cases outputs/rans_cases_v2]
         [--speed 3] [--angles 0,30] [--figure docs/figures/rans_v1_v2_wake.png]
-        [--out docs/results/rans_v2_wake.csv]
+        [--out docs/results/rans/rans_v2_wake.csv]
 
 For each heading: the v1 truth (no propeller, no layers) from its dataset file and the v2 case
 (`python -m surrogates.data rans`, the propelled, layered case) from its solved case folder
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=3.0)
     ap.add_argument("--angles", default="0,30")
     ap.add_argument("--figure", default="docs/figures/rans_v1_v2_wake.png")
-    ap.add_argument("--out", default="docs/results/rans_v2_wake.csv")
+    ap.add_argument("--out", default="docs/results/rans/rans_v2_wake.csv")
     a = ap.parse_args(argv)
     return run_cli(lambda: _run(a), "python -m studies.wake_v2")
 

@@ -40,9 +40,19 @@ def test_every_results_file_is_named_by_a_doc():
         x.rstrip(".,)").split("/")[-1] for tok in re.findall(r"[A-Za-z0-9_.*{}\-\[\],/]+", text) for x in _expand(tok)
     }
     names = {n for n in names if len(n) > 4}
-    files = sorted(p.name for p in (ROOT / "docs" / "results").iterdir() if p.is_file())
+    files = sorted(p.name for p in (ROOT / "docs" / "results").rglob("*") if p.is_file())
     unnamed = [f for f in files if f not in names and not any("*" in n and fnmatch.fnmatch(f, n) for n in names)]
     assert not unnamed, f"results files no doc names: {unnamed}"
+
+
+def test_results_live_in_one_folder_per_study():
+    """docs/results/<study>/<file>: a dated study of docs/findings/ or a topic doc of docs/."""
+    results = ROOT / "docs" / "results"
+    loose = sorted(p.name for p in results.iterdir() if p.is_file())
+    assert not loose, f"results files outside a study folder: {loose}"
+    homes = {p.stem for p in (ROOT / "docs" / "findings").glob("*.md")} | {p.stem for p in (ROOT / "docs").glob("*.md")}
+    strays = sorted(p.name for p in results.iterdir() if p.is_dir() and p.name not in homes)
+    assert not strays, f"results folders named after no study or doc: {strays}"
 
 
 def test_the_findings_index_is_short_and_links_every_study():

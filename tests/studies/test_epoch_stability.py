@@ -49,7 +49,14 @@ def test_shipped_warm_study_rows_give_the_documented_figures():
     """docs/findings.md quotes these for the adversarial warm-up runs (held-out, 64^3)."""
     stats = {
         s.run[-7:]: s
-        for s in epoch_stability(read_scores(DOCS / "warm_study_reconstruction_vs_utility.csv", "energy benefit %"))
+        for s in epoch_stability(
+            read_scores(
+                DOCS
+                / "2026-12-18-an-adversarial-warm-up-steadies-the-averaged"
+                / "warm_study_reconstruction_vs_utility.csv",
+                "energy benefit %",
+            )
+        )
     }
     s0, s1 = stats["vm-5013"], stats["vm-5014"]
     assert (round(s0.mean, 1), round(s0.sd, 1), round(s0.worst, 1), s0.worst_epoch) == (88.2, 2.5, 83.3, 5)
@@ -60,10 +67,15 @@ def test_perceptual_ablation_rows_give_the_documented_figures():
     """docs/findings.md ("A perceptual term on the project's flow encoder") quotes these: the
     last-epoch benefit of the two seeds with the term off (vm-2219, vm-2707) and on (vm-2220,
     vm-2708), held out at 64^3, and the reconstruction that the term improves for both seeds."""
-    scores = read_scores(DOCS / "abl41_table_reconstruction_vs_utility.csv", "energy benefit %")
+    scores = read_scores(
+        DOCS / "2026-12-24-a-perceptual-term-on-the-project-s" / "abl41_table_reconstruction_vs_utility.csv",
+        "energy benefit %",
+    )
     last = {run[-7:]: round(epochs[11], 1) for run, epochs in scores.items() if run.startswith("patchgan_")}
     assert last == {"vm-2219": 93.8, "vm-2707": 90.0, "vm-2220": 92.1, "vm-2708": 92.1}
-    mse = read_scores(DOCS / "abl41_table_reconstruction_vs_utility.csv", "MSE")
+    mse = read_scores(
+        DOCS / "2026-12-24-a-perceptual-term-on-the-project-s" / "abl41_table_reconstruction_vs_utility.csv", "MSE"
+    )
     m = {run[-7:]: epochs[11] for run, epochs in mse.items() if run.startswith("patchgan_")}
     assert m["vm-2220"] < m["vm-2219"] and m["vm-2708"] < m["vm-2707"]
 
