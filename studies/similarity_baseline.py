@@ -160,7 +160,7 @@ def main() -> None:
         "--override",
         action="append",
         default=[],
-        help="a further evaluate.py override for the checkpoint row, e.g. eval.impose_slices=true (repeatable)",
+        help="a further evaluate.py override for the checkpoint row, e.g. eval.symmetry=[] (repeatable)",
     )
     args = ap.parse_args()
 

@@ -110,19 +110,11 @@ def inference_text(inference: dict) -> str:
 
 
 def _said(settings: dict, inference: dict) -> list[str]:
-    return (
-        (
-            [f"the generators under {settings['precision']} autocast"]
-            if str(settings.get("precision", "32")) != "32"
-            else []
-        )
-        + (
-            ["each volume's axis planes set to its slice model's (eval.impose_slices)"]
-            if settings.get("impose_slices")
-            else []
-        )
-        + [_mirror_text(name, inference) for name in settings.get("symmetry") or ()]
-    )
+    """What a row's settings did to its field: their own words (InferenceSettings.changes), then
+    each mirror plane with the conditions it held at."""
+    return list(settings.get("changes") or ()) + [
+        _mirror_text(name, inference) for name in settings.get("symmetry") or ()
+    ]
 
 
 def _mirror_text(name: str, inference: dict) -> str:

@@ -41,7 +41,7 @@ import numpy as np
 
 from planning import energy_cost
 
-from evaluation.score.inference import InferenceSettings
+from surrogates.inference.settings import InferenceSettings
 from evaluation.score.sources import Source, file_fingerprint
 from evaluation.score.options import whole_number
 

@@ -13,7 +13,7 @@ from typing import Any
 
 from surrogates.checkpoints.run_settings import RunSettings
 
-from evaluation.score.inference import InferenceSettings
+from surrogates.inference.settings import InferenceSettings
 
 # loops or arrays of that length: bounded, and said
 COUNT_LIMITS = {

@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 from omegaconf import ListConfig
 
-from evaluation.score.inference import InferenceSettings
+from surrogates.inference.settings import InferenceSettings
 from evaluation.score.sources import CheckpointSource
 
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from planning import current_field
 
-from evaluation.score.inference import InferenceSettings
+from surrogates.inference.settings import InferenceSettings
 
 BASELINE, FIELD, TRAJECTORY = "baseline", "field", "trajectory"
 REFERENCE = "current"  # the row every benefit is measured from (0 %), and its noise floor

@@ -1,5 +1,5 @@
 """Command line: ``python -m surrogates.inference vtk DATASET --index I --out FILE.vti
---slice-ckpt S --ckpt V [--impose-slices] [--symmetry z,y]``."""
+--slice-ckpt S --ckpt V [--impose-slices] [--symmetry z,y] [--precision bf16-mixed] [--device cuda]``."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from ..cli import run_cli
+from .settings import InferenceSettings
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -18,15 +19,14 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--out", required=True, help="FILE.vti")
     v.add_argument("--slice-ckpt", required=True, help="the pipeline's slice-model checkpoint")
     v.add_argument("--ckpt", required=True, help="3D-model checkpoint")
-    v.add_argument("--impose-slices", action="store_true", help="the volume's axis planes set to the slice model's")
-    v.add_argument("--symmetry", default="", help="mirror planes averaged in, comma-separated: z, y or z,y")
+    InferenceSettings.add_flags(v)
     a = ap.parse_args(sys.argv[1:] if argv is None else argv)
 
     def run():
         from .paraview import export_prediction
 
-        mirrors = [m.strip() for m in a.symmetry.split(",") if m.strip()]
-        print(f"wrote {export_prediction(a.path, a.index, a.out, a.slice_ckpt, a.ckpt, a.impose_slices, mirrors)}")
+        settings = InferenceSettings.from_flags(a)
+        print(f"wrote {export_prediction(a.path, a.index, a.out, a.slice_ckpt, a.ckpt, settings)}")
 
     return run_cli(run, f"python -m surrogates.inference {a.cmd}")
 

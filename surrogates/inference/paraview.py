@@ -7,8 +7,8 @@ from pathlib import Path
 
 from ..data.dataset import load_dataset
 from ..data.paraview import export_condition
-from ..symmetry import check_symmetry, symmetry_names
-from .pipeline import SurrogatePipeline
+from ..symmetry import check_symmetry
+from .settings import InferenceSettings
 
 
 def export_prediction(
@@ -17,22 +17,17 @@ def export_prediction(
     out: str | Path,
     slice_ckpt: str,
     volume_ckpt: str,
-    impose_slices: bool = False,
-    symmetry=(),
+    settings: InferenceSettings = InferenceSettings(),
 ) -> Path:
     """``python -m surrogates.inference vtk``: condition ``index`` of ``dataset`` with the
-    pipeline's prediction ((R, R, R) m/s) and its difference; ``impose_slices`` and ``symmetry``
-    as evaluate.py's ``eval.impose_slices`` and ``eval.symmetry`` (the symmetry checked on the
-    solid mask and this condition's field)."""
+    pipeline's prediction ((R, R, R) m/s) and its difference, run with ``settings`` as an
+    evaluation row runs (its mirror planes checked on the solid mask and this condition's field)."""
     ds = load_dataset(dataset)
     try:
         if not 0 <= int(index) < ds.n_conditions:
             raise ValueError(f"{dataset}: --index {index}: expected 0 to {ds.n_conditions - 1}")
-        symmetry = symmetry_names(symmetry, "--symmetry")
-        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, [int(index)], symmetry, str(dataset))
-        pipe = SurrogatePipeline(
-            slice_ckpt, volume_ckpt, allow_extrapolation=True, impose_slices=impose_slices, symmetry=symmetry
-        )
+        check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, [int(index)], settings.symmetry, str(dataset))
+        pipe = settings.pipeline(slice_ckpt, volume_ckpt)
         speed, angle, resolution = float(ds.speed[index]), float(ds.angle[index]), ds.resolution
     finally:
         ds.close()

@@ -1,8 +1,8 @@
-"""EvalOptions (cfg.eval read once) and InferenceSettings (how a field row runs)."""
+"""EvalOptions: cfg.eval read once, and the inference settings and run settings it builds."""
 
 import pytest
 
-from evaluation.score.inference import InferenceSettings
+from surrogates.inference.settings import InferenceSettings
 from evaluation.score.options import EvalOptions
 from tests.hydra_utils import compose_cfg
 
@@ -39,28 +39,12 @@ def test_the_options_build_the_rows_inference_settings():
     o = _options("eval.impose_slices=true", "eval.symmetry=[z,y]", "eval.cpu_kernels=false")
     s = o.inference
     assert s == InferenceSettings("cpu", "32", True, ("y", "z"), False)
-    assert s.as_record() == {"precision": "32", "impose_slices": True, "symmetry": ("y", "z")}
-
-
-def test_every_setting_has_its_own_cache_suffix_and_the_defaults_none():
-    assert InferenceSettings(cpu_kernels=True).cache_suffix() == ""
-    suffixes = [
-        InferenceSettings(device="cuda:0", cpu_kernels=True),
-        InferenceSettings(precision="bf16-mixed", cpu_kernels=True),
-        InferenceSettings(cpu_kernels=False),
-        InferenceSettings(impose_slices=True, cpu_kernels=True),
-        InferenceSettings(symmetry=("z",), cpu_kernels=True),
-        InferenceSettings(symmetry=("z", "y"), cpu_kernels=True),
-    ]
-    keys = [s.cache_suffix() for s in suffixes]
-    assert keys == ["-cuda0-fp32", "-bf16-mixed", "-plain-torch", "-slices", "-mirrorz", "-mirrory-mirrorz"]
-
-
-def test_bad_settings_are_named():
-    with pytest.raises(ValueError, match=r"eval.precision='16': expected"):
-        InferenceSettings(precision="16")
-    with pytest.raises(ValueError, match=r"eval.symmetry=\['x'\]: unknown plane"):
-        InferenceSettings(symmetry=["x"])
+    assert s.as_record() == {
+        "precision": "32",
+        "impose_slices": True,
+        "symmetry": ("y", "z"),
+        "changes": ["each volume's axis planes set to its slice model's (eval.impose_slices)"],
+    }
 
 
 def test_run_settings_beside_a_checkpoint_are_read_and_bad_ones_named(tmp_path):

@@ -120,7 +120,7 @@ def test_the_pipeline_imposes_the_slice_models_planes_and_the_mirrors(tiny_check
 
 
 def test_each_setting_is_its_own_cache_entry(tiny_checkpoints):
-    from evaluation.score.inference import InferenceSettings
+    from surrogates.inference.settings import InferenceSettings
     from evaluation.score.sources import CheckpointSource
 
     s, p = str(tiny_checkpoints["slice2d"]), str(tiny_checkpoints["patchgan"])

@@ -103,7 +103,7 @@ def test_latent_samples_in_one_batch_match_one_at_a_time(tiny_checkpoints):
 def test_bf16_precision_is_opt_in_close_and_its_own_row(tiny_checkpoints):
     """eval.precision=bf16-mixed runs both generators under bf16 autocast: a nearby field, not
     the fp32 one, so its rows never share the fp32 rows' cache entries."""
-    from evaluation.score.inference import InferenceSettings
+    from surrogates.inference.settings import InferenceSettings
     from evaluation.score.sources import CheckpointSource
 
     fp32 = SurrogatePipeline(tiny_checkpoints["slice2d"], tiny_checkpoints["patchgan"], allow_extrapolation=True)

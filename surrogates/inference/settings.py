@@ -3,15 +3,17 @@
 The device, the precision, the slice planes imposed on the volume, the mirror planes averaged in
 and the CPU kernel switch decide a row's fields: this class gives their cache-key suffix (so two
 settings never share a cached field), their description in the report, and the pipeline they
-build. A new inference option touches this class, its test, conf/evaluate.yaml and the pipeline.
+build, and the command-line flags of ``python -m surrogates.inference``. A new inference option
+touches this class, its test, conf/evaluate.yaml (evaluation.score.options reads it) and the
+pipeline.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from surrogates.inference.pipeline import PRECISIONS
-from surrogates.symmetry import symmetry_names
+from .pipeline import PRECISIONS
+from ..symmetry import symmetry_names
 
 
 @dataclass(frozen=True)
@@ -55,9 +57,37 @@ class InferenceSettings:
             + "".join(f"-mirror{n}" for n in self.symmetry)
         )
 
+    def changes(self) -> list[str]:
+        """What these settings do to a row's field, in the report's words (the mirror planes apart:
+        the report says at which conditions each one held)."""
+        return ([f"the generators under {self.precision} autocast"] if self.precision != "32" else []) + (
+            ["each volume's axis planes set to its slice model's (eval.impose_slices)"] if self.impose_slices else []
+        )
+
     def as_record(self) -> dict:
         """What the report's context and run.json say of the settings."""
-        return {"precision": self.precision, "impose_slices": self.impose_slices, "symmetry": self.symmetry}
+        return {
+            "precision": self.precision,
+            "impose_slices": self.impose_slices,
+            "symmetry": self.symmetry,
+            "changes": self.changes(),
+        }
+
+    @staticmethod
+    def add_flags(parser) -> None:
+        """The settings as flags of an ``argparse`` parser (``--impose-slices``, ``--symmetry z,y``,
+        ``--precision``, ``--device``); :meth:`from_flags` reads them back."""
+        parser.add_argument(
+            "--impose-slices", action="store_true", help="the volume's axis planes set to the slice model's"
+        )
+        parser.add_argument("--symmetry", default="", help="mirror planes averaged in, comma-separated: z, y or z,y")
+        parser.add_argument("--precision", default="32", choices=sorted(PRECISIONS))
+        parser.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N")
+
+    @classmethod
+    def from_flags(cls, args) -> "InferenceSettings":
+        mirrors = [m.strip() for m in args.symmetry.split(",") if m.strip()]
+        return cls(args.device, args.precision, args.impose_slices, symmetry_names(mirrors, "--symmetry"))
 
     def pipeline(self, slice_ckpt: str, volume_ckpt: str, role: str = "ckpt"):
         """The :class:`surrogates.inference.pipeline.SurrogatePipeline` of these settings; held-out ranges
