@@ -112,7 +112,7 @@ def _snappy(level: int, first: float) -> str:
     return case_mod.render(text, values, "system/snappyHexMeshDict (SUBOFF)")
 
 
-def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001) -> Path:
+def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001, turbulence: str = "kOmegaSST") -> Path:
     """A SUBOFF case folder at ``speed`` m/s: the dataset template's solver files, SUBOFF's mesh."""
     folder = Path(folder)
     if folder.exists():
@@ -127,6 +127,8 @@ def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001)
         "RHO": f"{RHO_FRESH:g}",
     }
     case_mod.write_template(folder, values, ("system", "constant", "0"))
+    if turbulence == "realizableKE":
+        case_mod.use_realizable_ke(folder, speed)
     (folder / "system" / "blockMeshDict").write_text(_block_mesh())
     (folder / "system" / "snappyHexMeshDict").write_text(_snappy(level, first))
     tri = folder / "constant" / "triSurface"
@@ -151,9 +153,9 @@ def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001)
     return folder
 
 
-def solve(folder: Path, speed: float, level: int, first: float) -> dict:
+def solve(folder: Path, speed: float, level: int, first: float, turbulence: str = "kOmegaSST") -> dict:
     t0 = time.perf_counter()
-    write_case(folder, speed, level, first)
+    write_case(folder, speed, level, first, turbulence)
     run_step(folder, "blockMesh")
     run_step(folder, "snappyHexMesh", "-overwrite")
     cells = check_mesh(folder)["cells"]
@@ -190,6 +192,12 @@ def main(argv=None) -> int:
     ap.add_argument("--level", type=int, default=5, help="refinement level at the hull (0.5 m / 2^level cells)")
     ap.add_argument("--first-layer", type=float, default=0.001, help="first prism layer (m): y+ 50-140 at 3-9 m/s")
     ap.add_argument("--cases", default="outputs/suboff")
+    ap.add_argument(
+        "--turbulence",
+        choices=case_mod.TURBULENCE_MODELS,
+        default="kOmegaSST",
+        help="the dataset's k-omega SST or the paper's realizable k-epsilon (standard wall functions)",
+    )
     ap.add_argument("--out", default="docs/results/rans/suboff_resistance.csv")
     a = ap.parse_args(argv)
     return run_cli(lambda: _run(a), "python -m studies.suboff")
@@ -199,7 +207,8 @@ def _run(a) -> int:
     require_openfoam()
     rows = []
     for s in parse_range(a.speeds, "speeds"):
-        row = solve(Path(a.cases) / f"U{float(s):.3f}_L{a.level}", float(s), a.level, a.first_layer)
+        tag = "" if a.turbulence == "kOmegaSST" else f"_{a.turbulence}"
+        row = solve(Path(a.cases) / f"U{float(s):.3f}_L{a.level}{tag}", float(s), a.level, a.first_layer, a.turbulence)
         rows.append(row)
         print(", ".join(f"{k} {row[k]}" for k in COLUMNS))
     out = Path(a.out)

@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="the actuator disk with the shipped thrust curve (thrust = drag), or the unpropelled hull")
     r.add_argument("--no-swirl", action="store_true", help="the disk's thrust without its torque")
     r.add_argument("--no-layers", action="store_true", help="no prism layers on the hull (wall cells at y+ 1e3-1e4)")
+    r.add_argument("--turbulence", choices=("kOmegaSST", "realizableKE"), default="kOmegaSST",
+                   help="RAS model: k-omega SST with Spalding's wall function, or the paper's realizable k-epsilon "
+                        "with standard wall functions")
 
     j = sub.add_parser("merge", help="join dataset files of one grid (a build made in parts) into one")
     j.add_argument("paths", nargs="+", help="two or more dataset files; a condition in several is taken from the first (copies must agree)")
@@ -212,7 +215,7 @@ def _rans(a) -> int:
 
     prop = None if a.propeller == "none" else calibrated_propeller(swirl=not a.no_swirl)
     settings = CaseSettings(mesh=a.mesh, residual=a.residual, max_iterations=a.max_iterations, procs=a.procs,
-                            propeller=prop, layers=not a.no_layers)
+                            propeller=prop, layers=not a.no_layers, turbulence=a.turbulence)
     pairs = plan_conditions(a.speeds, a.angles, a.shard)
     if a.skip_done:
         from .ranges import condition_key
@@ -233,7 +236,7 @@ def _rans(a) -> int:
         if not (Path(a.cases) / settings.mesh).is_dir():
             raise FileNotFoundError(f"--cases {a.cases}: no {settings.mesh} case folders to collect")
     else:
-        solver = solver_name(require_openfoam())
+        solver = solver_name(require_openfoam(), settings.turbulence)
         try:
             result = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,
                                     keep_fields=a.keep_fields, retry_failed=a.retry_failed, timeout=a.timeout)

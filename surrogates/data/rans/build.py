@@ -219,7 +219,7 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
                         waiting[key] = held.owner
                     continue
                 waiting.pop(key, None)
-                identity = case_identity(settings, solver_name(version), hull, key[0])
+                identity = case_identity(settings, solver_name(version, settings.turbulence), hull, key[0])
                 action, why = case_status(root / condition_name(*key), *key, identity, resolutions, retry_failed)
                 if action == "done":
                     lock.release()

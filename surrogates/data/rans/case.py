@@ -20,6 +20,8 @@ from .hull_stl import hull_triangles, section_area, write_stl
 from .propulsion import NU_SEAWATER, RHO_SEAWATER, Propeller
 
 TEMPLATE = Path(__file__).with_name("template")
+TURBULENCE_MODELS = ("kOmegaSST", "realizableKE")
+C_MU = 0.09  # k-epsilon's constant: epsilon = C_mu k omega
 NU_WATER = NU_SEAWATER  # m^2/s: seawater at 100 m, 21.8 C (the paper's Table 3)
 RHO_WATER = RHO_SEAWATER  # kg/m^3, also the planner's density
 TURBULENCE_INTENSITY = 0.01  # inflow k = 1.5 (I U)^2
@@ -92,8 +94,13 @@ class CaseSettings:
     # blockMesh cells per side: every cell size scales by 32 / background_cells (the grid
     # convergence study's systematic refinement; the dataset's mesh is 32)
     background_cells: int = BACKGROUND_CELLS
+    # the RAS model: the dataset's kOmegaSST (Spalding's wall function) or the paper's
+    # realizableKE with standard wall functions (:func:`use_realizable_ke`)
+    turbulence: str = "kOmegaSST"
 
     def __post_init__(self) -> None:
+        if self.turbulence not in TURBULENCE_MODELS:
+            raise ValueError(f"--turbulence: expected one of {', '.join(TURBULENCE_MODELS)}, got {self.turbulence!r}")
         if self.mesh not in MESHES:
             raise ValueError(f"--mesh: expected one of {sorted(MESHES)}, got {self.mesh!r}")
         if not (0 < self.residual < 1):
@@ -244,12 +251,48 @@ def write_flow_case(case: Path, mesh_case: Path, speed: float, angle: float, set
     case = Path(case)
     values = {**flow_values(speed, angle, settings, hull), **case_mesh_values(angle, speed, settings, hull)}
     write_template(case, values, ("system", "constant", "0"))
+    if settings.turbulence == "realizableKE":
+        use_realizable_ke(case, speed)
     src = Path(mesh_case) / "constant" / "polyMesh"
     dst = case / "constant" / "polyMesh"
     if dst.exists():
         shutil.rmtree(dst)
     shutil.copytree(src, dst)
     return case
+
+
+def use_realizable_ke(case: Path, speed: float) -> None:
+    """Turn a case written from the (kOmegaSST) template into the paper's model: realizableKE with
+    standard wall functions (``epsilonWallFunction``, ``nutkWallFunction``), epsilon = C_mu k omega
+    of the same inflow. Done in place, so the template, whose digest is part of every case's
+    identity, stays as it is."""
+    case = Path(case)
+
+    def edit(rel: str, pairs: list[tuple[str, str]]) -> None:
+        path = case / rel
+        text = path.read_text()
+        for old, new in pairs:
+            if old not in text:
+                raise KeyError(f"{path}: expected {old!r} to turn the case into realizableKE")
+            text = text.replace(old, new)
+        path.write_text(text)
+
+    edit("constant/turbulenceProperties", [("RASModel kOmegaSST;", "RASModel realizableKE;")])
+    edit("0/nut", [("nutUSpaldingWallFunction", "nutkWallFunction")])
+    edit("system/fvSchemes", [("omega", "epsilon")])
+    edit("system/fvSolution", [("(U|k|omega)", "(U|k|epsilon)"), ("omega ", "epsilon ")])
+    fs = freestream(speed)
+    eps = C_MU * fs["k"] * fs["omega"]
+    (case / "0" / "epsilon").write_text(
+        "FoamFile { version 2.0; format ascii; class volScalarField; object epsilon; }\n"
+        "dimensions      [0 2 -3 0 0 0 0];\n"
+        f"internalField   uniform {eps:.6g};\n"
+        "boundaryField\n{\n"
+        f"    farfield {{ type inletOutlet; inletValue uniform {eps:.6g}; value uniform {eps:.6g}; }}\n"
+        f"    hull     {{ type epsilonWallFunction; value uniform {eps:.6g}; }}\n"
+        "}\n"
+    )
+    (case / "0" / "omega").unlink()
 
 
 def voxel_grids(resolutions) -> list[Grid]:

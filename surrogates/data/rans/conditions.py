@@ -18,8 +18,8 @@ def source_tag(version: str, propeller=None, layers: bool = False) -> str:
     return tag + ("-layers" if layers else "")
 
 
-def solver_name(version: str) -> str:
-    return f"OpenFOAM {version} simpleFoam kOmegaSST"
+def solver_name(version: str, turbulence: str = "kOmegaSST") -> str:
+    return f"OpenFOAM {version} simpleFoam {turbulence}"
 
 
 def _fmt(v: float) -> str:

@@ -32,7 +32,8 @@ from .solver import (OpenFOAMError, SolveTimeout, disk_full, forces_settled, fre
 from .wall import yplus_on_patch
 
 SAMPLE_RESOLUTIONS = (64, 128)
-SOLUTION_FIELDS = ("U", "p", "k", "omega", "nut")
+# the fields a solution keeps (a case has omega or epsilon, by its turbulence model)
+SOLUTION_FIELDS = ("U", "p", "k", "omega", "epsilon", "nut")
 
 
 def _nearest_solution(root: Path, speed: float, angle: float, identity: dict) -> tuple[Path, float] | None:
@@ -66,8 +67,10 @@ def _restart_fields(case: Path, solution: Path, ratio: float) -> None:
     p and k by its square, nut by it (a Reynolds-similar start; the boundaries keep the template's)."""
     from foamlib import FoamFieldFile
 
-    powers = {"U": 1, "p": 2, "k": 2, "omega": 1, "nut": 1}
+    powers = {"U": 1, "p": 2, "k": 2, "omega": 1, "epsilon": 3, "nut": 1}
     for name, power in powers.items():
+        if not (case / "0" / name).exists():
+            continue
         values = np.asarray(FoamFieldFile(solution / name).internal_field, dtype=np.float64) * ratio**power
         FoamFieldFile(case / "0" / name).internal_field = values
 
@@ -106,13 +109,13 @@ def solve_condition(root: Path, mesh_case: Path, speed: float, angle: float, set
     A run that did not finish (stopped, timed out, a machine fault) raises and writes nothing."""
     case = root / condition_name(speed, angle)
     t0 = time.perf_counter()
-    identity = case_identity(settings, solver_name(version), hull, speed)
+    identity = case_identity(settings, solver_name(version, settings.turbulence), hull, speed)
     restart = _nearest_solution(root, speed, angle, identity)
     if restart is not None:
         _restart_fields(case, restart[0], speed / restart[1])
     mesh_info = read_mesh_info(mesh_case) or {}
     prov = {"speed": speed, "angle": angle, "cells": mesh_info.get("cells"), "mesh": settings.mesh,
-            "solver": solver_name(version), "residual_target": settings.residual, "identity": identity,
+            "solver": solver_name(version, settings.turbulence), "residual_target": settings.residual, "identity": identity,
             "restart_from_speed": None if restart is None else restart[1], "converged": False,
             "layers": mesh_info.get("layers"), "swirl": bool(settings.propeller and settings.propeller.swirl),
             "bay_open": False}
@@ -209,7 +212,8 @@ def _keep_solution(case: Path) -> None:
     sol.mkdir(exist_ok=True)
     last = latest_time(case)
     for name in SOLUTION_FIELDS:
-        shutil.copy2(last / name, sol / name)
+        if (last / name).exists():
+            shutil.copy2(last / name, sol / name)
     if (last / "yPlus").exists():  # small (one value per wall face): kept for the wall's checks
         shutil.copy2(last / "yPlus", sol / "yPlus")
 
@@ -232,7 +236,8 @@ def resample_condition(root: Path, mesh_case: Path, speed: float, angle: float, 
     step = case / str(int(prov.get("iterations") or 1))
     step.mkdir(exist_ok=True)
     for name in SOLUTION_FIELDS:
-        shutil.copy2(case / "solution" / name, step / name)
+        if (case / "solution" / name).exists():
+            shutil.copy2(case / "solution" / name, step / name)
     try:
         arrays, filled, _ = _sample(case, speed, lack, hull)
         _write_voxels(case, {**old, **arrays}, speed, sorted(have | set(lack)))
@@ -293,7 +298,7 @@ def run_task(task: Task) -> dict:
     except OpenFOAMError as err:
         if disk_full(root):
             raise MachineFault(f"{root}: no space left on device ({free_mib(root):.0f} MiB free): {err}") from None
-        identity = case_identity(task.settings, solver_name(task.version), task.hull, task.speed)
+        identity = case_identity(task.settings, solver_name(task.version, task.settings.turbulence), task.hull, task.speed)
         prov = {"speed": task.speed, "angle": task.angle, "mesh": task.settings.mesh, "identity": identity,
                 "converged": False, "finished": True, "failure": str(err)}
         case = root / condition_name(task.speed, task.angle)
