@@ -1,0 +1,95 @@
+"""The paper's turbulence model beside the dataset's: one condition solved with realizableKE
+(standard wall functions) and with kOmegaSST (Spalding's wall function) on the same mesh.
+
+    python -m surrogates.data rans --speeds 2:2:1 --angles 0:0:5 --turbulence realizableKE \\
+        --cases outputs/rans_rke --out outputs/rans_rke_128.h5
+    python -m studies.turbulence_model [--sst outputs/gci/background32] [--rke outputs/rans_rke]
+        [--speed 2] [--angle 0] [--out docs/results/rans/rans_turbulence_model.csv]
+
+Each ``--sst`` / ``--rke`` is a ``--cases`` folder holding the solved condition (its
+``provenance.json`` and ``voxels.npz``). One row per model: drag along the inflow, thrust and
+thrust deduction, hull y+, iterations; the wake numbers of ``studies.wake_v2`` on the 128^3 grid
+(|v| / U on the axis 2-20 m behind the transom, the deficit ring and the swirl 5 m behind the
+disk); the cfd-vs-current energy saving at 128^3 (36 starts); and, on the realizableKE row, the
+mean |v_rke - v_sst| / U over the wake region.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from studies.gci import saving_at_128
+from studies.wake_v2 import BEHIND_M, wake_numbers
+from surrogates.atomic import atomic_path
+from surrogates.cli import run_cli
+from surrogates.data.geometry import Grid, HullGeometry
+from surrogates.data.rans.conditions import condition_name
+from surrogates.data.rans.propulsion import calibrated_propeller
+
+PROVENANCE_KEYS = ("drag_n", "thrust_n", "thrust_deduction", "yplus_mean", "yplus_in_band", "iterations", "converged")
+
+
+def model_row(name: str, case: Path, speed: float, angle: float) -> tuple[dict, np.ndarray, np.ndarray]:
+    """The row of one solved case and its 128^3 speed and vector fields."""
+    prov = json.loads((case / "provenance.json").read_text())
+    with np.load(case / "voxels.npz") as z:
+        v, vec = z["speed_128"].astype(np.float64), z["vector_128"].astype(np.float64)
+    row = {"model": name, "case": str(case), **{k: prov.get(k) for k in PROVENANCE_KEYS}}
+    row["cfd_saving_pct_128"] = round(saving_at_128(case, speed, angle), 3)
+    return row, v, vec
+
+
+def compare(sst: Path, rke: Path, speed: float, angle: float) -> list[dict]:
+    cases = [
+        (m, Path(root) / "medium" / condition_name(speed, angle))
+        for m, root in (("kOmegaSST", sst), ("realizableKE", rke))
+    ]
+    for _, c in cases:
+        if not (c / "voxels.npz").is_file():
+            raise FileNotFoundError(f"{c}/voxels.npz: the condition is not solved there")
+    (r_sst, v_sst, vec_sst), (r_rke, v_rke, vec_rke) = (model_row(m, c, speed, angle) for m, c in cases)
+    grid, hull, gap = Grid(128), HullGeometry(), calibrated_propeller().gap_m
+    for row, v, vec in ((r_sst, v_sst, vec_sst), (r_rke, v_rke, vec_rke)):
+        w = wake_numbers(v_sst, v, vec, speed, angle, grid, hull, gap)
+        row.update({k.replace("v2_", ""): val for k, val in w.items() if k.startswith("v2_")})
+    r_sst["mean_abs_minus_sst_in_wake"] = 0.0
+    r_rke["mean_abs_minus_sst_in_wake"] = wake_numbers(v_sst, v_rke, vec_rke, speed, angle, grid, hull, gap)[
+        "mean_abs_v2_minus_v1_in_wake"
+    ]
+    r_rke["drag_change_pct"] = round(100 * (r_rke["drag_n"] / r_sst["drag_n"] - 1), 2)
+    r_sst["drag_change_pct"] = 0.0
+    return [{"speed_m_s": speed, "angle_deg": angle, **r} for r in (r_sst, r_rke)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m studies.turbulence_model", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sst", default="outputs/gci/background32", help="--cases folder of the kOmegaSST solve")
+    ap.add_argument("--rke", default="outputs/rans_rke", help="--cases folder of the realizableKE solve")
+    ap.add_argument("--speed", type=float, default=2.0)
+    ap.add_argument("--angle", type=float, default=0.0)
+    ap.add_argument("--out", default="docs/results/rans/rans_turbulence_model.csv")
+    a = ap.parse_args(argv)
+
+    def run() -> int:
+        rows = compare(Path(a.sst), Path(a.rke), a.speed, a.angle)
+        cols = list(dict.fromkeys(k for r in rows for k in r))
+        with atomic_path(a.out) as tmp, open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, cols)
+            w.writeheader()
+            w.writerows(rows)
+        for r in rows:
+            print(", ".join(f"{k} {r[k]}" for k in cols if k != "case"))
+        print(f"wrote {a.out} (axis |v|/U at {', '.join(f'{b:g}' for b in BEHIND_M)} m behind the transom)")
+        return 0
+
+    return run_cli(run, "python -m studies.turbulence_model")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
