@@ -11,7 +11,7 @@ Each ``--sst`` / ``--rke`` is a ``--cases`` folder holding the solved condition 
 thrust deduction, hull y+, iterations; the wake numbers of ``studies.wake_v2`` on the 128^3 grid
 (|v| / U on the axis 2-20 m behind the transom, the deficit ring and the swirl 5 m behind the
 disk); the cfd-vs-current energy saving at 128^3 (36 starts); and, on the realizableKE row, the
-mean |v_rke - v_sst| / U over the wake region.
+mean and largest |v_rke - v_sst| / U over the water voxels of the 128^3 grid.
 """
 
 from __future__ import annotations
@@ -58,10 +58,9 @@ def compare(sst: Path, rke: Path, speed: float, angle: float) -> list[dict]:
     for row, v, vec in ((r_sst, v_sst, vec_sst), (r_rke, v_rke, vec_rke)):
         w = wake_numbers(v_sst, v, vec, speed, angle, grid, hull, gap)
         row.update({k.replace("v2_", ""): val for k, val in w.items() if k.startswith("v2_")})
-    r_sst["mean_abs_minus_sst_in_wake"] = 0.0
-    r_rke["mean_abs_minus_sst_in_wake"] = wake_numbers(v_sst, v_rke, vec_rke, speed, angle, grid, hull, gap)[
-        "mean_abs_v2_minus_v1_in_wake"
-    ]
+    d = np.abs(v_rke - v_sst)[(v_sst > 0) & (v_rke > 0)] / speed  # every water voxel of the 128^3 grid
+    r_sst["mean_abs_minus_sst"], r_sst["max_abs_minus_sst"] = 0.0, 0.0
+    r_rke["mean_abs_minus_sst"], r_rke["max_abs_minus_sst"] = float(f"{d.mean():.3g}"), float(f"{d.max():.3g}")
     r_rke["drag_change_pct"] = round(100 * (r_rke["drag_n"] / r_sst["drag_n"] - 1), 2)
     r_sst["drag_change_pct"] = 0.0
     return [{"speed_m_s": speed, "angle_deg": angle, **r} for r in (r_sst, r_rke)]

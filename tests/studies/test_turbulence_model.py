@@ -39,7 +39,8 @@ def test_rows_hold_each_model_and_the_difference(tmp_path):
     rows = compare(sst, rke, 2.0, 0.0)
     assert [r["model"] for r in rows] == ["kOmegaSST", "realizableKE"]
     assert rows[1]["drag_change_pct"] == pytest.approx(10.0)
-    assert rows[0]["mean_abs_minus_sst_in_wake"] == 0.0 and rows[1]["mean_abs_minus_sst_in_wake"] > 0
+    assert rows[0]["max_abs_minus_sst"] == 0.0 and rows[1]["max_abs_minus_sst"] == pytest.approx(0.2, rel=1e-3)
+    assert 0 < rows[1]["mean_abs_minus_sst"] < rows[1]["max_abs_minus_sst"]
     assert rows[0]["cfd_saving_pct_128"] == pytest.approx(0.0, abs=1e-6)  # a uniform field: nothing to save
 
 
