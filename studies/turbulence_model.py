@@ -1,13 +1,13 @@
 """The paper's turbulence model beside the dataset's: one condition solved with realizableKE
 (standard wall functions) and with kOmegaSST (Spalding's wall function) on the same mesh.
 
-    python -m surrogates.data rans --speeds 2:2:1 --angles 0:0:5 --turbulence realizableKE \\
+    python -m surrogates.data rans --speeds 2:2:1 --angles 0:30:30 --turbulence realizableKE \\
         --cases outputs/rans_rke --out outputs/rans_rke_128.h5
     python -m studies.turbulence_model [--sst outputs/gci/background32] [--rke outputs/rans_rke]
-        [--speed 2] [--angle 0] [--out docs/results/rans/rans_turbulence_model.csv]
+        [--speed 2] [--angles 0,30] [--out docs/results/rans/rans_turbulence_model.csv]
 
 Each ``--sst`` / ``--rke`` is a ``--cases`` folder holding the solved condition (its
-``provenance.json`` and ``voxels.npz``). One row per model: drag along the inflow, thrust and
+``provenance.json`` and ``voxels.npz``). One row per heading and model: drag along the inflow, thrust and
 thrust deduction, hull y+, iterations; the wake numbers of ``studies.wake_v2`` on the 128^3 grid
 (|v| / U on the axis 2-20 m behind the transom, the deficit ring and the swirl 5 m behind the
 disk); the cfd-vs-current energy saving at 128^3 (36 starts); and, on the realizableKE row, the
@@ -71,12 +71,13 @@ def main(argv=None) -> int:
     ap.add_argument("--sst", default="outputs/gci/background32", help="--cases folder of the kOmegaSST solve")
     ap.add_argument("--rke", default="outputs/rans_rke", help="--cases folder of the realizableKE solve")
     ap.add_argument("--speed", type=float, default=2.0)
-    ap.add_argument("--angle", type=float, default=0.0)
+    ap.add_argument("--angles", default="0,30", help="headings (deg), comma-separated")
     ap.add_argument("--out", default="docs/results/rans/rans_turbulence_model.csv")
     a = ap.parse_args(argv)
 
     def run() -> int:
-        rows = compare(Path(a.sst), Path(a.rke), a.speed, a.angle)
+        angles = [float(x) for x in a.angles.split(",") if x.strip()]
+        rows = [r for ang in angles for r in compare(Path(a.sst), Path(a.rke), a.speed, ang)]
         cols = list(dict.fromkeys(k for r in rows for k in r))
         with atomic_path(a.out) as tmp, open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, cols)
