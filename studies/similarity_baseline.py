@@ -1,7 +1,7 @@
 """Reynolds similarity as a surrogate: the nearest training condition, rescaled by the speed.
 
     python -m studies.similarity_baseline --dataset datasets/rans/rans_128.h5 \
-        --split datasets/rans/split_128.json [--checkpoint checkpoints/patchgan_grown_rans/model.ckpt] \
+        --split datasets/rans/split_128.json [--table FILE] [--checkpoint checkpoints/patchgan_grown_rans/model.ckpt] \
         [--slice-ckpt checkpoints/slice2d_rans/model.ckpt] [--conditions test] [--resolution 128]
 
 At these Reynolds numbers (1e7-1e8) the RANS field normalised by the free stream, v / U, depends
@@ -151,6 +151,12 @@ def main() -> None:
     )
     ap.add_argument("--dataset", default="datasets/rans/rans_128.h5")
     ap.add_argument("--split", default="datasets/rans/split_128.json")
+    ap.add_argument(
+        "--table",
+        default=None,
+        help="the dataset file the similarity rows read --split's training solves from (default: --dataset), "
+        "e.g. a rebuilt truth's training conditions while --dataset holds only the conditions scored",
+    )
     ap.add_argument("--resolution", type=int, default=128)
     ap.add_argument("--conditions", default="test", help="test (the checkpoint's held-out ones, default), val or all")
     ap.add_argument("--angles", default=None, help="LO:HI:STEP subset of the headings (deg), e.g. 15:35:10")
@@ -173,7 +179,7 @@ def main() -> None:
     )
     print(
         evaluate_with_rows(
-            similarity_rows(args.dataset, args.split),
+            similarity_rows(args.table or args.dataset, args.split),
             args.dataset,
             args.resolution,
             args.checkpoint,

@@ -6,40 +6,31 @@ import pytest
 vtk = pytest.importorskip("vtk", reason="the vtk extra (pip install -e '.[vtk]'; make test installs it)")
 from vtkmodules.util import numpy_support as ns  # noqa: E402
 
+from tests.vtk_read import cell_array, read_vti  # noqa: E402
+
 from planning import plan, sample_starts  # noqa: E402
 from surrogates.data import load_dataset  # noqa: E402
 from surrogates.data.__main__ import main as data_cli  # noqa: E402
 from surrogates.data.paraview import write_field_vti, write_paths_vtp  # noqa: E402
 
 
-def _read_vti(path):
-    r = vtk.vtkXMLImageDataReader()
-    r.SetFileName(str(path))
-    r.Update()
-    return r.GetOutput()
-
-
-def _cell(img, name, shape):
-    return ns.vtk_to_numpy(img.GetCellData().GetArray(name)).reshape(shape, order="F")
-
-
 def test_field_vti_round_trip(small_dataset, tmp_path):
     ds = load_dataset(small_dataset)
     out = tmp_path / "c3.vti"
     assert data_cli([ "vtk", str(small_dataset), "--index", "3", "--out", str(out)]) == 0
-    img = _read_vti(out)
+    img = read_vti(out)
     R = ds.resolution
     assert img.GetDimensions() == (R + 1, R + 1, R + 1)
     assert np.allclose(img.GetSpacing(), [ds.voxel_m] * 3)
     assert np.allclose(img.GetOrigin(), ds.origin_m)
-    truth = _cell(img, "truth", (R, R, R))
+    truth = cell_array(img, "truth", (R, R, R))
     assert np.allclose(truth, ds.velocity[3], atol=1e-6)
     assert truth.max() == pytest.approx(float(ds.velocity[3].max()), rel=1e-6)
-    assert (_cell(img, "hull", (R, R, R)).astype(bool) == ds.solid).all()
+    assert (cell_array(img, "hull", (R, R, R)).astype(bool) == ds.solid).all()
     pred = ds.velocity[3] * 1.1
     write_field_vti(tmp_path / "p.vti", ds.velocity[3], ds.solid, ds.voxel_m, ds.origin_m, prediction=pred)
-    img = _read_vti(tmp_path / "p.vti")
-    diff = _cell(img, "difference", (R, R, R))
+    img = read_vti(tmp_path / "p.vti")
+    diff = cell_array(img, "difference", (R, R, R))
     assert np.allclose(diff, 0.1 * ds.velocity[3], atol=1e-5)
     assert data_cli(["vtk", str(small_dataset), "--index", "99", "--out", str(out)]) == 2  # named error
 

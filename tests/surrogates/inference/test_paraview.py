@@ -3,22 +3,12 @@
 import numpy as np
 import pytest
 
-vtk = pytest.importorskip("vtk", reason="the vtk extra (pip install -e '.[vtk]'; make test installs it)")
-from vtkmodules.util import numpy_support as ns  # noqa: E402
+pytest.importorskip("vtk", reason="the vtk extra (pip install -e '.[vtk]'; make test installs it)")
+
+from tests.vtk_read import cell_array, read_vti  # noqa: E402
 
 from surrogates.data import load_dataset  # noqa: E402
 from surrogates.inference.__main__ import main as inference_cli  # noqa: E402
-
-
-def _read_vti(path):
-    r = vtk.vtkXMLImageDataReader()
-    r.SetFileName(str(path))
-    r.Update()
-    return r.GetOutput()
-
-
-def _cell(img, name, shape):
-    return ns.vtk_to_numpy(img.GetCellData().GetArray(name)).reshape(shape, order="F")
 
 
 def test_the_exported_prediction_takes_the_evaluation_settings(small_dataset, tiny_checkpoints, tmp_path):
@@ -45,7 +35,7 @@ def test_the_exported_prediction_takes_the_evaluation_settings(small_dataset, ti
         )
         == 0
     )
-    a, b = (_cell(_read_vti(p), "prediction", (R, R, R)) for p in (plain, mirrored))
+    a, b = (cell_array(read_vti(p), "prediction", (R, R, R)) for p in (plain, mirrored))
     assert (
         np.allclose(b, b[:, ::-1, :], atol=1e-6)
         and np.allclose(b, b[:, :, ::-1], atol=1e-6)
@@ -55,6 +45,6 @@ def test_the_exported_prediction_takes_the_evaluation_settings(small_dataset, ti
         inference_cli(["vtk", str(small_dataset), "--index", str(i), "--out", str(mirrored), *ck, "--symmetry", "x"])
         == 2
     )  # named error
-    img = _read_vti(tmp_path / "plain.vti")
-    truth = _cell(img, "truth", (R, R, R))
-    assert np.allclose(_cell(img, "difference", (R, R, R)), a - truth, atol=1e-5)
+    img = read_vti(tmp_path / "plain.vti")
+    truth = cell_array(img, "truth", (R, R, R))
+    assert np.allclose(cell_array(img, "difference", (R, R, R)), a - truth, atol=1e-5)
