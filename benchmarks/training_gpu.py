@@ -102,7 +102,7 @@ def main(argv=None) -> int:
         for model in ("patchgan", "gan2d3d_sa"):
             print(f"{name} | {model} | {R}^3 | batch {a.batch} | {train_step_figures(model, R, a.batch, a.steps)}")
     from evaluation.score.benchmark import BenchmarkSettings, run_condition
-    from evaluation.score.inference import InferenceSettings
+    from surrogates.inference.settings import InferenceSettings
     from evaluation.score.sources import CheckpointSource
     from surrogates.data.build import ensure_synthetic
 
