@@ -103,7 +103,36 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
     sources, field_sources = _rows(cfg, ev, extra_rows)
     planes_of = {s.name: s.run_record() for s in field_sources if s.run_record()}
     fid, fid_status = _fid_encoder(cfg.fid_encoder)
-    settings = BenchmarkSettings(
+    settings = _benchmark_settings(cfg, ev, fid)
+    # which conditions each checkpoint has seen: the headline is on those none of them saw
+    plan = plan_conditions(ev, ds, provenances(sources), bool(field_sources), str(cfg.dataset))
+    for line in plan.warnings:
+        log.warning(line)
+    _check_mirror_planes(cfg, ev, ds, plan, field_sources)
+    run_dir = Path(ev.run_dir)
+    _log_plan(plan, sources)
+    stats = run_benchmark(
+        settings,
+        sources,
+        run_dir / "cache",
+        plan.todo,
+        plan.reconstruction,
+        n_jobs=ev.n_jobs,
+        progress=ev.progress,
+        comparison_indices=plan.comparison_only,
+    )
+    result = _result(run_dir, stats, sources, plan)
+    if plan.shard:
+        print(
+            f"shard {ev.shard}: {len(plan.todo)} conditions cached under {run_dir / 'cache'}; "
+            "run again without eval.shard to write the tables"
+        )
+        return result
+    return _report(cfg, ev, ds, settings, sources, plan, fid_status, result, t_start, planes_of)
+
+
+def _benchmark_settings(cfg: DictConfig, ev: EvalOptions, fid) -> BenchmarkSettings:
+    return BenchmarkSettings(
         dataset=str(cfg.dataset),
         n_starts=ev.n_starts,
         seed=ev.seed,
@@ -115,26 +144,21 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
         tie_break_samples=ev.tie_break_samples,
         device=ev.device,
     )
-    # which conditions each checkpoint has seen: the headline is on those none of them saw
-    plan = plan_conditions(ev, ds, provenances(sources), bool(field_sources), str(cfg.dataset))
-    for line in plan.warnings:
-        log.warning(line)
+
+
+def _check_mirror_planes(cfg: DictConfig, ev: EvalOptions, ds, plan, field_sources) -> None:
+    """Refuse a mirror plane the flow does not have. The symmetry is a property of the body and the
+    physics: read off the solid mask and the checkpoints' training fields (or, for checkpoints
+    trained elsewhere, any condition not scored here), never off the conditions being scored."""
     planes = tuple(sorted({n for s in field_sources for n in s.mirror_planes()}))
-    if planes:
-        # the symmetry is a property of the body and the physics: read off the solid mask and
-        # the checkpoints' training fields (or, for checkpoints trained elsewhere, any condition
-        # not scored here), never off the conditions being scored
-        check_symmetry(
-            ds.solid,
-            ds.velocity,
-            ds.speed,
-            ds.angle,
-            _symmetry_witnesses(plan.splits, plan.plan, cfg.dataset),
-            planes,
-            f"{cfg.dataset} "
-            f"({'eval.symmetry' if ev.symmetry is not None else 'symmetry of a checkpoint inference.json'})",
-        )
-    run_dir = Path(ev.run_dir)
+    if not planes:
+        return
+    where = "eval.symmetry" if ev.symmetry is not None else "symmetry of a checkpoint inference.json"
+    witnesses = _symmetry_witnesses(plan.splits, plan.plan, cfg.dataset)
+    check_symmetry(ds.solid, ds.velocity, ds.speed, ds.angle, witnesses, planes, f"{cfg.dataset} ({where})")
+
+
+def _log_plan(plan, sources) -> None:
     log.info(
         "evaluating %d conditions (%d %s, %d %s for comparison, %d reconstruction) with planners current, cfd%s",
         len(plan.todo),
@@ -145,17 +169,10 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
         len(plan.reconstruction),
         "".join(f", {s.name}" for s in sources),
     )
-    stats = run_benchmark(
-        settings,
-        sources,
-        run_dir / "cache",
-        plan.todo,
-        plan.reconstruction,
-        n_jobs=ev.n_jobs,
-        progress=ev.progress,
-        comparison_indices=plan.comparison_only,
-    )
-    result = {
+
+
+def _result(run_dir: Path, stats: dict, sources, plan) -> dict[str, Any]:
+    return {
         "run_dir": str(run_dir),
         "benchmark": stats,
         "sources": [s.name for s in sources],
@@ -167,13 +184,6 @@ def _evaluate(cfg: DictConfig, options: EvalOptions, extra_rows=None) -> dict[st
             "reconstruction": len(plan.reconstruction),
         },
     }
-    if plan.shard:
-        print(
-            f"shard {ev.shard}: {len(plan.todo)} conditions cached under {run_dir / 'cache'}; "
-            "run again without eval.shard to write the tables"
-        )
-        return result
-    return _report(cfg, ev, ds, settings, sources, plan, fid_status, result, t_start, planes_of)
 
 
 def _rows(cfg: DictConfig, ev: EvalOptions, extra_rows) -> tuple[list, list]:

@@ -101,3 +101,13 @@ def test_studies_and_scripts_add_rows_by_argument_not_by_patching_the_library():
     )
     # the rule sees the shape it forbids
     assert _library_attribute_assignments(ast.parse("import evaluation.run as run\nrun.checkpoint_sources = 1\n"))
+
+
+def test_the_evaluation_reads_as_a_short_recipe():
+    """evaluate(cfg)'s body stays a recipe (<= 40 lines, helpers beside it) and reads its options
+    from EvalOptions, never from cfg.eval with a default restated (`ev.get(key, default)`)."""
+    tree = ast.parse((ROOT / "evaluation" / "run.py").read_text())
+    body = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_evaluate")
+    assert body.end_lineno - body.lineno + 1 <= 40
+    offenders = [str(p) for p in (ROOT / "evaluation").rglob("*.py") if "ev.get(" in p.read_text()]
+    assert not offenders, offenders
