@@ -35,6 +35,7 @@ from surrogates.data.rans import case as case_mod
 from surrogates.data.rans.hull_stl import write_stl
 from surrogates.data.rans.solver import check_mesh, latest_time, read_table, require_openfoam, run_step
 from surrogates.data.rans.suboff import LENGTH_M, suboff_triangles, wetted_area_m2
+from surrogates.data.rans.turbulence import use_realizable_ke
 from surrogates.data.rans.wall import yplus_on_patch
 
 RHO_FRESH = 999.1  # kg/m^3 at 15 C
@@ -128,7 +129,7 @@ def write_case(folder: Path, speed: float, level: int = 5, first: float = 0.001,
     }
     case_mod.write_template(folder, values, ("system", "constant", "0"))
     if turbulence == "realizableKE":
-        case_mod.use_realizable_ke(folder, speed)
+        use_realizable_ke(folder, case_mod.inflow_epsilon(speed))
     (folder / "system" / "blockMeshDict").write_text(_block_mesh())
     (folder / "system" / "snappyHexMeshDict").write_text(_snappy(level, first))
     tri = folder / "constant" / "triSurface"

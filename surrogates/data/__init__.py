@@ -4,8 +4,8 @@ Torch-free imports here; the DataModule lives in ``surrogates.data.datamodule``.
 """
 
 from .dataset import DatasetError, DatasetHeader, WakeDataset, load_dataset, write_dataset
-from .slices import axis_slices, horizontal_slice, vertical_slice
 from .sampling import synthesize
+from .slices import axis_slices, horizontal_slice, vertical_slice
 from .synthetic import SyntheticField, WakeParameters, velocity_at
 
 __all__ = [

@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import errno
 import os
+import shlex
 import sys
-
-import numpy as np
 
 from ..cli import run_cli, whole
 from .build import DEFAULT_ANGLES, DEFAULT_SPEEDS, build_synthetic, default_workers, summarise
@@ -23,7 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--speeds", default=DEFAULT_SPEEDS, help="LO:HI:STEP m/s, inclusive")
     s.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
     s.add_argument("--dtype", choices=("float16", "float32"), default="float16")
-    s.add_argument("--workers", type=int, default=default_workers(), help="processes (default: 2 where there are 2 cores)")
+    s.add_argument(
+        "--workers", type=int, default=default_workers(), help="processes (default: 2 where there are 2 cores)"
+    )
 
     r = sub.add_parser("rans", help="build a RANS dataset with OpenFOAM (simpleFoam, k-omega SST): docs/rans.md")
     r.add_argument("--resolution", type=whole(8, 256), default=128, help="voxels per axis of the file written")
@@ -32,34 +33,64 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--angles", default=DEFAULT_ANGLES, help="LO:HI:STEP deg, inclusive")
     r.add_argument("--mesh", choices=("coarse", "medium", "fine"), default="medium")
     r.add_argument("--cases", default="outputs/rans_cases", help="folder of the case folders (kept; a rerun resumes)")
-    r.add_argument("--workers", type=whole(1), default=default_workers(), help="cases solved at once (one heading each)")
+    r.add_argument(
+        "--workers", type=whole(1), default=default_workers(), help="cases solved at once (one heading each)"
+    )
     r.add_argument("--procs", type=int, default=1, help="MPI ranks per case (serial is faster on 2 cores)")
-    r.add_argument("--shard", default=None, help="i/n: solve the i-th of n blocks of conditions (no file unless all are done)")
+    r.add_argument(
+        "--shard", default=None, help="i/n: solve the i-th of n blocks of conditions (no file unless all are done)"
+    )
     r.add_argument("--residual", type=float, default=1e-4, help="converged: every initial residual below this")
     r.add_argument("--max-iterations", type=whole(10, 1_000_000), default=1000)
-    r.add_argument("--sample", default="64,128", help="resolutions every case is averaged onto (8, 16, 32, 64, 128, 256)")
+    r.add_argument(
+        "--sample", default="64,128", help="resolutions every case is averaged onto (8, 16, 32, 64, 128, 256)"
+    )
     r.add_argument("--timeout", type=float, default=3600.0, help="seconds one solver run may take")
     r.add_argument("--keep-fields", action="store_true", help="keep each case's mesh and time folders")
     r.add_argument("--retry-failed", action="store_true", help="solve again the conditions that did not converge")
     r.add_argument("--no-vectors", action="store_true", help="leave velocity_vector out of the file")
-    r.add_argument("--collect", action="store_true", help="solve nothing: write --out from the conditions solved so far (the rest listed as left out)")
-    r.add_argument("--skip-done", default=None, metavar="A.h5,B.h5",
-                   help="neither solve nor write the conditions already in these files of the same case (earlier "
-                        "--collect parts; join them with merge)")
+    r.add_argument(
+        "--collect",
+        action="store_true",
+        help="solve nothing: write --out from the conditions solved so far (the rest listed as left out)",
+    )
+    r.add_argument(
+        "--skip-done",
+        default=None,
+        metavar="A.h5,B.h5",
+        help="neither solve nor write the conditions already in these files of the same case (earlier "
+        "--collect parts; join them with merge)",
+    )
     r.add_argument("--dtype", choices=("float16", "float32"), default="float16")
-    r.add_argument("--propeller", choices=("calibrated", "none"), default="calibrated",
-                   help="the actuator disk with the shipped thrust curve (thrust = drag), or the unpropelled hull")
+    r.add_argument(
+        "--propeller",
+        choices=("calibrated", "none"),
+        default="calibrated",
+        help="the actuator disk with the shipped thrust curve (thrust = drag), or the unpropelled hull",
+    )
     r.add_argument("--no-swirl", action="store_true", help="the disk's thrust without its torque")
     r.add_argument("--no-layers", action="store_true", help="no prism layers on the hull (wall cells at y+ 1e3-1e4)")
-    r.add_argument("--turbulence", choices=("kOmegaSST", "realizableKE"), default="kOmegaSST",
-                   help="RAS model: k-omega SST with Spalding's wall function, or the paper's realizable k-epsilon "
-                        "with standard wall functions")
+    r.add_argument(
+        "--turbulence",
+        choices=("kOmegaSST", "realizableKE"),
+        default="kOmegaSST",
+        help="RAS model: k-omega SST with Spalding's wall function, or the paper's realizable k-epsilon "
+        "with standard wall functions",
+    )
 
     j = sub.add_parser("merge", help="join dataset files of one grid (a build made in parts) into one")
-    j.add_argument("paths", nargs="+", help="two or more dataset files; a condition in several is taken from the first (copies must agree)")
+    j.add_argument(
+        "paths",
+        nargs="+",
+        help="two or more dataset files; a condition in several is taken from the first (copies must agree)",
+    )
     j.add_argument("--out", required=True)
-    j.add_argument("--on-conflict", choices=("refuse", "first"), default="refuse",
-                   help="two copies of a condition more than 2 %% of U apart: refuse (default) or keep the first file's")
+    j.add_argument(
+        "--on-conflict",
+        choices=("refuse", "first"),
+        default="refuse",
+        help="two copies of a condition more than 2 %% of U apart: refuse (default) or keep the first file's",
+    )
 
     w = sub.add_parser("import-wakeset", help="import WAKESET Fluent CSV exports")
     w.add_argument("root")
@@ -68,10 +99,14 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--speed-scale", type=float, default=0.01, help="m/s per unit of the name's speed digits")
     w.add_argument("--domain", type=float, default=None, help="cube edge (m); default: extent of the cells")
     w.add_argument("--origin", type=str, default=None, help="grid corner x,y,z (m); default: centred on the cells")
-    w.add_argument("--max-distance", type=float, default=0.9, help="voxel edges; voxels further from any cell are solid")
+    w.add_argument(
+        "--max-distance", type=float, default=0.9, help="voxel edges; voxels further from any cell are solid"
+    )
     w.add_argument("--vectors", action="store_true", help="also store velocity_vector")
     w.add_argument("--dtype", choices=("float16", "float32"), default="float16")
-    w.add_argument("--skip-bad", action="store_true", help="leave out (and list) misnamed or cut exports instead of stopping")
+    w.add_argument(
+        "--skip-bad", action="store_true", help="leave out (and list) misnamed or cut exports instead of stopping"
+    )
 
     m = sub.add_parser("summary", help="print a dataset's summary")
     m.add_argument("path")
@@ -93,9 +128,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     # --origin -12,-12,-12 or --angles -10:10:5 (negative values) are values, not options
     takes_negative = ("--origin", "--angles", "--speeds")
-    argv = [f"{v}={argv[i + 1]}" if v in takes_negative and i + 1 < len(argv) and argv[i + 1].startswith("-") else v
-            for i, v in enumerate(argv) if not (i > 0 and argv[i - 1] in takes_negative and v.startswith("-"))]
+    argv = [
+        f"{v}={argv[i + 1]}" if v in takes_negative and i + 1 < len(argv) and argv[i + 1].startswith("-") else v
+        for i, v in enumerate(argv)
+        if not (i > 0 and argv[i - 1] in takes_negative and v.startswith("-"))
+    ]
     a = ap.parse_args(argv)
+    a.command_line = "python -m surrogates.data " + " ".join(shlex.quote(x) for x in argv)
     return run_cli(lambda: _run(a), f"python -m surrogates.data {a.cmd}")
 
 
@@ -104,11 +143,15 @@ def _run(a) -> int:
     if out and os.path.isdir(out):  # before hours of solving, not after
         raise IsADirectoryError(errno.EISDIR, f"--out {out}: is a folder; expected the path of the file to write")
     if a.cmd == "synth":
-        path, secs = build_synthetic(a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True, workers=a.workers)
+        path, secs = build_synthetic(
+            a.out, a.resolution, a.speeds, a.angles, dtype=a.dtype, progress=True, workers=a.workers
+        )
         print(f"wrote {path} in {secs:.1f} s")
         print(summarise(path).text())
     elif a.cmd == "rans":
-        return _rans(a)
+        from .rans.command import run_rans
+
+        return run_rans(a)
     elif a.cmd == "merge":
         from .merge import merge_datasets
 
@@ -121,8 +164,16 @@ def _run(a) -> int:
         if origin is not None and len(origin) != 3:
             raise ValueError(f"--origin: expected x,y,z, got {a.origin!r}")
         path = import_wakeset(
-            a.root, a.out, resolution=a.resolution, speed_scale=a.speed_scale, domain_m=a.domain,
-            origin_m=origin, max_distance_voxels=a.max_distance, vectors=a.vectors, dtype=a.dtype, skip_bad=a.skip_bad,
+            a.root,
+            a.out,
+            resolution=a.resolution,
+            speed_scale=a.speed_scale,
+            domain_m=a.domain,
+            origin_m=origin,
+            max_distance_voxels=a.max_distance,
+            vectors=a.vectors,
+            dtype=a.dtype,
+            skip_bad=a.skip_bad,
         )
         print(summarise(path).text())
     elif a.cmd == "summary":
@@ -147,129 +198,6 @@ def _run(a) -> int:
         from .figures import slice_figure
 
         print(f"wrote {slice_figure(a.out, a.resolution)}")
-    return 0
-
-
-SAMPLE_GRIDS = (8, 16, 32, 64, 128, 256)  # aligned with the 32^3 background cells (docs/rans.md)
-
-
-def _parse_sample(text: str) -> list[int]:
-    try:
-        sample = sorted({int(v) for v in str(text).split(",") if v.strip()})
-    except ValueError:
-        raise ValueError(f"--sample: expected comma-separated whole numbers of voxels per axis, got {text!r}") from None
-    bad = [r for r in sample if r not in SAMPLE_GRIDS]
-    if not sample or bad:
-        raise ValueError(f"--sample {text}: expected resolutions from {', '.join(map(str, SAMPLE_GRIDS))} "
-                         "(grids whose voxels align with the mesh's 4.84 m background cells)")
-    return sample
-
-
-def _check_rans_options(a) -> list[int]:
-    """Every option value refused before anything is solved; returns the sampled grids."""
-    import math
-
-    sample = _parse_sample(a.sample)
-    if a.resolution not in sample:
-        raise ValueError(f"--resolution {a.resolution}: expected one of --sample {a.sample}")
-    if not (10 <= a.max_iterations <= 1_000_000):
-        raise ValueError(f"--max-iterations: expected a whole number in 10..1000000, got {a.max_iterations}")
-    if not (math.isfinite(a.timeout) and a.timeout >= 1):
-        raise ValueError(f"--timeout: expected seconds >= 1 (finite), got {a.timeout:g}")
-    if not (math.isfinite(a.residual) and 0 < a.residual < 1):
-        raise ValueError(f"--residual: expected a target in (0, 1), got {a.residual:g}")
-    if a.workers < 1:
-        raise ValueError(f"--workers: expected a whole number >= 1, got {a.workers}")
-    return sample
-
-
-def _check_out_writable(out: str) -> None:
-    """Before hours of solving: the folder of --out takes a file."""
-    from pathlib import Path
-
-    from ..atomic import temporary_file
-
-    target = Path(out)
-    try:
-        temporary_file(target).unlink()
-    except OSError as err:
-        raise OSError(err.errno, f"--out {out}: cannot write a file there ({err.strerror or err})") from None
-
-
-def _rans(a) -> int:
-    from pathlib import Path
-
-    from .rans.build import run_conditions
-    from .rans.conditions import plan_conditions, solver_name
-    from .rans.case import CaseSettings
-    from .rans.dataset import write_rans_dataset
-    from .rans.processes import Stopped
-    from .rans.solver import require_openfoam
-
-    if a.out is None and a.shard is None:
-        raise ValueError("--out: expected a dataset file path (only --shard runs may leave it out)")
-    sample = _check_rans_options(a)
-    if Path(a.cases).exists() and not Path(a.cases).is_dir():
-        raise ValueError(f"--cases {a.cases}: is a file; expected the folder of the case folders")
-    from .rans.propulsion import calibrated_propeller
-
-    prop = None if a.propeller == "none" else calibrated_propeller(swirl=not a.no_swirl)
-    settings = CaseSettings(mesh=a.mesh, residual=a.residual, max_iterations=a.max_iterations, procs=a.procs,
-                            propeller=prop, layers=not a.no_layers, turbulence=a.turbulence)
-    pairs = plan_conditions(a.speeds, a.angles, a.shard)
-    if a.skip_done:
-        from .ranges import condition_key
-        from .rans.dataset import conditions_done
-
-        done = conditions_done([p for p in a.skip_done.split(",") if p], settings)
-        pairs = [(s, x) for s, x in pairs if condition_key(s, x) not in done]
-        print(f"--skip-done: {len(done)} conditions already built; {len(pairs)} to go")
-        if not pairs:
-            print("nothing to build: every condition is in the --skip-done files (join them with merge)")
-            return 0
-    if a.out is not None:
-        _check_out_writable(a.out)
-    solver = None
-    if a.collect:
-        if a.out is None:
-            raise ValueError("--collect: expected --out, the dataset file to write")
-        if not (Path(a.cases) / settings.mesh).is_dir():
-            raise FileNotFoundError(f"--cases {a.cases}: no {settings.mesh} case folders to collect")
-    else:
-        solver = solver_name(require_openfoam(), settings.turbulence)
-        try:
-            result = run_conditions(a.cases, pairs, settings, workers=a.workers, resolutions=sample,
-                                    keep_fields=a.keep_fields, retry_failed=a.retry_failed, timeout=a.timeout)
-        except (KeyboardInterrupt, Stopped) as stop:
-            code = stop.exit_code if isinstance(stop, Stopped) else 130
-            name = stop.args[0] if isinstance(stop, Stopped) else "stopped by SIGINT"
-            print(f"python -m surrogates.data rans: {name}: the workers and their solvers were ended; the conditions "
-                  "being solved were not recorded; run the same command again to resume", file=sys.stderr)
-            return code
-        walls = [p["wall_s"] for p in result.records.values() if isinstance(p, dict) and p["converged"] and "wall_s" in p]
-        if walls:
-            print(f"{len(walls)} converged, wall time per condition {np.median(walls):.0f} s median "
-                  f"({min(walls):.0f}-{max(walls):.0f} s)")
-    if a.shard is not None and not a.collect:
-        everything = plan_conditions(a.speeds, a.angles)
-        if a.out is None:
-            return 0
-        from .rans.dataset import usable_conditions
-        from .rans.records import case_identity
-
-        good, _, _ = usable_conditions(Path(a.cases) / settings.mesh, everything,
-                                       lambda s: case_identity(settings, solver, speed=s), a.resolution)
-        if len(good) < len(everything):
-            print(f"--out {a.out} not written: {len(good)} of the {len(everything)} conditions of every shard are done; "
-                  "the shard that finishes last writes it (or use --collect for a partial file)")
-            return 0
-        pairs = everything
-    path, left_out = write_rans_dataset(a.out, a.cases, pairs, settings, a.resolution, dtype=a.dtype,
-                                        vectors=not a.no_vectors, solver=solver)
-    for line in left_out:
-        print(f"left out: {line}")
-    print(f"wrote {path}: {len(pairs) - len(left_out)} of {len(pairs)} conditions" + (f", {len(left_out)} left out" if left_out else ""))
-    print(summarise(path).text())
     return 0
 
 

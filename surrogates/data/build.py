@@ -5,17 +5,16 @@ from __future__ import annotations
 import os
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .dataset import DatasetHeader, load_dataset, write_dataset
+from .geometry import Grid, HullGeometry
 from .ranges import condition_grid
 from .sampling import _AngleCache, _make_field, synthesize_many
 from .synthetic import SOURCE_TAG, WakeParameters
-from .geometry import Grid, HullGeometry
-from dataclasses import asdict
 
 DEFAULT_SPEEDS = "0.1:5.0:0.1"
 DEFAULT_ANGLES = "0:50:5"
@@ -55,7 +54,9 @@ def build_synthetic(
     if workers > 1 and len(np.unique(an)) > 1:
         gen = _synthesize_parallel(sp, an, int(resolution), hull, params, dtype, workers)
     else:
-        gen = ((i, f.speed, f.angle, f.velocity) for i, f in synthesize_many(sp, an, resolution, hull=hull, params=params))
+        gen = (
+            (i, f.speed, f.angle, f.velocity) for i, f in synthesize_many(sp, an, resolution, hull=hull, params=params)
+        )
     if progress:
         from tqdm import tqdm
 
@@ -112,7 +113,8 @@ class DatasetSummary:
             [
                 f"dataset       {self.path}",
                 f"source        {self.source}",
-                f"conditions    {self.conditions} ({s[2]} speeds {s[0]:.2f}-{s[1]:.2f} m/s x {a[2]} angles {a[0]:.0f}-{a[1]:.0f} deg)",
+                f"conditions    {self.conditions} ({s[2]} speeds {s[0]:.2f}-{s[1]:.2f} m/s x "
+                f"{a[2]} angles {a[0]:.0f}-{a[1]:.0f} deg)",
                 f"resolution    {self.resolution}^3, voxel {self.voxel_m:.3f} m",
                 f"size on disk  {self.size_mb:.1f} MB",
                 f"hull          {self.solid_voxels} solid voxels, goal voxel {self.goal_index}",

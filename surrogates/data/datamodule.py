@@ -83,7 +83,9 @@ def datamodule_split(speed: np.ndarray, angle: np.ndarray, hparams) -> Split:
     get = hparams.get if hasattr(hparams, "get") else lambda k, d=None: getattr(hparams, k, d)
     if get("split_file"):
         return Split(*read_split_file(get("split_file"), speed, angle))
-    split = split_conditions(speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle"))
+    split = split_conditions(
+        speed, angle, get("fractions", (0.8, 0.1, 0.1)), get("seed", 0), get("holdout_speed"), get("holdout_angle")
+    )
     mc = get("max_conditions")
     if mc:
         frac = min(1.0, mc / len(speed))

@@ -59,11 +59,15 @@ class VelocityView:
         try:
             arr = np.asarray(self._ds._file()[self._key][i % n], dtype=np.float32)
         except OSError as exc:  # HDF5's own words name neither the file nor the sample
-            raise DatasetError(f"{self._ds.path}: {self._key}[{i % n}] could not be read ({exc}); "
-                               "was the file replaced or truncated while it was open?") from exc
+            raise DatasetError(
+                f"{self._ds.path}: {self._key}[{i % n}] could not be read ({exc}); "
+                "was the file replaced or truncated while it was open?"
+            ) from exc
         if not np.isfinite(arr).all():
             bad = int((~np.isfinite(arr)).sum())
-            raise _err(self._ds.path, f"{self._key}[{i % n}]", "finite values (no NaN or inf)", f"{bad} non-finite values")
+            raise _err(
+                self._ds.path, f"{self._key}[{i % n}]", "finite values (no NaN or inf)", f"{bad} non-finite values"
+            )
         if self._key == "velocity" and arr.size and arr.min() < 0:
             raise _err(self._ds.path, f"{self._key}[{i % n}]", "magnitudes >= 0 m/s", f"min {float(arr.min()):.4g} m/s")
         return arr
@@ -320,9 +324,12 @@ def _h5_writer(tmp: Path, path: Path) -> Iterator[h5py.File]:
             f.close()
         # h5py raises OSError on a failed write, RuntimeError ("errno = 28") on a failed close
         full = (isinstance(exc, OSError) and exc.errno == errno.ENOSPC) or (
-            isinstance(exc, (OSError, RuntimeError)) and ("No space left" in str(exc) or "errno = 28" in str(exc)))
+            isinstance(exc, (OSError, RuntimeError)) and ("No space left" in str(exc) or "errno = 28" in str(exc))
+        )
         if full:
-            raise OSError(errno.ENOSPC, f"{path}: no space left on device while writing the dataset; nothing was written") from None
+            raise OSError(
+                errno.ENOSPC, f"{path}: no space left on device while writing the dataset; nothing was written"
+            ) from None
         raise
 
 

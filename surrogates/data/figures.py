@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
-from .slices import axis_slices
 from .sampling import synthesize
+from .slices import axis_slices
 from .synthetic import SOURCE_TAG
 
 

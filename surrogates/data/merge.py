@@ -33,8 +33,10 @@ class MergeReport:
     duplicates: list[str] = field(default_factory=list)
 
     def text(self) -> str:
-        lines = [f"wrote {self.path}: {self.n_conditions} conditions from "
-                 + ", ".join(f"{n} of {p}" for p, n in self.per_file)]
+        lines = [
+            f"wrote {self.path}: {self.n_conditions} conditions from "
+            + ", ".join(f"{n} of {p}" for p, n in self.per_file)
+        ]
         lines += [f"  duplicate: {d}" for d in self.duplicates]
         return "\n".join(lines)
 
@@ -51,14 +53,18 @@ def _check_same_grid(first: WakeDataset, other: WakeDataset) -> None:
     for key, want, got in checks:
         same = np.allclose(want, got) if key in ("attrs/domain_m", "attrs/origin_m") else want == got
         if not same:
-            raise DatasetError(f"{other.path}: {key} is {got}; expected {want} as in {first.path} (files of one grid only)")
+            raise DatasetError(
+                f"{other.path}: {key} is {got}; expected {want} as in {first.path} (files of one grid only)"
+            )
     case0, case1 = first.metadata.get("case"), other.metadata.get("case")
     if case0 != case1:
         from .rans.records import mismatch
 
         diff = mismatch(case1 or {}, case0 or {}) if isinstance(case0, dict) else f"{case1!r} vs {case0!r}"
-        raise DatasetError(f"{other.path}: metadata.case differs from {first.path} ({diff}); expected one case "
-                           "(files built with the same mesh and solver settings)")
+        raise DatasetError(
+            f"{other.path}: metadata.case differs from {first.path} ({diff}); expected one case "
+            "(files built with the same mesh and solver settings)"
+        )
     if not np.array_equal(first.solid, other.solid):
         n = int((first.solid != other.solid).sum())
         raise DatasetError(f"{other.path}: solid differs from {first.path} in {n} voxels; expected the same mask")
@@ -68,7 +74,10 @@ def _merged_metadata(parts: list[WakeDataset], kept: list[tuple[int, int]]) -> d
     """The first file's metadata; per-condition lists (``conditions``) follow the kept rows, and
     ``left_out`` keeps only conditions no part supplies."""
     meta = dict(parts[0].metadata)
-    if all(isinstance(p.metadata.get("conditions"), list) and len(p.metadata["conditions"]) == p.n_conditions for p in parts):
+    if all(
+        isinstance(p.metadata.get("conditions"), list) and len(p.metadata["conditions"]) == p.n_conditions
+        for p in parts
+    ):
         meta["conditions"] = [parts[f].metadata["conditions"][i] for f, i in kept]
     have = {_key(parts[f].speed[i], parts[f].angle[i]) for f, i in kept}
     left = []
@@ -84,7 +93,9 @@ def _merged_metadata(parts: list[WakeDataset], kept: list[tuple[int, int]]) -> d
                 left.append(line)
     if left or "left_out" in meta:
         meta["left_out"] = left
-    meta["merged_from"] = [{"file": str(p.path), "fingerprint": dataset_fingerprint(p.path), "conditions": p.n_conditions} for p in parts]
+    meta["merged_from"] = [
+        {"file": str(p.path), "fingerprint": dataset_fingerprint(p.path), "conditions": p.n_conditions} for p in parts
+    ]
     return meta
 
 
@@ -100,7 +111,9 @@ def merge_datasets(paths, out: str | Path, on_conflict: str = "refuse") -> Merge
         raise ValueError(f"merge: expected at least two dataset files, got {len(paths)}")
     out = Path(out)
     if any(out.resolve() == p.resolve() for p in paths if p.exists()):
-        raise ValueError(f"--out {out}: is one of the inputs; expected a new file (the inputs are read while it is written)")
+        raise ValueError(
+            f"--out {out}: is one of the inputs; expected a new file (the inputs are read while it is written)"
+        )
     parts = [load_dataset(p) for p in paths]
     try:
         for p in parts[1:]:
@@ -126,13 +139,22 @@ def merge_datasets(paths, out: str | Path, on_conflict: str = "refuse") -> Merge
                     raise DatasetError(
                         f"{paths[f]}: U={k[0]:g} m/s, angle={k[1]:g} deg differs from its copy in {paths[f0]} by "
                         f"{diff:.3g} m/s ({diff / k[0]:.0%} of U); expected copies within {CONFLICT_RTOL:.0%} of U "
-                        "(drop one file, or --on-conflict first to keep the first file's)")
-                duplicates.append(f"U={k[0]:g} m/s, angle={k[1]:g} deg: in {paths[f0]} and {paths[f]} "
-                                  f"(max |v| difference {diff:.3g} m/s); kept {paths[f0]}'s")
+                        "(drop one file, or --on-conflict first to keep the first file's)"
+                    )
+                duplicates.append(
+                    f"U={k[0]:g} m/s, angle={k[1]:g} deg: in {paths[f0]} and {paths[f]} "
+                    f"(max |v| difference {diff:.3g} m/s); kept {paths[f0]}'s"
+                )
         first = parts[0]
-        header = DatasetHeader(resolution=first.resolution, solid=first.solid, goal_index=first.goal_index,
-                               domain_m=first.domain_m, origin_m=first.origin_m, source=first.source,
-                               metadata=_merged_metadata(parts, kept))
+        header = DatasetHeader(
+            resolution=first.resolution,
+            solid=first.solid,
+            goal_index=first.goal_index,
+            domain_m=first.domain_m,
+            origin_m=first.origin_m,
+            source=first.source,
+            metadata=_merged_metadata(parts, kept),
+        )
         vectors = first.has_vectors
         dtype = "float32" if any(p.velocity_dtype == np.float32 for p in parts) else "float16"
 
@@ -148,4 +170,3 @@ def merge_datasets(paths, out: str | Path, on_conflict: str = "refuse") -> Merge
     finally:
         for p in parts:
             p.close()
-

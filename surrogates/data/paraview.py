@@ -49,7 +49,14 @@ def _write(writer, data, path: Path) -> Path:
     return path
 
 
-def write_field_vti(path: str | Path, truth: np.ndarray, solid: np.ndarray, voxel_m: float, origin_m: Sequence[float], prediction: np.ndarray | None = None) -> Path:
+def write_field_vti(
+    path: str | Path,
+    truth: np.ndarray,
+    solid: np.ndarray,
+    voxel_m: float,
+    origin_m: Sequence[float],
+    prediction: np.ndarray | None = None,
+) -> Path:
     """truth, prediction: (R0, R1, R2) m/s; solid: same shape, bool. Returns the path written."""
     vtk, ns = _vtk()
     truth = np.asarray(truth, np.float32)
@@ -73,7 +80,13 @@ def write_field_vti(path: str | Path, truth: np.ndarray, solid: np.ndarray, voxe
     return _write(vtk.vtkXMLImageDataWriter(), img, Path(path))
 
 
-def write_paths_vtp(path: str | Path, paths: Mapping[str, Sequence[np.ndarray]], truth: np.ndarray, voxel_m: float, origin_m: Sequence[float]) -> Path:
+def write_paths_vtp(
+    path: str | Path,
+    paths: Mapping[str, Sequence[np.ndarray]],
+    truth: np.ndarray,
+    voxel_m: float,
+    origin_m: Sequence[float],
+) -> Path:
     """paths: {planner: [(L, 3) voxel indices, ...]}; ``truth`` (R, R, R) m/s supplies each
     point's velocity and the cumulative energy (drag x step length, the planner's cost)."""
     from planning import DragModel

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 MAX_VALUES = 100_000  # values of one range, and conditions of one grid (WAKESET has 550)
 
 
@@ -18,7 +17,9 @@ def condition_grid(speeds: str = "0.1:5.0:0.1", angles: str = "0:50:5") -> tuple
     s = parse_range(speeds, "speeds")
     a = parse_range(angles, "angles")
     if s.size * a.size > MAX_VALUES:
-        raise ValueError(f"--speeds x --angles: {s.size} x {a.size} = {s.size * a.size} conditions; expected at most {MAX_VALUES}")
+        raise ValueError(
+            f"--speeds x --angles: {s.size} x {a.size} = {s.size * a.size} conditions; expected at most {MAX_VALUES}"
+        )
     ss, aa = np.meshgrid(s, a, indexing="ij")
     return ss.ravel().astype(np.float32), aa.ravel().astype(np.float32)
 
@@ -27,7 +28,9 @@ def parse_range(text: str, name: str) -> np.ndarray:
     """Parse an inclusive ``LO:HI:STEP`` range, a comma list ``A,B,C`` or a single value into a
     rounded array."""
     if isinstance(text, int) and not isinstance(text, bool) and text > 60:
-        raise ValueError(f"{_opt(name)}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)")
+        raise ValueError(
+            f"{_opt(name)}: got the integer {text}; quote LO:HI:STEP in YAML (unquoted 1:4:1 is read as base 60)"
+        )
     seq = not isinstance(text, (str, bytes, int, float)) and hasattr(text, "__iter__")
     if seq or "," in str(text):
         items = list(text) if seq else str(text).split(",")
@@ -56,7 +59,6 @@ def parse_range(text: str, name: str) -> np.ndarray:
     if n > MAX_VALUES:  # counted before anything is allocated
         raise ValueError(f"{_opt(name)}: {text!r} has {n:.3g} values; expected at most {MAX_VALUES}")
     return np.round(lo + step * np.arange(int(n)), 6)
-
 
 
 def _opt(name: str) -> str:

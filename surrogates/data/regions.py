@@ -9,7 +9,13 @@ import numpy as np
 from .geometry import DOMAIN_M, Grid, HullGeometry
 
 
-def wake_region_mask(resolution: int, angle: float, radius_m: float = 10.0, domain_m: float = DOMAIN_M, hull: HullGeometry = HullGeometry()) -> np.ndarray:
+def wake_region_mask(
+    resolution: int,
+    angle: float,
+    radius_m: float = 10.0,
+    domain_m: float = DOMAIN_M,
+    hull: HullGeometry = HullGeometry(),
+) -> np.ndarray:
     """(R, R, R) bool: voxel centres within ``radius_m`` of the hull axis segment or of the wake
     axis, the ray from the stern along the inflow direction (cos theta, sin theta, 0).
 
@@ -29,7 +35,9 @@ def wake_region_mask(resolution: int, angle: float, radius_m: float = 10.0, doma
 
 
 @functools.lru_cache(maxsize=256)
-def cached_wake_region_mask(resolution: int, angle: float, radius_m: float = 10.0, domain_m: float = DOMAIN_M) -> np.ndarray:
+def cached_wake_region_mask(
+    resolution: int, angle: float, radius_m: float = 10.0, domain_m: float = DOMAIN_M
+) -> np.ndarray:
     """:func:`wake_region_mask` for the default hull, computed once per (grid, angle, radius) in
     a process and returned read-only (0.46 s at 128^3, and every row of a condition needs it)."""
     m = wake_region_mask(int(resolution), float(angle), float(radius_m), float(domain_m))

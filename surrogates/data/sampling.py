@@ -8,7 +8,14 @@ from dataclasses import asdict
 import numpy as np
 
 from .geometry import Grid, HullGeometry, goal_voxel, voxelise_hull
-from .synthetic import REFINE_TOLERANCE, SyntheticField, WakeParameters, check_condition, flow_components, reynolds_factor
+from .synthetic import (
+    REFINE_TOLERANCE,
+    SyntheticField,
+    WakeParameters,
+    check_condition,
+    flow_components,
+    reynolds_factor,
+)
 
 
 class _AngleCache:

@@ -45,7 +45,11 @@ def impose_axis_slices(volume, horizontal, vertical):
     copy = (lambda t: t.clone()) if hasattr(volume, "clone") else (lambda t: t.copy())
     R = volume.shape[-1]
     if volume.shape[-3:] != (R, R, R) or tuple(horizontal.shape[-2:]) != (R, R) or tuple(vertical.shape[-2:]) != (R, R):
-        raise ValueError(f"impose_axis_slices: volume {tuple(volume.shape)}, planes {tuple(horizontal.shape)} and {tuple(vertical.shape)}: expected (..., R, R, R) and (..., R, R)")
+        raise ValueError(
+            f"impose_axis_slices: volume {tuple(volume.shape)}, planes "
+            f"{tuple(horizontal.shape)} and {tuple(vertical.shape)}: expected (..., R, R, R) "
+            "and (..., R, R)"
+        )
     layers = sorted(set(axis_layers(R)))
     h, v, out = copy(horizontal), copy(vertical), copy(volume)
     line_h = sum(h[..., :, k] for k in layers) / len(layers)  # the axis line as each plane sees it, (..., R) over x

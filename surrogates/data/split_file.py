@@ -15,7 +15,9 @@ from .ranges import condition_key as _key
 SPLITS = ("train", "val", "test")
 
 
-def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def read_split_file(
+    path: str | Path, speed: np.ndarray, angle: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(train, val, test) index arrays of a dataset's conditions (``speed``, ``angle`` (N,)) that
     ``path`` records. ValueError naming the file when it lists a condition twice, lists one the
     dataset lacks, or leaves one of the dataset's conditions out."""
@@ -25,9 +27,14 @@ def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> t
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: split file not found (data.split_file)") from None
     except ValueError as exc:
-        raise ValueError(f"{path}: not JSON ({exc}); expected {{\"train\": [[U, theta], ...], \"val\": [...], \"test\": [...]}}") from None
+        raise ValueError(
+            f'{path}: not JSON ({exc}); expected {{"train": [[U, theta], ...], "val": [...], "test": [...]}}'
+        ) from None
     if not isinstance(rec, dict) or set(rec) - set(SPLITS) or not set(rec):
-        raise ValueError(f"{path}: expected the keys {list(SPLITS)}, got {sorted(rec) if isinstance(rec, dict) else type(rec).__name__}")
+        raise ValueError(
+            f"{path}: expected the keys {list(SPLITS)}, got "
+            f"{sorted(rec) if isinstance(rec, dict) else type(rec).__name__}"
+        )
     label: dict[tuple[float, float], str] = {}
     for name in SPLITS:
         for pair in rec.get(name, []):
@@ -35,17 +42,25 @@ def read_split_file(path: str | Path, speed: np.ndarray, angle: np.ndarray) -> t
                 raise ValueError(f"{path}: {name}: expected [speed m/s, angle deg] pairs, got {pair!r}")
             k = _key(*pair)
             if k in label:
-                raise ValueError(f"{path}: condition (U={k[0]:g} m/s, {k[1]:g} deg) listed under both {label[k]} and {name}")
+                raise ValueError(
+                    f"{path}: condition (U={k[0]:g} m/s, {k[1]:g} deg) listed under both {label[k]} and {name}"
+                )
             label[k] = name
     keys = [_key(s, a) for s, a in zip(speed, angle)]
     unlisted = [k for k in keys if k not in label]
     if unlisted:
         shown = ", ".join(f"({s:g}, {a:g})" for s, a in unlisted[:5])
-        raise ValueError(f"{path}: {len(unlisted)} of the dataset's conditions are in no split ({shown}{', ...' if len(unlisted) > 5 else ''}); "
-                         "expected every (U, theta) of the file under train, val or test")
+        raise ValueError(
+            f"{path}: {len(unlisted)} of the dataset's conditions are in no split "
+            f"({shown}{', ...' if len(unlisted) > 5 else ''}); "
+            "expected every (U, theta) of the file under train, val or test"
+        )
     missing = sorted(set(label) - set(keys))
     if missing:
-        raise ValueError(f"{path}: lists {len(missing)} conditions the dataset lacks (first: U={missing[0][0]:g} m/s, {missing[0][1]:g} deg)")
+        raise ValueError(
+            f"{path}: lists {len(missing)} conditions the dataset lacks (first: "
+            f"U={missing[0][0]:g} m/s, {missing[0][1]:g} deg)"
+        )
     return tuple(np.array([i for i, k in enumerate(keys) if label[k] == name], int) for name in SPLITS)
 
 

@@ -52,7 +52,9 @@ def find_cases(root: str | Path, speed_scale: float = 0.01, skip_bad: bool = Fal
     if not root.is_dir():
         raise WakesetError(f"{root}: expected a folder of WAKESET exports")
     if not (np.isfinite(speed_scale) and speed_scale > 0):
-        raise WakesetError(f"--speed-scale: expected a finite number > 0 (m/s per unit of the name's digits), got {speed_scale}")
+        raise WakesetError(
+            f"--speed-scale: expected a finite number > 0 (m/s per unit of the name's digits), got {speed_scale}"
+        )
     cases: dict[Path, WakesetCase] = {}
     bad: list[str] = []
     for csv in sorted(root.rglob("*.csv")):
@@ -73,7 +75,10 @@ def find_cases(root: str | Path, speed_scale: float = 0.01, skip_bad: bool = Fal
         cases[csv] = WakesetCase(csv, speed, float(m.group(2)))
     if bad:
         if not skip_bad:
-            raise WakesetError(f"{root}: {len(bad)} CSV(s) not named as a condition, e.g. {bad[0]}; rename them or pass --skip-bad to leave them out ({'; '.join(bad[:5])})")
+            raise WakesetError(
+                f"{root}: {len(bad)} CSV(s) not named as a condition, e.g. {bad[0]}; rename them "
+                f"or pass --skip-bad to leave them out ({'; '.join(bad[:5])})"
+            )
         print(f"{root}: left out {len(bad)} CSV(s) not named as a condition: " + "; ".join(bad))
     if not cases:
         raise WakesetError(f"{root}: no CSV named like Forward_0100_ms_Angle_00_CUBE_128 found")
@@ -106,7 +111,9 @@ def read_cells(path: Path, want_vectors: bool = False) -> dict[str, np.ndarray]:
         raise WakesetError(f"{path}: column(s) {bad}: expected finite values, found NaN or inf")
     n_unique = len(np.unique(data[:, :3], axis=0))
     if n_unique != len(data):
-        raise WakesetError(f"{path}: {len(data) - n_unique} cells share their coordinates with another; expected one row per cell")
+        raise WakesetError(
+            f"{path}: {len(data) - n_unique} cells share their coordinates with another; expected one row per cell"
+        )
     return {c: data[:, j] for j, c in enumerate(need)}
 
 
@@ -122,8 +129,10 @@ def check_cell_counts(cases: list[WakesetCase], skip_bad: bool = False) -> list[
     short = [(c, n) for c, n in zip(cases, counts) if n < MIN_CELL_SHARE * med]
     if short and not skip_bad:
         c, n = short[0]
-        raise WakesetError(f"{c.path}: {n} rows against a median of {med:.0f} over {len(cases)} conditions "
-                           f"(under {MIN_CELL_SHARE:.0%}): a cut export; replace it or pass --skip-bad ({len(short)} such file(s))")
+        raise WakesetError(
+            f"{c.path}: {n} rows against a median of {med:.0f} over {len(cases)} conditions "
+            f"(under {MIN_CELL_SHARE:.0%}): a cut export; replace it or pass --skip-bad ({len(short)} such file(s))"
+        )
     for c, n in short:
         print(f"{c.path}: left out, {n} rows against a median of {med:.0f}")
     gone = {id(c) for c, _ in short}
@@ -195,8 +204,10 @@ def import_wakeset(
             if i == 0:
                 hull_size[0] = int(missing.sum())
             elif not 0.5 * hull_size[0] <= missing.sum() <= 2 * hull_size[0] + 8:
-                raise WakesetError(f"{case.path}: its hull region is {int(missing.sum())} voxels against {hull_size[0]} in "
-                                   f"{cases[0].path.name}: the export does not cover the domain as the others do")
+                raise WakesetError(
+                    f"{case.path}: its hull region is {int(missing.sum())} voxels against {hull_size[0]} in "
+                    f"{cases[0].path.name}: the export does not cover the domain as the others do"
+                )
             nodata[:] |= missing
             v = cells["velocity-magnitude"][nn].astype(np.float32)
             v[missing] = 0.0
@@ -239,7 +250,9 @@ def hull_region(nodata: np.ndarray, R: int) -> np.ndarray:
     return (labels == 1 + int(np.argmax(sizes))).ravel()
 
 
-def _goal_from_solid(solid: np.ndarray, origin: np.ndarray, h: float, hull: HullGeometry, centre_m=None) -> tuple[int, int, int]:
+def _goal_from_solid(
+    solid: np.ndarray, origin: np.ndarray, h: float, hull: HullGeometry, centre_m=None
+) -> tuple[int, int, int]:
     """The generator's goal rule (``geometry.goal_voxel``) with the hull centred at ``centre_m``."""
     from .geometry import Grid, goal_voxel
 

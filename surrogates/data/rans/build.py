@@ -41,7 +41,8 @@ from ..geometry import HullGeometry
 from .case import CaseSettings
 from .conditions import condition_name, schedule, solver_name
 from .locks import Lock, LockHeld, Owner
-from .processes import MachineFault, Stopped, die_with_parent, restore_signals, stop_on_signals
+from .processes import MachineFault, Stopped, die_with_parent, restore_signals, stop_on_signals, stop_workers
+from .progress import progress_bar, update_progress
 from .records import CaseRecordError, case_identity, check_voxels, read_record, reuse_problem
 from .solve import SAMPLE_RESOLUTIONS, Task, run_task
 from .solver import SolveTimeout, free_mib, require_openfoam
@@ -98,8 +99,9 @@ def _discard_unfinished(task: Task) -> None:
         shutil.rmtree(case, ignore_errors=True)
 
 
-def case_status(case: Path, speed: float, angle: float, identity: dict, resolutions, retry_failed: bool,
-                mesh_ok: bool = True) -> tuple[str, str | None]:
+def case_status(
+    case: Path, speed: float, angle: float, identity: dict, resolutions, retry_failed: bool, mesh_ok: bool = True
+) -> tuple[str, str | None]:
     """What to do with a condition's folder: ``("done" | "solve" | "resample", why)``; ``why``
     says what was wrong with a folder that held something (None for a fresh one)."""
     prov = case / "provenance.json"
@@ -154,8 +156,10 @@ def check_cases_folder(root: Path, workers: int) -> None:
     text = str(root.resolve())
     bad = sorted({c for c in text if c.isspace() or c in "\"'\\;$`"})
     if bad:
-        raise ValueError(f"--cases {root.parent}: OpenFOAM refuses paths holding {' or '.join(repr(c) for c in bad)}; "
-                         "expected a folder path without spaces or quotes")
+        raise ValueError(
+            f"--cases {root.parent}: OpenFOAM refuses paths holding {' or '.join(repr(c) for c in bad)}; "
+            "expected a folder path without spaces or quotes"
+        )
     try:
         root.mkdir(parents=True, exist_ok=True)
         probe = root / f".write-test.{os.getpid()}"
@@ -165,8 +169,10 @@ def check_cases_folder(root: Path, workers: int) -> None:
         raise MachineFault(f"--cases {root.parent}: cannot write there ({err.strerror})") from None
     need = 100.0 * workers
     if free_mib(root) < need:
-        raise MachineFault(f"--cases {root.parent}: {free_mib(root):.0f} MiB free; a build of {workers} worker(s) "
-                           f"needs about {need:.0f} MiB (a case folder holds 70-80 MB while it solves)")
+        raise MachineFault(
+            f"--cases {root.parent}: {free_mib(root):.0f} MiB free; a build of {workers} worker(s) "
+            f"needs about {need:.0f} MiB (a case folder holds 70-80 MB while it solves)"
+        )
 
 
 @dataclass
@@ -179,10 +185,21 @@ class BuildResult:
     resolved: list[str] = field(default_factory=list)
 
 
-def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int = 1, resolutions=SAMPLE_RESOLUTIONS,
-                   keep_fields: bool = False, retry_failed: bool = False, progress: bool = True,
-                   timeout: float | None = None, hull: HullGeometry = HullGeometry(), say=print,
-                   poll_s: float = 5.0) -> BuildResult:
+def run_conditions(
+    cases: Path,
+    pairs,
+    settings: CaseSettings,
+    *,
+    workers: int = 1,
+    resolutions=SAMPLE_RESOLUTIONS,
+    keep_fields: bool = False,
+    retry_failed: bool = False,
+    progress: bool = True,
+    timeout: float | None = None,
+    hull: HullGeometry = HullGeometry(),
+    say=print,
+    poll_s: float = 5.0,
+) -> BuildResult:
     """Solve every condition of ``pairs`` not already done, ``workers`` at a time.
 
     Each condition is claimed with a lock, so another build on the same ``--cases`` (or a shard)
@@ -200,7 +217,7 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
     waiting: dict[tuple[float, float], Owner] = {}
     result = BuildResult({})
     ctx = mp.get_context("spawn")
-    bar = _progress_bar(progress, len(pairs), settings.mesh)
+    bar = progress_bar(progress, len(pairs), settings.mesh)
     old = stop_on_signals()
     try:
         while pending or running or waiting:
@@ -211,11 +228,15 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
                     lock.acquire()
                 except LockHeld as held:
                     if held.owner.host != socket.gethostname():
-                        result.unfinished[key] = (f"being solved by {held.owner.describe()} (another machine); "
-                                                  f"rerun when it is done, or delete {held.path} if that build is gone")
+                        result.unfinished[key] = (
+                            f"being solved by {held.owner.describe()} (another machine); "
+                            f"rerun when it is done, or delete {held.path} if that build is gone"
+                        )
                     elif key not in waiting:
-                        say(f"waiting: U={key[0]:g} m/s, angle={key[1]:g} deg is being solved by "
-                            f"{held.owner.describe()} (another build)")
+                        say(
+                            f"waiting: U={key[0]:g} m/s, angle={key[1]:g} deg is being solved by "
+                            f"{held.owner.describe()} (another build)"
+                        )
                         waiting[key] = held.owner
                     continue
                 waiting.pop(key, None)
@@ -227,8 +248,19 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
                 if why:
                     result.resolved.append(f"U={key[0]:g} m/s, angle={key[1]:g} deg: {why}; solved again")
                     say(result.resolved[-1])
-                task = Task(str(root), key[0], key[1], settings, version, tuple(resolutions), keep_fields, timeout,
-                            hull, action, os.getpid())
+                task = Task(
+                    str(root),
+                    key[0],
+                    key[1],
+                    settings,
+                    version,
+                    tuple(resolutions),
+                    keep_fields,
+                    timeout,
+                    hull,
+                    action,
+                    os.getpid(),
+                )
                 recv, send = ctx.Pipe(duplex=False)
                 proc = ctx.Process(target=_worker, args=(send, task), daemon=False)
                 proc.start()
@@ -265,14 +297,16 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
                 elif kind == "died":
                     code = proc.exitcode
                     how = f"killed by {signal.Signals(-code).name}" if code and code < 0 else f"exit {code}"
-                    raise MachineFault(f"the worker solving {name} died ({how}: out of memory?); "
-                                       "the build stopped, nothing recorded for the condition; rerun to resume")
+                    raise MachineFault(
+                        f"the worker solving {name} died ({how}: out of memory?); "
+                        "the build stopped, nothing recorded for the condition; rerun to resume"
+                    )
             for k in waiting:
                 if k not in pending:
                     pending.append(k)
-            _update(bar, root, pairs, running)
+            update_progress(bar, root, pairs, running)
     except BaseException:
-        _stop_workers(running)
+        stop_workers(running)
         raise
     finally:
         restore_signals(old)
@@ -280,61 +314,3 @@ def run_conditions(cases: Path, pairs, settings: CaseSettings, *, workers: int =
             bar.close()
     result.records = read_records(root, pairs)
     return result
-
-
-def _stop_workers(running: dict) -> None:
-    """End every running worker's process group (worker and solver) and release their locks."""
-    for proc, _, _ in running.values():
-        _signal_group(proc.pid, signal.SIGTERM)
-    deadline = time.monotonic() + 30.0
-    for proc, _, _ in running.values():
-        proc.join(max(0.0, deadline - time.monotonic()))
-    for proc, _, lock in running.values():
-        if proc.is_alive():
-            _signal_group(proc.pid, signal.SIGKILL)
-            proc.join(5)
-        lock.release()
-    running.clear()
-
-
-def _signal_group(pid: int, sig: int) -> None:
-    """``sig`` to the worker's group, and to the worker itself (still starting: not yet a group)."""
-    for kill in (os.killpg, os.kill):
-        try:
-            kill(pid, sig)
-        except (ProcessLookupError, PermissionError):
-            pass
-
-
-def _progress_bar(progress: bool, total: int, mesh: str):
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=f"rans {mesh}", unit="cond")
-
-
-def _update(bar, root: Path, pairs, running: dict) -> None:
-    """Conditions done, and the iteration and worst initial residual of the cases this build solves."""
-    if bar is None:
-        return
-    bar.n = sum((root / condition_name(s, a) / "provenance.json").exists() for s, a in pairs)
-    parts = []
-    for key in running:
-        infos = sorted((root / condition_name(*key)).glob("postProcessing/solverInfo/*/solverInfo.dat"))
-        try:
-            last = infos[-1].read_text().splitlines()[-1].split()
-            vals = [float(v) for v in last[1:] if _floatish(v)]
-            parts.append(f"{condition_name(*key)} it {last[0]} residual {max(vals[:-1] or [0]):.1e}")
-        except (OSError, IndexError, ValueError):
-            parts.append(f"{condition_name(*key)} meshing")
-    bar.set_postfix_str("; ".join(parts))
-    bar.refresh()
-
-
-def _floatish(v: str) -> bool:
-    try:
-        float(v)
-        return "e" in v or "." in v
-    except ValueError:
-        return False

@@ -18,6 +18,7 @@ import numpy as np
 from ..geometry import DOMAIN_M, Grid, HullGeometry
 from .hull_stl import hull_triangles, section_area, write_stl
 from .propulsion import NU_SEAWATER, RHO_SEAWATER, Propeller
+from .turbulence import use_realizable_ke
 
 TEMPLATE = Path(__file__).with_name("template")
 TURBULENCE_MODELS = ("kOmegaSST", "realizableKE")
@@ -136,8 +137,14 @@ def _exit_length(start: np.ndarray, d: np.ndarray, half: float) -> float:
     return min(t for t in ts if t > 0)
 
 
-def mesh_values(angle: float, levels: MeshLevels, hull: HullGeometry = HullGeometry(), band: LayerBand | None = None,
-                propeller: Propeller | None = None, background: int = BACKGROUND_CELLS) -> dict[str, str]:
+def mesh_values(
+    angle: float,
+    levels: MeshLevels,
+    hull: HullGeometry = HullGeometry(),
+    band: LayerBand | None = None,
+    propeller: Propeller | None = None,
+    background: int = BACKGROUND_CELLS,
+) -> dict[str, str]:
     """Placeholder values of blockMeshDict and snappyHexMeshDict for one heading, the layers of
     ``band`` (None: no layers) and the refined ring of ``propeller`` (None: an empty region)."""
     half = 0.5 * DOMAIN_M
@@ -150,32 +157,58 @@ def mesh_values(angle: float, levels: MeshLevels, hull: HullGeometry = HullGeome
     # the level-1 box reaches the exit faces on the wake side (+x, and +y for a deflected wake)
     ob_lo, ob_hi = np.array([-40.0, -30.0, -20.0]), np.array([half, half, 20.0])
     return {
-        "X0": f"{-half:g}", "Y0": f"{-half:g}", "Z0": f"{-half:g}",
-        "X1": f"{half:g}", "Y1": f"{half:g}", "Z1": f"{half:g}",
+        "X0": f"{-half:g}",
+        "Y0": f"{-half:g}",
+        "Z0": f"{-half:g}",
+        "X1": f"{half:g}",
+        "Y1": f"{half:g}",
+        "Z1": f"{half:g}",
         "CELLS": str(int(background)),
-        "HB_MIN": _vec(lo), "HB_MAX": _vec(hi),
-        "BOW": _vec(bow), "MID": _vec(mid), "STERN": _vec(stern),
-        "BOW_END": _vec(ends["bow"]), "MID_END": _vec(ends["mid"]), "WAKE_END": _vec(ends["stern"]),
-        "WAKE_R": "4", "FAR_R": "8",
-        "OB_MIN": _vec(ob_lo), "OB_MAX": _vec(ob_hi),
-        "HULL_LEVEL": str(levels.hull), "HULL_NEAR_LEVEL": str(levels.hull_near),
+        "HB_MIN": _vec(lo),
+        "HB_MAX": _vec(hi),
+        "BOW": _vec(bow),
+        "MID": _vec(mid),
+        "STERN": _vec(stern),
+        "BOW_END": _vec(ends["bow"]),
+        "MID_END": _vec(ends["mid"]),
+        "WAKE_END": _vec(ends["stern"]),
+        "WAKE_R": "4",
+        "FAR_R": "8",
+        "OB_MIN": _vec(ob_lo),
+        "OB_MAX": _vec(ob_hi),
+        "HULL_LEVEL": str(levels.hull),
+        "HULL_NEAR_LEVEL": str(levels.hull_near),
         "HULL_END_LEVEL": str(HULL_END_LEVEL if band is not None else levels.hull),
-        "WAKE_LEVEL": str(levels.wake), "FAR_LEVEL": str(levels.far),
+        "WAKE_LEVEL": str(levels.wake),
+        "FAR_LEVEL": str(levels.far),
         # a point in the water, off every cell face and refinement boundary
         "INSIDE": "50.1234 -60.4321 30.5678",
-        **_layer_values(band), **_disk_values(propeller, hull, levels.wake, background),
+        **_layer_values(band),
+        **_disk_values(propeller, hull, levels.wake, background),
     }
 
 
 def _layer_values(band: LayerBand | None) -> dict[str, str]:
     if band is None:
-        return {"ADD_LAYERS": "false", "N_LAYERS": "0", "FIRST_LAYER": "0.001", "EXPANSION": "1.0", "MIN_LAYER": "0.0001"}
-    return {"ADD_LAYERS": "true", "N_LAYERS": str(band.layers), "FIRST_LAYER": f"{band.first_m:g}",
-            "EXPANSION": f"{band.expansion:g}", "MIN_LAYER": f"{0.25 * band.first_m:g}"}
+        return {
+            "ADD_LAYERS": "false",
+            "N_LAYERS": "0",
+            "FIRST_LAYER": "0.001",
+            "EXPANSION": "1.0",
+            "MIN_LAYER": "0.0001",
+        }
+    return {
+        "ADD_LAYERS": "true",
+        "N_LAYERS": str(band.layers),
+        "FIRST_LAYER": f"{band.first_m:g}",
+        "EXPANSION": f"{band.expansion:g}",
+        "MIN_LAYER": f"{0.25 * band.first_m:g}",
+    }
 
 
-def _disk_values(prop: Propeller | None, hull: HullGeometry, wake_level: int = 3,
-                 background: int = BACKGROUND_CELLS) -> dict[str, str]:
+def _disk_values(
+    prop: Propeller | None, hull: HullGeometry, wake_level: int = 3, background: int = BACKGROUND_CELLS
+) -> dict[str, str]:
     if prop is None:  # a zero-volume region far from the hull marks no cell
         return {"DISK_P1": "70 70 70", "DISK_P2": "70.001 70 70", "DISK_R": "0.0001", "DISK_LEVEL": "1"}
     x0, x1 = prop.span_x(hull.stern_x)
@@ -185,24 +218,42 @@ def _disk_values(prop: Propeller | None, hull: HullGeometry, wake_level: int = 3
         # cells are wider than the 0.6 m region and none was marked (the grid study's 18^3: no
         # disk cells); 0.6 of such a cell either side holds one at any alignment
         pad = max(pad, 0.6 * DOMAIN_M / background / 2**wake_level)
-    return {"DISK_P1": _vec((x0 - pad, 0, 0)), "DISK_P2": _vec((x1 + pad, 0, 0)),
-            "DISK_R": f"{0.5 * prop.diameter_m + pad:g}", "DISK_LEVEL": str(DISK_LEVEL)}
+    return {
+        "DISK_P1": _vec((x0 - pad, 0, 0)),
+        "DISK_P2": _vec((x1 + pad, 0, 0)),
+        "DISK_R": f"{0.5 * prop.diameter_m + pad:g}",
+        "DISK_LEVEL": str(DISK_LEVEL),
+    }
 
 
-def flow_values(speed: float, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry()) -> dict[str, str]:
+def flow_values(
+    speed: float, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry()
+) -> dict[str, str]:
     """Placeholder values of the solver dictionaries and the initial fields for one condition."""
     d = inflow_direction(angle)
     lift = np.array([-d[1], d[0], 0.0])  # in the horizontal plane, normal to the inflow
     fs = freestream(speed)
     u = d * speed
     return {
-        "END_TIME": str(int(settings.max_iterations)), "RESIDUAL": f"{settings.residual:g}",
-        "SPEED": f"{speed:g}", "DRAG_DIR": _vec(d), "LIFT_DIR": _vec(lift),
-        "LREF": f"{hull.length:g}", "AREF": f"{section_area(hull):.6g}",
-        "PROCS": str(int(settings.procs)), "NU": f"{NU_WATER:.6g}", "RHO": f"{RHO_WATER:.7g}", "FV_OPTIONS": "",
-        "U_VEC": _vec(u), "K_INF": f"{fs['k']:.6g}", "OMEGA_INF": f"{fs['omega']:.6g}", "NUT_INF": f"{fs['nut']:.6g}",
-        "U_INTERNAL": f"uniform ({_vec(u)})", "P_INTERNAL": "uniform 0",
-        "K_INTERNAL": f"uniform {fs['k']:.6g}", "OMEGA_INTERNAL": f"uniform {fs['omega']:.6g}",
+        "END_TIME": str(int(settings.max_iterations)),
+        "RESIDUAL": f"{settings.residual:g}",
+        "SPEED": f"{speed:g}",
+        "DRAG_DIR": _vec(d),
+        "LIFT_DIR": _vec(lift),
+        "LREF": f"{hull.length:g}",
+        "AREF": f"{section_area(hull):.6g}",
+        "PROCS": str(int(settings.procs)),
+        "NU": f"{NU_WATER:.6g}",
+        "RHO": f"{RHO_WATER:.7g}",
+        "FV_OPTIONS": "",
+        "U_VEC": _vec(u),
+        "K_INF": f"{fs['k']:.6g}",
+        "OMEGA_INF": f"{fs['omega']:.6g}",
+        "NUT_INF": f"{fs['nut']:.6g}",
+        "U_INTERNAL": f"uniform ({_vec(u)})",
+        "P_INTERNAL": "uniform 0",
+        "K_INTERNAL": f"uniform {fs['k']:.6g}",
+        "OMEGA_INTERNAL": f"uniform {fs['omega']:.6g}",
         "NUT_INTERNAL": f"uniform {fs['nut']:.6g}",
     }
 
@@ -229,8 +280,9 @@ def case_mesh_values(angle: float, speed: float, settings: CaseSettings, hull: H
     return mesh_values(angle, MESHES[settings.mesh], hull, band, settings.propeller, settings.background_cells)
 
 
-def write_mesh_case(case: Path, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry(),
-                    speed: float = 1.0) -> Path:
+def write_mesh_case(
+    case: Path, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry(), speed: float = 1.0
+) -> Path:
     """A case folder that meshes heading ``angle`` for the layer band of ``speed`` (system/ and
     the hull STL); returns it."""
     case = Path(case)
@@ -245,14 +297,15 @@ def write_mesh_case(case: Path, angle: float, settings: CaseSettings, hull: Hull
     return case
 
 
-def write_flow_case(case: Path, mesh_case: Path, speed: float, angle: float, settings: CaseSettings,
-                    hull: HullGeometry = HullGeometry()) -> Path:
+def write_flow_case(
+    case: Path, mesh_case: Path, speed: float, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry()
+) -> Path:
     """A solver case for (``speed`` m/s, ``angle`` deg) on the mesh of ``mesh_case``."""
     case = Path(case)
     values = {**flow_values(speed, angle, settings, hull), **case_mesh_values(angle, speed, settings, hull)}
     write_template(case, values, ("system", "constant", "0"))
     if settings.turbulence == "realizableKE":
-        use_realizable_ke(case, speed)
+        use_realizable_ke(case, inflow_epsilon(speed))
     src = Path(mesh_case) / "constant" / "polyMesh"
     dst = case / "constant" / "polyMesh"
     if dst.exists():
@@ -261,38 +314,11 @@ def write_flow_case(case: Path, mesh_case: Path, speed: float, angle: float, set
     return case
 
 
-def use_realizable_ke(case: Path, speed: float) -> None:
-    """Turn a case written from the (kOmegaSST) template into the paper's model: realizableKE with
-    standard wall functions (``epsilonWallFunction``, ``nutkWallFunction``), epsilon = C_mu k omega
-    of the same inflow. Done in place, so the template, whose digest is part of every case's
-    identity, stays as it is."""
-    case = Path(case)
-
-    def edit(rel: str, pairs: list[tuple[str, str]]) -> None:
-        path = case / rel
-        text = path.read_text()
-        for old, new in pairs:
-            if old not in text:
-                raise KeyError(f"{path}: expected {old!r} to turn the case into realizableKE")
-            text = text.replace(old, new)
-        path.write_text(text)
-
-    edit("constant/turbulenceProperties", [("RASModel kOmegaSST;", "RASModel realizableKE;")])
-    edit("0/nut", [("nutUSpaldingWallFunction", "nutkWallFunction")])
-    edit("system/fvSchemes", [("omega", "epsilon")])
-    edit("system/fvSolution", [("(U|k|omega)", "(U|k|epsilon)"), ("omega ", "epsilon ")])
+def inflow_epsilon(speed: float) -> float:
+    """k-epsilon's inflow dissipation (m^2/s^3) of the same inflow turbulence as kOmegaSST's:
+    epsilon = C_mu k omega."""
     fs = freestream(speed)
-    eps = C_MU * fs["k"] * fs["omega"]
-    (case / "0" / "epsilon").write_text(
-        "FoamFile { version 2.0; format ascii; class volScalarField; object epsilon; }\n"
-        "dimensions      [0 2 -3 0 0 0 0];\n"
-        f"internalField   uniform {eps:.6g};\n"
-        "boundaryField\n{\n"
-        f"    farfield {{ type inletOutlet; inletValue uniform {eps:.6g}; value uniform {eps:.6g}; }}\n"
-        f"    hull     {{ type epsilonWallFunction; value uniform {eps:.6g}; }}\n"
-        "}\n"
-    )
-    (case / "0" / "omega").unlink()
+    return C_MU * fs["k"] * fs["omega"]
 
 
 def voxel_grids(resolutions) -> list[Grid]:

@@ -7,8 +7,12 @@ import math
 
 from ..ranges import condition_grid, condition_key
 
-BAY_NOTE = ("bay cavity closed in the flow solution (its flow is pseudo-steady and reaches no residual "
-            "target); water voxels without cells take their neighbours' mean")
+BAY_NOTE = (
+    "bay cavity closed in the flow solution (its flow is pseudo-steady and reaches no residual "
+    "target); water voxels without cells take their neighbours' mean"
+)
+
+
 def source_tag(version: str, propeller=None, layers: bool = False) -> str:
     """The dataset's ``source``: solver, model, and the propelled / layered case's parts
     (``openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers`` for the paper's case)."""
@@ -66,8 +70,10 @@ def plan_conditions(speeds: str, angles: str, shard: str | None = None) -> list[
         if key in seen and seen[key] != (round(s, 6), round(a, 6)):
             (s0, a0) = seen[key]
             which = "--speeds" if s0 != round(s, 6) else "--angles"
-            raise ValueError(f"{which}: {s0:g} m/s, {a0:g} deg and {s:g} m/s, {a:g} deg are one condition at the "
-                             f"folder names' precision (0.001); expected values at least 0.001 apart")
+            raise ValueError(
+                f"{which}: {s0:g} m/s, {a0:g} deg and {s:g} m/s, {a:g} deg are one condition at the "
+                f"folder names' precision (0.001); expected values at least 0.001 apart"
+            )
         seen[key] = (round(s, 6), round(a, 6))
     pairs = sorted(seen, key=lambda p: (p[1], p[0]))
     i, n = parse_shard(shard)

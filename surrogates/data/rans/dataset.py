@@ -11,8 +11,8 @@ import numpy as np
 from ..dataset import DatasetHeader, write_dataset
 from ..geometry import Grid, HullGeometry, goal_voxel, voxelise_hull
 from .build import read_records
-from .conditions import BAY_NOTE, condition_name, source_tag
 from .case import NU_WATER, RHO_WATER, CaseSettings
+from .conditions import BAY_NOTE, condition_name, source_tag
 from .records import case_identity, check_voxels, reuse_problem
 
 
@@ -41,16 +41,27 @@ def usable_conditions(root: Path, pairs, identity_of, resolution: int) -> tuple[
             if bad is None:
                 good.append((s, a))
             elif "no field at" in bad:
-                left_out.append(f"{where}: {bad}; rerun the build without --collect and with --sample "
-                                f"including {resolution} (sampled from the kept solution, no solve)")
+                left_out.append(
+                    f"{where}: {bad}; rerun the build without --collect and with --sample "
+                    f"including {resolution} (sampled from the kept solution, no solve)"
+                )
             else:
                 left_out.append(f"{where}: {bad}")
     return good, recs, left_out
 
 
-def write_rans_dataset(out: Path, cases: Path, pairs, settings: CaseSettings, resolution: int, *,
-                       dtype: str = "float16", vectors: bool = True, hull: HullGeometry = HullGeometry(),
-                       solver: str | None = None) -> tuple[Path, list[str]]:
+def write_rans_dataset(
+    out: Path,
+    cases: Path,
+    pairs,
+    settings: CaseSettings,
+    resolution: int,
+    *,
+    dtype: str = "float16",
+    vectors: bool = True,
+    hull: HullGeometry = HullGeometry(),
+    solver: str | None = None,
+) -> tuple[Path, list[str]]:
     """The dataset file of the converged conditions of ``pairs`` at ``resolution`` solved with
     ``settings`` (and ``solver``, e.g. ``OpenFOAM v1912 simpleFoam kOmegaSST``; default: the one
     the first record names); returns it and one line per condition left out (not solved, not
@@ -59,10 +70,15 @@ def write_rans_dataset(out: Path, cases: Path, pairs, settings: CaseSettings, re
     if solver is None:
         first = next((r for r in read_records(root, pairs).values() if isinstance(r, dict)), None)
         solver = first["identity"].get("solver", first.get("solver")) if first else "unknown"
-    good, provs, left_out = usable_conditions(root, pairs, lambda s: case_identity(settings, solver, hull, s), resolution)
+    good, provs, left_out = usable_conditions(
+        root, pairs, lambda s: case_identity(settings, solver, hull, s), resolution
+    )
     if not good:
-        raise ValueError(f"{root}: no converged condition to write at {resolution}^3 ({len(left_out)} left out"
-                         + (f"; first: {left_out[0]}" if left_out else "") + ")")
+        raise ValueError(
+            f"{root}: no converged condition to write at {resolution}^3 ({len(left_out)} left out"
+            + (f"; first: {left_out[0]}" if left_out else "")
+            + ")"
+        )
     key = f"speed_{int(resolution)}"
     grid = Grid(int(resolution))
     solid = voxelise_hull(grid, hull)
@@ -70,11 +86,23 @@ def write_rans_dataset(out: Path, cases: Path, pairs, settings: CaseSettings, re
     tag = source_tag(version, settings.propeller, settings.layers)
     meta_conditions = [_compact(provs[p], resolution, provs.get((p[0], 0.0))) for p in good]
     header = DatasetHeader(
-        resolution=grid.resolution, solid=solid, goal_index=goal_voxel(grid, solid, hull),
-        domain_m=tuple(grid.domain_m), origin_m=tuple(grid.origin_m), source=tag,
-        metadata={"generator": tag, "solver": solver, "case": asdict(settings), "hull": asdict(hull),
-                  "bay": BAY_NOTE, "nu_m2_s": NU_WATER, "rho_kg_m3": RHO_WATER, "conditions": meta_conditions,
-                  "left_out": left_out},
+        resolution=grid.resolution,
+        solid=solid,
+        goal_index=goal_voxel(grid, solid, hull),
+        domain_m=tuple(grid.domain_m),
+        origin_m=tuple(grid.origin_m),
+        source=tag,
+        metadata={
+            "generator": tag,
+            "solver": solver,
+            "case": asdict(settings),
+            "hull": asdict(hull),
+            "bay": BAY_NOTE,
+            "nu_m2_s": NU_WATER,
+            "rho_kg_m3": RHO_WATER,
+            "conditions": meta_conditions,
+            "left_out": left_out,
+        },
     )
 
     def samples():
@@ -102,8 +130,10 @@ def conditions_done(paths, settings: CaseSettings) -> set:
         got = ds.metadata.get("case")
         if got != want:
             diff = mismatch(got, want) if isinstance(got, dict) else f"got {got!r}"
-            raise DatasetError(f"{path}: metadata.case differs from this build's ({diff}); --skip-done takes "
-                               "parts of the same case only")
+            raise DatasetError(
+                f"{path}: metadata.case differs from this build's ({diff}); --skip-done takes "
+                "parts of the same case only"
+            )
         done |= {condition_key(float(s), float(a)) for s, a in zip(ds.speed, ds.angle)}
     return done
 
@@ -111,9 +141,30 @@ def conditions_done(paths, settings: CaseSettings) -> set:
 def _compact(p: dict, resolution: int, zero: dict | None = None) -> dict:
     """The per-condition provenance kept in the dataset file (HDF5 attributes stay small);
     ``zero`` is the 0-deg record at the same speed (its drag is ``drag0_n`` when the case had none)."""
-    keys = ("speed", "angle", "mesh", "cells", "iterations", "residuals", "converged", "convergence", "cd", "cl",
-            "drag_n", "drag0_n", "thrust_n", "thrust_deduction", "torque_nm", "swirl", "bay_open", "layers",
-            "yplus_mean", "yplus_in_band", "wall_s", "restart_from_speed")
+    keys = (
+        "speed",
+        "angle",
+        "mesh",
+        "cells",
+        "iterations",
+        "residuals",
+        "converged",
+        "convergence",
+        "cd",
+        "cl",
+        "drag_n",
+        "drag0_n",
+        "thrust_n",
+        "thrust_deduction",
+        "torque_nm",
+        "swirl",
+        "bay_open",
+        "layers",
+        "yplus_mean",
+        "yplus_in_band",
+        "wall_s",
+        "restart_from_speed",
+    )
     out = {k: p.get(k) for k in keys}
     if out["thrust_n"] is not None and out["drag0_n"] is None and isinstance(zero, dict) and zero.get("converged"):
         out["drag0_n"] = zero.get("drag_n")

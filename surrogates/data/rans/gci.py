@@ -49,8 +49,9 @@ def representative_size(volume_m3: float, cells: int) -> float:
     return (volume_m3 / cells) ** (1.0 / 3.0)
 
 
-def grid_convergence(h: tuple[float, float, float], phi: tuple[float, float, float],
-                     max_iter: int = 200, tol: float = 1e-10) -> GridConvergence:
+def grid_convergence(
+    h: tuple[float, float, float], phi: tuple[float, float, float], max_iter: int = 200, tol: float = 1e-10
+) -> GridConvergence:
     """Celik's procedure for sizes ``h`` (fine to coarse, m) and solutions ``phi`` on them."""
     h1, h2, h3 = (float(x) for x in h)
     p1, p2, p3 = (float(x) for x in phi)
@@ -76,6 +77,16 @@ def grid_convergence(h: tuple[float, float, float], phi: tuple[float, float, flo
     ea21 = abs((p1 - p2) / p1) if p1 else math.inf
     ea32 = abs((p2 - p3) / p2) if p2 else math.inf
     return GridConvergence(
-        h=(h1, h2, h3), phi=(p1, p2, p3), r21=r21, r32=r32, order=p, oscillatory=s < 0, extrapolated=ext,
-        error_approx=ea21, error_extrapolated=abs((ext - p1) / ext) if ext else math.inf,
-        gci_fine=1.25 * ea21 / (r21**p - 1), gci_medium=1.25 * ea32 / (r32**p - 1), converged_order=found)
+        h=(h1, h2, h3),
+        phi=(p1, p2, p3),
+        r21=r21,
+        r32=r32,
+        order=p,
+        oscillatory=s < 0,
+        extrapolated=ext,
+        error_approx=ea21,
+        error_extrapolated=abs((ext - p1) / ext) if ext else math.inf,
+        gci_fine=1.25 * ea21 / (r21**p - 1),
+        gci_medium=1.25 * ea32 / (r32**p - 1),
+        converged_order=found,
+    )

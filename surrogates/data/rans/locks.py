@@ -81,8 +81,15 @@ class Lock:
         except FileExistsError:
             return False
         with os.fdopen(fd, "w") as fh:
-            json.dump({"pid": self.owner.pid, "host": self.owner.host, "start": self.owner.start,
-                       "since": time.strftime("%Y-%m-%dT%H:%M:%S")}, fh)
+            json.dump(
+                {
+                    "pid": self.owner.pid,
+                    "host": self.owner.host,
+                    "start": self.owner.start,
+                    "since": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                },
+                fh,
+            )
         self.held = True
         return True
 

@@ -54,8 +54,12 @@ def layer_coverage(snappy_log: Path) -> dict | None:
         return None
     done, total = (int(v) for v in ext[-1])
     faces, layers, thick, pct = rows[-1]
-    return {"faces_extruded": round(done / total, 4), "mean_layers": float(layers), "thickness_m": float(thick),
-            "thickness_pct": float(pct)}
+    return {
+        "faces_extruded": round(done / total, 4),
+        "mean_layers": float(layers),
+        "thickness_m": float(thick),
+        "thickness_pct": float(pct),
+    }
 
 
 def _disk_zones(case: Path, settings: CaseSettings, hull: HullGeometry) -> dict:
@@ -79,8 +83,9 @@ def _disk_zones(case: Path, settings: CaseSettings, hull: HullGeometry) -> dict:
     return {"disk_cells": src.cells, "disk_volume_m3": round(src.volume_m3, 4)}
 
 
-def ensure_mesh(root: Path, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry(),
-                speed: float = 1.0) -> Path:
+def ensure_mesh(
+    root: Path, angle: float, settings: CaseSettings, hull: HullGeometry = HullGeometry(), speed: float = 1.0
+) -> Path:
     """The meshed case of heading ``angle`` for the layer band of ``speed``, built once per mesh
     identity. Call it holding :func:`mesh_lock`: nothing else then builds, replaces or copies it."""
     final = mesh_folder(root, angle, settings, speed)

@@ -13,6 +13,7 @@ import ctypes
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 from ...cli import ExternalToolError
@@ -68,8 +69,9 @@ def _child_setup() -> None:  # runs in the forked child, before exec
     die_with_parent(signal.SIGKILL)
 
 
-def run_child(cmd: list[str], cwd: Path, log: Path, env: dict, timeout: float | None, poll=None,
-              poll_s: float = 5.0) -> int:
+def run_child(
+    cmd: list[str], cwd: Path, log: Path, env: dict, timeout: float | None, poll=None, poll_s: float = 5.0
+) -> int:
     """Run ``cmd`` with output to ``log``; its return code (negative: killed by that signal).
 
     ``poll`` (a callable) is called every ``poll_s`` seconds while the child runs. Any
@@ -79,8 +81,7 @@ def run_child(cmd: list[str], cwd: Path, log: Path, env: dict, timeout: float | 
 
     t0 = time.monotonic()
     with open(log, "w") as fh:
-        proc = subprocess.Popen(cmd, cwd=cwd, stdout=fh, stderr=subprocess.STDOUT, env=env,
-                                preexec_fn=_child_setup)
+        proc = subprocess.Popen(cmd, cwd=cwd, stdout=fh, stderr=subprocess.STDOUT, env=env, preexec_fn=_child_setup)
         try:
             while True:
                 left = None if timeout is None else timeout - (time.monotonic() - t0)
@@ -139,3 +140,27 @@ def end_group(pid: int, grace_s: float = 20.0) -> None:
             except (ProcessLookupError, PermissionError):
                 return
             time.sleep(0.1)
+
+
+def stop_workers(running: dict) -> None:
+    """End every running worker's process group (worker and solver) and release their locks."""
+    for proc, _, _ in running.values():
+        _signal_group(proc.pid, signal.SIGTERM)
+    deadline = time.monotonic() + 30.0
+    for proc, _, _ in running.values():
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc, _, lock in running.values():
+        if proc.is_alive():
+            _signal_group(proc.pid, signal.SIGKILL)
+            proc.join(5)
+        lock.release()
+    running.clear()
+
+
+def _signal_group(pid: int, sig: int) -> None:
+    """``sig`` to the worker's group, and to the worker itself (still starting: not yet a group)."""
+    for kill in (os.killpg, os.kill):
+        try:
+            kill(pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass

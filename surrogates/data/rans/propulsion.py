@@ -57,8 +57,12 @@ class Propeller:
     unpropelled_c0: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (0 <= self.hub_diameter_m < self.diameter_m and self.thickness_m > 0 and self.gap_m >= 0.5 * self.thickness_m):
-            raise ValueError(f"Propeller: expected 0 <= hub < diameter, thickness > 0 and gap >= thickness / 2, got {self}")
+        if not (
+            0 <= self.hub_diameter_m < self.diameter_m and self.thickness_m > 0 and self.gap_m >= 0.5 * self.thickness_m
+        ):
+            raise ValueError(
+                f"Propeller: expected 0 <= hub < diameter, thickness > 0 and gap >= thickness / 2, got {self}"
+            )
         if self.sectors < 4:
             raise ValueError(f"Propeller.sectors: expected at least 4, got {self.sectors}")
 
@@ -90,7 +94,9 @@ def disk_cells(centres: np.ndarray, prop: Propeller, stern_x: float) -> tuple[np
     towards +z) for the sector split."""
     x0, x1 = prop.span_x(stern_x)
     r = np.hypot(centres[:, 1], centres[:, 2])
-    inside = (centres[:, 0] >= x0) & (centres[:, 0] <= x1) & (r <= 0.5 * prop.diameter_m) & (r >= 0.5 * prop.hub_diameter_m)
+    inside = (
+        (centres[:, 0] >= x0) & (centres[:, 0] <= x1) & (r <= 0.5 * prop.diameter_m) & (r >= 0.5 * prop.hub_diameter_m)
+    )
     idx = np.flatnonzero(inside)
     return idx, np.arctan2(centres[idx, 2], centres[idx, 1])
 
@@ -108,13 +114,17 @@ class DiskSources:
     volume_m3: float
 
 
-def disk_sources(centres: np.ndarray, volumes: np.ndarray, prop: Propeller, stern_x: float, speed: float) -> DiskSources:
+def disk_sources(
+    centres: np.ndarray, volumes: np.ndarray, prop: Propeller, stern_x: float, speed: float
+) -> DiskSources:
     """Split the disk into sectors and load it: a uniform thrust density and, with swirl, a
     tangential density whose torque is exactly ``prop.torque_nm(speed)``."""
     idx, phi = disk_cells(centres, prop, stern_x)
     if idx.size < 2 * prop.sectors:
-        raise ValueError(f"propeller disk: {idx.size} cells in the disk ({prop.sectors} sectors need at least "
-                         f"{2 * prop.sectors}); refine the mesh around it")
+        raise ValueError(
+            f"propeller disk: {idx.size} cells in the disk ({prop.sectors} sectors need at least "
+            f"{2 * prop.sectors}); refine the mesh around it"
+        )
     width = 2 * math.pi / prop.sectors
     k = np.floor((phi + math.pi) / width).astype(int) % prop.sectors
     mid = -math.pi + (np.arange(prop.sectors) + 0.5) * width
@@ -122,8 +132,10 @@ def disk_sources(centres: np.ndarray, volumes: np.ndarray, prop: Propeller, ster
     total = float(vol.sum())
     thrust, torque = prop.thrust_n(speed), prop.torque_nm(speed)
     if prop.thrust_c2 > 0 and thrust <= 0:
-        raise ValueError(f"propeller: T({speed:g} m/s) = {thrust:.1f} N from the fitted curve; expected a positive thrust "
-                         "(the curve is fitted over the calibrated speeds: recalibrate with python -m studies.propulsion)")
+        raise ValueError(
+            f"propeller: T({speed:g} m/s) = {thrust:.1f} N from the fitted curve; expected a positive thrust "
+            "(the curve is fitted over the calibrated speeds: recalibrate with python -m studies.propulsion)"
+        )
     r = np.hypot(centres[idx, 1], centres[idx, 2])
     # a force of one direction per zone (the tangent at mid-angle) turns a cell at angle phi by cos(phi - mid)
     lever = float((vol * r * np.cos(phi - mid[k])).sum())
@@ -143,8 +155,10 @@ def disk_sources(centres: np.ndarray, volumes: np.ndarray, prop: Propeller, ster
 
 def write_cell_zones(poly_mesh: Path, zones: list[np.ndarray], prefix: str = "disk") -> Path:
     """``constant/polyMesh/cellZones`` holding one zone per entry of ``zones`` (ASCII)."""
-    parts = [f"FoamFile {{ version 2.0; format ascii; class regIOobject; location \"constant/polyMesh\"; "
-             f"object cellZones; }}\n\n{len(zones)}\n("]
+    parts = [
+        f'FoamFile {{ version 2.0; format ascii; class regIOobject; location "constant/polyMesh"; '
+        f"object cellZones; }}\n\n{len(zones)}\n("
+    ]
     for i, z in enumerate(zones):
         labels = "\n".join(str(int(c)) for c in z)
         parts.append(f"{prefix}{i}\n{{\n    type cellZone;\ncellLabels List<label> {len(z)}\n(\n{labels}\n)\n;\n}}")
@@ -159,9 +173,11 @@ def fv_options_text(sources: DiskSources | None, rho: float, prefix: str = "disk
         return ""
     blocks = []
     for i, f in enumerate(sources.forces / rho):
-        blocks.append(f"{prefix}{i}\n{{\n    type vectorSemiImplicitSource;\n    active true;\n    selectionMode cellZone;\n"
-                      f"    cellZone {prefix}{i};\n    volumeMode absolute;\n"
-                      f"    injectionRateSuSp {{ U (({f[0]:.8g} {f[1]:.8g} {f[2]:.8g}) 0); }}\n}}")
+        blocks.append(
+            f"{prefix}{i}\n{{\n    type vectorSemiImplicitSource;\n    active true;\n    selectionMode cellZone;\n"
+            f"    cellZone {prefix}{i};\n    volumeMode absolute;\n"
+            f"    injectionRateSuSp {{ U (({f[0]:.8g} {f[1]:.8g} {f[2]:.8g}) 0); }}\n}}"
+        )
     return "\n".join(blocks)
 
 
@@ -177,10 +193,14 @@ def calibrated_propeller(path: Path = CALIBRATION, swirl: bool = True) -> Propel
     try:
         d = json.loads(path.read_text())["propeller"]
     except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no propeller calibration; run python -m studies.propulsion "
-                                "(or pass --propeller none for the unpropelled hull)") from None
+        raise FileNotFoundError(
+            f"{path}: no propeller calibration; run python -m studies.propulsion "
+            "(or pass --propeller none for the unpropelled hull)"
+        ) from None
     except (ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path}: field 'propeller' unreadable ({err}); expected the output of studies.propulsion") from None
+        raise ValueError(
+            f"{path}: field 'propeller' unreadable ({err}); expected the output of studies.propulsion"
+        ) from None
     try:
         prop = Propeller(**{**d, "swirl": bool(swirl and d.get("swirl", True))})
     except TypeError as err:

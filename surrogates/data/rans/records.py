@@ -51,21 +51,37 @@ def mesh_identity(settings: CaseSettings, hull: HullGeometry = HullGeometry(), s
     """What decides a heading's mesh for the layer band of ``speed`` (the heading itself is in
     the folder name): levels, template, hull, layers and the disk's ring."""
     prop = settings.propeller
-    disk = None if prop is None else {k: getattr(prop, k) for k in ("diameter_m", "hub_diameter_m", "gap_m", "thickness_m", "sectors")}
-    return {"mesh": settings.mesh, "levels": asdict(MESHES[settings.mesh]),
-            "template": template_digest(MESH_FILES), "hull": asdict(hull),
-            "layers": asdict(layer_band(speed)) if settings.layers else None, "disk": disk,
-            "hull_end_level": HULL_END_LEVEL if settings.layers else None,
-            # only a refined (or coarsened) background is named: the dataset's cases keep their identity
-            **({"background_cells": settings.background_cells} if settings.background_cells != BACKGROUND_CELLS else {})}
+    disk = (
+        None
+        if prop is None
+        else {k: getattr(prop, k) for k in ("diameter_m", "hub_diameter_m", "gap_m", "thickness_m", "sectors")}
+    )
+    return {
+        "mesh": settings.mesh,
+        "levels": asdict(MESHES[settings.mesh]),
+        "template": template_digest(MESH_FILES),
+        "hull": asdict(hull),
+        "layers": asdict(layer_band(speed)) if settings.layers else None,
+        "disk": disk,
+        "hull_end_level": HULL_END_LEVEL if settings.layers else None,
+        # only a refined (or coarsened) background is named: the dataset's cases keep their identity
+        **({"background_cells": settings.background_cells} if settings.background_cells != BACKGROUND_CELLS else {}),
+    }
 
 
 def case_identity(settings: CaseSettings, solver: str, hull: HullGeometry = HullGeometry(), speed: float = 1.0) -> dict:
     """What decides a solved condition beside its (speed, angle)."""
-    return {**mesh_identity(settings, hull, speed), "template": template_digest(), "residual_target": settings.residual,
-            "max_iterations": int(settings.max_iterations), "solver": solver, "nu_m2_s": NU_WATER,
-            "propeller": None if settings.propeller is None else asdict(settings.propeller),
-            "force_window": settings.force_window, "force_tolerance": settings.force_tolerance}
+    return {
+        **mesh_identity(settings, hull, speed),
+        "template": template_digest(),
+        "residual_target": settings.residual,
+        "max_iterations": int(settings.max_iterations),
+        "solver": solver,
+        "nu_m2_s": NU_WATER,
+        "propeller": None if settings.propeller is None else asdict(settings.propeller),
+        "force_window": settings.force_window,
+        "force_tolerance": settings.force_tolerance,
+    }
 
 
 def mismatch(recorded: dict, wanted: dict, prefix: str = "") -> str | None:
@@ -89,7 +105,9 @@ def read_record(path: Path) -> dict:
         if key not in rec:
             raise CaseRecordError(f"{path}: field {key!r} missing; expected {'/'.join(t.__name__ for t in types)}")
         if not isinstance(rec[key], types) or (bool not in types and isinstance(rec[key], bool)):
-            raise CaseRecordError(f"{path}: field {key!r} is {rec[key]!r}; expected {'/'.join(t.__name__ for t in types)}")
+            raise CaseRecordError(
+                f"{path}: field {key!r} is {rec[key]!r}; expected {'/'.join(t.__name__ for t in types)}"
+            )
     if not (math.isfinite(rec["speed"]) and rec["speed"] > 0):
         raise CaseRecordError(f"{path}: field 'speed' is {rec['speed']!r}; expected a finite speed > 0 m/s")
     if not rec["converged"] and not isinstance(rec.get("failure"), str):
@@ -135,8 +153,10 @@ def check_voxels(path: Path, speed: float, resolutions) -> str | None:
                     return f"{path}: speed_{r} holds negative magnitudes (min {float(s.min()):.3g} m/s); expected >= 0"
                 far = freestream_ratio(s) / speed
                 if abs(far - 1) > FREESTREAM_RTOL:
-                    return (f"{path}: speed_{r} far field is {far:.3f} U at U = {speed:g} m/s; expected 1 within "
-                            f"{FREESTREAM_RTOL:.0%} (a solve of another speed?)")
+                    return (
+                        f"{path}: speed_{r} far field is {far:.3f} U at U = {speed:g} m/s; expected 1 within "
+                        f"{FREESTREAM_RTOL:.0%} (a solve of another speed?)"
+                    )
     except (OSError, ValueError, zipfile.BadZipFile, KeyError, EOFError) as err:
         return f"{path}: unreadable ({type(err).__name__}: {err}); expected the sampled fields"
     return None

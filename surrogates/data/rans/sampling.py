@@ -31,8 +31,11 @@ class CellField:
 
     def __post_init__(self) -> None:
         n = len(self.volumes)
-        for name, arr, shape in (("centres", self.centres, (n, 3)), ("velocity", self.velocity, (n, 3)),
-                                 ("gradient", self.gradient, (n, 3, 3))):
+        for name, arr, shape in (
+            ("centres", self.centres, (n, 3)),
+            ("velocity", self.velocity, (n, 3)),
+            ("gradient", self.gradient, (n, 3, 3)),
+        ):
             if arr.shape != shape:
                 raise ValueError(f"CellField.{name}: expected shape {shape}, got {arr.shape}")
             if not np.isfinite(arr).all():
@@ -111,8 +114,12 @@ def average_cells(cells: CellField, grid: Grid, solid: np.ndarray) -> VoxelField
         known |= reach
         missing &= ~reach
     frac = (vol_sum / h**3).reshape(R, R, R)
-    return VoxelField(vector=vec.astype(np.float32), speed=np.linalg.norm(vec, axis=0).astype(np.float32),
-                      fluid_fraction=np.clip(frac, 0.0, 1.0).astype(np.float32), filled=filled)
+    return VoxelField(
+        vector=vec.astype(np.float32),
+        speed=np.linalg.norm(vec, axis=0).astype(np.float32),
+        fluid_fraction=np.clip(frac, 0.0, 1.0).astype(np.float32),
+        filled=filled,
+    )
 
 
 def _accumulate(vol_sum: np.ndarray, vec_sum: np.ndarray, idx: np.ndarray, vol: np.ndarray, u: np.ndarray) -> None:

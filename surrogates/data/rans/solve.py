@@ -8,7 +8,6 @@ record; a mesh or solve that fails for the condition itself is recorded with the
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import time
 from dataclasses import dataclass
@@ -18,61 +17,28 @@ import numpy as np
 
 from ...atomic import atomic_path, atomic_write_text
 from ..geometry import Grid, HullGeometry, voxelise_hull
-from ..ranges import condition_key
-from .case import CaseSettings, write_flow_case
-from .case import RHO_WATER
-from .conditions import _fmt, condition_name, solver_name
+from .case import RHO_WATER, CaseSettings, write_flow_case
+from .conditions import condition_name, solver_name
 from .meshing import ensure_mesh, mesh_lock, read_mesh_info
 from .processes import MachineFault
 from .propulsion import disk_sources, fv_options_text
-from .records import CaseRecordError, case_identity, check_voxels, mismatch, read_record
+from .records import case_identity, check_voxels, read_record
+from .restart import SOLUTION_FIELDS, keep_solution, nearest_solution, restart_fields
 from .sampling import average_cells
-from .solver import (OpenFOAMError, SolveTimeout, disk_full, forces_settled, free_mib, latest_time, read_cells,
-                     run_step, solve_report)
+from .solver import (
+    OpenFOAMError,
+    SolveTimeout,
+    disk_full,
+    forces_settled,
+    free_mib,
+    latest_time,
+    read_cells,
+    run_step,
+    solve_report,
+)
 from .wall import yplus_on_patch
 
 SAMPLE_RESOLUTIONS = (64, 128)
-# the fields a solution keeps (a case has omega or epsilon, by its turbulence model)
-SOLUTION_FIELDS = ("U", "p", "k", "omega", "epsilon", "nut")
-
-
-def _nearest_solution(root: Path, speed: float, angle: float, identity: dict) -> tuple[Path, float] | None:
-    """The kept solution of the closest solved speed of this heading and identity, or None."""
-    best = None
-    for prov in root.glob(f"U*_A{_fmt(condition_key(1.0, angle)[1])}/provenance.json"):
-        try:
-            p = read_record(prov)
-        except (CaseRecordError, OSError):
-            continue
-        sol = prov.parent / "solution"
-        if p["converged"] and mismatch(_restart_key(p["identity"]), _restart_key(identity)) is None and (sol / "U").exists():
-            d = abs(math.log(p["speed"] / speed))
-            if d > 0 and (best is None or d < best[0]):
-                best = (d, sol, float(p["speed"]))
-    return None if best is None else (best[1], best[2])
-
-
-def _restart_key(identity: dict) -> dict:
-    """What a solution to restart from must share with the case: everything but the disk's
-    loading (a start field of another thrust converges to the same solution, only sooner)."""
-    prop = identity.get("propeller") if isinstance(identity, dict) else None
-    if not isinstance(prop, dict):
-        return identity
-    loading = ("thrust_c2", "thrust_c1", "thrust_c0", "unpropelled_c2", "unpropelled_c1", "unpropelled_c0")
-    return {**identity, "propeller": {k: v for k, v in prop.items() if k not in loading}}
-
-
-def _restart_fields(case: Path, solution: Path, ratio: float) -> None:
-    """Initial fields of ``case`` from a solved speed's, scaled: U and omega by the speed ratio,
-    p and k by its square, nut by it (a Reynolds-similar start; the boundaries keep the template's)."""
-    from foamlib import FoamFieldFile
-
-    powers = {"U": 1, "p": 2, "k": 2, "omega": 1, "epsilon": 3, "nut": 1}
-    for name, power in powers.items():
-        if not (case / "0" / name).exists():
-            continue
-        values = np.asarray(FoamFieldFile(solution / name).internal_field, dtype=np.float64) * ratio**power
-        FoamFieldFile(case / "0" / name).internal_field = values
 
 
 def _sample(case: Path, speed: float, resolutions, hull: HullGeometry) -> tuple[dict, dict, float]:
@@ -100,9 +66,18 @@ def _write_voxels(case: Path, arrays: dict, speed: float, resolutions) -> None:
         raise OpenFOAMError(f"{case}: sampled fields refused: {problem}")
 
 
-def solve_condition(root: Path, mesh_case: Path, speed: float, angle: float, settings: CaseSettings,
-                    version: str, resolutions=SAMPLE_RESOLUTIONS, keep_fields: bool = False,
-                    hull: HullGeometry = HullGeometry(), timeout: float | None = None) -> dict:
+def solve_condition(
+    root: Path,
+    mesh_case: Path,
+    speed: float,
+    angle: float,
+    settings: CaseSettings,
+    version: str,
+    resolutions=SAMPLE_RESOLUTIONS,
+    keep_fields: bool = False,
+    hull: HullGeometry = HullGeometry(),
+    timeout: float | None = None,
+) -> dict:
     """Solve, check and sample one condition on the case folder the caller wrote
     (:func:`prepare_case`); writes and returns its provenance once the run finished.
 
@@ -110,15 +85,24 @@ def solve_condition(root: Path, mesh_case: Path, speed: float, angle: float, set
     case = root / condition_name(speed, angle)
     t0 = time.perf_counter()
     identity = case_identity(settings, solver_name(version, settings.turbulence), hull, speed)
-    restart = _nearest_solution(root, speed, angle, identity)
+    restart = nearest_solution(root, speed, angle, identity)
     if restart is not None:
-        _restart_fields(case, restart[0], speed / restart[1])
+        restart_fields(case, restart[0], speed / restart[1])
     mesh_info = read_mesh_info(mesh_case) or {}
-    prov = {"speed": speed, "angle": angle, "cells": mesh_info.get("cells"), "mesh": settings.mesh,
-            "solver": solver_name(version, settings.turbulence), "residual_target": settings.residual, "identity": identity,
-            "restart_from_speed": None if restart is None else restart[1], "converged": False,
-            "layers": mesh_info.get("layers"), "swirl": bool(settings.propeller and settings.propeller.swirl),
-            "bay_open": False}
+    prov = {
+        "speed": speed,
+        "angle": angle,
+        "cells": mesh_info.get("cells"),
+        "mesh": settings.mesh,
+        "solver": solver_name(version, settings.turbulence),
+        "residual_target": settings.residual,
+        "identity": identity,
+        "restart_from_speed": None if restart is None else restart[1],
+        "converged": False,
+        "layers": mesh_info.get("layers"),
+        "swirl": bool(settings.propeller and settings.propeller.swirl),
+        "bay_open": False,
+    }
     if settings.propeller is not None:
         prov.update(_load_disk(case, mesh_case, settings, hull, speed))
     # the disk's and the layers' cases: the small cross-flow components' residuals stall above the
@@ -134,18 +118,28 @@ def solve_condition(root: Path, mesh_case: Path, speed: float, angle: float, set
             solve_s = run_step(case, "simpleFoam", timeout=timeout, monitor=monitor)
         rep = solve_report(case, settings.residual, settings.force_window, settings.force_tolerance)
         area = float(flow_area(hull))
-        prov.update(iterations=rep.iterations, residuals={k: float(f"{v:.4g}") for k, v in rep.residuals.items()},
-                    cd=round(rep.cd, 5), cl=round(rep.cl, 5), solve_s=round(solve_s, 1),
-                    drag_n=round(rep.cd * 0.5 * RHO_WATER * speed**2 * area, 2), convergence=rep.how,
-                    force_variation=rep.force_variation)
+        prov.update(
+            iterations=rep.iterations,
+            residuals={k: float(f"{v:.4g}") for k, v in rep.residuals.items()},
+            cd=round(rep.cd, 5),
+            cl=round(rep.cl, 5),
+            solve_s=round(solve_s, 1),
+            drag_n=round(rep.cd * 0.5 * RHO_WATER * speed**2 * area, 2),
+            convergence=rep.how,
+            force_variation=rep.force_variation,
+        )
         if settings.propeller is not None:
-            prov.update(drag0_n=_drag0(root, speed, angle, prov["drag_n"], identity),
-                        thrust_deduction=_round(settings.propeller.thrust_deduction(speed), 4))
+            prov.update(
+                drag0_n=_drag0(root, speed, angle, prov["drag_n"], identity),
+                thrust_deduction=_round(settings.propeller.thrust_deduction(speed), 4),
+            )
         if not rep.converged:
             worst = max(rep.residuals, key=rep.residuals.get)
-            raise OpenFOAMError(f"{case}: not converged in {rep.iterations} iterations "
-                                f"({worst} residual {rep.residuals[worst]:.2e} > target {settings.residual:g}; drag varied "
-                                f"{rep.force_variation:.2%} over the last {settings.force_window})")
+            raise OpenFOAMError(
+                f"{case}: not converged in {rep.iterations} iterations "
+                f"({worst} residual {rep.residuals[worst]:.2e} > target {settings.residual:g}; drag varied "
+                f"{rep.force_variation:.2%} over the last {settings.force_window})"
+            )
         try:
             prov.update(yplus_on_patch(case, latest_time(case)).as_record())
         except (OSError, ValueError, KeyError) as err:
@@ -153,9 +147,13 @@ def solve_condition(root: Path, mesh_case: Path, speed: float, angle: float, set
         t1 = time.perf_counter()
         arrays, filled, umax_ratio = _sample(case, speed, resolutions, hull)
         _write_voxels(case, arrays, speed, resolutions)
-        prov.update(converged=True, filled_voxels=filled, sample_s=round(time.perf_counter() - t1, 1),
-                    max_speed_ratio=round(umax_ratio, 4))
-        _keep_solution(case)
+        prov.update(
+            converged=True,
+            filled_voxels=filled,
+            sample_s=round(time.perf_counter() - t1, 1),
+            max_speed_ratio=round(umax_ratio, 4),
+        )
+        keep_solution(case)
     except (SolveTimeout, MachineFault):
         raise
     except OpenFOAMError as err:
@@ -203,23 +201,17 @@ def _load_disk(case: Path, mesh_case: Path, settings: CaseSettings, hull: HullGe
     text = (case / "constant" / "fvOptions").read_text()
     (case / "constant" / "fvOptions").write_text(text.rstrip() + "\n" + fv_options_text(src, RHO_WATER) + "\n")
     assert len(index) == src.cells
-    return {"thrust_n": round(src.thrust_n, 2), "torque_nm": round(src.torque_nm, 2), "disk_cells": src.cells,
-            "rpm": round(prop.rpm(speed), 2)}
+    return {
+        "thrust_n": round(src.thrust_n, 2),
+        "torque_nm": round(src.torque_nm, 2),
+        "disk_cells": src.cells,
+        "rpm": round(prop.rpm(speed), 2),
+    }
 
 
-def _keep_solution(case: Path) -> None:
-    sol = case / "solution"
-    sol.mkdir(exist_ok=True)
-    last = latest_time(case)
-    for name in SOLUTION_FIELDS:
-        if (last / name).exists():
-            shutil.copy2(last / name, sol / name)
-    if (last / "yPlus").exists():  # small (one value per wall face): kept for the wall's checks
-        shutil.copy2(last / "yPlus", sol / "yPlus")
-
-
-def resample_condition(root: Path, mesh_case: Path, speed: float, angle: float, resolutions,
-                       hull: HullGeometry = HullGeometry()) -> dict:
+def resample_condition(
+    root: Path, mesh_case: Path, speed: float, angle: float, resolutions, hull: HullGeometry = HullGeometry()
+) -> dict:
     """Add the grids of ``resolutions`` a converged case lacks, from its kept solution and its
     heading's mesh (no solve); returns the updated provenance."""
     case = root / condition_name(speed, angle)
@@ -298,9 +290,18 @@ def run_task(task: Task) -> dict:
     except OpenFOAMError as err:
         if disk_full(root):
             raise MachineFault(f"{root}: no space left on device ({free_mib(root):.0f} MiB free): {err}") from None
-        identity = case_identity(task.settings, solver_name(task.version, task.settings.turbulence), task.hull, task.speed)
-        prov = {"speed": task.speed, "angle": task.angle, "mesh": task.settings.mesh, "identity": identity,
-                "converged": False, "finished": True, "failure": str(err)}
+        identity = case_identity(
+            task.settings, solver_name(task.version, task.settings.turbulence), task.hull, task.speed
+        )
+        prov = {
+            "speed": task.speed,
+            "angle": task.angle,
+            "mesh": task.settings.mesh,
+            "identity": identity,
+            "converged": False,
+            "finished": True,
+            "failure": str(err),
+        }
         case = root / condition_name(task.speed, task.angle)
         case.mkdir(parents=True, exist_ok=True)
         atomic_write_text(case / "provenance.json", json.dumps(prov, indent=1))
@@ -308,5 +309,15 @@ def run_task(task: Task) -> dict:
     if task.action == "resample":
         with mesh_lock(root, task.angle, task.settings, task.speed):
             return resample_condition(root, mesh_case, task.speed, task.angle, task.resolutions, task.hull)
-    return solve_condition(root, mesh_case, task.speed, task.angle, task.settings, task.version, task.resolutions,
-                           task.keep_fields, task.hull, task.timeout)
+    return solve_condition(
+        root,
+        mesh_case,
+        task.speed,
+        task.angle,
+        task.settings,
+        task.version,
+        task.resolutions,
+        task.keep_fields,
+        task.hull,
+        task.timeout,
+    )

@@ -37,7 +37,9 @@ class SolveTimeout(OpenFOAMError):
 def openfoam_env() -> dict[str, str]:
     env = dict(os.environ)
     env.setdefault("WM_PROJECT_DIR", OPENFOAM_DIR)
-    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
+    env.update(
+        OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_btl_vader_single_copy_mechanism="none"
+    )
     return env
 
 
@@ -47,7 +49,10 @@ def require_openfoam(tools=TOOLS) -> str:
     if missing:
         raise OpenFOAMError(f"OpenFOAM not found ({', '.join(missing)} not on PATH): {INSTALL_HINT}")
     if not Path(openfoam_env()["WM_PROJECT_DIR"], "etc", "controlDict").exists():
-        raise OpenFOAMError(f"OpenFOAM etc/controlDict not found under WM_PROJECT_DIR={openfoam_env()['WM_PROJECT_DIR']}: {INSTALL_HINT}")
+        raise OpenFOAMError(
+            "OpenFOAM etc/controlDict not found under "
+            f"WM_PROJECT_DIR={openfoam_env()['WM_PROJECT_DIR']}: {INSTALL_HINT}"
+        )
     return openfoam_version()
 
 
@@ -72,7 +77,17 @@ def run_step(case: Path, tool: str, *args: str, procs: int = 1, timeout: float |
     the solver to write its state and stop (``stopAt writeNow`` in the case's controlDict)."""
     cmd = [tool, *args]
     if procs > 1:
-        cmd = ["mpirun", "-np", str(procs), "--allow-run-as-root", "--bind-to", "none", "--oversubscribe", *cmd, "-parallel"]
+        cmd = [
+            "mpirun",
+            "-np",
+            str(procs),
+            "--allow-run-as-root",
+            "--bind-to",
+            "none",
+            "--oversubscribe",
+            *cmd,
+            "-parallel",
+        ]
     log = Path(case) / f"log.{tool}"
     t0 = time.perf_counter()
     try:
@@ -84,11 +99,14 @@ def run_step(case: Path, tool: str, *args: str, procs: int = 1, timeout: float |
         raise SolveTimeout(f"{case}: {tool} ran past --timeout {timeout:g} s (log: {log})") from None
     if rc != 0:
         if disk_full(case, log):
-            raise MachineFault(f"{case}: {tool} failed: no space left on device "
-                               f"({free_mib(case):.0f} MiB free; log: {log})")
+            raise MachineFault(
+                f"{case}: {tool} failed: no space left on device ({free_mib(case):.0f} MiB free; log: {log})"
+            )
         if killed_from_outside(rc):
-            raise MachineFault(f"{case}: {tool} was killed by {signal_name(rc)} from outside the build "
-                               f"(out of memory, or ended by hand?); nothing recorded for the condition (log: {log})")
+            raise MachineFault(
+                f"{case}: {tool} was killed by {signal_name(rc)} from outside the build "
+                f"(out of memory, or ended by hand?); nothing recorded for the condition (log: {log})"
+            )
         why = f"killed by {signal_name(rc)}" if signal_name(rc) else f"failed with exit {rc}"
         raise OpenFOAMError(f"{case}: {tool} {why}: {_last_error(log)} (log: {log})")
     return time.perf_counter() - t0
@@ -133,12 +151,17 @@ def check_mesh(case: Path) -> dict:
     text = (Path(case) / "log.checkMesh").read_text(errors="replace")
     if "Mesh OK." not in text:
         fails = re.findall(r"\*\*\*(.+)", text)
-        raise OpenFOAMError(f"{case}: checkMesh failed: {'; '.join(s.strip() for s in fails)[:300] or 'no Mesh OK line'}")
+        raise OpenFOAMError(
+            f"{case}: checkMesh failed: {'; '.join(s.strip() for s in fails)[:300] or 'no Mesh OK line'}"
+        )
     cells = int(re.search(r"^\s*cells:\s+(\d+)", text, re.M).group(1))
     non_orth = re.search(r"Mesh non-orthogonality Max:\s*([\d.eE+-]+)", text)
     skew = re.search(r"Max skewness = ([\d.eE+-]+)", text)
-    return {"cells": cells, "max_non_orthogonality_deg": float(non_orth.group(1)) if non_orth else None,
-            "max_skewness": float(skew.group(1)) if skew else None}
+    return {
+        "cells": cells,
+        "max_non_orthogonality_deg": float(non_orth.group(1)) if non_orth else None,
+        "max_skewness": float(skew.group(1)) if skew else None,
+    }
 
 
 def request_stop(case: Path) -> bool:
@@ -234,7 +257,9 @@ def _last_residuals(case: Path) -> dict[str, float]:
     last = dict(zip(names, rows[-1]))
     res = {"Time": float(last["Time"])}
     for f in ("U", "p", "k", "omega", "epsilon"):
-        vals = [float(last[c]) for c in (f"{f}x_initial", f"{f}y_initial", f"{f}z_initial", f"{f}_initial") if c in last]
+        vals = [
+            float(last[c]) for c in (f"{f}x_initial", f"{f}y_initial", f"{f}z_initial", f"{f}_initial") if c in last
+        ]
         if vals:
             res[f] = max(vals)
     for f in ("U", "p", "k"):
@@ -249,8 +274,15 @@ def solve_report(case: Path, target: float, force_window: int = 100, force_toler
     iterations = int(res.pop("Time"))
     fnames, frows = read_table(_single(case / "postProcessing" / "forceCoeffs", "coefficient.dat"))
     flast = dict(zip(fnames, frows[-1]))
-    return SolveReport(iterations=iterations, residuals=res, target=target, cd=float(flast["Cd"]), cl=float(flast["Cl"]),
-                       force_variation=force_variation(case, force_window), force_tolerance=force_tolerance)
+    return SolveReport(
+        iterations=iterations,
+        residuals=res,
+        target=target,
+        cd=float(flast["Cd"]),
+        cl=float(flast["Cl"]),
+        force_variation=force_variation(case, force_window),
+        force_tolerance=force_tolerance,
+    )
 
 
 def _single(folder: Path, name: str) -> Path:
@@ -301,10 +333,16 @@ def load_cells(time_dir: Path):
         if values.shape == (width,) and n is not None and width > 1 or values.ndim == 0:
             return np.broadcast_to(values.reshape(1, width), (n, width)).copy()  # uniform: every cell alike
         if values.size % width or (n is not None and values.size != n * width):
-            raise OpenFOAMError(f"{path}: expected {width} values for each of {n or 'the'} cells, got shape {values.shape}")
+            raise OpenFOAMError(
+                f"{path}: expected {width} values for each of {n or 'the'} cells, got shape {values.shape}"
+            )
         return values.reshape(-1, width)
 
     u = field("U", 3)
     n = len(u)
-    return CellField(centres=field("C", 3, n), volumes=field("V", 1, n).reshape(-1), velocity=u,
-                     gradient=field("grad(U)", 9, n).reshape(-1, 3, 3))
+    return CellField(
+        centres=field("C", 3, n),
+        volumes=field("V", 1, n).reshape(-1),
+        velocity=u,
+        gradient=field("grad(U)", 9, n).reshape(-1, 3, 3),
+    )

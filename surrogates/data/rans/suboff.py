@@ -24,16 +24,25 @@ def radius_ft(x_ft: np.ndarray) -> np.ndarray:
     r = np.zeros_like(x)
     fore = (x >= 0) & (x < X_FORE_FT)
     xf = x[fore]
-    inner = (1.126395101 * xf * (0.3 * xf - 1) ** 4 + 0.442874707 * xf**2 * (0.3 * xf - 1) ** 3
-             + 1 - (0.3 * xf - 1) ** 4 * (1.2 * xf + 1))
+    inner = (
+        1.126395101 * xf * (0.3 * xf - 1) ** 4
+        + 0.442874707 * xf**2 * (0.3 * xf - 1) ** 3
+        + 1
+        - (0.3 * xf - 1) ** 4 * (1.2 * xf + 1)
+    )
     r[fore] = R_MAX_FT * np.clip(inner, 0.0, None) ** (1 / 2.1)
     r[(x >= X_FORE_FT) & (x <= X_AFT_FT)] = R_MAX_FT
     aft = (x > X_AFT_FT) & (x < X_CAP_FT)
     xi = (X_CAP_FT - x[aft]) / 3.333
     rh, k0, k1 = 0.1175, 10.0, 44.6244
-    inner = (rh**2 + rh * k0 * xi**2 + (20 - 20 * rh**2 - 4 * rh * k0 - k1 / 3) * xi**3
-             + (-45 + 45 * rh**2 + 6 * rh * k0 + k1) * xi**4 + (36 - 36 * rh**2 - 4 * rh * k0 - k1) * xi**5
-             + (-10 + 10 * rh**2 + rh * k0 + k1 / 3) * xi**6)
+    inner = (
+        rh**2
+        + rh * k0 * xi**2
+        + (20 - 20 * rh**2 - 4 * rh * k0 - k1 / 3) * xi**3
+        + (-45 + 45 * rh**2 + 6 * rh * k0 + k1) * xi**4
+        + (36 - 36 * rh**2 - 4 * rh * k0 - k1) * xi**5
+        + (-10 + 10 * rh**2 + rh * k0 + k1 / 3) * xi**6
+    )
     r[aft] = R_MAX_FT * np.sqrt(np.clip(inner, 0.0, None))
     cap = (x >= X_CAP_FT) & (x <= LENGTH_FT)
     r[cap] = rh * R_MAX_FT * np.sqrt(np.clip(1 - (3.2 * x[cap] - 44.733) ** 2, 0.0, None))

@@ -32,9 +32,14 @@ class YPlus:
     band: tuple[float, float] = BAND
 
     def as_record(self) -> dict:
-        return {"yplus_mean": round(self.mean, 2), "yplus_in_band": round(self.in_band, 4),
-                "yplus_p05": round(self.p05, 2), "yplus_p95": round(self.p95, 2), "yplus_band": list(self.band),
-                "wetted_area_m2": round(self.area_m2, 4)}
+        return {
+            "yplus_mean": round(self.mean, 2),
+            "yplus_in_band": round(self.in_band, 4),
+            "yplus_p05": round(self.p05, 2),
+            "yplus_p95": round(self.p95, 2),
+            "yplus_band": list(self.band),
+            "wetted_area_m2": round(self.area_m2, 4),
+        }
 
 
 def patch_range(boundary_file: Path, patch: str) -> tuple[int, int]:
@@ -59,9 +64,9 @@ def face_areas(poly_mesh: Path, patch: str) -> np.ndarray:
     faces = FoamFile(poly_mesh / "faces")[None]
     if isinstance(faces, tuple) and len(faces) == 2:  # faceCompactList: (offsets, labels)
         offsets, labels = (np.asarray(a, dtype=np.int64) for a in faces)
-        polys = [labels[offsets[i]:offsets[i + 1]] for i in range(start, start + n)]
+        polys = [labels[offsets[i] : offsets[i + 1]] for i in range(start, start + n)]
     else:
-        polys = [np.asarray(f, dtype=np.int64) for f in list(faces)[start:start + n]]
+        polys = [np.asarray(f, dtype=np.int64) for f in list(faces)[start : start + n]]
     areas = np.empty(n)
     for i, f in enumerate(polys):
         p = points[f]
@@ -85,6 +90,12 @@ def yplus_on_patch(case: Path, time_dir: Path, patch: str = "hull", band=BAND) -
     if yplus.shape != areas.shape:
         raise ValueError(f"{time_dir / 'yPlus'}: {yplus.size} values on {patch!r}, the mesh has {areas.size} faces")
     inside = (yplus >= band[0]) & (yplus <= band[1])
-    return YPlus(mean=float(np.average(yplus, weights=areas)), in_band=float(areas[inside].sum() / areas.sum()),
-                 p05=weighted_quantile(yplus, areas, 0.05), p95=weighted_quantile(yplus, areas, 0.95),
-                 faces=int(areas.size), area_m2=float(areas.sum()), band=tuple(band))
+    return YPlus(
+        mean=float(np.average(yplus, weights=areas)),
+        in_band=float(areas[inside].sum() / areas.sum()),
+        p05=weighted_quantile(yplus, areas, 0.05),
+        p95=weighted_quantile(yplus, areas, 0.95),
+        faces=int(areas.size),
+        area_m2=float(areas.sum()),
+        band=tuple(band),
+    )

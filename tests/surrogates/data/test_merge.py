@@ -24,8 +24,10 @@ def parts(tmp_path_factory):
 
 def _fields(path):
     with load_dataset(path) as ds:
-        return {(round(float(s), 3), round(float(a), 3)): np.asarray(ds.velocity[i], np.float32)
-                for i, (s, a) in enumerate(zip(ds.speed, ds.angle))}
+        return {
+            (round(float(s), 3), round(float(a), 3)): np.asarray(ds.velocity[i], np.float32)
+            for i, (s, a) in enumerate(zip(ds.speed, ds.angle))
+        }
 
 
 def test_merge_keeps_every_condition_once_in_angle_speed_order(parts, tmp_path):
@@ -33,7 +35,7 @@ def test_merge_keeps_every_condition_once_in_angle_speed_order(parts, tmp_path):
     rep = merge_datasets([a, b], tmp_path / "m.h5")
     fa, fb, fm = _fields(a), _fields(b), _fields(tmp_path / "m.h5")
     assert set(fm) == set(fa) | set(fb)
-    assert rep.n_conditions == len(set(fa) | set(fb)) == 7   # (2, 30) is in both
+    assert rep.n_conditions == len(set(fa) | set(fb)) == 7  # (2, 30) is in both
     for k, v in fm.items():
         np.testing.assert_array_equal(v, fa.get(k, fb.get(k)))
     with load_dataset(tmp_path / "m.h5") as ds:
@@ -55,7 +57,9 @@ def test_merge_metadata_follows_the_kept_rows_and_drops_supplied_left_outs(parts
             sp, an = f["speed"][()], f["angle"][()]
             meta = json.loads(f.attrs["metadata"])
             meta["conditions"] = [{"speed": float(s), "angle": float(g), "tag": p.name} for s, g in zip(sp, an)]
-            meta["left_out"] = ["U=3 m/s, angle=0 deg: not solved yet"] if p == a else ["U=9 m/s, angle=0 deg: diverged"]
+            meta["left_out"] = (
+                ["U=3 m/s, angle=0 deg: not solved yet"] if p == a else ["U=9 m/s, angle=0 deg: diverged"]
+            )
             f.attrs["metadata"] = json.dumps(meta)
     merge_datasets([a, b], tmp_path / "m.h5")
     with load_dataset(tmp_path / "m.h5") as ds:
@@ -115,7 +119,9 @@ def test_merge_refuses_copies_of_one_condition_that_disagree_unless_told_to_keep
         f["velocity"][i] = f["velocity"][i] + 0.5
 
     other = _edit(b, tmp_path / "b2.h5", faster)
-    with pytest.raises(DatasetError, match=r"b2.h5: U=2 m/s, angle=30 deg differs from its copy in .*a.h5 by 0.50?\d* m/s \(25% of U\)"):
+    with pytest.raises(
+        DatasetError, match=r"b2.h5: U=2 m/s, angle=30 deg differs from its copy in .*a.h5 by 0.50?\d* m/s \(25% of U\)"
+    ):
         merge_datasets([a, other], tmp_path / "m.h5")
     assert not (tmp_path / "m.h5").exists()
     rep = merge_datasets([a, other], tmp_path / "m.h5", on_conflict="first")
@@ -130,11 +136,14 @@ def test_merge_refuses_files_of_another_case(parts, tmp_path):
             meta = json.loads(f.attrs["metadata"])
             meta["case"] = {"mesh": mesh, "residual": 1e-4}
             f.attrs["metadata"] = json.dumps(meta)
+
         return fn
 
     ca = _edit(a, tmp_path / "ca.h5", case("medium"))
     cb = _edit(b, tmp_path / "cb.h5", case("coarse"))
-    with pytest.raises(DatasetError, match=r"cb.h5: metadata.case differs from .*ca.h5 \(mesh: got 'coarse', expected 'medium'\)"):
+    with pytest.raises(
+        DatasetError, match=r"cb.h5: metadata.case differs from .*ca.h5 \(mesh: got 'coarse', expected 'medium'\)"
+    ):
         merge_datasets([ca, cb], tmp_path / "m.h5")
 
 
@@ -150,8 +159,12 @@ def test_merge_onto_a_full_disk_ends_in_one_line_without_a_crash(parts, tmp_path
         pytest.skip("cannot mount a tmpfs here (needs root): the full-disk path is covered by the simulated test")
     try:
         a, b = parts
-        r = subprocess.run([sys.executable, "-m", "surrogates.data", "merge", str(a), str(b), "--out", str(mnt / "m.h5")],
-                           capture_output=True, text=True, cwd=Path(__file__).resolve().parents[3])
+        r = subprocess.run(
+            [sys.executable, "-m", "surrogates.data", "merge", str(a), str(b), "--out", str(mnt / "m.h5")],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).resolve().parents[3],
+        )
         assert r.returncode == 2, (r.returncode, r.stderr)
         assert "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0
         assert "no space left on device" in r.stderr.lower()

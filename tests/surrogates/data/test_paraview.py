@@ -17,7 +17,7 @@ from surrogates.data.paraview import write_field_vti, write_paths_vtp  # noqa: E
 def test_field_vti_round_trip(small_dataset, tmp_path):
     ds = load_dataset(small_dataset)
     out = tmp_path / "c3.vti"
-    assert data_cli([ "vtk", str(small_dataset), "--index", "3", "--out", str(out)]) == 0
+    assert data_cli(["vtk", str(small_dataset), "--index", "3", "--out", str(out)]) == 0
     img = read_vti(out)
     R = ds.resolution
     assert img.GetDimensions() == (R + 1, R + 1, R + 1)

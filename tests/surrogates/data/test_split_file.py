@@ -33,13 +33,25 @@ def test_a_grown_dataset_keeps_the_old_labels(tmp_path):
     assert train.tolist() == [0, 2, 4] and val.tolist() == [1] and test.tolist() == [3, 5]
 
 
-@pytest.mark.parametrize("rec, match", [
-    ({"train": [[1, 0], [2, 0], [3, 0]], "test": [[1, 30], [2, 30]]}, r"1 of the dataset's conditions are in no split \(\(3, 30\)\)"),
-    ({"train": [[1, 0], [2, 0], [3, 0], [9, 0]], "test": [[1, 30], [2, 30], [3, 30]]}, r"lists 1 conditions the dataset lacks \(first: U=9 m/s"),
-    ({"train": [[1, 0], [2, 0], [3, 0], [1, 30]], "test": [[1, 30], [2, 30], [3, 30]]}, r"\(U=1 m/s, 30 deg\) listed under both train and test"),
-    ({"training": [[1, 0]]}, r"expected the keys \['train', 'val', 'test'\]"),
-    ({"train": [[1, 0, 5]]}, r"train: expected \[speed m/s, angle deg\] pairs"),
-])
+@pytest.mark.parametrize(
+    "rec, match",
+    [
+        (
+            {"train": [[1, 0], [2, 0], [3, 0]], "test": [[1, 30], [2, 30]]},
+            r"1 of the dataset's conditions are in no split \(\(3, 30\)\)",
+        ),
+        (
+            {"train": [[1, 0], [2, 0], [3, 0], [9, 0]], "test": [[1, 30], [2, 30], [3, 30]]},
+            r"lists 1 conditions the dataset lacks \(first: U=9 m/s",
+        ),
+        (
+            {"train": [[1, 0], [2, 0], [3, 0], [1, 30]], "test": [[1, 30], [2, 30], [3, 30]]},
+            r"\(U=1 m/s, 30 deg\) listed under both train and test",
+        ),
+        ({"training": [[1, 0]]}, r"expected the keys \['train', 'val', 'test'\]"),
+        ({"train": [[1, 0, 5]]}, r"train: expected \[speed m/s, angle deg\] pairs"),
+    ],
+)
 def test_a_split_file_that_does_not_cover_the_dataset_is_refused_by_name(tmp_path, rec, match):
     p = _write(tmp_path, rec)
     with pytest.raises(ValueError, match=match) as err:
@@ -52,9 +64,14 @@ def test_the_data_module_trains_on_the_recorded_split(small_dataset, tmp_path):
 
     with load_dataset(small_dataset) as ds:
         sp, an = ds.speed, ds.angle
-    rec = {"train": [[float(s), float(a)] for s, a in zip(sp[:8], an[:8])],
-           "val": [[float(sp[8]), float(an[8])]], "test": [[float(s), float(a)] for s, a in zip(sp[9:], an[9:])]}
-    dm = WakeDataModule(path=str(small_dataset), resolution=32, build_if_missing=False, split_file=str(_write(tmp_path, rec)))
+    rec = {
+        "train": [[float(s), float(a)] for s, a in zip(sp[:8], an[:8])],
+        "val": [[float(sp[8]), float(an[8])]],
+        "test": [[float(s), float(a)] for s, a in zip(sp[9:], an[9:])],
+    }
+    dm = WakeDataModule(
+        path=str(small_dataset), resolution=32, build_if_missing=False, split_file=str(_write(tmp_path, rec))
+    )
     got = dm.conditions_record()
     assert got["train"] == [[round(float(s), 4), round(float(a), 4)] for s, a in zip(sp[:8], an[:8])]
     assert len(got["val"]) == 1 and len(got["test"]) == 3

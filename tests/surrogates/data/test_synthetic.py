@@ -88,7 +88,10 @@ def test_weak_reynolds_dependence():
     assert 1e-4 < diff < 0.1
 
 
-@pytest.mark.parametrize("speed,angle,key", [(0.05, 0.0, "speed"), (6.0, 0.0, "speed"), (2.0, -5.0, "angle"), (2.0, 75.0, "angle"), (float("nan"), 0, "speed")])
+@pytest.mark.parametrize(
+    "speed,angle,key",
+    [(0.05, 0.0, "speed"), (6.0, 0.0, "speed"), (2.0, -5.0, "angle"), (2.0, 75.0, "angle"), (float("nan"), 0, "speed")],
+)
 def test_out_of_range_condition(speed, angle, key):
     with pytest.raises(ValueError, match=f"{key}: expected"):
         synthesize(speed, angle, 32)

@@ -6,8 +6,14 @@ from surrogates.data.wakeset import WakesetError, find_cases, import_wakeset
 
 R = 12
 EDGE = 2.0  # m per voxel; the export covers a 24 m cube
-DASH = "cellnumber,x-coordinate,y-coordinate,z-coordinate,velocity-magnitude,x-velocity,y-velocity,z-velocity,total-pressure,static-pressure"
-UNDER = "CellNumber, X_Coordinate, Y_Coordinate, Z_Coordinate, Velocity_Magnitude, X_Velocity, Y_Velocity, Z_Velocity, Total_Pressure, Static_Pressure"
+DASH = (
+    "cellnumber,x-coordinate,y-coordinate,z-coordinate,velocity-magnitude,"
+    "x-velocity,y-velocity,z-velocity,total-pressure,static-pressure"
+)
+UNDER = (
+    "CellNumber, X_Coordinate, Y_Coordinate, Z_Coordinate, Velocity_Magnitude, "
+    "X_Velocity, Y_Velocity, Z_Velocity, Total_Pressure, Static_Pressure"
+)
 
 
 def hull_hole(i, j, k):
@@ -67,7 +73,14 @@ def test_find_cases(wakeset_root):
 
 
 def test_import_maps_cells_and_marks_hull_solid(wakeset_root, tmp_path):
-    out = import_wakeset(wakeset_root, tmp_path / "ws.h5", resolution=R, domain_m=R * EDGE, origin_m=(-12.0, -12.0, -12.0), dtype="float32")
+    out = import_wakeset(
+        wakeset_root,
+        tmp_path / "ws.h5",
+        resolution=R,
+        domain_m=R * EDGE,
+        origin_m=(-12.0, -12.0, -12.0),
+        dtype="float32",
+    )
     ds = load_dataset(out)
     assert ds.source == "wakeset-csv" and ds.resolution == R
     assert ds.voxel_m == pytest.approx(EDGE)
@@ -97,7 +110,9 @@ def test_speed_scale(wakeset_root, tmp_path):
 def test_missing_column(tmp_path):
     root = tmp_path / "W"
     write_case(root / "Forward_0100_ms_Angle_00_CUBE_128.csv", 1.0, DASH, drop_col="velocity-magnitude")
-    with pytest.raises(WakesetError, match=r"Forward_0100_ms_Angle_00_CUBE_128\.csv: column 'velocity-magnitude' missing"):
+    with pytest.raises(
+        WakesetError, match=r"Forward_0100_ms_Angle_00_CUBE_128\.csv: column 'velocity-magnitude' missing"
+    ):
         import_wakeset(root, tmp_path / "x.h5", resolution=R)
     assert not (tmp_path / "x.h5").exists()
 
@@ -122,13 +137,20 @@ def _write_published_layout(path, ds, index, rng, drop_fraction=0.015):
     drop = rng.random(len(ii)) < drop_fraction
     keep &= ~(drop & far)
     xyz = np.asarray(ds.origin_m) + (np.stack([ii, jj, kk], 1) + 0.5) * ds.voxel_m
-    header = "    cellnumber,    x-coordinate,    y-coordinate,    z-coordinate,velocity-magnitude,      x-velocity,      y-velocity,      z-velocity,  total-pressure, static-pressure"
+    header = (
+        "    cellnumber,    x-coordinate,    y-coordinate,    "
+        "z-coordinate,velocity-magnitude,      x-velocity,      y-velocity,      "
+        "z-velocity,  total-pressure, static-pressure"
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as fh:
         fh.write(header + "\n")
         for n, (p, (a, b, c)) in enumerate(zip(xyz[keep], np.stack([ii, jj, kk], 1)[keep])):
             s = v[a, b, c]
-            fh.write(f"{n + 1:14d},{p[0]:16.9E},{p[1]:16.9E},{p[2]:16.9E},{s:16.9E},{s:16.9E},{0.0:16.9E},{0.0:16.9E},{101325.0:16.9E},{101000.0:16.9E}\n")
+            fh.write(
+                f"{n + 1:14d},{p[0]:16.9E},{p[1]:16.9E},{p[2]:16.9E},{s:16.9E},"
+                f"{s:16.9E},{0.0:16.9E},{0.0:16.9E},{101325.0:16.9E},{101000.0:16.9E}\n"
+            )
     return int((~keep).sum())
 
 
@@ -151,7 +173,9 @@ def test_round_trip_through_the_published_csv_layout(tmp_path):
     assert np.array_equal(ws.solid, ds.solid)  # hull exact; missing cells are gaps, not hull
     assert ws.goal_index == ds.goal_index  # the generator's goal rule
     assert np.allclose(ws.origin_m, ds.origin_m) and ws.voxel_m == pytest.approx(ds.voxel_m)
-    order = [int(np.flatnonzero(np.isclose(ds.speed, s) & np.isclose(ds.angle, a))[0]) for s, a in zip(ws.speed, ws.angle)]
+    order = [
+        int(np.flatnonzero(np.isclose(ds.speed, s) & np.isclose(ds.angle, a))[0]) for s, a in zip(ws.speed, ws.angle)
+    ]
     for w, i in enumerate(order):
         a, b = ws.velocity[w][~ds.solid], ds.velocity[i][~ds.solid].astype(np.float64)
         exact = np.isclose(a, b, rtol=1e-6, atol=1e-6)
@@ -195,9 +219,17 @@ def test_every_name_is_parsed_or_refused(tmp_path, capsys):
     assert "forward_0300_ms.csv" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("kw,match", [({"resolution": 0}, "--resolution"), ({"resolution": 100000}, "--resolution"),
-                                      ({"speed_scale": -0.01}, "--speed-scale"), ({"speed_scale": float("nan")}, "--speed-scale"),
-                                      ({"origin_m": (float("nan"), 0, 0)}, "--origin"), ({"domain_m": -5.0}, "--domain")])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        ({"resolution": 0}, "--resolution"),
+        ({"resolution": 100000}, "--resolution"),
+        ({"speed_scale": -0.01}, "--speed-scale"),
+        ({"speed_scale": float("nan")}, "--speed-scale"),
+        ({"origin_m": (float("nan"), 0, 0)}, "--origin"),
+        ({"domain_m": -5.0}, "--domain"),
+    ],
+)
 def test_bad_import_options_are_named(wakeset_root, tmp_path, kw, match):
     with pytest.raises(WakesetError, match=match):
         import_wakeset(wakeset_root, tmp_path / "x.h5", **kw)
@@ -207,6 +239,18 @@ def test_bad_import_options_are_named(wakeset_root, tmp_path, kw, match):
 def test_a_negative_origin_is_a_value_on_the_command_line(wakeset_root, tmp_path):
     from surrogates.data.__main__ import main
 
-    rc = main(["import-wakeset", str(wakeset_root), "--out", str(tmp_path / "ws.h5"), "--resolution", str(R),
-               "--domain", "24", "--origin", "-12,-12,-12"])
+    rc = main(
+        [
+            "import-wakeset",
+            str(wakeset_root),
+            "--out",
+            str(tmp_path / "ws.h5"),
+            "--resolution",
+            str(R),
+            "--domain",
+            "24",
+            "--origin",
+            "-12,-12,-12",
+        ]
+    )
     assert rc == 0 and load_dataset(tmp_path / "ws.h5").origin_m == (-12.0, -12.0, -12.0)

@@ -1,92 +1,21 @@
-"""The OpenFOAM RANS pipeline: hull surface, case writer, reader, sampler, conditions and resume.
+"""The OpenFOAM RANS pipeline: reader, sampler, conditions, solver tables and resume (the case
+writer: test_case.py).
 
 Everything here but the last test runs without OpenFOAM (fixtures written by OpenFOAM itself are
 in tests/fixtures/openfoam_cube); the last runs the real solver and is marked slow."""
 
 import json
-import re
 import shutil
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from surrogates.data.geometry import Grid, HullGeometry
-from surrogates.data.rans import build, case, conditions, hull_stl, meshing, sampling, solver
+from surrogates.data.geometry import Grid
+from surrogates.data.rans import build, case, conditions, meshing, sampling, solver
 from surrogates.data.rans.dataset import write_rans_dataset
 
 FIXTURE = Path(__file__).resolve().parents[3] / "fixtures" / "openfoam_cube"
-
-
-def test_hull_surface_is_closed_outward_and_holds_the_hull_volume():
-    hull = HullGeometry()
-    tri = hull_stl.hull_triangles(hull)
-    edges = Counter()
-    for t in np.round(tri, 9):
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            edges[tuple(sorted((tuple(t[a]), tuple(t[b]))))] += 1
-    assert set(edges.values()) == {2}  # every edge shared by exactly two triangles: closed
-    vol = hull_stl.enclosed_volume(tri)
-    assert vol > 0  # outward normals
-    assert vol == pytest.approx(hull_stl.hull_volume(hull), rel=3e-3)
-    lo, hi = tri.reshape(-1, 3).min(0), tri.reshape(-1, 3).max(0)
-    np.testing.assert_allclose(lo, [hull.bow_x, -hull.beam / 2, -hull.depth / 2], atol=2e-3)
-    np.testing.assert_allclose(hi, [hull.stern_x, hull.beam / 2, hull.depth / 2], atol=2e-3)
-
-
-def test_stl_round_trips_as_text(tmp_path):
-    tri = hull_stl.hull_triangles(stations=8, around=8)
-    text = hull_stl.write_stl(tmp_path / "hull.stl", tri).read_text()
-    assert text.startswith("solid hull") and text.rstrip().endswith("endsolid hull")
-    assert text.count("facet normal") == len(tri)
-
-
-@pytest.mark.parametrize("angle", [0.0, 30.0, 50.0])
-def test_case_writer_fills_every_placeholder_and_points_the_inflow(tmp_path, angle):
-    settings = case.CaseSettings(mesh="medium")
-    mesh = case.write_mesh_case(tmp_path / "mesh", angle, settings)
-    (mesh / "constant" / "polyMesh").mkdir()
-    flow = case.write_flow_case(tmp_path / "flow", mesh, 2.5, angle, settings)
-    for f in list(flow.rglob("*")) + list(mesh.rglob("*")):
-        if f.is_file() and f.suffix != ".stl":
-            assert "@@" not in f.read_text(), f
-    d = case.inflow_direction(angle)
-    u_text = (flow / "0" / "U").read_text()
-    assert f"uniform ({d[0] * 2.5:.6g} {d[1] * 2.5:.6g} 0)" in u_text
-    ctrl = (flow / "system" / "controlDict").read_text()
-    drag, lift = (np.array(re.search(rf"^\s*{k}\s+\(([^)]*)\)", ctrl, re.M).group(1).split(), float)
-                  for k in ("dragDir", "liftDir"))
-    assert abs(drag @ lift) < 1e-6  # forceCoeffs would otherwise orthogonalise dragDir silently
-    np.testing.assert_allclose(drag, d, atol=1e-6)
-    snappy = (mesh / "system" / "snappyHexMeshDict").read_text()
-    assert "mode distance" in snappy and "addLayers       true" in snappy
-    assert "nSurfaceLayers 6" in snappy and "firstLayerThickness 0.006" in snappy  # the 0.5-1 m/s band
-    assert (mesh / "constant" / "triSurface" / "hullEnds.stl").exists()
-    block = (mesh / "system" / "blockMeshDict").read_text()
-    assert "(-77.5 -77.5 -77.5)" in block and "(32 32 32)" in block
-    values = case.mesh_values(angle, case.MESHES["medium"])
-    end = np.array([float(v) for v in values["WAKE_END"].split()])
-    assert np.isclose(np.abs(end).max(), 77.5)  # the near-wake cylinder reaches the exit face
-
-
-def test_template_without_a_value_names_the_file_and_key():
-    with pytest.raises(KeyError, match="system/x: no value for SPEED"):
-        case.render("magUInf @@SPEED@@;", {}, "system/x")
-
-
-@pytest.mark.parametrize("kw,match", [({"mesh": "huge"}, "--mesh"), ({"residual": 0}, "--residual"),
-                                      ({"max_iterations": 2.5}, "--max-iterations"), ({"procs": 0}, "--procs")])
-def test_case_settings_refuse_bad_values(kw, match):
-    with pytest.raises(ValueError, match=match):
-        case.CaseSettings(**kw)
-
-
-def test_freestream_turbulence_is_one_percent_and_viscosity_ratio_100():
-    fs = case.freestream(2.0)
-    assert fs["k"] == pytest.approx(1.5 * (0.02) ** 2)
-    assert fs["nut"] / case.NU_WATER == pytest.approx(100.0)
-    assert fs["k"] / fs["omega"] == pytest.approx(fs["nut"])
 
 
 def test_reader_reads_openfoam_binary_fields():
@@ -96,7 +25,9 @@ def test_reader_reads_openfoam_binary_fields():
     a = np.array([1.0, 0.2, -0.1])
     b = np.array([[0.1, 0.02, 0.0], [0.0, -0.05, 0.03], [0.01, 0.0, 0.2]])
     np.testing.assert_allclose(cells.velocity, a + cells.centres @ b, atol=1e-10)
-    assert {tuple(c) for c in cells.centres} == {(x + 0.5, y + 0.5, z + 0.25) for x in range(3) for y in range(2) for z in (0, 0.5)}
+    assert {tuple(c) for c in cells.centres} == {
+        (x + 0.5, y + 0.5, z + 0.25) for x in range(3) for y in range(2) for z in (0, 0.5)
+    }
     # zeroGradient walls bias the boundary cells' gradient; its x-row is still dU/dx of the field
     np.testing.assert_allclose(cells.gradient[:, 0, 0].mean(), 0.1, rtol=0.35)
 
@@ -143,8 +74,9 @@ def test_sampler_reproduces_a_linear_field_exactly(n, R):
 def test_sampler_averages_small_cells_by_volume_and_fills_cell_free_water():
     R = 64
     grid = Grid(R)
-    cells = _lattice(128, lambda c: (np.tile([1.0, 0.0, 0.0], (len(c), 1)) * (1 + (c[:, :1] > 0)),
-                                     np.zeros((len(c), 3, 3))))
+    cells = _lattice(
+        128, lambda c: (np.tile([1.0, 0.0, 0.0], (len(c), 1)) * (1 + (c[:, :1] > 0)), np.zeros((len(c), 3, 3)))
+    )
     keep = np.ones(len(cells.volumes), bool)
     hole = np.flatnonzero(_voxel_of(cells.centres, grid) == _flat(grid, (40, 32, 32)))
     keep[hole] = False  # a water voxel no cell reaches: its neighbours' mean
@@ -204,8 +136,24 @@ def test_missing_solver_is_one_line(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("PATH", str(tmp_path))
     with pytest.raises(solver.OpenFOAMError, match="OpenFOAM not found.*make openfoam"):
         solver.require_openfoam()
-    assert main(["rans", "--speeds", "2", "--angles", "0", "--cases", str(tmp_path / "c"), "--out", str(tmp_path / "x.h5"),
-                 "--propeller", "none"]) == 2
+    assert (
+        main(
+            [
+                "rans",
+                "--speeds",
+                "2",
+                "--angles",
+                "0",
+                "--cases",
+                str(tmp_path / "c"),
+                "--out",
+                str(tmp_path / "x.h5"),
+                "--propeller",
+                "none",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "OpenFOAM not found" in err[0]
     assert not (tmp_path / "x.h5").exists()
@@ -214,9 +162,12 @@ def test_missing_solver_is_one_line(monkeypatch, tmp_path, capsys):
 def test_solver_tables_are_read_by_column_name(tmp_path):
     info = tmp_path / "postProcessing" / "solverInfo" / "0"
     info.mkdir(parents=True)
-    cols = "Time U_solver Ux_initial Ux_final Ux_iters Uy_initial Uy_final Uy_iters Uz_initial Uz_final Uz_iters U_converged " \
-           "p_solver p_initial p_final p_iters p_converged k_solver k_initial k_final k_iters k_converged " \
-           "omega_solver omega_initial omega_final omega_iters omega_converged"
+    cols = (
+        "Time U_solver Ux_initial Ux_final Ux_iters Uy_initial Uy_final Uy_iters "
+        "Uz_initial Uz_final Uz_iters U_converged "
+        "p_solver p_initial p_final p_iters p_converged k_solver k_initial k_final k_iters k_converged "
+        "omega_solver omega_initial omega_final omega_iters omega_converged"
+    )
     row = "120 s 5e-5 1e-6 3 9e-5 1e-6 3 2e-4 1e-6 3 false G 1e-6 1e-8 2 true s 2e-5 1e-7 2 true s 1e-6 1e-8 2 true"
     (info / "solverInfo.dat").write_text(f"# Solver information\n# {cols}\n{row}\n")
     fc = tmp_path / "postProcessing" / "forceCoeffs" / "0"
@@ -228,8 +179,9 @@ def test_solver_tables_are_read_by_column_name(tmp_path):
     assert rep.cd == pytest.approx(0.17)
 
 
-needs_openfoam = pytest.mark.skipif(shutil.which("simpleFoam") is None,
-                                    reason="OpenFOAM is not installed (make openfoam installs it)")
+needs_openfoam = pytest.mark.skipif(
+    shutil.which("simpleFoam") is None, reason="OpenFOAM is not installed (make openfoam installs it)"
+)
 
 
 @pytest.mark.slow
@@ -240,15 +192,21 @@ def test_real_case_meshes_solves_flags_and_resumes(tmp_path):
     propelled case has its own test below)."""
     settings = case.CaseSettings(mesh="coarse", layers=False)
     cases = tmp_path / "cases"
-    provs = build.run_conditions(cases, [(2.0, 10.0)], settings, workers=1, progress=False, resolutions=(32, 64)).records
+    provs = build.run_conditions(
+        cases, [(2.0, 10.0)], settings, workers=1, progress=False, resolutions=(32, 64)
+    ).records
     p = provs[(2.0, 10.0)]
     assert p["converged"], p
     assert p["cells"] > 20000 and p["iterations"] < 1000
     assert 0.1 < p["cd"] < 1.0  # along the inflow: 0.17 at 0 deg and 0.87 at 30 deg on the medium mesh
-    again = build.run_conditions(cases, [(2.0, 10.0)], settings, workers=1, progress=False, resolutions=(32, 64)).records
+    again = build.run_conditions(
+        cases, [(2.0, 10.0)], settings, workers=1, progress=False, resolutions=(32, 64)
+    ).records
     assert again[(2.0, 10.0)] == p  # resumed: not solved again
     capped = case.CaseSettings(mesh="coarse", max_iterations=15, layers=False)
-    bad = build.run_conditions(cases, [(3.0, 10.0)], capped, workers=1, progress=False, resolutions=(32, 64)).records[(3.0, 10.0)]
+    bad = build.run_conditions(cases, [(3.0, 10.0)], capped, workers=1, progress=False, resolutions=(32, 64)).records[
+        (3.0, 10.0)
+    ]
     assert not bad["converged"] and "not converged in 15 iterations" in bad["failure"]
     # another iteration cap is another case: no restart from the 2 m/s solution of the default cap
     assert bad["restart_from_speed"] is None
@@ -309,10 +267,33 @@ def test_real_build_stopped_by_sigterm_leaves_no_solver_and_resumes(tmp_path):
     import time
 
     repo = Path(__file__).resolve().parents[4]
-    cmd = [sys.executable, "-m", "surrogates.data", "rans", "--speeds", "2", "--angles", "0", "--mesh", "coarse",
-           "--resolution", "32", "--sample", "32", "--cases", str(tmp_path / "cases"), "--out", str(tmp_path / "r.h5"),
-           "--workers", "1", "--propeller", "none"]
-    proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "surrogates.data",
+        "rans",
+        "--speeds",
+        "2",
+        "--angles",
+        "0",
+        "--mesh",
+        "coarse",
+        "--resolution",
+        "32",
+        "--sample",
+        "32",
+        "--cases",
+        str(tmp_path / "cases"),
+        "--out",
+        str(tmp_path / "r.h5"),
+        "--workers",
+        "1",
+        "--propeller",
+        "none",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     info = tmp_path / "cases" / "coarse" / "U2.000_A0.000" / "postProcessing" / "solverInfo" / "0" / "solverInfo.dat"
     t0 = time.monotonic()
     while not (info.exists() and len(info.read_text().splitlines()) > 6):
@@ -321,7 +302,9 @@ def test_real_build_stopped_by_sigterm_leaves_no_solver_and_resumes(tmp_path):
 
     def solvers():
         out = subprocess.run(["pgrep", "-x", "simpleFoam"], capture_output=True, text=True).stdout.split()
-        return [int(p) for p in out if Path(f"/proc/{p}/cwd").exists() and str(tmp_path) in os.readlink(f"/proc/{p}/cwd")]
+        return [
+            int(p) for p in out if Path(f"/proc/{p}/cwd").exists() and str(tmp_path) in os.readlink(f"/proc/{p}/cwd")
+        ]
 
     assert solvers()
     os.kill(proc.pid, signal.SIGTERM)

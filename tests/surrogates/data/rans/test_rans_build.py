@@ -41,7 +41,10 @@ def test_a_case_solved_with_other_settings_is_solved_again_naming_the_field(tmp_
     assert json.loads((tmp_path / ROOT / "U3.000_A0.000" / "provenance.json").read_text())["iterations"] == 1
     code, out, err = _main(_cli(tmp_path), capsys)
     assert code == 0, err
-    assert "U=3 m/s, angle=0 deg: solved with other settings (residual_target: got 0.5, expected 0.0001); solved again" in out
+    assert (
+        "U=3 m/s, angle=0 deg: solved with other settings (residual_target: got 0.5, expected 0.0001); solved again"
+        in out
+    )
     assert foam.runs().count("U3.000_A0.000") == 2
     assert json.loads((tmp_path / ROOT / "U3.000_A0.000" / "provenance.json").read_text())["iterations"] > 1
 
@@ -108,15 +111,20 @@ def test_a_solver_returning_another_speed_is_a_failure_of_the_case(tmp_path, foa
     assert not rec["converged"] and "far field is 0.500 U" in rec["failure"]
 
 
-@pytest.mark.parametrize("content,match", [
-    ("[]", "holds list; expected a JSON object"),
-    ("null", "holds NoneType; expected a JSON object"),
-    ('{"angle": 0, "converged": true, "identity": {}}', "field 'speed' missing"),
-    ('{"speed": 2, "angle": 0, "converged": "no", "identity": {}}', "field 'converged' is 'no'; expected bool"),
-    ('{"speed": 2, "ang', "not valid JSON"),
-])
+@pytest.mark.parametrize(
+    "content,match",
+    [
+        ("[]", "holds list; expected a JSON object"),
+        ("null", "holds NoneType; expected a JSON object"),
+        ('{"angle": 0, "converged": true, "identity": {}}', "field 'speed' missing"),
+        ('{"speed": 2, "angle": 0, "converged": "no", "identity": {}}', "field 'converged' is 'no'; expected bool"),
+        ('{"speed": 2, "ang', "not valid JSON"),
+    ],
+)
 @pytest.mark.slow  # builds in spawned workers, 6-11 s each: the fast suite stays under 5 min
-def test_a_corrupt_record_is_named_left_out_by_collect_and_solved_again_by_a_build(tmp_path, foam, capsys, content, match):
+def test_a_corrupt_record_is_named_left_out_by_collect_and_solved_again_by_a_build(
+    tmp_path, foam, capsys, content, match
+):
     assert _main(_cli(tmp_path), capsys)[0] == 0
     f = tmp_path / ROOT / "U2.000_A0.000" / "provenance.json"
     f.write_text(content)
@@ -161,19 +169,22 @@ def test_conditions_closer_than_the_folder_precision_are_refused_and_minus_zero_
     assert conditions.plan_conditions("2", "-10:10:10") == [(2.0, -10.0), (2.0, 0.0), (2.0, 10.0)]
 
 
-@pytest.mark.parametrize("extra,match", [
-    (["--sample", "100", "--resolution", "100"], "--sample 100: expected resolutions from 8, 16, 32, 64, 128, 256"),
-    (["--sample", "abc"], "--sample: expected comma-separated whole numbers"),
-    (["--timeout", "0"], "--timeout: expected seconds >= 1"),
-    (["--timeout", "nan"], "--timeout: expected seconds >= 1"),
-    (["--speeds", "0.1:1e9:0.1"], "--speeds: '0.1:1e9:0.1' has 1e+10 values; expected at most 100000"),
-])
+@pytest.mark.parametrize(
+    "extra,match",
+    [
+        (["--sample", "100", "--resolution", "100"], "--sample 100: expected resolutions from 8, 16, 32, 64, 128, 256"),
+        (["--sample", "abc"], "--sample: expected comma-separated whole numbers"),
+        (["--timeout", "0"], "--timeout: expected seconds >= 1"),
+        (["--timeout", "nan"], "--timeout: expected seconds >= 1"),
+        (["--speeds", "0.1:1e9:0.1"], "--speeds: '0.1:1e9:0.1' has 1e+10 values; expected at most 100000"),
+    ],
+)
 def test_bad_options_are_refused_before_any_solve(tmp_path, foam, capsys, extra, match):
     args = _cli(tmp_path)
     for i in range(0, len(extra), 2):
         k = args.index(extra[i]) if extra[i] in args else None
         if k is None:
-            args += extra[i:i + 2]
+            args += extra[i : i + 2]
         else:
             args[k + 1] = extra[i + 1]
     code, out, err = _main(args, capsys)
@@ -216,7 +227,9 @@ def test_a_shard_writes_no_file_until_every_condition_is_done(tmp_path, foam, ca
     assert code == 0 and "4 of 4 conditions" in out and (tmp_path / "r.h5").exists()
 
 
-def test_a_solver_killed_from_outside_stops_the_build_in_one_line_recording_nothing(tmp_path, foam, capsys, monkeypatch):
+def test_a_solver_killed_from_outside_stops_the_build_in_one_line_recording_nothing(
+    tmp_path, foam, capsys, monkeypatch
+):
     monkeypatch.setenv("FAKE_FOAM_FAIL", "simpleFoam:KILL")
     code, out, err = _main(_cli(tmp_path), capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1
@@ -265,14 +278,22 @@ def test_the_dataset_writer_turns_a_full_disk_at_close_into_one_line(tmp_path, m
     def close(self):
         calls["n"] += 1
         if calls["n"] == 1:
-            raise RuntimeError("Can't close dataset (file write failed: time = now, filename = 'x', "
-                               "errno = 28, error message = 'No space left on device')")
+            raise RuntimeError(
+                "Can't close dataset (file write failed: time = now, filename = 'x', "
+                "errno = 28, error message = 'No space left on device')"
+            )
         return real_close(self)
 
     monkeypatch.setattr(h5py.File, "close", close)
     R = 8
-    header = ds_mod.DatasetHeader(resolution=R, solid=np.zeros((R,) * 3, bool), goal_index=(1, 1, 1),
-                                  domain_m=(8.0,) * 3, origin_m=(0.0,) * 3, source="test")
+    header = ds_mod.DatasetHeader(
+        resolution=R,
+        solid=np.zeros((R,) * 3, bool),
+        goal_index=(1, 1, 1),
+        domain_m=(8.0,) * 3,
+        origin_m=(0.0,) * 3,
+        source="test",
+    )
     with pytest.raises(OSError) as exc:
         ds_mod.write_dataset(tmp_path / "x.h5", header, [(0, 1.0, 0.0, np.ones((R,) * 3))], 1)
     assert exc.value.errno == errno.ENOSPC and "no space left on device while writing" in str(exc.value)
@@ -283,7 +304,13 @@ def test_negative_magnitudes_are_refused_where_a_dataset_is_written(tmp_path):
     from surrogates.data import dataset as ds_mod
 
     R = 8
-    header = ds_mod.DatasetHeader(resolution=R, solid=np.zeros((R,) * 3, bool), goal_index=(1, 1, 1),
-                                  domain_m=(8.0,) * 3, origin_m=(0.0,) * 3, source="test")
+    header = ds_mod.DatasetHeader(
+        resolution=R,
+        solid=np.zeros((R,) * 3, bool),
+        goal_index=(1, 1, 1),
+        domain_m=(8.0,) * 3,
+        origin_m=(0.0,) * 3,
+        source="test",
+    )
     with pytest.raises(ValueError, match=r"velocity\[0\].*magnitudes >= 0 m/s.*min -1"):
         ds_mod.write_dataset(tmp_path / "x.h5", header, [(0, 1.0, 0.0, -np.ones((R,) * 3))], 1)

@@ -16,8 +16,9 @@ from surrogates.data.rans.dataset import write_rans_dataset
 SOLVER = "OpenFOAM v1912-patch1 simpleFoam kOmegaSST"
 
 
-def _fake_done(root: Path, speed: float, angle: float, R: int, converged=True, failure=None,
-               settings=case.CaseSettings()):
+def _fake_done(
+    root: Path, speed: float, angle: float, R: int, converged=True, failure=None, settings=case.CaseSettings()
+):
     c = root / conditions.condition_name(speed, angle)
     c.mkdir(parents=True)
     grid = Grid(R)
@@ -25,10 +26,19 @@ def _fake_done(root: Path, speed: float, angle: float, R: int, converged=True, f
     v = np.where(solid, 0.0, speed * (1 + 0.01 * np.sin(grid.points()[..., 0] / 10))).astype(np.float32)
     if converged:
         np.savez_compressed(c / "voxels.npz", **{f"speed_{R}": v, f"vector_{R}": np.stack([v, 0 * v, 0 * v])})
-    prov = {"speed": speed, "angle": angle, "converged": converged, "cells": 10, "iterations": 100,
-            "residuals": {"U": 9e-5, "p": 1e-6, "k": 2e-5, "omega": 1e-6},
-            "solver": SOLVER, "wall_s": 1.0, "filled_voxels": {str(R): 0}, "finished": True,
-            "identity": records.case_identity(settings, SOLVER, speed=speed)}
+    prov = {
+        "speed": speed,
+        "angle": angle,
+        "converged": converged,
+        "cells": 10,
+        "iterations": 100,
+        "residuals": {"U": 9e-5, "p": 1e-6, "k": 2e-5, "omega": 1e-6},
+        "solver": SOLVER,
+        "wall_s": 1.0,
+        "filled_voxels": {str(R): 0},
+        "finished": True,
+        "identity": records.case_identity(settings, SOLVER, speed=speed),
+    }
     if failure:
         prov["failure"] = failure
     (c / "provenance.json").write_text(json.dumps(prov))
@@ -81,8 +91,12 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     root = tmp_path / "cases" / settings.mesh
     for s in (1.0, 2.0):
         _fake_done(root, s, 0.0, 32)
-    path, _ = write_rans_dataset(tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False)
-    text = data_card(path, "python -m surrogates.data rans ...", {"train": [(1.0, 0.0)], "val": [], "test": [(2.0, 0.0)]})
+    path, _ = write_rans_dataset(
+        tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False
+    )
+    text = data_card(
+        path, "python -m surrogates.data rans ...", {"train": [(1.0, 0.0)], "val": [], "test": [(2.0, 0.0)]}
+    )
     assert "openfoam-v1912-simpleFoam-kOmegaSST" in text and "2 conditions" in text
     assert "100-100 iterations" in text and "test (1): (2, 0)" in text
 
@@ -96,11 +110,50 @@ def test_collect_writes_what_is_solved_and_solves_nothing(tmp_path, monkeypatch,
     _fake_done(root, 1.0, 0.0, 32)
     _fake_done(root, 2.0, 0.0, 32)
     out = tmp_path / "part.h5"
-    args = ["rans", "--speeds", "1,2,3", "--angles", "0", "--cases", str(tmp_path / "cases"), "--resolution", "32", "--sample", "32", "--out", str(out), "--no-vectors", "--propeller", "none"]
+    args = [
+        "rans",
+        "--speeds",
+        "1,2,3",
+        "--angles",
+        "0",
+        "--cases",
+        str(tmp_path / "cases"),
+        "--resolution",
+        "32",
+        "--sample",
+        "32",
+        "--out",
+        str(out),
+        "--no-vectors",
+        "--propeller",
+        "none",
+    ]
     assert main(args + ["--collect"]) == 0
     assert "2 of 3 conditions, 1 left out" in capsys.readouterr().out
     with load_dataset(out) as ds:
         assert sorted(ds.speed.tolist()) == [1.0, 2.0]
         assert ds.metadata["left_out"] == ["U=3 m/s, angle=0 deg: not solved yet"]
-    assert main(["rans", "--speeds", "1", "--angles", "0", "--cases", str(tmp_path / "none"), "--resolution", "32", "--sample", "32", "--out", str(out), "--collect", "--propeller", "none"]) == 2
+    assert (
+        main(
+            [
+                "rans",
+                "--speeds",
+                "1",
+                "--angles",
+                "0",
+                "--cases",
+                str(tmp_path / "none"),
+                "--resolution",
+                "32",
+                "--sample",
+                "32",
+                "--out",
+                str(out),
+                "--collect",
+                "--propeller",
+                "none",
+            ]
+        )
+        == 2
+    )
     assert "no medium case folders to collect" in capsys.readouterr().err

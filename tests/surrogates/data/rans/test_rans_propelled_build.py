@@ -55,17 +55,25 @@ def test_a_build_in_parts_skips_what_earlier_parts_hold_and_refuses_another_case
     import shutil
 
     shutil.rmtree(tmp_path / "cases")
-    code, out, err = _main(_cli(tmp_path, "--skip-done", str(tmp_path / "part1.h5"), speeds="2,3", out="part2.h5"), capsys)
+    code, out, err = _main(
+        _cli(tmp_path, "--skip-done", str(tmp_path / "part1.h5"), speeds="2,3", out="part2.h5"), capsys
+    )
     assert code == 0, err
     assert "--skip-done: 1 conditions already built; 1 to go" in out and "1 of 1 conditions" in out
     assert sorted(foam.runs()) == ["U2.000_A0.000", "U3.000_A0.000"]  # U2 solved once, by part 1
-    code, out, err = _main(["merge", str(tmp_path / "part1.h5"), str(tmp_path / "part2.h5"), "--out", str(tmp_path / "all.h5")], capsys)
+    code, out, err = _main(
+        ["merge", str(tmp_path / "part1.h5"), str(tmp_path / "part2.h5"), "--out", str(tmp_path / "all.h5")], capsys
+    )
     assert code == 0, err
-    code, out, err = _main(_cli(tmp_path, "--skip-done", str(tmp_path / "all.h5"), speeds="2,3", out="part3.h5"), capsys)
+    code, out, err = _main(
+        _cli(tmp_path, "--skip-done", str(tmp_path / "all.h5"), speeds="2,3", out="part3.h5"), capsys
+    )
     assert code == 0 and "nothing to build" in out and not (tmp_path / "part3.h5").exists()
     # a part of another case (here: other residual target) is refused, naming the field
-    code, out, err = _main(_cli(tmp_path, "--skip-done", str(tmp_path / "all.h5"), "--residual", "1e-3", speeds="2,3",
-                                out="part4.h5"), capsys)
+    code, out, err = _main(
+        _cli(tmp_path, "--skip-done", str(tmp_path / "all.h5"), "--residual", "1e-3", speeds="2,3", out="part4.h5"),
+        capsys,
+    )
     assert code != 0 and "metadata.case differs" in err and "residual" in err
 
 
@@ -73,15 +81,15 @@ def test_a_solution_of_another_thrust_is_a_restart_but_not_of_another_disk():
     from dataclasses import asdict, replace
 
     from surrogates.data.rans.records import mismatch
-    from surrogates.data.rans.solve import _restart_key
+    from surrogates.data.rans.restart import restart_key
 
     ident = {"mesh": "medium", "propeller": asdict(PROP)}
     other_thrust = {"mesh": "medium", "propeller": asdict(replace(PROP, thrust_c2=PROP.thrust_c2 * 1.2, thrust_c1=0.0))}
     other_gap = {"mesh": "medium", "propeller": asdict(replace(PROP, gap_m=1.5))}
     assert mismatch(other_thrust, ident) is not None  # another case...
-    assert mismatch(_restart_key(other_thrust), _restart_key(ident)) is None  # ...but a start field for it
-    assert "gap_m" in mismatch(_restart_key(other_gap), _restart_key(ident))
-    assert _restart_key({"mesh": "medium", "propeller": None}) == {"mesh": "medium", "propeller": None}
+    assert mismatch(restart_key(other_thrust), restart_key(ident)) is None  # ...but a start field for it
+    assert "gap_m" in mismatch(restart_key(other_gap), restart_key(ident))
+    assert restart_key({"mesh": "medium", "propeller": None}) == {"mesh": "medium", "propeller": None}
 
 
 def test_the_disk_region_holds_a_cell_centre_on_a_coarser_background():

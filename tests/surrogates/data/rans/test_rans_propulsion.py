@@ -14,7 +14,9 @@ def _ring(n=40, seed=0):
     rng = np.random.default_rng(seed)
     g = np.arange(-0.7, 0.7, 0.05)
     x = np.arange(10.9, 13.3, 0.05)  # the disk 0.6 m (the tests) to 2.0 m (the default) behind the transom
-    c = np.stack(np.meshgrid(x, g, g, indexing="ij"), -1).reshape(-1, 3) + rng.normal(0, 0.003, (len(x) * len(g) ** 2, 3))
+    c = np.stack(np.meshgrid(x, g, g, indexing="ij"), -1).reshape(-1, 3) + rng.normal(
+        0, 0.003, (len(x) * len(g) ** 2, 3)
+    )
     return c, np.full(len(c), 0.05**3) * rng.uniform(0.9, 1.1, len(c))
 
 
@@ -73,16 +75,20 @@ def test_the_calibrated_propeller_is_refused_clearly_when_missing_or_broken(tmp_
 def _coefficients(tmp_path, cd_values, residual=5e-4):
     info = tmp_path / "postProcessing" / "solverInfo" / "0"
     info.mkdir(parents=True)
-    rows = "\n".join(f"{i + 1} s {residual} 0 1 {residual} 0 1 {residual} 0 1 false G 1e-6 0 1 true s 1e-6 0 1 true "
-                     f"s 1e-6 0 1 true" for i in range(len(cd_values)))
+    rows = "\n".join(
+        f"{i + 1} s {residual} 0 1 {residual} 0 1 {residual} 0 1 false G 1e-6 0 1 true s 1e-6 0 1 true s 1e-6 0 1 true"
+        for i in range(len(cd_values))
+    )
     (info / "solverInfo.dat").write_text(
         "# Time U_solver Ux_initial Ux_final Ux_iters Uy_initial Uy_final Uy_iters Uz_initial Uz_final Uz_iters "
         "U_converged p_solver p_initial p_final p_iters p_converged k_solver k_initial k_final k_iters k_converged "
-        "omega_solver omega_initial omega_final omega_iters omega_converged\n" + rows + "\n")
+        "omega_solver omega_initial omega_final omega_iters omega_converged\n" + rows + "\n"
+    )
     fc = tmp_path / "postProcessing" / "forceCoeffs" / "0"
     fc.mkdir(parents=True)
-    (fc / "coefficient.dat").write_text("# Time Cm Cd Cl Cl(f) Cl(r)\n" + "\n".join(
-        f"{i + 1} 0 {cd} 0 0 0" for i, cd in enumerate(cd_values)) + "\n")
+    (fc / "coefficient.dat").write_text(
+        "# Time Cm Cd Cl Cl(f) Cl(r)\n" + "\n".join(f"{i + 1} 0 {cd} 0 0 0" for i, cd in enumerate(cd_values)) + "\n"
+    )
 
 
 def test_a_propelled_solve_converges_on_its_forces_when_the_residuals_plateau(tmp_path):
@@ -134,7 +140,10 @@ def test_the_source_names_the_disk_its_swirl_and_the_layers():
     assert source_tag("v1912-patch1") == "openfoam-v1912-simpleFoam-kOmegaSST"
     prop = propulsion.Propeller(thrust_c2=1.0)
     assert source_tag("v1912", prop, True) == "openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers"
-    assert source_tag("v1912", propulsion.Propeller(thrust_c2=1.0, swirl=False), False) == "openfoam-v1912-simpleFoam-kOmegaSST-disk"
+    assert (
+        source_tag("v1912", propulsion.Propeller(thrust_c2=1.0, swirl=False), False)
+        == "openfoam-v1912-simpleFoam-kOmegaSST-disk"
+    )
 
 
 def test_the_thrust_curve_is_fitted_in_the_relative_error():

@@ -37,8 +37,9 @@ def test_locks_are_exclusive_and_a_dead_owners_lock_is_taken_over(tmp_path):
 def _spawn_build(tmp_path, *extra, speeds="2,3", out="r.h5", sleep="0.05"):
     env = dict(os.environ, FAKE_FOAM_SLEEP=sleep, PYTHONPATH=str(REPO))
     cmd = [sys.executable, "-m", "surrogates.data", *_cli(tmp_path, *extra, speeds=speeds, out=out)]
-    return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    return subprocess.Popen(
+        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
 
 
 def _wait_for_solver(foam, timeout=60):

@@ -37,7 +37,9 @@ def test_records_keep_the_paths_the_scores_came_from(oracle_records, small_datas
     assert len(paths) == cfd.n_starts == 6
     for p, s, e in zip(paths, cfd.starts, cfd.energy_j):
         assert p[0].tolist() == s.tolist() and p[-1].tolist() == list(ds.goal_index)
-        assert planning.path_metrics(p, ds.velocity[5], ds.solid, ds.voxel_m, float(ds.speed[5])).energy_j == pytest.approx(e, rel=1e-12)
+        assert planning.path_metrics(
+            p, ds.velocity[5], ds.solid, ds.voxel_m, float(ds.speed[5])
+        ).energy_j == pytest.approx(e, rel=1e-12)
     # the oracle that plans on the truth took the same paths as cfd
     oracle = next(r for r in records if r.planner == "oracle_truth" and r.index == 5)
     assert all(np.array_equal(a, b) for a, b in zip(decode_paths(oracle.paths), paths))
@@ -62,9 +64,19 @@ def test_example_figures_read_paths_and_never_plan(oracle_records, small_dataset
         raise AssertionError("the report planned again")
 
     monkeypatch.setattr(planning, "plan", no_planning)
-    monkeypatch.setattr("evaluation.report.figures.trajectory_figure", lambda truth, solid, paths, title, out: drawn.update(paths))
+    monkeypatch.setattr(
+        "evaluation.report.figures.trajectory_figure", lambda truth, solid, paths, title, out: drawn.update(paths)
+    )
     ds = load_dataset(small_dataset)
-    example_trajectories(ds, records, [TruthSource(), CurrentSource()], [(float(ds.speed[5]), float(ds.angle[5]))], tmp_path / "figures", among=[0, 5], n_shown=3)
+    example_trajectories(
+        ds,
+        records,
+        [TruthSource(), CurrentSource()],
+        [(float(ds.speed[5]), float(ds.angle[5]))],
+        tmp_path / "figures",
+        among=[0, 5],
+        n_shown=3,
+    )
     assert set(drawn) == {"current", "cfd", "oracle_truth", "oracle_current"}
     assert all(len(p) == 3 for p in drawn.values())
 
@@ -85,7 +97,9 @@ def test_reconstruction_scores_fall_back_to_the_cpu_when_no_gpu_is_asked(small_d
     pred = truth * 1.01
     wake = np.zeros(truth.shape, bool)
     wake[20:] = True
-    assert field_scores(pred, truth, ds.solid, wake) == field_scores(pred, truth, ds.solid, wake, device=resolve_device("cpu"))
+    assert field_scores(pred, truth, ds.solid, wake) == field_scores(
+        pred, truth, ds.solid, wake, device=resolve_device("cpu")
+    )
 
 
 def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_dataset, tmp_path):
@@ -103,7 +117,9 @@ def test_a_retrained_fid_encoder_under_the_same_name_is_a_new_cache_key(small_da
     os.utime(enc, ns=(1, 10**18))
     assert key() != first
     # planning-only records do not depend on the encoder at all
-    assert cache_path(tmp_path, settings, 3, 2.0, 20.0, "cfd", "cfd", False) == cache_path(tmp_path, BenchmarkSettings(dataset=str(small_dataset)), 3, 2.0, 20.0, "cfd", "cfd", False)
+    assert cache_path(tmp_path, settings, 3, 2.0, 20.0, "cfd", "cfd", False) == cache_path(
+        tmp_path, BenchmarkSettings(dataset=str(small_dataset)), 3, 2.0, 20.0, "cfd", "cfd", False
+    )
 
 
 def test_a_record_is_typed_frozen_and_refuses_unknown_or_missing_keys(oracle_records):
@@ -115,7 +131,11 @@ def test_a_record_is_typed_frozen_and_refuses_unknown_or_missing_keys(oracle_rec
     r = records[0]
     e = r.to_entry()
     back = Record.from_entry(e)
-    assert np.array_equal(back.energy_j, r.energy_j) and np.array_equal(back.starts, r.starts) and back.planner == r.planner
+    assert (
+        np.array_equal(back.energy_j, r.energy_j)
+        and np.array_equal(back.starts, r.starts)
+        and back.planner == r.planner
+    )
     assert r.high_velocity_cells.dtype == np.int64 and r.collision.dtype == bool and r.starts.shape == (r.n_starts, 3)
     with pytest.raises(ValueError, match=r"x\.json: unknown key\(s\) \['bogus'\]"):
         Record.from_entry({**e, "bogus": 1}, "x.json")
