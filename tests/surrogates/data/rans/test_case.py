@@ -88,3 +88,28 @@ def test_freestream_turbulence_is_one_percent_and_viscosity_ratio_100():
     assert fs["k"] == pytest.approx(1.5 * (0.02) ** 2)
     assert fs["nut"] / case.NU_WATER == pytest.approx(100.0)
     assert fs["k"] / fs["omega"] == pytest.approx(fs["nut"])
+
+
+def _edge_counts(tri):
+    undirected, directed = Counter(), Counter()
+    for t in np.round(tri, 9):
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            undirected[tuple(sorted((tuple(t[a]), tuple(t[b]))))] += 1
+            directed[(tuple(t[a]), tuple(t[b]))] += 1
+    return undirected, directed
+
+
+def test_the_open_bay_hull_is_closed_outward_and_lacks_the_cavity():
+    hull = HullGeometry()
+    tri = hull_stl.hull_with_bay_triangles(hull)
+    undirected, directed = _edge_counts(tri)
+    assert set(undirected.values()) == {2} and set(directed.values()) == {1}  # closed, one orientation
+    expected = hull_stl.hull_volume(hull) - hull_stl.bay_cavity_volume(hull)
+    assert hull_stl.enclosed_volume(tri) == pytest.approx(expected, rel=3e-3)  # outward, cavity cut out
+    lo = tri.reshape(-1, 3).min(0)
+    top = -0.5 * hull.depth + hull.bay_depth
+    ceiling = tri[np.all(np.isclose(tri[:, :, 2], top), axis=1)]
+    assert len(ceiling) and np.allclose(np.abs(ceiling[:, :, 1]).max(), 0.5 * hull.bay_width)
+    assert np.isclose(lo[2], -0.5 * hull.depth, atol=2e-3)
+    with pytest.raises(ValueError, match="parallel middle body"):
+        hull_stl.hull_with_bay_triangles(HullGeometry(bay_centre_from_bow=2.0))
