@@ -25,17 +25,8 @@ def hull_triangles(hull: HullGeometry = HullGeometry(), stations: int = 160, aro
         raise ValueError(f"stations >= 4 and around >= 8 expected, got {stations}, {around}")
     u = 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, stations)))
     xs = hull.bow_x + u * hull.length
-    s = hull.section_scale(xs)
-    s[0] = 0.0  # the bow is a point
     t = np.linspace(0.0, 2.0 * np.pi, around, endpoint=False)
-    e = 2.0 / hull.section_exponent
-    cy, cz = np.cos(t), np.sin(t)
-    ring_y = np.sign(cy) * np.abs(cy) ** e * 0.5 * hull.beam
-    ring_z = np.sign(cz) * np.abs(cz) ** e * 0.5 * hull.depth
-    pts = np.empty((stations, around, 3))
-    pts[:, :, 0] = xs[:, None]
-    pts[:, :, 1] = s[:, None] * ring_y[None, :]
-    pts[:, :, 2] = s[:, None] * ring_z[None, :]
+    pts = _section_points(hull, xs, t)
     tris = []
     nxt = np.roll(np.arange(around), -1)
     # bow fan: the first ring is the tip repeated
@@ -55,6 +46,23 @@ def hull_triangles(hull: HullGeometry = HullGeometry(), stations: int = 160, aro
         tris.append((centre, last[j], last[nxt[j]]))
     tri = np.asarray(tris, dtype=np.float64)
     return _orient_outward(tri)
+
+
+def _section_points(hull: HullGeometry, xs: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Surface points (len(xs), len(t), 3) metres: the superellipse section at each station ``xs``
+    (m, scaled by ``section_scale``; the first station a point, the bow) at ring parameters ``t``
+    (rad, 0 = starboard, pi / 2 = top)."""
+    s = hull.section_scale(xs)
+    s[0] = 0.0  # the bow is a point
+    e = 2.0 / hull.section_exponent
+    cy, cz = np.cos(t), np.sin(t)
+    ring_y = np.sign(cy) * np.abs(cy) ** e * 0.5 * hull.beam
+    ring_z = np.sign(cz) * np.abs(cz) ** e * 0.5 * hull.depth
+    pts = np.empty((len(xs), len(t), 3))
+    pts[:, :, 0] = xs[:, None]
+    pts[:, :, 1] = s[:, None] * ring_y[None, :]
+    pts[:, :, 2] = s[:, None] * ring_z[None, :]
+    return pts
 
 
 def _orient_outward(tri: np.ndarray) -> np.ndarray:
@@ -120,16 +128,8 @@ def hull_with_bay_triangles(hull: HullGeometry = HullGeometry(), stations: int =
     t = np.unique(np.concatenate([np.linspace(0.0, 2.0 * np.pi, around, endpoint=False), [ta, tb]]))
     ja, jb = int(np.argmin(np.abs(t - ta))), int(np.argmin(np.abs(t - tb)))
     i0, i1 = int(np.argmin(np.abs(xs - x0))), int(np.argmin(np.abs(xs - x1)))
-    s = hull.section_scale(xs)
-    s[0] = 0.0
-    cy, cz = np.cos(t), np.sin(t)
-    ring_y = np.sign(cy) * np.abs(cy) ** e * 0.5 * hull.beam
-    ring_z = np.sign(cz) * np.abs(cz) ** e * 0.5 * hull.depth
+    pts = _section_points(hull, xs, t)
     n = len(t)
-    pts = np.empty((len(xs), n, 3))
-    pts[:, :, 0] = xs[:, None]
-    pts[:, :, 1] = s[:, None] * ring_y[None, :]
-    pts[:, :, 2] = s[:, None] * ring_z[None, :]
     nxt = np.roll(np.arange(n), -1)
     tris = [(pts[0, 0], pts[1, nxt[j]], pts[1, j]) for j in range(n)]
     for i in range(1, len(xs) - 1):
@@ -163,7 +163,7 @@ def hull_with_bay_triangles(hull: HullGeometry = HullGeometry(), stations: int =
     inner = np.asarray(walls)
     # the walls face the cavity: their normals point away from the bay's centre, into the hull
     # material seen from the fluid, i.e. opposite to (centroid - bay centre)
-    bay_centre = np.array([0.5 * (x0 + x1), 0.0, 0.5 * (top + ring_z[ja])])
+    bay_centre = np.array([0.5 * (x0 + x1), 0.0, 0.5 * (top + pts[i0, ja, 2])])
     normals = np.cross(inner[:, 1] - inner[:, 0], inner[:, 2] - inner[:, 0])
     flip = np.einsum("ij,ij->i", normals, inner.mean(axis=1) - bay_centre) > 0
     inner[flip] = inner[flip][:, ::-1]
