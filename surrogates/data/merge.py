@@ -56,10 +56,14 @@ def _check_same_grid(first: WakeDataset, other: WakeDataset) -> None:
             raise DatasetError(
                 f"{other.path}: {key} is {got}; expected {want} as in {first.path} (files of one grid only)"
             )
-    case0, case1 = first.metadata.get("case"), other.metadata.get("case")
-    if case0 != case1:
-        from .rans.records import mismatch
+    from .rans.case import recorded_settings
+    from .rans.records import mismatch
 
+    case0, case1 = (
+        recorded_settings(c) if isinstance(c, dict) else c
+        for c in (first.metadata.get("case"), other.metadata.get("case"))
+    )
+    if case0 != case1:
         diff = mismatch(case1 or {}, case0 or {}) if isinstance(case0, dict) else f"{case1!r} vs {case0!r}"
         raise DatasetError(
             f"{other.path}: metadata.case differs from {first.path} ({diff}); expected one case "

@@ -114,6 +114,16 @@ class CaseSettings:
             raise ValueError(f"background_cells: expected a whole number in 8..256, got {self.background_cells!r}")
 
 
+def recorded_settings(case: dict) -> dict:
+    """A file's ``metadata.case`` with the settings added since it was written at their defaults
+    (``turbulence``, ``background_cells``): a file from before an option existed was built
+    with the option's default, so it compares equal to a build that leaves the option alone."""
+    from dataclasses import fields
+
+    defaults = {f.name: f.default for f in fields(CaseSettings)}
+    return {**{k: v for k, v in defaults.items() if k not in case}, **case}
+
+
 def inflow_direction(angle_deg: float) -> np.ndarray:
     """Unit vector of the free stream (3,) for heading ``angle_deg``: the water moves towards +y."""
     a = math.radians(angle_deg)

@@ -11,7 +11,7 @@ import numpy as np
 from ..dataset import DatasetHeader, write_dataset
 from ..geometry import Grid, HullGeometry, goal_voxel, voxelise_hull
 from .build import read_records
-from .case import NU_WATER, RHO_WATER, CaseSettings
+from .case import NU_WATER, RHO_WATER, CaseSettings, recorded_settings
 from .conditions import BAY_NOTE, condition_name, source_tag
 from .records import case_identity, check_voxels, reuse_problem
 
@@ -128,6 +128,7 @@ def conditions_done(paths, settings: CaseSettings) -> set:
     for path in paths:
         ds = load_dataset(path)
         got = ds.metadata.get("case")
+        got = recorded_settings(got) if isinstance(got, dict) else got
         if got != want:
             diff = mismatch(got, want) if isinstance(got, dict) else f"got {got!r}"
             raise DatasetError(

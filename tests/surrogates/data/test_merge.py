@@ -147,6 +147,34 @@ def test_merge_refuses_files_of_another_case(parts, tmp_path):
         merge_datasets([ca, cb], tmp_path / "m.h5")
 
 
+def test_merge_reads_a_setting_added_after_a_file_was_written_as_its_default(parts, tmp_path):
+    """A part written before ``turbulence`` existed was built with kOmegaSST: it joins a part
+    that records it, and not one that records the other model."""
+    from dataclasses import asdict
+
+    from surrogates.data.rans.case import CaseSettings
+
+    a, b = parts
+    new = asdict(CaseSettings())
+    old = {k: v for k, v in new.items() if k not in ("turbulence", "background_cells")}
+
+    def case(c):
+        def fn(f):
+            meta = json.loads(f.attrs["metadata"])
+            meta["case"] = c
+            f.attrs["metadata"] = json.dumps(meta)
+
+        return fn
+
+    co = _edit(a, tmp_path / "old.h5", case(old))
+    cn = _edit(b, tmp_path / "new.h5", case(new))
+    rep = merge_datasets([co, cn], tmp_path / "m.h5")
+    assert rep.n_conditions == 7  # (2 m/s, 30 deg) is in both
+    ck = _edit(b, tmp_path / "ke.h5", case({**new, "turbulence": "realizableKE"}))
+    with pytest.raises(DatasetError, match=r"turbulence: got 'realizableKE', expected 'kOmegaSST'"):
+        merge_datasets([co, ck], tmp_path / "m2.h5")
+
+
 @pytest.mark.slow
 def test_merge_onto_a_full_disk_ends_in_one_line_without_a_crash(parts, tmp_path):
     """A real full disk (an 8 KiB tmpfs, mounted as root): exit 2, one line, nothing left there."""
