@@ -77,6 +77,12 @@ def main(argv: list[str] | None = None) -> int:
         help="RAS model: k-omega SST with Spalding's wall function, or the paper's realizable k-epsilon "
         "with standard wall functions",
     )
+    r.add_argument(
+        "--bay-open",
+        action="store_true",
+        help="the payload bay cut into the hull (time-averaged once the forces vary < 1 %% over 100 "
+        "iterations); the dataset keeps it closed. Use its own --cases folder",
+    )
 
     j = sub.add_parser("merge", help="join dataset files of one grid (a build made in parts) into one")
     j.add_argument(

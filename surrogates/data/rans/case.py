@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import DOMAIN_M, Grid, HullGeometry
-from .hull_stl import hull_triangles, section_area, write_stl
+from .hull_stl import hull_triangles, hull_with_bay_triangles, section_area, write_stl
 from .propulsion import NU_SEAWATER, RHO_SEAWATER, Propeller
 from .turbulence import use_realizable_ke
 
@@ -98,6 +98,9 @@ class CaseSettings:
     # the RAS model: the dataset's kOmegaSST (Spalding's wall function) or the paper's
     # realizableKE with standard wall functions (:func:`use_realizable_ke`)
     turbulence: str = "kOmegaSST"
+    # the payload bay cut into the hull's bottom (the dataset keeps it closed: docs/rans.md);
+    # its cavity flow recirculates, so an open-bay case is always time-averaged once its forces settle
+    bay_open: bool = False
 
     def __post_init__(self) -> None:
         if self.turbulence not in TURBULENCE_MODELS:
@@ -300,7 +303,7 @@ def write_mesh_case(
     write_template(case, values, ("system", "constant"))
     tri = case / "constant" / "triSurface"
     tri.mkdir(parents=True, exist_ok=True)
-    surface = hull_triangles(hull)
+    surface = hull_with_bay_triangles(hull) if settings.bay_open else hull_triangles(hull)
     write_stl(tri / "hull.stl", surface)
     x = surface.mean(axis=1)[:, 0]
     write_stl(tri / "hullEnds.stl", surface[(x < HULL_ENDS[0]) | (x > HULL_ENDS[1])], name="hullEnds")

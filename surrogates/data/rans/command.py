@@ -84,6 +84,7 @@ def run_rans(a) -> int:
         propeller=prop,
         layers=not a.no_layers,
         turbulence=a.turbulence,
+        bay_open=a.bay_open,
     )
     pairs = plan_conditions(a.speeds, a.angles, a.shard)
     if a.skip_done:

@@ -25,7 +25,8 @@ from .solver import OpenFOAMError, check_mesh, run_step
 
 def mesh_folder(root: Path, angle: float, settings: CaseSettings, speed: float) -> Path:
     band = layer_band(speed).name if settings.layers else None
-    return Path(root) / mesh_name(angle, band)
+    # an open bay's mesh beside the closed hull's of the same heading, never in its place
+    return Path(root) / (mesh_name(angle, band) + ("_bay" if settings.bay_open else ""))
 
 
 def mesh_lock(root: Path, angle: float, settings: CaseSettings, speed: float) -> Lock:

@@ -66,6 +66,7 @@ def mesh_identity(settings: CaseSettings, hull: HullGeometry = HullGeometry(), s
         "hull_end_level": HULL_END_LEVEL if settings.layers else None,
         # only a refined (or coarsened) background is named: the dataset's cases keep their identity
         **({"background_cells": settings.background_cells} if settings.background_cells != BACKGROUND_CELLS else {}),
+        **({"bay_open": True} if settings.bay_open else {}),
     }
 
 

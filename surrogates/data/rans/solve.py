@@ -17,6 +17,7 @@ import numpy as np
 
 from ...atomic import atomic_path, atomic_write_text
 from ..geometry import Grid, HullGeometry, voxelise_hull
+from .averaging import MEAN_TOLERANCE, average_run, averageable
 from .case import RHO_WATER, CaseSettings, write_flow_case
 from .conditions import condition_name, solver_name
 from .meshing import ensure_mesh, mesh_lock, read_mesh_info
@@ -101,21 +102,18 @@ def solve_condition(
         "converged": False,
         "layers": mesh_info.get("layers"),
         "swirl": bool(settings.propeller and settings.propeller.swirl),
-        "bay_open": False,
+        "bay_open": bool(settings.bay_open),
     }
     if settings.propeller is not None:
         prov.update(_load_disk(case, mesh_case, settings, hull, speed))
     # the disk's and the layers' cases: the small cross-flow components' residuals stall above the
     # target (Uz at 8e-4 from iteration 150 on the layered coarse mesh at 10 deg) while the forces settle
-    settled = settings.propeller is not None or settings.layers
-    monitor = (lambda: forces_settled(case, settings.force_window, settings.force_tolerance)) if settled else None
+    settled = settings.propeller is not None or settings.layers or settings.bay_open
+    # the open bay is averaged from the iteration its forces vary by < 1 % over the window
+    tolerance = max(settings.force_tolerance, MEAN_TOLERANCE) if settings.bay_open else settings.force_tolerance
+    monitor = (lambda: forces_settled(case, settings.force_window, tolerance)) if settled else None
     try:
-        if settings.procs > 1:
-            run_step(case, "decomposePar", "-force")
-            solve_s = run_step(case, "simpleFoam", procs=settings.procs, timeout=timeout, monitor=monitor)
-            run_step(case, "reconstructPar", "-latestTime")
-        else:
-            solve_s = run_step(case, "simpleFoam", timeout=timeout, monitor=monitor)
+        solve_s = _simple_foam(case, settings, timeout, monitor)
         rep = solve_report(case, settings.residual, settings.force_window, settings.force_tolerance)
         area = float(flow_area(hull))
         prov.update(
@@ -128,12 +126,25 @@ def solve_condition(
             convergence=rep.how,
             force_variation=rep.force_variation,
         )
+        shedding = averageable(rep.iterations, settings.max_iterations, rep.residuals, rep.force_variation)
+        if (settings.bay_open and (rep.force_variation < tolerance or shedding)) or (not rep.converged and shedding):
+            mean = average_run(case, settings, rep.iterations, lambda: _simple_foam(case, settings, timeout))
+            prov.update(mean.record)
+            prov["solve_s"] = round(solve_s + mean.solve_s, 1)
+            prov["drag_n"] = round(mean.forces.cd * 0.5 * RHO_WATER * speed**2 * area, 2)
+            if not mean.forces.settled():
+                raise OpenFOAMError(
+                    f"{case}: not converged in the mean: the drag's mean over the two halves of "
+                    f"{mean.forces.iterations} averaged iterations differs by {mean.forces.variation:.2%} "
+                    f"(>= {MEAN_TOLERANCE:.0%})"
+                )
+            rep = None
         if settings.propeller is not None:
             prov.update(
                 drag0_n=_drag0(root, speed, angle, prov["drag_n"], identity),
                 thrust_deduction=_round(settings.propeller.thrust_deduction(speed), 4),
             )
-        if not rep.converged:
+        if rep is not None and not rep.converged:
             worst = max(rep.residuals, key=rep.residuals.get)
             raise OpenFOAMError(
                 f"{case}: not converged in {rep.iterations} iterations "
@@ -166,6 +177,16 @@ def solve_condition(
         _slim(case)
     atomic_write_text(case / "provenance.json", json.dumps(prov, indent=1))
     return prov
+
+
+def _simple_foam(case: Path, settings: CaseSettings, timeout: float | None, monitor=None) -> float:
+    """simpleFoam on ``case`` (decomposed over ``settings.procs`` ranks when > 1); wall seconds."""
+    if settings.procs > 1:
+        run_step(case, "decomposePar", "-force")
+        seconds = run_step(case, "simpleFoam", procs=settings.procs, timeout=timeout, monitor=monitor)
+        run_step(case, "reconstructPar", "-latestTime")
+        return seconds
+    return run_step(case, "simpleFoam", timeout=timeout, monitor=monitor)
 
 
 def _round(x, digits):

@@ -113,3 +113,20 @@ def test_the_open_bay_hull_is_closed_outward_and_lacks_the_cavity():
     assert np.isclose(lo[2], -0.5 * hull.depth, atol=2e-3)
     with pytest.raises(ValueError, match="parallel middle body"):
         hull_stl.hull_with_bay_triangles(HullGeometry(bay_centre_from_bow=2.0))
+
+
+def test_an_open_bay_case_meshes_the_cut_hull_in_its_own_folder_under_its_own_identity(tmp_path):
+    from surrogates.data.rans.meshing import mesh_folder
+    from surrogates.data.rans.records import mesh_identity
+
+    closed, open_ = case.CaseSettings(), case.CaseSettings(bay_open=True)
+    # the closed hull's identity names no bay (every solved case keeps its identity)
+    assert "bay_open" not in mesh_identity(closed) and mesh_identity(open_)["bay_open"] is True
+    assert mesh_folder(tmp_path, 30.0, open_, 2.0).name == mesh_folder(tmp_path, 30.0, closed, 2.0).name + "_bay"
+    stl = {}
+    for name, s in (("closed", closed), ("open", open_)):
+        c = case.write_mesh_case(tmp_path / name, 0.0, s, speed=2.0)
+        stl[name] = (c / "constant" / "triSurface" / "hull.stl").read_text()
+    n = {k: v.count("facet normal") for k, v in stl.items()}
+    assert n["open"] == len(hull_stl.hull_with_bay_triangles(HullGeometry()))
+    assert n["closed"] == len(hull_stl.hull_triangles(HullGeometry())) != n["open"]
