@@ -45,25 +45,33 @@ def model_row(name: str, case: Path, speed: float, angle: float) -> tuple[dict, 
     return row, v, vec
 
 
-def compare(sst: Path, rke: Path, speed: float, angle: float) -> list[dict]:
-    cases = [
-        (m, Path(root) / "medium" / condition_name(speed, angle))
-        for m, root in (("kOmegaSST", sst), ("realizableKE", rke))
-    ]
+def compare_cases(reference: tuple[str, Path], variant: tuple[str, Path], speed: float, angle: float) -> list[dict]:
+    """Rows of one condition solved two ways: ``(name, --cases folder)`` each, the variant's row
+    with its drag change and its mean and largest |v - v_reference| / U over the water voxels of
+    the 128^3 grid (columns ``*_minus_<reference name>``)."""
+    cases = [(m, Path(root) / "medium" / condition_name(speed, angle)) for m, root in (reference, variant)]
     for _, c in cases:
         if not (c / "voxels.npz").is_file():
             raise FileNotFoundError(f"{c}/voxels.npz: the condition is not solved there")
-    (r_sst, v_sst, vec_sst), (r_rke, v_rke, vec_rke) = (model_row(m, c, speed, angle) for m, c in cases)
+    (r_ref, v_ref, vec_ref), (r_var, v_var, vec_var) = (model_row(m, c, speed, angle) for m, c in cases)
     grid, hull, gap = Grid(128), HullGeometry(), calibrated_propeller().gap_m
-    for row, v, vec in ((r_sst, v_sst, vec_sst), (r_rke, v_rke, vec_rke)):
-        w = wake_numbers(v_sst, v, vec, speed, angle, grid, hull, gap)
+    for row, v, vec in ((r_ref, v_ref, vec_ref), (r_var, v_var, vec_var)):
+        w = wake_numbers(v_ref, v, vec, speed, angle, grid, hull, gap)
         row.update({k.replace("v2_", ""): val for k, val in w.items() if k.startswith("v2_")})
-    d = np.abs(v_rke - v_sst)[(v_sst > 0) & (v_rke > 0)] / speed  # every water voxel of the 128^3 grid
-    r_sst["mean_abs_minus_sst"], r_sst["max_abs_minus_sst"] = 0.0, 0.0
-    r_rke["mean_abs_minus_sst"], r_rke["max_abs_minus_sst"] = float(f"{d.mean():.3g}"), float(f"{d.max():.3g}")
-    r_rke["drag_change_pct"] = round(100 * (r_rke["drag_n"] / r_sst["drag_n"] - 1), 2)
-    r_sst["drag_change_pct"] = 0.0
-    return [{"speed_m_s": speed, "angle_deg": angle, **r} for r in (r_sst, r_rke)]
+    tag = _TAGS.get(reference[0], reference[0])
+    d = np.abs(v_var - v_ref)[(v_ref > 0) & (v_var > 0)] / speed  # every water voxel of the 128^3 grid
+    r_ref[f"mean_abs_minus_{tag}"], r_ref[f"max_abs_minus_{tag}"] = 0.0, 0.0
+    r_var[f"mean_abs_minus_{tag}"], r_var[f"max_abs_minus_{tag}"] = float(f"{d.mean():.3g}"), float(f"{d.max():.3g}")
+    r_var["drag_change_pct"] = round(100 * (r_var["drag_n"] / r_ref["drag_n"] - 1), 2)
+    r_ref["drag_change_pct"] = 0.0
+    return [{"speed_m_s": speed, "angle_deg": angle, **r} for r in (r_ref, r_var)]
+
+
+_TAGS = {"kOmegaSST": "sst"}  # the published CSV's column names
+
+
+def compare(sst: Path, rke: Path, speed: float, angle: float) -> list[dict]:
+    return compare_cases(("kOmegaSST", sst), ("realizableKE", rke), speed, angle)
 
 
 def main(argv=None) -> int:
