@@ -16,6 +16,7 @@ ALLOWED_TARGETS = frozenset(
         "surrogates.networks.patchgan.PatchGANGenerator",
         "surrogates.networks.patchgan.PatchDiscriminator3D",
         "surrogates.networks.grown.GrownPatchGANGenerator",
+        "surrogates.networks.grown.GrownGan2D3DGenerator",
         "surrogates.networks.gan2d3d.Gan2D3DGenerator",
         "surrogates.networks.gan2d3d.Gan2D3DDiscriminator",
         "surrogates.networks.slice2d.SliceGenerator",

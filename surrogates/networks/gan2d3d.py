@@ -66,6 +66,11 @@ class Gan2D3DGenerator(nn.Module):
 
     def forward(self, horizontal, vertical, speed, angle, z=None):
         """horizontal, vertical: (B, 1, R, R) v / U; speed (B,) m/s; angle (B,) deg."""
+        return about_freestream(self.out(self.features(horizontal, vertical, speed, angle, z)))
+
+    def features(self, horizontal, vertical, speed, angle, z=None):
+        """The last upsampling block's output, (B, C, R, R, R), before the output head (what a
+        grown generator's R^3 head reads beside the resized field)."""
         B = speed.shape[0]
         if z is None:
             z = torch.randn(B, self.latent_dim, device=speed.device, dtype=horizontal.dtype)
@@ -82,7 +87,7 @@ class Gan2D3DGenerator(nn.Module):
             x = maybe_checkpoint(ck, blk, x, e)
             if k == 0:
                 x = maybe_checkpoint(ck, self.attention, x)
-        return about_freestream(self.out(x))
+        return x
 
 
 class Gan2D3DDiscriminator(PatchDiscriminator3D):

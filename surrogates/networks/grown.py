@@ -34,6 +34,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .blocks import about_freestream, groups_for
+from .gan2d3d import Gan2D3DGenerator
 from .patchgan import PatchGANGenerator
 
 
@@ -59,6 +60,7 @@ def masked_upsample(x: torch.Tensor, fluid: torch.Tensor, size: int, resize=tril
 class GrownPatchGANGenerator(nn.Module):
     grows_from = "surrogates.networks.patchgan.PatchGANGenerator"  # what init_from may fill the base from
     base_prefix = "base."
+    base_class = PatchGANGenerator
 
     def __init__(
         self,
@@ -81,7 +83,7 @@ class GrownPatchGANGenerator(nn.Module):
         self.masked_resize = bool(masked_resize)
         if self.masked_resize:
             self.register_buffer("fluid", torch.ones((1, 1) + (self.base_resolution,) * 3))
-        self.base = PatchGANGenerator(resolution=base_resolution, **base_kwargs)
+        self.base = self.base_class(resolution=base_resolution, **base_kwargs)
         self.latent_dim = self.base.latent_dim
         if not self.train_base:
             self.base.requires_grad_(False)
@@ -143,3 +145,13 @@ class GrownPatchGANGenerator(nn.Module):
             else self._up(coarse)
         )
         return about_freestream(coarse_up, self.head(self.head_input(f, coarse_up)))
+
+
+class GrownGan2D3DGenerator(GrownPatchGANGenerator):
+    """The 2D3DGAN-SA generator grown from R/2 to R the same way: the trained R/2 model (its
+    cross-attention between the slices and its 3D self-attention at R/8 of the grown grid),
+    resized, plus the zero-initialised R^3 residual head. Warm-started from an R/2 2D3DGAN-SA
+    checkpoint; the attention never runs at R^3, so a 128^3 step costs the R/2 network and the head."""
+
+    grows_from = "surrogates.networks.gan2d3d.Gan2D3DGenerator"
+    base_class = Gan2D3DGenerator

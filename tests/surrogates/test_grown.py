@@ -148,3 +148,28 @@ def test_training_gives_the_masked_resize_the_dataset_solid_mask(small_dataset):
     assert expect.shape == (1, 1, 16, 16, 16) and 0 < int((expect == 0).sum()) < 16**3
     assert torch.equal(model.generator.fluid, expect)
     assert torch.equal(model.inference_generator().fluid, expect)
+
+
+def test_the_grown_2d3dgan_sa_starts_as_its_64_model_resized_and_its_base_learns(tiny_checkpoints):
+    cfg = compose_cfg(
+        overrides=[
+            "model=gan2d3d_sa_grown",
+            "data.resolution=64",
+            "model.generator.base_resolution=32",
+            "model.generator.train_base=true",
+        ]
+    )
+    torch.manual_seed(3)
+    model = instantiate(cfg.model)
+    result = warm_start(model, tiny_checkpoints["gan2d3d_sa"])
+    assert result.copied_parameters > 0.9 * sum(p.numel() for p in model.generator.base.parameters())
+    base = load_module(tiny_checkpoints["gan2d3d_sa"]).inference_generator().eval()
+    grown = model.inference_generator().eval()
+    h, v, s, a, z = _inputs(32)
+    with torch.no_grad():
+        resized = F.interpolate(base(h, v, s, a, z), size=(64,) * 3, mode="trilinear", align_corners=False)
+        torch.testing.assert_close(grown(h, v, s, a, z), resized, atol=1e-5, rtol=0)
+    gen = model.generator.train()
+    F.mse_loss(gen(h, v, s, a, z), torch.ones(2, 1, 64, 64, 64)).backward()
+    assert gen.base.enc_h.parameters().__next__().grad is not None
+    assert gen.head[-1].weight.grad.abs().sum() > 0  # the zero-initialised last layer learns first
