@@ -99,6 +99,7 @@ class PathDataModule(L.LightningDataModule):
         cache_dir: str | None = None,
         max_conditions: int | None = None,
         build_if_missing: bool = True,
+        split_file: str | None = None,
         **_: Any,
     ):
         super().__init__()
@@ -115,6 +116,7 @@ class PathDataModule(L.LightningDataModule):
                     "cache_dir": cache_dir,
                     "max_conditions": max_conditions,
                     "build_if_missing": build_if_missing,
+                    "split_file": split_file,
                 }
             )
         )
@@ -125,6 +127,8 @@ class PathDataModule(L.LightningDataModule):
         root = Path(p.cache_dir) if p.cache_dir else Path(p.path).parent
         data_key = hashlib.sha1(dataset_fingerprint(p.path).encode()).hexdigest()[:8]
         name = f"{Path(p.path).stem}_paths_{p.planner}_{split}_x{p.extra_starts}_s{p.seed}_m{p.max_conditions}"
+        if p.get("split_file"):  # a recorded split: the file's contents are part of the key
+            name += "_f" + hashlib.sha1(Path(p.split_file).read_bytes()).hexdigest()[:8]
         return root / f"{name}_{data_key}.npz"
 
     def prepare_data(self) -> None:
@@ -132,7 +136,7 @@ class PathDataModule(L.LightningDataModule):
         from ..data.dataset import load_dataset
 
         p = self.hparams
-        if p.build_if_missing:
+        if p.build_if_missing and not p.get("split_file"):
             ensure_synthetic(p.path, p.resolution)
         ds = load_dataset(p.path)
         split = self.split_indices(ds.speed, ds.angle)

@@ -71,3 +71,36 @@ def test_training_reduces_imitation_loss(small_dataset, tmp_path):
         after = float(trained._loss(batch))
     assert after < 0.7 * before
     assert run_checkpoint(tmp_path, "cfd_nn").exists()
+
+
+def test_a_recorded_split_decides_the_trajectories_conditions_and_their_cache(small_dataset, tmp_path):
+    """experiment=path_nn_rans: the RANS split file, not the fractions, picks the conditions."""
+    import json
+
+    from surrogates.data.dataset import load_dataset
+
+    with load_dataset(small_dataset) as ds:
+        pairs = [[float(s), float(a)] for s, a in zip(ds.speed, ds.angle)]
+    split = tmp_path / "split.json"
+    split.write_text(json.dumps({"train": pairs[:-2], "val": pairs[-2:-1], "test": pairs[-1:]}))
+    cfg = compose_cfg(
+        overrides=[
+            "experiment=path_nn_rans",
+            "model.planner=current",
+            "data.resolution=32",
+            f"data.path={small_dataset}",
+            f"data.split_file={split}",
+            f"data.cache_dir={tmp_path}",
+            f"paths.root_dir={tmp_path}",
+        ]
+    )
+    assert cfg.data.build_if_missing is False and cfg.task_name == "rans"
+    dm = PathDataModule(**{k: v for k, v in cfg.data.items() if k != "_target_"})
+    with load_dataset(small_dataset) as ds:
+        got = dm.split_indices(ds.speed, ds.angle)
+    assert list(got["val"]) == [len(pairs) - 2] and list(got["test"]) == [len(pairs) - 1]
+    rec = dm.conditions_record()
+    assert rec["test"] == pairs[-1:] and len(rec["train"]) == len(pairs) - 2
+    name = dm._cache("train").name
+    split.write_text(json.dumps({"train": pairs[1:-1], "val": pairs[:1], "test": pairs[-1:]}))
+    assert dm._cache("train").name != name  # another split file: another cache
