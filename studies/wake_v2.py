@@ -1,6 +1,6 @@
 """The propelled wake against the bare hull's: what the disk, the swirl and the layers changed.
 
-    python -m studies.wake_v2 [--v1 datasets/rans/rans_128.h5] [--cases outputs/rans_cases_v2]
+    python -m studies.wake_v2 [--v1 datasets/rans_v1/rans_128.h5] [--cases outputs/rans_cases_v2]
         [--speed 3] [--angles 0,30] [--figure docs/figures/rans_v1_v2_wake.png]
         [--out docs/results/rans/rans_v2_wake.csv]
 
@@ -126,7 +126,7 @@ def _figure(pairs, speed: float, grid: Grid, out: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studies.wake_v2", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--v1", default="datasets/rans/rans_128.h5")
+    ap.add_argument("--v1", default="datasets/rans_v1/rans_128.h5")
     ap.add_argument("--cases", default="outputs/rans_cases_v2")
     ap.add_argument("--speed", type=float, default=3.0)
     ap.add_argument("--angles", default="0,30")

@@ -4,7 +4,7 @@
 # set into the volume, the mirror planes averaged in: chosen on the validation conditions), on the
 # RANS conditions it never saw, beside current, cfd and nothing else; the Frechet distance in the
 # RANS-trained feature space. Any key can still be overridden after the preset.
-dataset: ${paths.root_dir}/datasets/rans/rans_64.h5
+dataset: ${paths.root_dir}/datasets/rans_v1/rans_64.h5
 resolution: 64
 build_if_missing: false
 ckpt:

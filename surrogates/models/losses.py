@@ -120,7 +120,7 @@ def shear_layer_mask(target: torch.Tensor, threshold: float = 0.02) -> torch.Ten
     """Bool mask, same shape as ``target`` (v / U), of the voxels where the truth departs from the
     free stream by more than ``threshold``: |1 - v/U| > threshold, solid voxels (v = 0 in the
     data format) left out. On RANS this is the wake's shear layer and the hull's boundary layer:
-    about 400 voxels of 128^3 at 0 deg, 6000 at 50 deg (datasets/rans/rans_128.h5, U = 2 m/s)."""
+    about 400 voxels of 128^3 at 0 deg, 6000 at 50 deg (datasets/rans_v1/rans_128.h5, U = 2 m/s)."""
     return ((1.0 - target).abs() > threshold) & (target > 0)
 
 

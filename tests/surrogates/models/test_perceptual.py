@@ -125,7 +125,7 @@ def test_the_rans_encoder_trained_on_the_rans_training_split_only():
     seen = {(round(float(s), 3), round(float(a), 3)) for s, a in list(rec["train"]) + list(rec["val"])}
     assert len(rec["train"]) == 66, len(rec["train"])
     for res in (64, 128):
-        split = json.loads((REPO / "datasets" / "rans" / f"split_{res}.json").read_text())
+        split = json.loads((REPO / "datasets" / "rans_v1" / f"split_{res}.json").read_text())
         held_out = {(round(float(s), 3), round(float(a), 3)) for s, a in split["test"]}
         assert len(held_out) == 22 and not (held_out & seen), res
 
