@@ -8,6 +8,26 @@ from pathlib import Path
 import numpy as np
 
 
+def _how_converged(conds: list[dict]) -> str:
+    """``121 by residuals, 30 by forces, 3 time-averaged (...)``: how the conditions converged."""
+    # a record from before the force criterion (None) converged by its residuals
+    names = {None: "by residuals", "residuals": "by residuals", "forces": "by forces", "time-average": "time-averaged"}
+    counts: dict[str, int] = {}
+    for c in conds:
+        k = names.get(c.get("convergence"), str(c.get("convergence")))
+        counts[k] = counts.get(k, 0) + 1
+    text = ", ".join(f"{n} {k}" for k, n in counts.items())
+    avg = [c for c in conds if c.get("convergence") == "time-average"]
+    if avg:
+        text += (
+            " over "
+            + ", ".join(f"{c.get('averaged_iterations')}" for c in avg)
+            + " iterations after the cap or the forces' settling, the mean drag of the window's halves within "
+            + f"{100 * max(c.get('mean_force_variation') or 0 for c in avg):.2g} %"
+        )
+    return text
+
+
 def data_card(
     path: str | Path,
     rebuild_command: str,
@@ -46,7 +66,8 @@ def data_card(
         f"mesh `{case.get('mesh')}` ({cells.min():,}-{cells.max():,} cells, snappyHexMesh on a 32^3 background); "
         f"converged when every initial residual is below {case.get('residual')} (cap "
         f"{case.get('max_iterations')} iterations).",
-        f"* Convergence: every condition converged; {it.min()}-{it.max()} iterations (median {int(np.median(it))}); "
+        f"* Convergence: every condition converged ({_how_converged(conds)}); {it.min()}-{it.max()} iterations "
+        f"(median {int(np.median(it))}); "
         f"the largest final initial residuals over all conditions: "
         + ", ".join(f"{k} {v:.4g}" for k, v in res.items())
         + ".",

@@ -167,6 +167,8 @@ def _compact(p: dict, resolution: int, zero: dict | None = None) -> dict:
         "restart_from_speed",
     )
     out = {k: p.get(k) for k in keys}
+    # an unsteady condition's answer is a time average: over which iterations, and how settled
+    out.update({k: p[k] for k in ("averaged_from", "averaged_iterations", "mean_force_variation") if k in p})
     if out["thrust_n"] is not None and out["drag0_n"] is None and isinstance(zero, dict) and zero.get("converged"):
         out["drag0_n"] = zero.get("drag_n")
     out["filled_voxels"] = (p.get("filled_voxels") or {}).get(str(resolution))

@@ -91,6 +91,11 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     root = tmp_path / "cases" / settings.mesh
     for s in (1.0, 2.0):
         _fake_done(root, s, 0.0, 32)
+    # the second one shed: its answer is the mean over 500 iterations after the cap
+    rec = root / conditions.condition_name(2.0, 0.0) / "provenance.json"
+    prov = json.loads(rec.read_text())
+    prov.update(convergence="time-average", averaged_from=1000, averaged_iterations=500, mean_force_variation=0.0031)
+    rec.write_text(json.dumps(prov))
     path, _ = write_rans_dataset(
         tmp_path / "r.h5", tmp_path / "cases", [(1.0, 0.0), (2.0, 0.0)], settings, 32, vectors=False
     )
@@ -99,6 +104,13 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     )
     assert "openfoam-v1912-simpleFoam-kOmegaSST" in text and "2 conditions" in text
     assert "100-100 iterations" in text and "test (1): (2, 0)" in text
+    assert "every condition converged (1 by residuals, 1 time-averaged over 500 iterations" in text
+    assert "halves within 0.31 %" in text
+    from surrogates.data.dataset import load_dataset
+
+    with load_dataset(path) as ds:
+        kept = {c["speed"]: c for c in ds.metadata["conditions"]}
+    assert kept[2.0]["averaged_iterations"] == 500 and "averaged_from" not in kept[1.0]
 
 
 def test_collect_writes_what_is_solved_and_solves_nothing(tmp_path, monkeypatch, capsys):
