@@ -114,6 +114,14 @@ def main(argv: list[str] | None = None) -> int:
         "--skip-bad", action="store_true", help="leave out (and list) misnamed or cut exports instead of stopping"
     )
 
+    c = sub.add_parser("card", help="write a RANS dataset file's data card beside it (DATA_CARD_<stem>.md)")
+    c.add_argument("path")
+    c.add_argument("--rebuild", required=True, help="the command that rebuilds the file (quoted on the card)")
+    c.add_argument("--split", default=None, help="a split file whose conditions the card lists")
+    c.add_argument(
+        "--note", action="append", default=[], help="a line the card adds (e.g. the grid uncertainty); repeatable"
+    )
+
     m = sub.add_parser("summary", help="print a dataset's summary")
     m.add_argument("path")
 
@@ -182,6 +190,14 @@ def _run(a) -> int:
             skip_bad=a.skip_bad,
         )
         print(summarise(path).text())
+    elif a.cmd == "card":
+        import json
+        from pathlib import Path
+
+        from .rans.card import write_card
+
+        split = json.loads(Path(a.split).read_text()) if a.split else None
+        print(f"wrote {write_card(a.path, a.rebuild, split=split, notes=a.note)}")
     elif a.cmd == "summary":
         print(summarise(a.path).text())
     elif a.cmd == "demo":

@@ -33,10 +33,12 @@ def data_card(
     rebuild_command: str,
     split: dict | None = None,
     how_run: str = "two cases at once on a 2-core AMD EPYC, often beside other jobs",
+    notes=(),
 ) -> str:
     """Markdown: source, solver and case settings, mesh sizes, convergence, wall time per
     condition (``how_run``: on what and beside what the cases ran), the conditions, the files it
-    was merged from, and (``split``) the train/val/test conditions of a training split."""
+    was merged from, (``split``) the train/val/test conditions of a training split, and ``notes``
+    (lines the caller adds: the grid uncertainty, a validation figure)."""
     from ..dataset import load_dataset
 
     with load_dataset(path) as ds:
@@ -89,6 +91,7 @@ def data_card(
         ),
         f"* Rebuild: `{rebuild_command}` (cases under `--cases`; a rerun resumes).",
         "* Velocity magnitude only, float16 (a rebuild without `--no-vectors` stores `velocity_vector` too).",
+        *(f"* {n}" for n in notes),
     ]
     if split:
         lines += ["", "## Training split (held-out conditions for every model number)", ""]
@@ -174,8 +177,9 @@ def card_path(dataset: str | Path) -> Path:
     return dataset.with_name(f"DATA_CARD_{dataset.stem.removeprefix('rans_')}.md")
 
 
-def write_card(dataset: str | Path, rebuild_command: str) -> Path:
-    """The data card of ``dataset`` written beside it (atomically), from the file's own metadata."""
+def write_card(dataset: str | Path, rebuild_command: str, split: dict | None = None, notes=()) -> Path:
+    """The data card of ``dataset`` written beside it (atomically), from the file's own metadata
+    (``split``, ``notes``: see :func:`data_card`)."""
     from ...atomic import atomic_write_text
 
-    return atomic_write_text(card_path(dataset), data_card(dataset, rebuild_command))
+    return atomic_write_text(card_path(dataset), data_card(dataset, rebuild_command, split, notes=notes))

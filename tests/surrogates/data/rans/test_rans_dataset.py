@@ -111,6 +111,17 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     with load_dataset(path) as ds:
         kept = {c["speed"]: c for c in ds.metadata["conditions"]}
     assert kept[2.0]["averaged_iterations"] == 500 and "averaged_from" not in kept[1.0]
+    from surrogates.data.__main__ import main
+
+    split = tmp_path / "split.json"
+    split.write_text(json.dumps({"train": [[1.0, 0.0]], "val": [], "test": [[2.0, 0.0]]}))
+    note = "GCI of the saving on this mesh: 5.5 % (0 deg)"
+    assert (
+        main(["card", str(path), "--rebuild", "python -m surrogates.data rans", "--split", str(split), "--note", note])
+        == 0
+    )
+    card = (tmp_path / "DATA_CARD_r.md").read_text()
+    assert f"* {note}" in card and "* test (1): (2, 0)" in card and "`python -m surrogates.data rans`" in card
 
 
 def test_collect_writes_what_is_solved_and_solves_nothing(tmp_path, monkeypatch, capsys):
