@@ -76,7 +76,7 @@ def _check_same_grid(first: WakeDataset, other: WakeDataset) -> None:
 
 def _merged_metadata(parts: list[WakeDataset], kept: list[tuple[int, int]]) -> dict:
     """The first file's metadata; per-condition lists (``conditions``) follow the kept rows, and
-    ``left_out`` keeps only conditions no part supplies."""
+    ``left_out`` keeps only conditions no part supplies, each once with the last part's reason."""
     meta = dict(parts[0].metadata)
     if all(
         isinstance(p.metadata.get("conditions"), list) and len(p.metadata["conditions"]) == p.n_conditions
@@ -84,19 +84,22 @@ def _merged_metadata(parts: list[WakeDataset], kept: list[tuple[int, int]]) -> d
     ):
         meta["conditions"] = [parts[f].metadata["conditions"][i] for f, i in kept]
     have = {_key(parts[f].speed[i], parts[f].angle[i]) for f, i in kept}
-    left = []
+    # one line per condition: the last part's reason (parts come oldest first, so a condition an
+    # early part had "not solved yet" keeps the later part's "not converged ...")
+    left: dict = {}
     for p in parts:
         for line in p.metadata.get("left_out", []) or []:
             try:
                 s = float(line.split("U=")[1].split(" m/s")[0])
                 a = float(line.split("angle=")[1].split(" deg")[0])
             except (IndexError, ValueError):
-                left.append(line)
+                left[line] = line
                 continue
-            if _key(s, a) not in have and line not in left:
-                left.append(line)
+            if _key(s, a) not in have:
+                left.pop(_key(s, a), None)  # re-inserted: the order follows the last part's
+                left[_key(s, a)] = line
     if left or "left_out" in meta:
-        meta["left_out"] = left
+        meta["left_out"] = list(left.values())
     meta["merged_from"] = [
         {"file": str(p.path), "fingerprint": dataset_fingerprint(p.path), "conditions": p.n_conditions} for p in parts
     ]

@@ -58,7 +58,9 @@ def test_merge_metadata_follows_the_kept_rows_and_drops_supplied_left_outs(parts
             meta = json.loads(f.attrs["metadata"])
             meta["conditions"] = [{"speed": float(s), "angle": float(g), "tag": p.name} for s, g in zip(sp, an)]
             meta["left_out"] = (
-                ["U=3 m/s, angle=0 deg: not solved yet"] if p == a else ["U=9 m/s, angle=0 deg: diverged"]
+                ["U=3 m/s, angle=0 deg: not solved yet", "U=7 m/s, angle=0 deg: not solved yet"]
+                if p == a
+                else ["U=9 m/s, angle=0 deg: diverged", "U=7 m/s, angle=0 deg: not converged in 1000 iterations"]
             )
             f.attrs["metadata"] = json.dumps(meta)
     merge_datasets([a, b], tmp_path / "m.h5")
@@ -66,7 +68,12 @@ def test_merge_metadata_follows_the_kept_rows_and_drops_supplied_left_outs(parts
         conds = ds.metadata["conditions"]
         assert [(c["speed"], c["angle"]) for c in conds] == list(zip(ds.speed.tolist(), ds.angle.tolist()))
         assert [c["tag"] for c in conds if (c["speed"], c["angle"]) == (2.0, 30.0)] == ["a.h5"]
-        assert ds.metadata["left_out"] == ["U=3 m/s, angle=0 deg: not solved yet", "U=9 m/s, angle=0 deg: diverged"]
+        # each condition once, with the later part's reason
+        assert ds.metadata["left_out"] == [
+            "U=3 m/s, angle=0 deg: not solved yet",
+            "U=9 m/s, angle=0 deg: diverged",
+            "U=7 m/s, angle=0 deg: not converged in 1000 iterations",
+        ]
     # a part that supplies a condition another lists as left out clears it
     c, _ = build_synthetic(tmp_path / "c.h5", 16, "3.0", "0", workers=1)
     merge_datasets([a, c], tmp_path / "m2.h5")

@@ -9,7 +9,8 @@ import pytest
 from surrogates.data import load_dataset
 
 ROOT = Path(__file__).resolve().parents[4]
-PARTS = sorted((ROOT / "datasets" / "rans_v2").glob("part*_128.h5"))
+# the partial files of the rebuild and the merged file the training reads
+PARTS = sorted((ROOT / "datasets" / "rans_v2").glob("part*_128.h5")) + [ROOT / "datasets" / "rans" / "rans_128.h5"]
 
 
 def test_some_of_the_rebuild_is_shipped():
