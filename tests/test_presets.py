@@ -48,6 +48,9 @@ def test_training_on_rans_is_one_flag_and_the_shipped_recipes_two_at_most():
     assert (ROOT / fine.init_from).exists() and fine.model.loss.shear_share == 0.85 and fine.model.generator.train_base
     sl = compose_cfg("train", overrides=["experiment=rans_slice"])
     assert sl.model.name == "slice2d" and sl.model.loss.adversarial == 0 and sl.trainer.max_epochs == 400
+    sa = compose_cfg("train", overrides=["experiment=rans_gan2d3d"])
+    assert sa.model.name == "gan2d3d_sa_grown" and sa.data.split_file == cfg.data.split_file
+    assert (ROOT / sa.init_from).exists() and sa.model.loss.shear_share == 0.85 and sa.model.generator.train_base
     # the first truth stays one flag away, for the checkpoints trained on it
     v1 = compose_cfg("train", overrides=["experiment=rans_finetune", "data=rans_v1"])
     assert "rans_v1" in v1.data.path and (ROOT / v1.data.path).exists() and (ROOT / v1.data.split_file).exists()

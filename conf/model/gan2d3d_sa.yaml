@@ -39,6 +39,8 @@ loss:
   under_weight: 0.0    # extra MSE/GMSE weight where the prediction is slower than the truth
   over_weight: 0.0     # ... and where it is faster (a wake predicted too fast hides the water the planner uses)
   wake_radius_m: 10.0
+  shear_share: 0.0     # least share of the GMSE weight on the truth's shear layer (as patchgan.yaml); 0: off
+  shear_threshold: 0.02
   vgg_weights: null
 r1_gamma: 1.0
 r1_every: 4
