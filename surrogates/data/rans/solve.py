@@ -127,7 +127,11 @@ def solve_condition(
             force_variation=rep.force_variation,
         )
         shedding = averageable(rep.iterations, settings.max_iterations, rep.residuals, rep.force_variation)
-        if (settings.bay_open and (rep.force_variation < tolerance or shedding)) or (not rep.converged and shedding):
+        # the open bay is always averaged from where the first run stopped (its residuals can meet
+        # the target while the cavity's recirculation still moves the drag by a few %)
+        if (settings.bay_open and (rep.converged or rep.force_variation < tolerance or shedding)) or (
+            not rep.converged and shedding
+        ):
             mean = average_run(case, settings, rep.iterations, lambda: _simple_foam(case, settings, timeout))
             prov.update(mean.record)
             prov["solve_s"] = round(solve_s + mean.solve_s, 1)
