@@ -53,6 +53,15 @@ def averageable(iterations: int, cap: int, residuals: dict[str, float], force_va
     )
 
 
+def wants_average(bay_open: bool, converged: bool, forces_settled: bool, shedding: bool) -> bool:
+    """Whether a finished first run is continued with the average: a shedding run that did not
+    converge, and an open bay's run however it stopped short of failing (its residuals can meet
+    the target while the cavity's recirculation still moves the drag by a few %)."""
+    if bay_open:
+        return converged or forces_settled or shedding
+    return not converged and shedding
+
+
 def continue_with_average(case: Path, start: int, iterations: int = AVERAGE_ITERATIONS) -> int:
     """Edit ``case/system/controlDict`` to go on from the time ``start`` written by the first run
     for at least ``iterations`` more, averaging U over them (``UMean`` in the last time folder);

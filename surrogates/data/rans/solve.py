@@ -17,7 +17,7 @@ import numpy as np
 
 from ...atomic import atomic_path, atomic_write_text
 from ..geometry import Grid, HullGeometry, voxelise_hull
-from .averaging import MEAN_TOLERANCE, average_run, averageable
+from .averaging import MEAN_TOLERANCE, average_run, averageable, wants_average
 from .case import RHO_WATER, CaseSettings, write_flow_case
 from .conditions import condition_name, solver_name
 from .meshing import ensure_mesh, mesh_lock, read_mesh_info
@@ -127,11 +127,7 @@ def solve_condition(
             force_variation=rep.force_variation,
         )
         shedding = averageable(rep.iterations, settings.max_iterations, rep.residuals, rep.force_variation)
-        # the open bay is always averaged from where the first run stopped (its residuals can meet
-        # the target while the cavity's recirculation still moves the drag by a few %)
-        if (settings.bay_open and (rep.converged or rep.force_variation < tolerance or shedding)) or (
-            not rep.converged and shedding
-        ):
+        if wants_average(settings.bay_open, rep.converged, rep.force_variation < tolerance, shedding):
             mean = average_run(case, settings, rep.iterations, lambda: _simple_foam(case, settings, timeout))
             prov.update(mean.record)
             prov["solve_s"] = round(solve_s + mean.solve_s, 1)

@@ -10,6 +10,7 @@ from surrogates.data.rans.averaging import (
     WRITE_EVERY,
     averageable,
     continue_with_average,
+    wants_average,
     mean_forces,
     use_mean_velocity,
 )
@@ -95,3 +96,13 @@ def test_umean_becomes_u_and_the_last_iterate_is_kept(tmp_path):
     assert (t / "U.last").read_bytes().endswith(b"instant")
     with pytest.raises(OpenFOAMError, match="UMean was not written"):
         use_mean_velocity(tmp_path)
+
+
+def test_a_closed_hull_is_averaged_only_when_it_sheds_and_an_open_bay_whenever_it_did_not_fail():
+    # (bay_open, converged, forces settled within 1 %, shedding at the cap)
+    assert not wants_average(False, True, True, False)  # a steady condition: its answer stands
+    assert wants_average(False, False, False, True)  # the 0.5 m/s, 45 deg case
+    assert not wants_average(False, False, False, False)  # a failure stays one
+    assert wants_average(True, True, False, False)  # the open bay at 30 deg: residuals met, drag moving 2 %
+    assert wants_average(True, False, True, False) and wants_average(True, False, False, True)
+    assert not wants_average(True, False, False, False)
