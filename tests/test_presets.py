@@ -54,3 +54,17 @@ def test_training_on_rans_is_one_flag_and_the_shipped_recipes_two_at_most():
     # the first truth stays one flag away, for the checkpoints trained on it
     v1 = compose_cfg("train", overrides=["experiment=rans_finetune", "data=rans_v1"])
     assert "rans_v1" in v1.data.path and (ROOT / v1.data.path).exists() and (ROOT / v1.data.split_file).exists()
+
+
+def test_the_v2_rans_preset_names_the_checkpoints_trained_on_v2_and_their_own_settings():
+    cfg = compose_cfg("evaluate", overrides=["+preset=rans_v2_128"])
+    assert cfg.dataset.endswith("datasets/rans/rans_128.h5") and (ROOT / cfg.dataset).exists()
+    assert [Path(c).parent.name for c in cfg.ckpt] == ["patchgan_grown_rans_v2", "gan2d3d_sa_rans_v2"]
+    assert all((ROOT / c).exists() for c in [*cfg.ckpt, cfg.path_nn.current_nn, cfg.path_nn.cfd_nn])
+    # each runs as its inference.json says: the v2 slice model, its planes, no mirror planes
+    assert cfg.slice_ckpt is None and cfg.eval.symmetry is None and cfg.eval.impose_slices is None
+    from surrogates.checkpoints.run_settings import read_run_settings
+
+    for c in cfg.ckpt:
+        s = read_run_settings(ROOT / c)
+        assert s.impose_slices and not s.symmetry and Path(s.slice_ckpt).parent.name == "slice2d_rans_v2"
