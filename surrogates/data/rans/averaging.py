@@ -64,8 +64,9 @@ def wants_average(bay_open: bool, converged: bool, forces_settled: bool, sheddin
 
 def continue_with_average(case: Path, start: int, iterations: int = AVERAGE_ITERATIONS) -> int:
     """Edit ``case/system/controlDict`` to go on from the time ``start`` written by the first run
-    for at least ``iterations`` more, averaging U over them (``UMean`` in the last time folder);
-    returns the last iteration."""
+    for at least ``iterations`` more, averaging U over them (``UMean`` in the last time folder),
+    and empty the SIMPLE ``residualControl`` of ``system/fvSolution`` so that every one of them
+    runs; returns the last iteration."""
     if iterations < 10:
         raise ValueError(f"averaging: expected at least 10 iterations, got {iterations}")
     ctrl = Path(case) / "system" / "controlDict"
@@ -83,6 +84,10 @@ def continue_with_average(case: Path, start: int, iterations: int = AVERAGE_ITER
             raise OpenFOAMError(f"{ctrl}: no functions block to add fieldAverage to")
         text = head + _FIELD_AVERAGE.format(start=start) + brace + tail
     ctrl.write_text(text)
+    # the first run's residual target would end the continued run at its first iteration
+    sol = Path(case) / "system" / "fvSolution"
+    if sol.exists():
+        sol.write_text(re.sub(r"residualControl\s*\{[^{}]*\}", "residualControl {}", sol.read_text()))
     return end
 
 

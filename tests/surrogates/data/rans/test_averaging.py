@@ -45,6 +45,9 @@ def test_the_continued_run_starts_from_the_cap_and_averages_u_from_it(case):
     assert f"endTime         {end};" in text and f"writeInterval   {WRITE_EVERY};" in text
     assert "type            fieldAverage;" in text and "timeStart       1000;" in text
     assert "U { mean on; prime2Mean off; base time; }" in text
+    # a run whose residuals already meet the target would stop at once: no residual control
+    sol = (case / "system" / "fvSolution").read_text()
+    assert "residualControl {}" in sol and "p 0.0001" not in sol.split("residualControl")[1].split("}")[0]
     # the functions block still closes: fieldAverage sits inside it, beside forceCoeffs
     body = text[text.index("functions") :]
     assert body.count("{") == body.count("}") and body.index("forceCoeffs") < body.index("fieldAverage")
