@@ -20,12 +20,19 @@ EXPECTED = {
     "fid_encoder_rans",
     "current_nn",
     "cfd_nn",
+    # trained on the v2 RANS truth (the propelled, layered case)
+    "slice2d_rans_v2",
+    "patchgan_grown_rans_v2",
+    "gan2d3d_sa_rans_v2",
+    "current_nn_rans",
+    "cfd_nn_rans",
 }
 
 
-def test_every_model_is_shipped_under_100_mb():
+def test_every_model_is_shipped_under_110_mb():
     assert {p.parent.name for p in SHIPPED if p.name == "model.ckpt"} == EXPECTED
-    assert sum(p.stat().st_size for p in SHIPPED) < 100e6
+    # two RANS generations ship side by side (v1 for comparison, v2 the truth): 105 MB in all
+    assert sum(p.stat().st_size for p in SHIPPED) < 110e6
 
 
 @pytest.mark.parametrize("ckpt", SHIPPED, ids=lambda p: f"{p.parent.name}/{p.name}")
@@ -41,10 +48,18 @@ def test_shipped_checkpoint_is_weights_only_and_rebuilds(ckpt):
         assert f"file `{ckpt.name}`" in card
     name = ckpt.parent.name
     with torch.no_grad():
-        if name in ("slice2d", "slice2d_rans"):
+        if name in ("slice2d", "slice2d_rans", "slice2d_rans_v2"):
             out = m.inference_generator()(torch.tensor([2.0]), torch.tensor([20.0]))
             assert out.shape[:2] == (1, 2)
-        elif name in ("patchgan", "patchgan_grown", "patchgan_grown_rans", "patchgan_warmup", "gan2d3d_sa"):
+        elif name in (
+            "patchgan",
+            "patchgan_grown",
+            "patchgan_grown_rans",
+            "patchgan_grown_rans_v2",
+            "patchgan_warmup",
+            "gan2d3d_sa",
+            "gan2d3d_sa_rans_v2",
+        ):
             R = m.hparams.resolution
             s = torch.ones(1, 1, R, R)
             out = m.inference_generator()(s, s, torch.tensor([2.0]), torch.tensor([20.0]))
