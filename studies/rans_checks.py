@@ -84,11 +84,20 @@ def cells_from_solution(cases: Path, mesh: str, speed: float, angle: float):
     from surrogates.data.rans.conditions import condition_name
     from surrogates.data.rans.solver import read_cells
 
+    from surrogates.data.rans.case import layer_band
+    from surrogates.data.rans.conditions import mesh_name
+
     root = Path(cases) / mesh
     sol = root / condition_name(speed, angle) / "solution"
+    # the layered case meshes each heading once per layer band (mesh_A<heading>_<band>); the
+    # bare hull's one mesh per heading has no band in its name
+    meshes = [root / mesh_name(angle, layer_band(speed).name), root / mesh_name(angle), root / f"mesh_A{angle:.2f}"]
+    mesh_case = next((m for m in meshes if (m / "system").is_dir()), None)
+    if mesh_case is None:
+        raise FileNotFoundError(f"{meshes[0]} (or {meshes[1].name}): the heading's mesh is not under --cases")
     work = Path(tempfile.mkdtemp(prefix="rans_cells_"))
-    shutil.copytree(root / f"mesh_A{angle:.2f}" / "system", work / "system")
-    shutil.copytree(root / f"mesh_A{angle:.2f}" / "constant", work / "constant")
+    shutil.copytree(mesh_case / "system", work / "system")
+    shutil.copytree(mesh_case / "constant", work / "constant")
     shutil.copytree(sol, work / "1")
     try:
         return read_cells(work)
