@@ -13,13 +13,16 @@ BAY_NOTE = (
 )
 
 
-def source_tag(version: str, propeller=None, layers: bool = False) -> str:
-    """The dataset's ``source``: solver, model, and the propelled / layered case's parts
-    (``openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers`` for the paper's case)."""
-    tag = f"openfoam-{version.split('-')[0]}-simpleFoam-kOmegaSST"
+def source_tag(
+    version: str, propeller=None, layers: bool = False, turbulence: str = "kOmegaSST", bay_open: bool = False
+) -> str:
+    """The dataset's ``source``: solver, model, and the propelled / layered / open-bay case's parts
+    (``openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers`` for the paper's case with the bay
+    closed, ``...-layers-bay`` with it open, ``...-simpleFoam-realizableKE-...`` with the paper's model)."""
+    tag = f"openfoam-{version.split('-')[0]}-simpleFoam-{turbulence}"
     if propeller is not None:
         tag += "-disk" + ("-swirl" if propeller.swirl else "")
-    return tag + ("-layers" if layers else "")
+    return tag + ("-layers" if layers else "") + ("-bay" if bay_open else "")
 
 
 def solver_name(version: str, turbulence: str = "kOmegaSST") -> str:

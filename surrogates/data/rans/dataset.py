@@ -83,7 +83,7 @@ def write_rans_dataset(
     grid = Grid(int(resolution))
     solid = voxelise_hull(grid, hull)
     version = solver.split()[1]
-    tag = source_tag(version, settings.propeller, settings.layers)
+    tag = source_tag(version, settings.propeller, settings.layers, settings.turbulence, settings.bay_open)
     meta_conditions = [_compact(provs[p], resolution, provs.get((p[0], 0.0))) for p in good]
     header = DatasetHeader(
         resolution=grid.resolution,

@@ -140,6 +140,9 @@ def test_the_source_names_the_disk_its_swirl_and_the_layers():
     assert source_tag("v1912-patch1") == "openfoam-v1912-simpleFoam-kOmegaSST"
     prop = propulsion.Propeller(thrust_c2=1.0)
     assert source_tag("v1912", prop, True) == "openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers"
+    # the open bay and the paper's turbulence model are other truths: other sources
+    assert source_tag("v1912", prop, True, bay_open=True) == "openfoam-v1912-simpleFoam-kOmegaSST-disk-swirl-layers-bay"
+    assert source_tag("v1912", prop, True, "realizableKE").startswith("openfoam-v1912-simpleFoam-realizableKE-disk")
     assert (
         source_tag("v1912", propulsion.Propeller(thrust_c2=1.0, swirl=False), False)
         == "openfoam-v1912-simpleFoam-kOmegaSST-disk"
