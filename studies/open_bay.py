@@ -21,8 +21,7 @@ import json
 import sys
 from pathlib import Path
 
-from studies.turbulence_model import compare_cases
-from surrogates.atomic import atomic_path
+from studies.turbulence_model import compare_cases, write_case_rows
 from surrogates.cli import run_cli
 from surrogates.data.rans.conditions import condition_name
 
@@ -73,13 +72,7 @@ def main(argv=None) -> int:
     def run() -> int:
         angles = [float(x) for x in a.angles.split(",") if x.strip()]
         rows = bay_rows(Path(a.closed), Path(a.open), Path(a.gci), a.speed, angles)
-        cols = list(dict.fromkeys(k for r in rows for k in r))
-        with atomic_path(a.out) as tmp, open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, cols)
-            w.writeheader()
-            w.writerows(rows)
-        for r in rows:
-            print(", ".join(f"{k} {r[k]}" for k in cols if k != "case"))
+        write_case_rows(rows, Path(a.out))
         verdict = "open" if rows[0]["keep_open"] else "closed"
         print(f"wrote {a.out}; the dataset keeps the bay {verdict} (saving change against its GCI)")
         return 0

@@ -17,7 +17,6 @@ mean and largest |v_rke - v_sst| / U over the water voxels of the 128^3 grid.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
@@ -26,7 +25,6 @@ import numpy as np
 
 from studies.gci import saving_at_128
 from studies.wake_v2 import BEHIND_M, wake_numbers
-from surrogates.atomic import atomic_path
 from surrogates.cli import run_cli
 from surrogates.data.geometry import Grid, HullGeometry
 from surrogates.data.rans.conditions import condition_name
@@ -74,6 +72,16 @@ def compare(sst: Path, rke: Path, speed: float, angle: float) -> list[dict]:
     return compare_cases(("kOmegaSST", sst), ("realizableKE", rke), speed, angle)
 
 
+def write_case_rows(rows: list[dict], out: Path) -> None:
+    """The rows of :func:`compare_cases` as CSV at ``out``, and one printed line each (the case
+    folder left out of the line)."""
+    from evaluation.report.table import write_rows_csv
+
+    write_rows_csv(rows, out)
+    for r in rows:
+        print(", ".join(f"{k} {v}" for k, v in r.items() if k != "case"))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studies.turbulence_model", description=__doc__.split("\n\n")[0])
     ap.add_argument("--sst", default="outputs/gci/background32", help="--cases folder of the kOmegaSST solve")
@@ -86,13 +94,7 @@ def main(argv=None) -> int:
     def run() -> int:
         angles = [float(x) for x in a.angles.split(",") if x.strip()]
         rows = [r for ang in angles for r in compare(Path(a.sst), Path(a.rke), a.speed, ang)]
-        cols = list(dict.fromkeys(k for r in rows for k in r))
-        with atomic_path(a.out) as tmp, open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, cols)
-            w.writeheader()
-            w.writerows(rows)
-        for r in rows:
-            print(", ".join(f"{k} {r[k]}" for k in cols if k != "case"))
+        write_case_rows(rows, Path(a.out))
         print(f"wrote {a.out} (axis |v|/U at {', '.join(f'{b:g}' for b in BEHIND_M)} m behind the transom)")
         return 0
 

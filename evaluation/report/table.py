@@ -60,9 +60,11 @@ class Table:
 
 
 def write_rows_csv(rows: list[dict], path: Path) -> None:
+    """``rows`` as CSV at ``path`` (atomically); the columns are every row's keys in first-seen
+    order, a key a row lacks left empty."""
     path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w = csv.DictWriter(buf, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
     w.writeheader()
     w.writerows(rows)
     atomic_write_text(path, buf.getvalue())

@@ -265,6 +265,18 @@ def test_a_full_disk_is_a_machine_fault_not_a_condition_failure(tmp_path, monkey
         solver.run_step(tmp_path, "blockMesh")
 
 
+def _tiny_header(ds_mod, R):
+    """An R^3 all-water header for the writer's own checks (no hull, goal near the corner)."""
+    return ds_mod.DatasetHeader(
+        resolution=R,
+        solid=np.zeros((R,) * 3, bool),
+        goal_index=(1, 1, 1),
+        domain_m=(8.0,) * 3,
+        origin_m=(0.0,) * 3,
+        source="test",
+    )
+
+
 def test_the_dataset_writer_turns_a_full_disk_at_close_into_one_line(tmp_path, monkeypatch):
     import errno
 
@@ -286,14 +298,7 @@ def test_the_dataset_writer_turns_a_full_disk_at_close_into_one_line(tmp_path, m
 
     monkeypatch.setattr(h5py.File, "close", close)
     R = 8
-    header = ds_mod.DatasetHeader(
-        resolution=R,
-        solid=np.zeros((R,) * 3, bool),
-        goal_index=(1, 1, 1),
-        domain_m=(8.0,) * 3,
-        origin_m=(0.0,) * 3,
-        source="test",
-    )
+    header = _tiny_header(ds_mod, R)
     with pytest.raises(OSError) as exc:
         ds_mod.write_dataset(tmp_path / "x.h5", header, [(0, 1.0, 0.0, np.ones((R,) * 3))], 1)
     assert exc.value.errno == errno.ENOSPC and "no space left on device while writing" in str(exc.value)
@@ -304,13 +309,6 @@ def test_negative_magnitudes_are_refused_where_a_dataset_is_written(tmp_path):
     from surrogates.data import dataset as ds_mod
 
     R = 8
-    header = ds_mod.DatasetHeader(
-        resolution=R,
-        solid=np.zeros((R,) * 3, bool),
-        goal_index=(1, 1, 1),
-        domain_m=(8.0,) * 3,
-        origin_m=(0.0,) * 3,
-        source="test",
-    )
+    header = _tiny_header(ds_mod, R)
     with pytest.raises(ValueError, match=r"velocity\[0\].*magnitudes >= 0 m/s.*min -1"):
         ds_mod.write_dataset(tmp_path / "x.h5", header, [(0, 1.0, 0.0, -np.ones((R,) * 3))], 1)

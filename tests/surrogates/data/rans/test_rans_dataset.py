@@ -124,6 +124,28 @@ def test_the_data_card_states_solver_convergence_and_the_split(tmp_path):
     assert f"* {note}" in card and "* test (1): (2, 0)" in card and "`python -m surrogates.data rans`" in card
 
 
+def _collect_args(speeds: str, cases, out) -> list[str]:
+    """``python -m surrogates.data rans --collect`` of the bare hull at 0 deg, 32^3."""
+    return [
+        "rans",
+        "--speeds",
+        speeds,
+        "--angles",
+        "0",
+        "--cases",
+        str(cases),
+        "--resolution",
+        "32",
+        "--sample",
+        "32",
+        "--out",
+        str(out),
+        "--collect",
+        "--propeller",
+        "none",
+    ]
+
+
 def test_collect_writes_what_is_solved_and_solves_nothing(tmp_path, monkeypatch, capsys):
     from surrogates.data.__main__ import main
     from surrogates.data.dataset import load_dataset
@@ -133,50 +155,10 @@ def test_collect_writes_what_is_solved_and_solves_nothing(tmp_path, monkeypatch,
     _fake_done(root, 1.0, 0.0, 32)
     _fake_done(root, 2.0, 0.0, 32)
     out = tmp_path / "part.h5"
-    args = [
-        "rans",
-        "--speeds",
-        "1,2,3",
-        "--angles",
-        "0",
-        "--cases",
-        str(tmp_path / "cases"),
-        "--resolution",
-        "32",
-        "--sample",
-        "32",
-        "--out",
-        str(out),
-        "--no-vectors",
-        "--propeller",
-        "none",
-    ]
-    assert main(args + ["--collect"]) == 0
+    assert main(_collect_args("1,2,3", tmp_path / "cases", out) + ["--no-vectors"]) == 0
     assert "2 of 3 conditions, 1 left out" in capsys.readouterr().out
     with load_dataset(out) as ds:
         assert sorted(ds.speed.tolist()) == [1.0, 2.0]
         assert ds.metadata["left_out"] == ["U=3 m/s, angle=0 deg: not solved yet"]
-    assert (
-        main(
-            [
-                "rans",
-                "--speeds",
-                "1",
-                "--angles",
-                "0",
-                "--cases",
-                str(tmp_path / "none"),
-                "--resolution",
-                "32",
-                "--sample",
-                "32",
-                "--out",
-                str(out),
-                "--collect",
-                "--propeller",
-                "none",
-            ]
-        )
-        == 2
-    )
+    assert main(_collect_args("1", tmp_path / "none", out)) == 2
     assert "no medium case folders to collect" in capsys.readouterr().err
